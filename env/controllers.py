@@ -1,0 +1,71 @@
+"""The controller protocol shared by PIDs and learned policies, and the policy adapter.
+
+A controller maps a batch of :class:`ControlInput` (one row per quadcopter) to a batch of
+commands ``[thrust, cmd_phi, cmd_theta, cmd_psi]`` in PWM units; it is called once per
+0.03 s control step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from env.observations import build_observation, check_obs_set
+from env.params import CMD_LIMITS
+
+
+class ControlInput(NamedTuple):
+    """What a controller sees at one control step, batched over N quadcopters."""
+
+    t: float
+    state: np.ndarray  # [N, 10]
+    query: np.ndarray  # [N, 3] target rates (p, q, r)
+    prev_thrust: np.ndarray  # [N] previous normalised thrust command in [0, 1]
+    condition_obs: np.ndarray  # [N, k] failure factor (k=1), wind features (k=4) or none (k=0)
+    condition: str  # nominal, motor_failure or wind
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Anything that acts: PIDs and networks alike."""
+
+    def reset(self, n: int) -> None:
+        """Start n new episodes (zero integrators and memories)."""
+
+    def __call__(self, inp: ControlInput) -> np.ndarray:
+        """Commands [N, 4] in PWM units for this control step."""
+
+
+PolicyFn = Callable[[np.ndarray], np.ndarray]
+
+
+class PolicyController:
+    """A learned attitude policy plus an altitude loop for the thrust.
+
+    ``policy`` maps observations [N, obs_dim] (float32) to actions [N, 3] in [-1, 1], which
+    are scaled by (400, 400, 1000). Thrust comes from ``altitude`` (PID2's loop by default,
+    as on the original platform).
+    """
+
+    def __init__(self, policy: PolicyFn, obs_set: str, altitude: Controller | None = None):
+        from env.pid import AltitudePID
+
+        self.policy = policy
+        self.obs_set = check_obs_set(obs_set)
+        self.altitude = altitude if altitude is not None else AltitudePID("pid2")
+
+    def reset(self, n: int) -> None:
+        self.altitude.reset(n)
+
+    def __call__(self, inp: ControlInput) -> np.ndarray:
+        obs = build_observation(
+            self.obs_set, inp.condition, inp.state, inp.query, inp.prev_thrust, inp.condition_obs
+        )
+        action = np.asarray(self.policy(obs), dtype=np.float64)
+        if action.shape != (obs.shape[0], 3):
+            raise ValueError(f"policy output: expected shape {(obs.shape[0], 3)}, got {action.shape}")
+        out = self.altitude(inp)
+        out[:, 1:] = np.clip(action, -1.0, 1.0) * np.asarray(CMD_LIMITS)
+        return out

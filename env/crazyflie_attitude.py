@@ -1,0 +1,163 @@
+"""Gymnasium environment for learning the attitude-rate controller of a Crazyflie 2.0.
+
+### Action space
+``Box(-1, 1, (3,), float32)``: normalised (cmd_phi, cmd_theta, cmd_psi), scaled by
+(400, 400, 1000) PWM. Thrust comes from PID2's altitude loop (target z = 0).
+
+### Observation space
+``Box(float32)`` of raw features ``[p, q, r, e_p, e_q, e_r, thrust]`` filtered by the
+observation set (``err3``: e; ``rates_err6``: rates and e; ``rates_err_thrust7``: plus the
+previous normalised thrust), with ``e = query - rate``; the ``motor_failure`` condition
+appends the failure factor, the ``wind`` condition the wind direction (3), magnitude (1)
+and u, v, w (3). Bounds are those of the paper's table params1; observations are clipped
+to them.
+
+### Reward
+``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step.
+
+### Starting state
+z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0; a new
+training query (``query_mode``: ``original``, ``paper`` or ``multi_axis``), failure factor
+and gust schedule per episode, all from ``self.np_random``.
+
+### Episode end
+Truncated after the episode length (1 s = 34 control steps). Terminated early when the
+rates or velocities leave their params1 bounds, z < -1000, or the state becomes non-finite
+(``info["out_of_bounds"]``, ``info["nonfinite"]``). Euler angles never end an episode.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numba import njit
+
+from env.disturbances import (
+    sample_failure_factor,
+    sample_gusts,
+    sample_initial_states,
+    wind_features,
+    wind_velocity,
+)
+from env.kernels import advance_batch
+from env.observations import (
+    CHECK_HIGH,
+    CHECK_LOW,
+    OBS_SETS,
+    check_condition,
+    check_obs_set,
+    observation_bounds,
+    observation_kernel,
+)
+from env.params import CMD_LIMITS, THRUST_MAX, get_preset, pack
+from env.pid import CONTROL_DT, altitude_pid_kernel
+from env.queries import n_control_steps, sample_training_query
+from env.rollout import SIM_DT, SUBSTEPS
+
+REWARD_SCALE = 3 * np.pi
+_NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
+
+
+@njit(cache=True)
+def _train_step(state, action, scale, query, next_query, next_cond, alt, thrust, factor, aero,
+                wind, j0, P, features, obs_low, obs_high, obs, cmd, flags, rec, rec_cmd):
+    """One control step of one quadcopter: altitude loop, 3 RK4 steps, reward, observation.
+
+    flags [3] (bool): alive, left bounds (in/out); returns the reward."""
+    altitude_pid_kernel(state[:, 0], alt[0:1], alt[1:2], 2, CONTROL_DT, THRUST_MAX, thrust)
+    cmd[0, 0] = thrust[0]
+    for a in range(3):
+        cmd[0, 1 + a] = min(max(action[a], -1.0), 1.0) * scale[a]
+    thrust[0] = thrust[0] / THRUST_MAX
+    end = np.empty(1, dtype=np.int64)
+    advance_batch(state, cmd, factor, aero, wind, j0, SUBSTEPS, SIM_DT, P, CHECK_LOW, CHECK_HIGH,
+                  rec, rec_cmd, flags[0:1], end, flags[1:2])
+    err = 0.0
+    for a in range(3):
+        err += abs(query[a] - state[0, 7 + a])
+    observation_kernel(state, next_query, thrust, next_cond, features, obs_low, obs_high, obs)
+    return max(-1.0, -err / REWARD_SCALE)
+
+
+class CrazyflieAttitudeEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        obs_set: str = "err3",
+        condition: str = "nominal",
+        model: str = "paper",
+        query_mode: str | None = None,
+        query_class: str = "easy",
+        episode_s: float = 1.0,
+    ):
+        self.obs_set = check_obs_set(obs_set)
+        self.condition = check_condition(condition)
+        self.preset = get_preset(model)
+        self.query_mode = query_mode or self.preset.train_query_mode
+        self.query_class = query_class
+        self.episode_s = float(episode_s)
+        if not self.episode_s > 0:
+            raise ValueError(f"episode_s: expected a positive duration, got {episode_s!r}")
+        sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
+        self._n_steps = n_control_steps(self.episode_s)
+        self._aero = self.condition == "wind"
+        self._P = pack(self.preset.params)
+        self._features = np.array(OBS_SETS[obs_set], dtype=np.int64)
+        low, high = observation_bounds(obs_set, condition)
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
+        self._scale = np.asarray(CMD_LIMITS)
+        self._obs = np.zeros((1, low.shape[0]), dtype=np.float32)
+        self._cmd = np.zeros((1, 4))
+        self._alt = np.zeros(2)  # altitude loop: integral, previous error
+        self._thrust = np.zeros(1)
+        self._flags = np.ones(2, dtype=np.bool_)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        self._state = sample_initial_states(rng, 1)
+        query = sample_training_query(rng, self.query_mode, self.episode_s, self.query_class)
+        self._factor = np.ones(1)
+        self._wind = np.zeros((1, self._n_steps * SUBSTEPS, 3))
+        cond = np.zeros((self._n_steps + 1, 0))
+        if self.condition == "motor_failure":
+            self._factor[0] = sample_failure_factor(rng, self.preset)
+            cond = np.full((self._n_steps + 1, 1), self._factor[0])
+            if self.preset.failure_zero_yaw_query:
+                query[:, 2] = 0.0
+        elif self.condition == "wind":
+            gusts = sample_gusts(rng, self.preset.gust_sampler, self.episode_s)
+            self._wind[0] = wind_velocity(gusts, SIM_DT * np.arange(self._wind.shape[1]))
+            cond = wind_features(gusts, CONTROL_DT * np.arange(self._n_steps + 1))
+        # One row past the end, so the last step can build its (unused) next observation.
+        self._query = np.concatenate([query, query[-1:]])
+        self._cond = np.ascontiguousarray(cond)
+        self._k = 0
+        self._flags[:] = (True, False)
+        self._alt[:] = 0.0
+        self._thrust[0] = 0.0
+        low, high = self.observation_space.low, self.observation_space.high
+        observation_kernel(self._state, self._query[0:1], self._thrust, self._cond[0:1],
+                           self._features, low, high, self._obs)
+        return self._obs[0].copy(), {"failure_factor": float(self._factor[0])}
+
+    def step(self, action):
+        k = self._k
+        reward = _train_step(
+            self._state, np.asarray(action, dtype=np.float64), self._scale, self._query[k],
+            self._query[k + 1 : k + 2], self._cond[k + 1 : k + 2], self._alt, self._thrust,
+            self._factor, self._aero, self._wind, k * SUBSTEPS, self._P, self._features,
+            self.observation_space.low, self.observation_space.high, self._obs, self._cmd,
+            self._flags, *_NO_RECORD,
+        )
+        self._k = k + 1
+        nonfinite = not self._flags[0]
+        oob = bool(self._flags[1])
+        terminated = nonfinite or oob
+        truncated = (not terminated) and self._k >= self._n_steps
+        info = {"out_of_bounds": oob, "nonfinite": nonfinite, "t": self._k * CONTROL_DT}
+        return self._obs[0].copy(), (-1.0 if terminated else reward), terminated, truncated, info

@@ -1,0 +1,177 @@
+"""Compiled (numba) physics kernels over a batch of independent quadcopters.
+
+The same equations as :mod:`env.reference`, written as scalar loops over packed
+parameters (:func:`env.params.pack`) so that numba compiles them to tight machine code.
+Drag and wind are computed once per integration step from the pre-step state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Indices into the packed parameter vector (order of env.params.PACKED_FIELDS).
+IX, IY, IZ, M, G, CT, CD, C1, C2, H, ARM, ROTOR_D, PWM_MAX, KX, KY, KZ = range(16)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rotor_omegas(thrust, c_phi, c_theta, c_psi, factor, P, out):
+    """Per-motor speeds from the four commands: mixing, rint, per-motor clipping, C1*PWM+C2."""
+    pwm0 = thrust - 0.5 * c_phi - 0.5 * c_theta - c_psi
+    pwm1 = thrust - 0.5 * c_phi + 0.5 * c_theta + c_psi
+    pwm2 = thrust + 0.5 * c_phi + 0.5 * c_theta - c_psi
+    pwm3 = thrust + 0.5 * c_phi - 0.5 * c_theta + c_psi
+    out[0] = min(max(np.rint(pwm0), 0.0), P[PWM_MAX] * factor)
+    out[1] = min(max(np.rint(pwm1), 0.0), P[PWM_MAX])
+    out[2] = min(max(np.rint(pwm2), 0.0), P[PWM_MAX])
+    out[3] = min(max(np.rint(pwm3), 0.0), P[PWM_MAX])
+    for i in range(4):
+        out[i] = P[C1] * out[i] + P[C2]
+
+
+@njit(cache=True, error_model="numpy")
+def aero_force_moment(x, omega, wx, wy, wz, P, fa, ma):
+    """Rotor induced drag and its moment (body frame), written into fa and ma."""
+    cf, sf = math.cos(x[4]), math.sin(x[4])
+    ct, st = math.cos(x[5]), math.sin(x[5])
+    cp, sp = math.cos(x[6]), math.sin(x[6])
+    # R^T @ W_a, with R the body-to-inertial rotation.
+    rx = cp * ct * wx + ct * sp * wy - st * wz
+    ry = (cp * st * sf - cf * sp) * wx + (cp * cf + sp * st * sf) * wy + ct * sf * wz
+    rz = (sp * sf + cp * cf * st) * wx + (cf * sp * st - cp * sf) * wy + ct * cf * wz
+    for k in range(3):
+        fa[k] = 0.0
+        ma[k] = 0.0
+    d, h = P[ROTOR_D], P[H]
+    pr, qr, rr = x[7], x[8], x[9]
+    for i in range(4):
+        ang = 0.5 * math.pi * i + 0.75 * math.pi
+        px, py = d * math.sin(ang), d * math.cos(ang)
+        vx = qr * h - rr * py + x[1] - rx
+        vy = rr * px - pr * h + x[2] - ry
+        vz = pr * py - qr * px + x[3] - rz
+        fx, fy, fz = omega[i] * P[KX] * vx, omega[i] * P[KY] * vy, omega[i] * P[KZ] * vz
+        fa[0] += fx
+        fa[1] += fy
+        fa[2] += fz
+        ma[0] += py * fz - h * fy
+        ma[1] += h * fx - px * fz
+        ma[2] += px * fy - py * fx
+
+
+@njit(cache=True, error_model="numpy")
+def rotor_wrench(omega, P, out):
+    """Rotor thrust and moments: out = (0, 0, F, Mx, My, Mz) in the body frame."""
+    w0, w1, w2, w3 = omega[0] ** 2, omega[1] ** 2, omega[2] ** 2, omega[3] ** 2
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = P[CT] * (w0 + w1 + w2 + w3)
+    out[3] = P[CT] * P[ARM] * (-w0 - w1 + w2 + w3)
+    out[4] = P[CT] * P[ARM] * (-w0 + w1 + w2 - w3)
+    out[5] = P[CD] * (-w0 + w1 - w2 + w3)
+
+
+@njit(cache=True, error_model="numpy")
+def derivatives(x, wrench, P, out):
+    """The 10-state ODE under a body-frame wrench (Fx, Fy, Fz, Mx, My, Mz)."""
+    u, v, w = x[1], x[2], x[3]
+    pr, qr, rr = x[7], x[8], x[9]
+    cf, sf = math.cos(x[4]), math.sin(x[4])
+    ct, st = math.cos(x[5]), math.sin(x[5])
+    tt = st / ct
+    g, m = P[G], P[M]
+    Ix, Iy, Iz = P[IX], P[IY], P[IZ]
+    out[0] = -st * u + ct * sf * v + ct * cf * w
+    out[1] = rr * v - qr * w + st * g + wrench[0] / m
+    out[2] = -rr * u + pr * w - ct * sf * g + wrench[1] / m
+    out[3] = qr * u - pr * v - ct * cf * g + wrench[2] / m
+    out[4] = pr + cf * tt * rr + tt * sf * qr
+    out[5] = cf * qr - sf * rr
+    out[6] = cf / ct * rr + sf / ct * qr
+    out[7] = (Iy - Iz) / Ix * qr * rr + wrench[3] / Ix
+    out[8] = (Iz - Ix) / Iy * pr * rr + wrench[4] / Iy
+    out[9] = (Ix - Iy) / Iz * pr * qr + wrench[5] / Iz
+
+
+@njit(cache=True, error_model="numpy")
+def rk4_step(x, omega, rotor, aero, wx, wy, wz, P, dt, work):
+    """One RK4 step in place on x under the rotor wrench ``rotor`` [6]; ``work`` is a
+    [7, 10] scratch array. Drag and wind act only when ``aero`` is set (the paper's nominal
+    model neglects aerodynamic effects); they are computed from the pre-step state."""
+    k1, k2, k3, k4, tmp, wrench, fm = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    wrench[:6] = rotor[:6]
+    if aero:
+        aero_force_moment(x, omega, wx, wy, wz, P, fm[:3], fm[3:6])
+        for i in range(6):
+            wrench[i] += fm[i]
+    derivatives(x, wrench, P, k1)
+    for i in range(10):
+        tmp[i] = x[i] + 0.5 * dt * k1[i]
+    derivatives(tmp, wrench, P, k2)
+    for i in range(10):
+        tmp[i] = x[i] + 0.5 * dt * k2[i]
+    derivatives(tmp, wrench, P, k3)
+    for i in range(10):
+        tmp[i] = x[i] + dt * k3[i]
+    derivatives(tmp, wrench, P, k4)
+    for i in range(10):
+        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _all_finite(x):
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _inside(x, low, high):
+    for i in range(10):
+        if not (low[i] <= x[i] <= high[i]):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def advance_batch(states, commands, factors, aero, wind, j0, n_sub, dt, P, low, high,
+                  rec, rec_cmd, alive, end_step, left_bounds):
+    """Hold each quadcopter's commands for n_sub integration steps starting at step j0.
+
+    states [N, 10] (in place), commands [N, 4], factors [N], aero (apply drag and wind),
+    wind [N, J, 3] (wind at each integration step). At step j < S the pre-step state and
+    the commands are recorded in rec [N, S, 10] and rec_cmd [N, S, 4]; ``left_bounds[n]``
+    is set when a state after a step lies outside [low, high]. A quadcopter whose state
+    becomes non-finite keeps its last finite state, is marked ``alive[n] = False`` and
+    ``end_step[n] = j``; later calls leave it untouched.
+    """
+    N = states.shape[0]
+    S = rec.shape[1]
+    work = np.empty((7, 10))
+    omega = np.empty(4)
+    rotor = np.empty(6)
+    backup = np.empty(10)
+    for n in range(N):
+        x = states[n]
+        if alive[n]:
+            c = commands[n]
+            rotor_omegas(c[0], c[1], c[2], c[3], factors[n], P, omega)
+            rotor_wrench(omega, P, rotor)
+        for s in range(n_sub):
+            j = j0 + s
+            if j < S:
+                rec[n, j, :] = x
+                rec_cmd[n, j, :] = commands[n]
+            if not alive[n]:
+                continue
+            backup[:] = x
+            rk4_step(x, omega, rotor, aero, wind[n, j, 0], wind[n, j, 1], wind[n, j, 2], P, dt, work)
+            if not _all_finite(x):
+                x[:] = backup
+                alive[n] = False
+                end_step[n] = j
+            elif not _inside(x, low, high):
+                left_bounds[n] = True

@@ -1,0 +1,129 @@
+"""Observation sets, test/training conditions and the state bounds of table params1.
+
+Observations are raw (not normalised), in the fixed order ``[p, q, r, e_p, e_q, e_r,
+thrust]`` filtered by the observation set, with ``e = query - rate`` and ``thrust`` the
+previous normalised thrust command; the condition appends the failure factor (1) or the
+wind direction, magnitude and body velocities u, v, w (7).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+OBS_SETS: dict[str, tuple[int, ...]] = {
+    "err3": (3, 4, 5),
+    "rates_err6": (0, 1, 2, 3, 4, 5),
+    "rates_err_thrust7": (0, 1, 2, 3, 4, 5, 6),
+}
+CONDITIONS: tuple[str, ...] = ("nominal", "motor_failure", "wind")
+CONDITION_OBS_DIM = {"nominal": 0, "motor_failure": 1, "wind": 4}
+
+RATE_MAX = 5 * math.pi
+VEL_MAX = 30.0
+Z_MIN = -1000.0
+STATE_LOW = np.array([Z_MIN, -VEL_MAX, -VEL_MAX, -VEL_MAX, -math.pi, -math.pi, -math.pi,
+                      -RATE_MAX, -RATE_MAX, -RATE_MAX])
+STATE_HIGH = np.array([np.inf, VEL_MAX, VEL_MAX, VEL_MAX, math.pi, math.pi, math.pi,
+                       RATE_MAX, RATE_MAX, RATE_MAX])
+# The bounds that end a training episode or flag an evaluation one: angles never do.
+_ANGLES = np.isin(np.arange(10), (4, 5, 6))
+CHECK_LOW = np.where(_ANGLES, -np.inf, STATE_LOW)
+CHECK_HIGH = np.where(_ANGLES, np.inf, STATE_HIGH)
+# Bounds of the base features: rates, errors (query up to 0.6 rad/s minus a rate), thrust.
+_ERR_MAX = RATE_MAX + 1.0
+_BASE_LOW = np.array([-RATE_MAX] * 3 + [-_ERR_MAX] * 3 + [0.0])
+_BASE_HIGH = np.array([RATE_MAX] * 3 + [_ERR_MAX] * 3 + [1.0])
+_WIND_LOW = np.array([-1.0, -1.0, -1.0, 0.0, -VEL_MAX, -VEL_MAX, -VEL_MAX])
+_WIND_HIGH = np.array([1.0, 1.0, 1.0, 20.0, VEL_MAX, VEL_MAX, VEL_MAX])
+
+
+def check_obs_set(obs_set: str) -> str:
+    if obs_set not in OBS_SETS:
+        raise ValueError(f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}")
+    return obs_set
+
+
+def check_condition(condition: str) -> str:
+    if condition not in CONDITIONS:
+        raise ValueError(
+            f"condition: unknown value {condition!r}; expected one of {', '.join(CONDITIONS)}"
+        )
+    return condition
+
+
+def observation_bounds(obs_set: str, condition: str) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds (float32) of the observation vector."""
+    idx = list(OBS_SETS[check_obs_set(obs_set)])
+    low, high = [_BASE_LOW[idx]], [_BASE_HIGH[idx]]
+    if check_condition(condition) == "motor_failure":
+        low.append(np.array([0.0]))
+        high.append(np.array([1.0]))
+    elif condition == "wind":
+        low.append(_WIND_LOW)
+        high.append(_WIND_HIGH)
+    return np.concatenate(low).astype(np.float32), np.concatenate(high).astype(np.float32)
+
+
+@njit(cache=True)
+def observation_kernel(state, query, prev_thrust, condition_obs, features, low, high, out):
+    """Fill out [N, dim] with the observations of a batch, clipped to [low, high].
+
+    ``features`` indexes the base vector [p, q, r, e_p, e_q, e_r, thrust]; condition_obs
+    [N, k] follows (k = 1: failure factor; k = 4: wind direction and magnitude, then u, v, w).
+    """
+    base = np.empty(7)
+    nf = features.shape[0]
+    k = condition_obs.shape[1]
+    for n in range(state.shape[0]):
+        for a in range(3):
+            base[a] = state[n, 7 + a]
+            base[3 + a] = query[n, a] - state[n, 7 + a]
+        base[6] = prev_thrust[n]
+        for i in range(nf):
+            out[n, i] = base[features[i]]
+        for i in range(k):
+            out[n, nf + i] = condition_obs[n, i]
+        if k == 4:
+            for i in range(3):
+                out[n, nf + 4 + i] = state[n, 1 + i]
+        for i in range(out.shape[1]):
+            out[n, i] = min(max(out[n, i], low[i]), high[i])
+
+
+def build_observation(
+    obs_set: str,
+    condition: str,
+    state: np.ndarray,
+    query: np.ndarray,
+    prev_thrust: np.ndarray,
+    condition_obs: np.ndarray,
+) -> np.ndarray:
+    """Observations [N, dim] (float32) for a batch, clipped to :func:`observation_bounds`."""
+    low, high = observation_bounds(obs_set, condition)
+    assert condition_obs.shape[1] == CONDITION_OBS_DIM[condition], condition_obs.shape
+    out = np.empty((state.shape[0], low.shape[0]), dtype=np.float32)
+    observation_kernel(
+        np.ascontiguousarray(state, dtype=np.float64),
+        np.ascontiguousarray(query, dtype=np.float64),
+        np.ascontiguousarray(prev_thrust, dtype=np.float64),
+        np.ascontiguousarray(condition_obs, dtype=np.float64),
+        np.array(OBS_SETS[obs_set], dtype=np.int64),
+        low, high, out,
+    )
+    return out
+
+
+def out_of_bounds(state: np.ndarray) -> np.ndarray:
+    """True where a state [..., 10] leaves the params1 bounds (angles excepted) or is non-finite."""
+    s = np.asarray(state)
+    return ~((s >= CHECK_LOW) & (s <= CHECK_HIGH)).all(axis=-1)
+
+
+def wrap_angles(state: np.ndarray) -> np.ndarray:
+    """A copy of the state with the Euler angles wrapped to [-pi, pi]."""
+    s = np.array(state, dtype=np.float64, copy=True)
+    s[..., 4:7] = (s[..., 4:7] + math.pi) % (2 * math.pi) - math.pi
+    return s

@@ -1,0 +1,145 @@
+"""Plain reference implementation of the Crazyflie equations, one quadcopter at a time.
+
+Transcribes the paper's equations directly (readable, slow). The compiled batch kernels
+in :mod:`env.kernels` must agree with it; the tests check that they do.
+
+State ``x = [z, u, v, w, phi, theta, psi, p, q, r]``; commands ``[thrust, cmd_phi,
+cmd_theta, cmd_psi]`` in PWM units; wind ``W_a`` in m/s in the inertial frame.
+Sign convention: a positive ``cmd_phi`` (``cmd_theta``, ``cmd_psi``) gives ``p' > 0``
+(``q' > 0``, ``r' > 0``); ``z`` points up, so ``w' = -g`` in free fall.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from env.params import CrazyflieParams
+
+MIXER = np.array(
+    [
+        [1.0, -0.5, -0.5, -1.0],
+        [1.0, -0.5, 0.5, 1.0],
+        [1.0, 0.5, 0.5, -1.0],
+        [1.0, 0.5, -0.5, 1.0],
+    ]
+)
+ROLL_SIGNS = np.array([-1.0, -1.0, 1.0, 1.0])
+PITCH_SIGNS = np.array([-1.0, 1.0, 1.0, -1.0])
+YAW_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
+def rotor_pwm(commands: np.ndarray, failure_factor: float, p: CrazyflieParams) -> np.ndarray:
+    """PWM of each motor: ``rint(M @ commands)`` clipped to [0, ceiling]; motor 1 is capped
+    at ``pwm_max * failure_factor``."""
+    ceiling = np.full(4, p.pwm_max)
+    ceiling[0] = p.pwm_max * failure_factor
+    return np.clip(np.rint(MIXER @ np.asarray(commands, dtype=float)), 0.0, ceiling)
+
+
+def rotor_omegas(commands: np.ndarray, failure_factor: float, p: CrazyflieParams) -> np.ndarray:
+    """Rotor speeds ``omega = C1 * PWM + C2`` (rad/s)."""
+    return p.C1 * rotor_pwm(commands, failure_factor, p) + p.C2
+
+
+def thrust_and_moments(omega: np.ndarray, p: CrazyflieParams) -> tuple[float, float, float, float]:
+    """Total thrust F and body moments (Mx, My, Mz) from the per-motor speeds."""
+    w2 = omega**2
+    return (
+        p.CT * w2.sum(),
+        p.CT * p.arm * (ROLL_SIGNS @ w2),
+        p.CT * p.arm * (PITCH_SIGNS @ w2),
+        p.CD * (YAW_SIGNS @ w2),
+    )
+
+
+def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Body-to-inertial rotation R of the paper (Z-Y-X Euler angles)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return np.array(
+        [
+            [cp * ct, cp * st * sf - cf * sp, sp * sf + cp * cf * st],
+            [ct * sp, cp * cf + sp * st * sf, cf * sp * st - cp * sf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def rotor_positions(p: CrazyflieParams) -> np.ndarray:
+    """Rotor i's position ``(d sin(pi/2 i + 3pi/4), d cos(pi/2 i + 3pi/4), h)`` in the body frame."""
+    angles = np.pi / 2 * np.arange(4) + 3 * np.pi / 4
+    return np.stack(
+        [p.rotor_d * np.sin(angles), p.rotor_d * np.cos(angles), np.full(4, p.h)], axis=1
+    )
+
+
+def aero_force_moment(
+    x: np.ndarray, omega: np.ndarray, wind: np.ndarray, p: CrazyflieParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor induced drag: ``f_i = omega_i K (v_rotor_i - R^T W_a)``; force and moment sums."""
+    R = rotation_matrix(x[4], x[5], x[6])
+    rel_wind = R.T @ np.asarray(wind, dtype=float)
+    K = np.array([p.Kx, p.Ky, p.Kz])
+    force = np.zeros(3)
+    moment = np.zeros(3)
+    for i, pos in enumerate(rotor_positions(p)):
+        v_rotor = np.cross(x[7:10], pos) + x[1:4]
+        f = omega[i] * K * (v_rotor - rel_wind)
+        force += f
+        moment += np.cross(pos, f)
+    return force, moment
+
+
+def derivatives(
+    x: np.ndarray,
+    omega: np.ndarray,
+    aero_force: np.ndarray,
+    aero_moment: np.ndarray,
+    p: CrazyflieParams,
+) -> np.ndarray:
+    """The 10-state ODE of the paper, eq. (dynamic) with the aerodynamic terms of eq. (aerodynamic);
+    aerodynamic moments are divided by the inertia like the rotor moments."""
+    _, u, v, w, phi, theta, _, pr, qr, rr = x
+    F, Mx, My, Mz = thrust_and_moments(omega, p)
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st, tt = math.cos(theta), math.sin(theta), math.tan(theta)
+    return np.array(
+        [
+            -st * u + ct * sf * v + ct * cf * w,
+            rr * v - qr * w + st * p.g + aero_force[0] / p.m,
+            -rr * u + pr * w - ct * sf * p.g + aero_force[1] / p.m,
+            qr * u - pr * v - ct * cf * p.g + (F + aero_force[2]) / p.m,
+            pr + cf * tt * rr + tt * sf * qr,
+            cf * qr - sf * rr,
+            cf / ct * rr + sf / ct * qr,
+            (p.Iy - p.Iz) / p.Ix * qr * rr + (Mx + aero_moment[0]) / p.Ix,
+            (p.Iz - p.Ix) / p.Iy * pr * rr + (My + aero_moment[1]) / p.Iy,
+            (p.Ix - p.Iy) / p.Iz * pr * qr + (Mz + aero_moment[2]) / p.Iz,
+        ]
+    )
+
+
+def integration_step(
+    x: np.ndarray,
+    commands: np.ndarray,
+    failure_factor: float,
+    wind: np.ndarray | None,
+    p: CrazyflieParams,
+    dt: float = 0.01,
+) -> np.ndarray:
+    """One RK4 step of length dt. With ``wind`` given, drag and wind act, computed once from
+    the pre-step state; ``wind=None`` is the nominal model without aerodynamic effects."""
+    x = np.asarray(x, dtype=float)
+    omega = rotor_omegas(commands, failure_factor, p)
+    if wind is None:
+        fa, ma = np.zeros(3), np.zeros(3)
+    else:
+        fa, ma = aero_force_moment(x, omega, wind, p)
+    k1 = derivatives(x, omega, fa, ma, p)
+    k2 = derivatives(x + dt / 2 * k1, omega, fa, ma, p)
+    k3 = derivatives(x + dt / 2 * k2, omega, fa, ma, p)
+    k4 = derivatives(x + dt * k3, omega, fa, ma, p)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
