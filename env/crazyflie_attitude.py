@@ -61,8 +61,29 @@ _NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
 
 
 @njit(cache=True)
-def _train_step(state, action, scale, query, next_query, next_cond, alt, thrust, factor, aero,
-                wind, j0, P, features, obs_low, obs_high, obs, cmd, flags, rec, rec_cmd):
+def _train_step(
+    state,
+    action,
+    scale,
+    query,
+    next_query,
+    next_cond,
+    alt,
+    thrust,
+    factor,
+    aero,
+    wind,
+    j0,
+    P,
+    features,
+    obs_low,
+    obs_high,
+    obs,
+    cmd,
+    flags,
+    rec,
+    rec_cmd,
+):
     """One control step of one quadcopter: altitude loop, 3 RK4 steps, reward, observation.
 
     flags [3] (bool): alive, left bounds (in/out); returns the reward."""
@@ -72,8 +93,24 @@ def _train_step(state, action, scale, query, next_query, next_cond, alt, thrust,
         cmd[0, 1 + a] = min(max(action[a], -1.0), 1.0) * scale[a]
     thrust[0] = thrust[0] / THRUST_MAX
     end = np.empty(1, dtype=np.int64)
-    advance_batch(state, cmd, factor, aero, wind, j0, SUBSTEPS, SIM_DT, P, CHECK_LOW, CHECK_HIGH,
-                  rec, rec_cmd, flags[0:1], end, flags[1:2])
+    advance_batch(
+        state,
+        cmd,
+        factor,
+        aero,
+        wind,
+        j0,
+        SUBSTEPS,
+        SIM_DT,
+        P,
+        CHECK_LOW,
+        CHECK_HIGH,
+        rec,
+        rec_cmd,
+        flags[0:1],
+        end,
+        flags[1:2],
+    )
     err = 0.0
     for a in range(3):
         err += abs(query[a] - state[0, 7 + a])
@@ -141,18 +178,41 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._alt[:] = 0.0
         self._thrust[0] = 0.0
         low, high = self.observation_space.low, self.observation_space.high
-        observation_kernel(self._state, self._query[0:1], self._thrust, self._cond[0:1],
-                           self._features, low, high, self._obs)
+        observation_kernel(
+            self._state,
+            self._query[0:1],
+            self._thrust,
+            self._cond[0:1],
+            self._features,
+            low,
+            high,
+            self._obs,
+        )
         return self._obs[0].copy(), {"failure_factor": float(self._factor[0])}
 
     def step(self, action):
         k = self._k
         reward = _train_step(
-            self._state, np.asarray(action, dtype=np.float64), self._scale, self._query[k],
-            self._query[k + 1 : k + 2], self._cond[k + 1 : k + 2], self._alt, self._thrust,
-            self._factor, self._aero, self._wind, k * SUBSTEPS, self._P, self._features,
-            self.observation_space.low, self.observation_space.high, self._obs, self._cmd,
-            self._flags, *_NO_RECORD,
+            self._state,
+            np.asarray(action, dtype=np.float64),
+            self._scale,
+            self._query[k],
+            self._query[k + 1 : k + 2],
+            self._cond[k + 1 : k + 2],
+            self._alt,
+            self._thrust,
+            self._factor,
+            self._aero,
+            self._wind,
+            k * SUBSTEPS,
+            self._P,
+            self._features,
+            self.observation_space.low,
+            self.observation_space.high,
+            self._obs,
+            self._cmd,
+            self._flags,
+            *_NO_RECORD,
         )
         self._k = k + 1
         nonfinite = not self._flags[0]

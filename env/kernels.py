@@ -137,8 +137,24 @@ def _inside(x, low, high):
 
 
 @njit(cache=True, error_model="numpy")
-def advance_batch(states, commands, factors, aero, wind, j0, n_sub, dt, P, low, high,
-                  rec, rec_cmd, alive, end_step, left_bounds):
+def advance_batch(
+    states,
+    commands,
+    factors,
+    aero,
+    wind,
+    j0,
+    n_sub,
+    dt,
+    P,
+    low,
+    high,
+    rec,
+    rec_cmd,
+    alive,
+    end_step,
+    left_bounds,
+):
     """Hold each quadcopter's commands for n_sub integration steps starting at step j0.
 
     states [N, 10] (in place), commands [N, 4], factors [N], aero (apply drag and wind),
@@ -168,7 +184,9 @@ def advance_batch(states, commands, factors, aero, wind, j0, n_sub, dt, P, low, 
             if not alive[n]:
                 continue
             backup[:] = x
-            rk4_step(x, omega, rotor, aero, wind[n, j, 0], wind[n, j, 1], wind[n, j, 2], P, dt, work)
+            rk4_step(
+                x, omega, rotor, aero, wind[n, j, 0], wind[n, j, 1], wind[n, j, 2], P, dt, work
+            )
             if not _all_finite(x):
                 x[:] = backup
                 alive[n] = False

@@ -24,10 +24,23 @@ CONDITION_OBS_DIM = {"nominal": 0, "motor_failure": 1, "wind": 4}
 RATE_MAX = 5 * math.pi
 VEL_MAX = 30.0
 Z_MIN = -1000.0
-STATE_LOW = np.array([Z_MIN, -VEL_MAX, -VEL_MAX, -VEL_MAX, -math.pi, -math.pi, -math.pi,
-                      -RATE_MAX, -RATE_MAX, -RATE_MAX])
-STATE_HIGH = np.array([np.inf, VEL_MAX, VEL_MAX, VEL_MAX, math.pi, math.pi, math.pi,
-                       RATE_MAX, RATE_MAX, RATE_MAX])
+STATE_LOW = np.array(
+    [
+        Z_MIN,
+        -VEL_MAX,
+        -VEL_MAX,
+        -VEL_MAX,
+        -math.pi,
+        -math.pi,
+        -math.pi,
+        -RATE_MAX,
+        -RATE_MAX,
+        -RATE_MAX,
+    ]
+)
+STATE_HIGH = np.array(
+    [np.inf, VEL_MAX, VEL_MAX, VEL_MAX, math.pi, math.pi, math.pi, RATE_MAX, RATE_MAX, RATE_MAX]
+)
 # The bounds that end a training episode or flag an evaluation one: angles never do.
 _ANGLES = np.isin(np.arange(10), (4, 5, 6))
 CHECK_LOW = np.where(_ANGLES, -np.inf, STATE_LOW)
@@ -42,7 +55,9 @@ _WIND_HIGH = np.array([1.0, 1.0, 1.0, 20.0, VEL_MAX, VEL_MAX, VEL_MAX])
 
 def check_obs_set(obs_set: str) -> str:
     if obs_set not in OBS_SETS:
-        raise ValueError(f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}")
+        raise ValueError(
+            f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}"
+        )
     return obs_set
 
 
@@ -111,7 +126,9 @@ def build_observation(
         np.ascontiguousarray(prev_thrust, dtype=np.float64),
         np.ascontiguousarray(condition_obs, dtype=np.float64),
         np.array(OBS_SETS[obs_set], dtype=np.int64),
-        low, high, out,
+        low,
+        high,
+        out,
     )
     return out
 

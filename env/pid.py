@@ -34,14 +34,18 @@ class RateGains:
 
 RATE_GAINS = {
     "pid1": RateGains(kp=(250.0, 250.0, 120.0), ki=(500.0, 500.0, 16.7), kd=(0.0, 0.0, 0.0)),
-    "pid2": RateGains(kp=(1000.0, 1000.0, 2000.0), ki=(400.0, 400.0, 1000.0), kd=(40.0, 40.0, 100.0)),
+    "pid2": RateGains(
+        kp=(1000.0, 1000.0, 2000.0), ki=(400.0, 400.0, 1000.0), kd=(40.0, 40.0, 100.0)
+    ),
 }
 ALTITUDE_FORMS = {"pid1": 1, "pid2": 2}
 
 
 def _check_name(name: str) -> str:
     if name not in RATE_GAINS:
-        raise ValueError(f"controller: unknown PID {name!r}; expected one of {', '.join(RATE_GAINS)}")
+        raise ValueError(
+            f"controller: unknown PID {name!r}; expected one of {', '.join(RATE_GAINS)}"
+        )
     return name
 
 
@@ -91,8 +95,13 @@ class AltitudePID:
         out = np.zeros((inp.state.shape[0], 4))
         thrust = np.empty(inp.state.shape[0])
         altitude_pid_kernel(
-            np.ascontiguousarray(inp.state[:, 0]), self.integ, self.e_prev, self.form,
-            CONTROL_DT, THRUST_MAX, thrust,
+            np.ascontiguousarray(inp.state[:, 0]),
+            self.integ,
+            self.e_prev,
+            self.form,
+            CONTROL_DT,
+            THRUST_MAX,
+            thrust,
         )
         out[:, 0] = thrust
         return out
@@ -119,7 +128,15 @@ class PIDController:
         err = np.ascontiguousarray(inp.query - inp.state[:, 7:10])
         rates = np.empty((err.shape[0], 3))
         rate_pid_kernel(
-            err, self.integ, self.e_prev, self._kp, self._ki, self._kd, self._limit, CONTROL_DT, rates
+            err,
+            self.integ,
+            self.e_prev,
+            self._kp,
+            self._ki,
+            self._kd,
+            self._limit,
+            CONTROL_DT,
+            rates,
         )
         out[:, 1:] = rates
         return out

@@ -69,7 +69,8 @@ def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
 
 
 def rotor_positions(p: CrazyflieParams) -> np.ndarray:
-    """Rotor i's position ``(d sin(pi/2 i + 3pi/4), d cos(pi/2 i + 3pi/4), h)`` in the body frame."""
+    """Rotor positions [4, 3] in the body frame: ``(d sin a_i, d cos a_i, h)``,
+    ``a_i = pi/2 i + 3pi/4``."""
     angles = np.pi / 2 * np.arange(4) + 3 * np.pi / 4
     return np.stack(
         [p.rotor_d * np.sin(angles), p.rotor_d * np.cos(angles), np.full(4, p.h)], axis=1
@@ -143,3 +144,69 @@ def integration_step(
     k3 = derivatives(x + dt / 2 * k2, omega, fa, ma, p)
     k4 = derivatives(x + dt * k3, omega, fa, ma, p)
     return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def rate_pid_step(
+    err: np.ndarray, integ: np.ndarray, e_prev: np.ndarray, kp, ki, kd, limit, dt: float = 0.03
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One rate-loop step for one quadcopter: (commands, new integral, new previous error)."""
+    integ = np.where(err * e_prev <= 0, 0.0, integ) + err * dt
+    u = np.asarray(kp) * err + np.asarray(ki) * integ + np.asarray(kd) * (err - e_prev) / dt
+    return np.clip(u, -np.asarray(limit), np.asarray(limit)), integ, np.array(err, dtype=float)
+
+
+def altitude_pid_step(
+    z: float, integ: float, e_prev: float, form: int, dt: float = 0.03, thrust_max: float = 52428.0
+) -> tuple[float, float, float]:
+    """One altitude-loop step (form 1: PID1's code, 2: PID2): (thrust, integral, error)."""
+    e = -z
+    de = (e - e_prev) / dt
+    if form == 2:
+        integ += e * dt
+        u = 3000 * e + 300 * integ + 500 * de + 48500
+    else:
+        s = 2 * e - de
+        integ += s * dt
+        u = 50000 * s + 30000 * integ + 36000
+    return min(max(u, 0.0), thrust_max), integ, e
+
+
+def pid_rollout(
+    name: str,
+    queries: np.ndarray,
+    initial_state: np.ndarray,
+    failure_factor: np.ndarray,
+    wind: np.ndarray | None,
+    p: CrazyflieParams,
+    n_samples: int,
+) -> np.ndarray:
+    """States [N, n_samples, 10] of a PID rollout, one quadcopter and one step at a time.
+
+    The plain counterpart of :func:`env.rollout.rollout` for PID1/PID2: the oracle for the
+    compiled path and the baseline of ``bench/env.py``.
+    """
+    from env.pid import RATE_GAINS
+
+    g = RATE_GAINS[name]
+    form = 1 if name == "pid1" else 2
+    limit = (400.0, 400.0, 1000.0)
+    n, k_steps, _ = queries.shape
+    out = np.empty((n, n_samples, 10))
+    for i in range(n):
+        x = np.array(initial_state[i], dtype=float)
+        integ, e_prev = np.zeros(3), np.zeros(3)
+        a_integ, a_prev = 0.0, 0.0
+        for k in range(k_steps):
+            rates, integ, e_prev = rate_pid_step(
+                queries[i, k] - x[7:10], integ, e_prev, g.kp, g.ki, g.kd, limit
+            )
+            thrust, a_integ, a_prev = altitude_pid_step(x[0], a_integ, a_prev, form)
+            commands = np.concatenate([[thrust], rates])
+            for s in range(3):
+                j = 3 * k + s
+                if j < n_samples:
+                    out[i, j] = x
+                x = integration_step(
+                    x, commands, failure_factor[i], None if wind is None else wind[i, j], p
+                )
+    return out

@@ -95,7 +95,8 @@ def rollout(
     k_steps = n_control_steps(horizon)
     if queries.ndim != 3 or queries.shape[1:] != (k_steps, 3):
         raise ValueError(
-            f"queries: expected shape [N, {k_steps}, 3] for a {horizon} s episode, got {queries.shape}"
+            f"queries: expected shape [N, {k_steps}, 3] for a {horizon} s episode, "
+            f"got {queries.shape}"
         )
     n = queries.shape[0]
     dist = disturbances or sample_disturbances(seed, n, condition, preset, horizon)
@@ -115,8 +116,24 @@ def rollout(
             k * CONTROL_DT, states, queries[:, k], prev_thrust, dist.condition_obs[:, k], condition
         )
         cmd = np.ascontiguousarray(controller(inp), dtype=np.float64)
-        advance_batch(states, cmd, dist.failure_factor, aero, dist.wind, k * SUBSTEPS, SUBSTEPS,
-                      SIM_DT, P, CHECK_LOW, CHECK_HIGH, rec, commands, alive, end_step, left_bounds)
+        advance_batch(
+            states,
+            cmd,
+            dist.failure_factor,
+            aero,
+            dist.wind,
+            k * SUBSTEPS,
+            SUBSTEPS,
+            SIM_DT,
+            P,
+            CHECK_LOW,
+            CHECK_HIGH,
+            rec,
+            commands,
+            alive,
+            end_step,
+            left_bounds,
+        )
         prev_thrust = cmd[:, 0] / THRUST_MAX
     return Trace(
         t=SIM_DT * np.arange(n_samples),

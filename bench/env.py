@@ -1,0 +1,89 @@
+"""Benchmark of env/: one gymnasium step, the 100 x 20 s PID2 rollout, compiled vs reference.
+
+Usage: ``python bench/env.py [--json]``; the last line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+# This script is named like the package it measures: keep its folder off the import path.
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import env  # noqa: E402
+from env import reference  # noqa: E402
+from env.params import get_preset  # noqa: E402
+from env.pid import PIDController  # noqa: E402
+from env.queries import sample_queries  # noqa: E402
+from env.rollout import rollout, sample_disturbances  # noqa: E402
+
+
+def best_of(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def step_us(n_steps: int = 30000) -> float:
+    e = gym.make(env.ENV_ID).unwrapped
+    e.reset(seed=0)
+    action = np.zeros(3, dtype=np.float32)
+    for _ in range(100):  # JIT compile outside the timing
+        if any(e.step(action)[2:4]):
+            e.reset()
+    e.reset(seed=0)
+    steps = 0
+    t0 = time.perf_counter()
+    while steps < n_steps:
+        _, _, terminated, truncated, _ = e.step(action)
+        steps += 1
+        if terminated or truncated:
+            e.reset()
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--reference-episodes", type=int, default=10)
+    args = parser.parse_args()
+
+    queries = sample_queries(0, 100)
+    rollout(PIDController("pid2"), queries[:2])  # compile
+    t_rollout = best_of(lambda: rollout(PIDController("pid2"), queries), 5)
+
+    n_ref = args.reference_episodes
+    dist = sample_disturbances(0, n_ref, "nominal")
+    params = get_preset("paper").params
+    t_ref = best_of(
+        lambda: reference.pid_rollout(
+            "pid2", queries[:n_ref], dist.initial_state, dist.failure_factor, None, params, 2000
+        ),
+        1,
+    )
+    t_fast = best_of(lambda: rollout(PIDController("pid2"), queries[:n_ref], disturbances=dist), 5)
+    result = {
+        "step_us": round(step_us(), 2),
+        "rollout_pid2_100x20s_s": round(t_rollout, 4),
+        "rollout_reference_ratio": round(t_ref / t_fast, 1),
+        "reference_episodes": n_ref,
+        "original_platform_100x20s_s": 44.6,
+        "speedup_vs_original": round(44.6 / t_rollout, 1),
+    }
+    if not args.json:
+        for key, value in result.items():
+            print(f"{key:>28}: {value}")
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,24 @@
+"""The ``sweep`` command line: thin commands over every layer."""
+
+from __future__ import annotations
+
+import typer
+
+from sweep import pid_command
+
+app = typer.Typer(
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    help="quadsweep: RL attitude controllers for the Crazyflie, judged by robust STL.",
+)
+app.command("pid")(pid_command.pid)
+
+
+@app.callback()
+def main() -> None:
+    """quadsweep: RL attitude controllers for the Crazyflie, judged by robust STL."""
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,182 @@
+"""Batch rollout and the gymnasium environment: shapes, seeds, flags, agreement, bad input."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import env
+from env.controllers import Controller, PolicyController
+from env.observations import OBS_SETS, build_observation, observation_bounds
+from env.pid import PIDController
+from env.queries import n_control_steps, sample_queries
+from env.rollout import rollout, sample_disturbances
+
+
+def linear_policy(obs: np.ndarray) -> np.ndarray:
+    """A deterministic policy on err3 observations: proportional to the rate errors."""
+    return np.tanh(2.0 * obs[:, :3])
+
+
+def test_trace_shapes_and_determinism():
+    q = sample_queries(1, 5)
+    a = rollout(PIDController("pid2"), q, condition="wind", seed=3)
+    b = rollout(PIDController("pid2"), q, condition="wind", seed=3)
+    assert a.p.shape == (5, 2000) and a.state.shape == (5, 2000, 10)
+    assert a.query.shape == (5, 2000, 3) and a.commands.shape == (5, 2000, 4)
+    assert a.wind.shape == (5, 2000, 3) and a.t[-1] == pytest.approx(19.99)
+    assert np.array_equal(a.state, b.state)
+    assert np.array_equal(a.query[:, ::3], q)
+    assert np.abs(a.wind).max() > 0.5
+    c = rollout(PIDController("pid2"), q, condition="wind", seed=4)
+    assert not np.array_equal(a.state, c.state)
+
+
+def test_motor_failure_factor_per_preset():
+    q = sample_queries(0, 50)
+    orig = rollout(PIDController("pid2"), q, condition="motor_failure", preset="original")
+    assert np.all(orig.failure_factor == 0.8)
+    paper = rollout(PIDController("pid2"), q, condition="motor_failure", preset="paper")
+    assert paper.failure_factor.min() >= 0.8 and paper.failure_factor.max() <= 1.0
+    assert paper.failure_factor.std() > 0.03
+
+
+def test_pid2_tracks_evaluation_queries_better_than_pid1():
+    q = sample_queries(0, 20)
+    e1 = rollout(PIDController("pid1"), q, preset="original")
+    e2 = rollout(PIDController("pid2"), q, preset="original")
+    err1 = np.abs(e1.p - e1.query[..., 0]).mean()
+    err2 = np.abs(e2.p - e2.query[..., 0]).mean()
+    assert err2 < 0.5 * err1
+
+
+def test_nonfinite_state_is_flagged_not_propagated():
+    q = sample_queries(0, 2, horizon=1.0)
+    dist = sample_disturbances(0, 2, "nominal", horizon=1.0)
+    x0 = dist.initial_state.copy()
+    x0[1, 3] = 1e308  # w overflows to inf on the first step
+    tr = rollout(
+        PIDController("pid2"), q, horizon=1.0, disturbances=dist._replace(initial_state=x0)
+    )
+    assert list(tr.diverged) == [False, True]
+    assert tr.end_step[1] == 0 and tr.end_step[0] == -1
+    assert np.isfinite(tr.state[1]).all()
+
+
+def test_leaving_the_bounds_is_flagged():
+    q = sample_queries(0, 2, horizon=1.0)
+    dist = sample_disturbances(0, 2, "nominal", horizon=1.0)
+    x0 = dist.initial_state.copy()
+    x0[0, 7] = 20.0  # p beyond 5 pi
+    tr = rollout(
+        PIDController("pid2"), q, horizon=1.0, disturbances=dist._replace(initial_state=x0)
+    )
+    assert list(tr.left_bounds) == [True, False]
+
+
+def test_policy_controller_in_rollout_agrees_with_gym_env():
+    e = gym.make(env.ENV_ID, obs_set="err3").unwrapped
+    obs, _ = e.reset(seed=11)
+    n = n_control_steps(1.0)
+    query = e._query[:n][None]
+    dist = sample_disturbances(0, 1, "nominal", horizon=1.0)
+    dist = dist._replace(initial_state=e._state.copy())
+    states = []
+    done = False
+    while not done:
+        obs, _, terminated, truncated, _ = e.step(linear_policy(obs[None])[0])
+        states.append(e._state[0].copy())
+        done = terminated or truncated
+    tr = rollout(PolicyController(linear_policy, "err3"), query, horizon=1.0, disturbances=dist)
+    # the rollout records the state before each integration step: sample 3k+3 is after step k
+    np.testing.assert_allclose(
+        tr.state[0, 3::3][: len(states) - 1], np.array(states[:-1]), rtol=1e-12, atol=1e-12
+    )
+
+
+def test_controllers_satisfy_the_protocol():
+    assert isinstance(PIDController("pid1"), Controller)
+    assert isinstance(PolicyController(linear_policy, "err3"), Controller)
+
+
+@pytest.mark.parametrize("obs_set", sorted(OBS_SETS))
+@pytest.mark.parametrize("condition", ["nominal", "motor_failure", "wind"])
+def test_env_checker_and_observation_sizes(obs_set, condition):
+    e = gym.make(env.ENV_ID, obs_set=obs_set, condition=condition).unwrapped
+    check_env(e, skip_render_check=True)
+    extra = {"nominal": 0, "motor_failure": 1, "wind": 7}[condition]
+    assert e.observation_space.shape == (len(OBS_SETS[obs_set]) + extra,)
+
+
+def test_observation_contents():
+    state = np.zeros((1, 10))
+    state[0, 1:4] = (1.0, 2.0, 3.0)
+    state[0, 7:10] = (0.1, -0.2, 0.3)
+    query = np.array([[0.5, 0.5, 0.5]])
+    obs = build_observation(
+        "rates_err_thrust7", "wind", state, query, np.array([0.9]), np.array([[0.0, 0.6, 0.8, 4.0]])
+    )
+    np.testing.assert_allclose(
+        obs[0], [0.1, -0.2, 0.3, 0.4, 0.7, 0.2, 0.9, 0.0, 0.6, 0.8, 4.0, 1.0, 2.0, 3.0], rtol=1e-6
+    )
+    low, high = observation_bounds("err3", "nominal")
+    big = build_observation(
+        "err3", "nominal", state * 0 + 100.0, query, np.zeros(1), np.zeros((1, 0))
+    )
+    assert np.all(big <= high) and np.all(big >= low)
+
+
+def test_same_seed_same_episode():
+    def run(seed):
+        e = gym.make(env.ENV_ID, obs_set="rates_err6", condition="wind").unwrapped
+        obs, _ = e.reset(seed=seed)
+        out = [obs]
+        for _ in range(34):
+            obs, r, te, tr, _ = e.step(np.array([0.3, -0.2, 0.1], dtype=np.float32))
+            out.append(np.append(obs, r))
+            if te or tr:
+                break
+        return np.concatenate(out)
+
+    assert np.array_equal(run(5), run(5))
+    assert not np.array_equal(run(5), run(6))
+
+
+def test_reward_truncation_and_termination():
+    e = gym.make(env.ENV_ID).unwrapped
+    e.reset(seed=0)
+    steps, truncated, rewards = 0, False, []
+    while not truncated:
+        _, r, terminated, truncated, info = e.step(np.zeros(3, dtype=np.float32))
+        rewards.append(r)
+        steps += 1
+        assert not terminated
+    assert steps == 34 and info["t"] == pytest.approx(1.02)
+    assert all(-1.0 <= r <= 0.0 for r in rewards)
+    e.reset(seed=0)
+    e._state[0, 8] = 16.0  # q beyond 5 pi: terminates at once
+    _, r, terminated, truncated, info = e.step(np.zeros(3, dtype=np.float32))
+    assert terminated and not truncated and info["out_of_bounds"] and r == -1.0
+
+
+def test_reward_is_the_scaled_l1_error():
+    e = gym.make(env.ENV_ID).unwrapped
+    e.reset(seed=2)
+    q = e._query[0].copy()
+    _, r, *_ = e.step(np.zeros(3, dtype=np.float32))
+    assert r == pytest.approx(max(-1.0, -np.abs(q - e._state[0, 7:10]).sum() / (3 * np.pi)))
+
+
+def test_bad_env_arguments_name_the_parameter():
+    with pytest.raises(ValueError, match="obs_set: unknown value 'err4'"):
+        gym.make(env.ENV_ID, obs_set="err4")
+    with pytest.raises(ValueError, match="condition: unknown value 'rain'"):
+        gym.make(env.ENV_ID, condition="rain")
+    with pytest.raises(ValueError, match="model preset: unknown value 'x'"):
+        gym.make(env.ENV_ID, model="x")
+    with pytest.raises(ValueError, match="query_mode: unknown value 'y'"):
+        gym.make(env.ENV_ID, query_mode="y")
+    with pytest.raises(ValueError, match=r"queries: expected shape \[N, 667, 3\]"):
+        rollout(PIDController("pid2"), np.zeros((3, 100, 3)))
