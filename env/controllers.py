@@ -65,9 +65,7 @@ class PolicyController:
         )
         action = np.asarray(self.policy(obs), dtype=np.float64)
         if action.shape != (obs.shape[0], 3):
-            raise ValueError(
-                f"policy output: expected shape {(obs.shape[0], 3)}, got {action.shape}"
-            )
+            raise ValueError(f"policy output: expected shape {(obs.shape[0], 3)}, got {action.shape}")
         out = self.altitude(inp)
         out[:, 1:] = np.clip(action, -1.0, 1.0) * np.asarray(CMD_LIMITS)
         return out

@@ -43,9 +43,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def sample_gusts(rng: np.random.Generator, sampler: str, horizon: float) -> GustSchedule:
     """The gust segments of one episode of length ``horizon``."""
     if sampler not in ("paper", "original"):
-        raise ValueError(
-            f"gust sampler: unknown value {sampler!r}; expected one of paper, original"
-        )
+        raise ValueError(f"gust sampler: unknown value {sampler!r}; expected one of paper, original")
     fixed = _unit(rng.standard_normal(3)) if sampler == "paper" else None
     starts, lengths, peaks, dirs = [], [], [], []
     t = 0.0

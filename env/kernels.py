@@ -184,9 +184,7 @@ def advance_batch(
             if not alive[n]:
                 continue
             backup[:] = x
-            rk4_step(
-                x, omega, rotor, aero, wind[n, j, 0], wind[n, j, 1], wind[n, j, 2], P, dt, work
-            )
+            rk4_step(x, omega, rotor, aero, wind[n, j, 0], wind[n, j, 1], wind[n, j, 2], P, dt, work)
             if not _all_finite(x):
                 x[:] = backup
                 alive[n] = False

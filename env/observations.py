@@ -55,17 +55,13 @@ _WIND_HIGH = np.array([1.0, 1.0, 1.0, 20.0, VEL_MAX, VEL_MAX, VEL_MAX])
 
 def check_obs_set(obs_set: str) -> str:
     if obs_set not in OBS_SETS:
-        raise ValueError(
-            f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}"
-        )
+        raise ValueError(f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}")
     return obs_set
 
 
 def check_condition(condition: str) -> str:
     if condition not in CONDITIONS:
-        raise ValueError(
-            f"condition: unknown value {condition!r}; expected one of {', '.join(CONDITIONS)}"
-        )
+        raise ValueError(f"condition: unknown value {condition!r}; expected one of {', '.join(CONDITIONS)}")
     return condition
 
 

@@ -85,9 +85,7 @@ class ModelPreset:
     def __post_init__(self) -> None:
         lo, hi = self.failure_range
         if not (0.0 < lo <= hi <= 1.0):
-            raise ValueError(
-                f"failure_range must satisfy 0 < lo <= hi <= 1, got {self.failure_range}"
-            )
+            raise ValueError(f"failure_range must satisfy 0 < lo <= hi <= 1, got {self.failure_range}")
 
 
 _D = 0.046 / math.sqrt(2.0)

@@ -34,18 +34,14 @@ class RateGains:
 
 RATE_GAINS = {
     "pid1": RateGains(kp=(250.0, 250.0, 120.0), ki=(500.0, 500.0, 16.7), kd=(0.0, 0.0, 0.0)),
-    "pid2": RateGains(
-        kp=(1000.0, 1000.0, 2000.0), ki=(400.0, 400.0, 1000.0), kd=(40.0, 40.0, 100.0)
-    ),
+    "pid2": RateGains(kp=(1000.0, 1000.0, 2000.0), ki=(400.0, 400.0, 1000.0), kd=(40.0, 40.0, 100.0)),
 }
 ALTITUDE_FORMS = {"pid1": 1, "pid2": 2}
 
 
 def _check_name(name: str) -> str:
     if name not in RATE_GAINS:
-        raise ValueError(
-            f"controller: unknown PID {name!r}; expected one of {', '.join(RATE_GAINS)}"
-        )
+        raise ValueError(f"controller: unknown PID {name!r}; expected one of {', '.join(RATE_GAINS)}")
     return name
 
 

@@ -66,9 +66,7 @@ class Breakpoints(NamedTuple):
     values: np.ndarray  # [M]
 
 
-def sample_axis_breakpoints(
-    rng: np.random.Generator, cls: QueryClass, horizon: float
-) -> Breakpoints:
+def sample_axis_breakpoints(rng: np.random.Generator, cls: QueryClass, horizon: float) -> Breakpoints:
     """One axis of an evaluation query, as breakpoints of a piecewise-constant signal."""
     times, values = [0.0], [rng.uniform(*cls.amplitude)]
     t, integral = 0.0, 0.0
@@ -94,9 +92,7 @@ def on_control_grid(bp: Breakpoints, horizon: float) -> np.ndarray:
     return bp.values[np.searchsorted(bp.times, grid, side="right") - 1]
 
 
-def sample_queries(
-    seed: int, n: int, query_class: str = "easy", horizon: float = 20.0
-) -> np.ndarray:
+def sample_queries(seed: int, n: int, query_class: str = "easy", horizon: float = 20.0) -> np.ndarray:
     """``n`` evaluation queries on all three axes: array [n, control steps, 3] (rad/s)."""
     if n <= 0:
         raise ValueError(f"n: expected a positive number of queries, got {n}")

@@ -72,9 +72,7 @@ def rotor_positions(p: CrazyflieParams) -> np.ndarray:
     """Rotor positions [4, 3] in the body frame: ``(d sin a_i, d cos a_i, h)``,
     ``a_i = pi/2 i + 3pi/4``."""
     angles = np.pi / 2 * np.arange(4) + 3 * np.pi / 4
-    return np.stack(
-        [p.rotor_d * np.sin(angles), p.rotor_d * np.cos(angles), np.full(4, p.h)], axis=1
-    )
+    return np.stack([p.rotor_d * np.sin(angles), p.rotor_d * np.cos(angles), np.full(4, p.h)], axis=1)
 
 
 def aero_force_moment(
@@ -206,7 +204,5 @@ def pid_rollout(
                 j = 3 * k + s
                 if j < n_samples:
                     out[i, j] = x
-                x = integration_step(
-                    x, commands, failure_factor[i], None if wind is None else wind[i, j], p
-                )
+                x = integration_step(x, commands, failure_factor[i], None if wind is None else wind[i, j], p)
     return out

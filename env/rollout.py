@@ -95,8 +95,7 @@ def rollout(
     k_steps = n_control_steps(horizon)
     if queries.ndim != 3 or queries.shape[1:] != (k_steps, 3):
         raise ValueError(
-            f"queries: expected shape [N, {k_steps}, 3] for a {horizon} s episode, "
-            f"got {queries.shape}"
+            f"queries: expected shape [N, {k_steps}, 3] for a {horizon} s episode, got {queries.shape}"
         )
     n = queries.shape[0]
     dist = disturbances or sample_disturbances(seed, n, condition, preset, horizon)

@@ -1,259 +1,270 @@
-"""The fast evaluator: compile a spec once, evaluate it on a batch of traces.
+"""The fast evaluator: compile a spec once into a register-machine program, run it on a
+batch of traces with one numba kernel (:mod:`stl.machine`).
 
-Every node becomes an array [n_traces, n + 1] (column 0 is the virtual sample before the
-trace, as in :mod:`stl.reference`). Per operator the work is O(n) whatever the window:
-monotone-deque sliding max/min (numba) for numeric and robust aggregates, prefix counts
-for Boolean Forall/Exists, a backward scan (reverse cumulative minimum) for the first
-instant where an until condition holds. Exports are constant-folded and share common
-sub-expressions; window indices are computed once per (a, b). Uniformly sampled traces
-get window indices by arithmetic, others by binary search.
+Exports are constant-folded and share common sub-expressions (one register per distinct
+(node, semantics)); window indices are computed once per (a, b) and time base. Uniformly
+sampled traces take van Herk-Gil-Werman window extremes by index arithmetic; any other
+time base uses binary-searched window tables and a monotone deque. O(n) per operator
+whatever the window length.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 
 import numpy as np
-from numba import njit
 
 from stl import ast as A
-from stl.fold import apply_fn, compare, fold, robust_compare
+from stl import machine as M
+from stl.fold import fold
 from stl.parser import TIME_SIGNAL
 from stl.signals import TIME_TOL, TraceBatch
 
-
-@njit(cache=True)
-def sliding_extreme(x, lo, hi, is_max, out):
-    """out[k, i] = max (or min) of x[k, lo[k, i] .. hi[k, i]]; nan wins. lo, hi must be
-    non-decreasing in i with lo <= hi. O(n) per trace (monotone deque)."""
-    n_traces, n = x.shape
-    dq = np.empty(n, dtype=np.int64)
-    for k in range(n_traces):
-        head, tail, nxt = 0, 0, 0
-        for i in range(n):
-            while nxt <= hi[k, i]:
-                v = x[k, nxt]
-                while tail > head:
-                    w = x[k, dq[tail - 1]]
-                    if math.isnan(v) or (not math.isnan(w) and (v >= w if is_max else v <= w)):
-                        tail -= 1
-                    else:
-                        break
-                dq[tail] = nxt
-                tail += 1
-                nxt += 1
-            while dq[head] < lo[k, i]:
-                head += 1
-            out[k, i] = x[k, dq[head]]
+_FUNCTIONS = {
+    "+": M.ADD,
+    "-": M.SUB,
+    "*": M.MUL,
+    "/": M.DIV,
+    "neg": M.NEG,
+    "abs": M.ABS,
+    "min": M.MIN,
+    "max": M.MAX,
+}
+_COMPARE = {"<": M.LT, "<=": M.LE, ">": M.GT, ">=": M.GE}
 
 
 class Windows:
-    """Window index arrays for one trace time base, cached per (a, b)."""
+    """Window index tables for one time base: for each sample (and the virtual one), the
+    index in force at t + a and at t + b."""
 
     def __init__(self, t: np.ndarray):
         self.t = t
         self.n = t.size
-        self.ext_t = np.concatenate([[-math.inf], t])
         steps = np.diff(t)
-        self.dt = float(steps[0]) if steps.size else 0.0
+        self.dt = float(steps[0]) if steps.size else 1.0
         self.uniform = bool(steps.size) and bool(np.allclose(steps, self.dt, rtol=1e-9, atol=1e-12))
-        self.cache: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
+        if not steps.size:
+            self.uniform = True
+
+    def offset(self, offset: float) -> int:
+        """On a uniform time base: how many samples away t + offset lies (rounded down)."""
+        return math.floor((offset + TIME_TOL) / self.dt)
 
     def in_force(self, offset: float) -> np.ndarray:
-        """For each sample (and the virtual one), the index in force at t + offset."""
         if self.uniform:
-            k = np.arange(self.n) + math.floor((offset + TIME_TOL) / self.dt)
+            k = np.arange(self.n) + self.offset(offset)
             idx = np.clip(k, -1, self.n - 1) + 1
         else:
             idx = np.searchsorted(self.t, self.t + offset + TIME_TOL, side="right")
         return np.concatenate([[0], idx]).astype(np.int64)
 
-    def __call__(self, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
-        key = (a, b)
-        if key not in self.cache:
-            self.cache[key] = (self.in_force(a), self.in_force(b))
-        return self.cache[key]
 
+class _Program:
+    """Instructions emitted for a set of exports."""
 
-def _window_extreme(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, kind: str) -> np.ndarray:
-    out = np.empty_like(x)
-    lo2 = np.broadcast_to(lo, x.shape) if lo.ndim == 1 else lo
-    hi2 = np.broadcast_to(hi, x.shape) if hi.ndim == 1 else hi
-    sliding_extreme(x, lo2, hi2, kind in ("max", "exists"), out)
-    return out
+    def __init__(self) -> None:
+        self.code: list[tuple[int, int, int, int, int, int]] = []
+        self.cargs: list[tuple[float, float]] = []
+        self.regs: dict[tuple[A.Node, str], int] = {}
+        self.n_regs = 0
+        self.signals: list[str] = []
+        self.windows: list[tuple[float, float]] = []
 
+    def new_reg(self) -> int:
+        self.n_regs += 1
+        return self.n_regs - 1
 
-def _window_bool(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, kind: str) -> np.ndarray:
-    """Forall/Exists of a Boolean array over windows, by prefix counts of trues."""
-    counts = np.zeros((x.shape[0], x.shape[1] + 1), dtype=np.int64)
-    np.cumsum(x, axis=1, out=counts[:, 1:])
-    lo2 = np.broadcast_to(lo, x.shape)
-    hi2 = np.broadcast_to(hi, x.shape)
-    trues = np.take_along_axis(counts, hi2 + 1, axis=1) - np.take_along_axis(counts, lo2, axis=1)
-    return trues == (hi2 - lo2 + 1) if kind == "forall" else trues > 0
+    def emit(self, op, a1=0, a2=0, a3=0, win=0, c1=0.0, c2=0.0, dst=None) -> int:
+        d = self.new_reg() if dst is None else dst
+        self.code.append((op, d, a1, a2, a3, win))
+        self.cargs.append((float(c1), float(c2)))
+        return d
+
+    def window(self, a: float, b: float) -> int:
+        if (a, b) not in self.windows:
+            self.windows.append((a, b))
+        return self.windows.index((a, b))
+
+    def signal(self, name: str) -> int:
+        if name not in self.signals:
+            self.signals.append(name)
+        return self.signals.index(name)
+
+    def value(self, node: A.Node, mode: str) -> int:
+        """Register holding a node's value; mode is term, bool or robust."""
+        mode = "term" if isinstance(node, A.Term) else mode
+        key = (node, mode)
+        if key not in self.regs:
+            self.regs[key] = {"term": self._term, "bool": self._bool, "robust": self._robust}[mode](node)
+        return self.regs[key]
+
+    def first(self, cond: A.Formula, a: float, b: float) -> tuple[int, int]:
+        key = (A.TimeUntil(A.Const(0.0), a, b, 0.0, cond), "first")  # memo key for the scan
+        if key not in self.regs:
+            c = self.value(cond, "bool")
+            found = self.new_reg()
+            j = self.emit(M.FIRST, c, found, 0, self.window(a, b))
+            self.regs[key] = j
+            self.regs[(key[0], "found")] = found
+        return self.regs[key], self.regs[(key[0], "found")]
+
+    def _term(self, node: A.Term) -> int:
+        match node:
+            case A.Const(value=v):
+                return self.emit(M.CONST, c1=v)
+            case A.Signal(name=name):
+                if name == TIME_SIGNAL:
+                    return self.emit(M.TIME)
+                return self.emit(M.SIGNAL, self.signal(name))
+            case A.Apply(fn=fn, args=args):
+                regs = [self.value(x, "term") for x in args]
+                return self.emit(_FUNCTIONS[fn], regs[0], regs[-1])
+            case A.Ite(cond=c, then=t, other=o):
+                return self.emit(M.ITE, self.value(c, "bool"), self.value(t, "term"), self.value(o, "term"))
+            case A.AggOn(agg=kind, a=a, b=b, term=x):
+                return self.emit(M.WINDOW, self.value(x, "term"), int(kind == "max"), 0, self.window(a, b))
+            case A.AggUntil(agg=kind, a=a, b=b, default=d, term=x, until=u):
+                j, found = self.first(u, a, b)
+                return self.emit(M.SPAN, self.value(x, "term"), j, found, c1=d, c2=float(kind == "max"))
+            case A.TimeUntil(term=x, a=a, b=b, default=d, until=u):
+                j, found = self.first(u, a, b)
+                return self.emit(M.TAKE, self.value(x, "term"), j, found, c1=d)
+        raise AssertionError(f"not a term: {node}")
+
+    def _bool(self, node: A.Formula) -> int:
+        match node:
+            case A.BoolConst(value=v):
+                return self.emit(M.CONST, c1=float(v))
+            case A.Compare(op=op, lhs=lhs, rhs=rhs):
+                return self.emit(_COMPARE[op], self.value(lhs, "term"), self.value(rhs, "term"))
+            case A.Not(arg=x):
+                return self.emit(M.NOT, self.value(x, "bool"))
+            case A.And(lhs=lhs, rhs=rhs):
+                return self.emit(M.AND, self.value(lhs, "bool"), self.value(rhs, "bool"))
+            case A.Or(lhs=lhs, rhs=rhs):
+                return self.emit(M.OR, self.value(lhs, "bool"), self.value(rhs, "bool"))
+            case A.LogicOn(agg=kind, a=a, b=b, arg=x):
+                return self.emit(M.WINDOW, self.value(x, "bool"), int(kind == "exists"), 0, self.window(a, b))
+            case A.LogicUntil(agg=kind, a=a, b=b, default=d, arg=x, until=u):
+                j, found = self.first(u, a, b)
+                return self.emit(
+                    M.SPAN, self.value(x, "bool"), j, found, c1=float(d), c2=float(kind == "exists")
+                )
+            case A.SampleUntil(arg=x, a=a, b=b, default=d, until=u):
+                j, found = self.first(u, a, b)
+                return self.emit(M.TAKE, self.value(x, "bool"), j, found, c1=float(d))
+            case A.AvgUntil(arg=x, a=a, b=b, until=u):
+                j, found = self.first(u, a, b)
+                return self.emit(M.SPAN, self.value(x, "bool"), j, found, c1=0.0, c2=0.0)
+        raise AssertionError(f"not a formula: {node}")
+
+    def _robust(self, node: A.Formula) -> int:
+        inf = math.inf
+        match node:
+            case A.BoolConst(value=v):
+                return self.emit(M.CONST, c1=inf if v else -inf)
+            case A.Compare(op=op, lhs=lhs, rhs=rhs):
+                sign = 1.0 if op in (">", ">=") else -1.0
+                return self.emit(M.MARGIN, self.value(lhs, "term"), self.value(rhs, "term"), c1=sign)
+            case A.Not(arg=x):
+                return self.emit(M.NEG, self.value(x, "robust"))
+            case A.And(lhs=lhs, rhs=rhs):
+                return self.emit(M.MIN, self.value(lhs, "robust"), self.value(rhs, "robust"))
+            case A.Or(lhs=lhs, rhs=rhs):
+                return self.emit(M.MAX, self.value(lhs, "robust"), self.value(rhs, "robust"))
+            case A.LogicOn(agg=kind, a=a, b=b, arg=x):
+                return self.emit(
+                    M.WINDOW, self.value(x, "robust"), int(kind == "exists"), 0, self.window(a, b)
+                )
+            case A.LogicUntil(agg=kind, a=a, b=b, default=d, arg=x, until=u):
+                j, found = self.first(u, a, b)
+                return self.emit(
+                    M.SPAN,
+                    self.value(x, "robust"),
+                    j,
+                    found,
+                    c1=inf if d else -inf,
+                    c2=float(kind == "exists"),
+                )
+            case A.SampleUntil(arg=x, a=a, b=b, default=d, until=u):
+                j, found = self.first(u, a, b)
+                return self.emit(M.TAKE, self.value(x, "robust"), j, found, c1=inf if d else -inf)
+            case A.AvgUntil(arg=x, a=a, b=b, until=u):
+                j, found = self.first(u, a, b)
+                worst = self.emit(M.SPAN, self.value(x, "robust"), j, found, c1=-inf, c2=0.0)
+                return self.emit(M.AVG_WEIGHT, worst, j, found, c1=a, c2=b)
+        raise AssertionError(f"not a formula: {node}")
 
 
 class CompiledSpec:
-    """A set of named properties compiled for batch evaluation."""
+    """A set of named properties compiled once for batch evaluation.
 
-    def __init__(self, exports: Mapping[str, A.Node], robust: bool = False):
-        self.robust = robust
+    ``robust``: True (every formula export robust), False, or the names of the exports to
+    evaluate robustly; all exports share one program, so common sub-terms are computed
+    once whichever semantics reads them.
+    """
+
+    def __init__(self, exports: Mapping[str, A.Node], robust: bool | Collection[str] = False):
         self.exports = {name: fold(node) for name, node in exports.items()}
-        self.signals = set().union(*(A.signals_of(n) for n in self.exports.values())) - {
-            TIME_SIGNAL
-        }
+        names = set(self.exports) if robust is True else set(robust or ())
+        unknown = names - set(self.exports)
+        if unknown:
+            raise ValueError(f"robust: unknown export(s) {', '.join(sorted(unknown))}")
+        self.robust_names = frozenset(names)
+        prog = _Program()
+        self.out_regs = np.array(
+            [prog.value(node, "robust" if name in names else "bool") for name, node in self.exports.items()],
+            dtype=np.int64,
+        )
+        self.is_bool = [isinstance(n, A.Formula) and k not in names for k, n in self.exports.items()]
+        self.program = prog
+        self.code = np.array(prog.code, dtype=np.int64).reshape(-1, 6)
+        self.cargs = np.array(prog.cargs, dtype=np.float64).reshape(-1, 2)
+        self.signals = set(prog.signals)
+
+    @property
+    def n_instructions(self) -> int:
+        return len(self.code)
 
     def evaluate(self, batch: TraceBatch) -> dict[str, np.ndarray]:
         """[n_traces, n] per export: float for terms and robust formulas, bool otherwise."""
         batch.require(self.signals)
-        run = _Run(batch, self.robust)
-        with np.errstate(all="ignore"):
-            return {name: run.value(node)[:, 1:] for name, node in self.exports.items()}
-
-
-class _Run:
-    """One evaluation: the node values of a batch, memoised (common sub-expressions)."""
-
-    def __init__(self, batch: TraceBatch, robust: bool):
-        self.batch = batch
-        self.robust = robust
-        self.windows = Windows(batch.t)
-        self.shape = (batch.n_traces, batch.t.size + 1)
-        self.memo: dict[tuple[A.Node, str], np.ndarray] = {}
-        self.arange = np.arange(self.shape[1])
-
-    def value(self, node: A.Node) -> np.ndarray:
-        if isinstance(node, A.Term):
-            return self.term(node)
-        return self.rob(node) if self.robust else self.boolean(node)
-
-    def _memo(self, node, mode, fn):
-        key = (node, mode)
-        if key not in self.memo:
-            self.memo[key] = fn(node)
-        return self.memo[key]
-
-    def first_true(self, cond: A.Formula, a: float, b: float):
-        """(index, found): per sample the first real sample of L..R where cond holds."""
-        c = self.boolean(cond)
-        lo, hi = self.windows(a, b)
-        big = self.shape[1]
-        idx = np.where(c, self.arange, big)
-        nxt = np.minimum.accumulate(idx[:, ::-1], axis=1)[:, ::-1]
-        j = nxt[:, np.maximum(lo, 1)]
-        found = j <= hi
-        found[:, 0] = False
-        return np.minimum(j, big - 1), found
-
-    def span(self, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Index bounds of [t, t'] (either order) per trace and sample."""
-        return np.minimum(self.arange, j), np.maximum(self.arange, j)
-
-    # -- terms --------------------------------------------------------------------------
-    def term(self, node: A.Term) -> np.ndarray:
-        return self._memo(node, "term", self._term)
-
-    def _term(self, node: A.Term) -> np.ndarray:
-        match node:
-            case A.Const(value=v):
-                return np.full(self.shape, v)
-            case A.Signal(name=name):
-                out = np.empty(self.shape)
-                if name == TIME_SIGNAL:
-                    out[:] = self.windows.ext_t
-                else:
-                    out[:, 0] = self.batch.default(name)
-                    out[:, 1:] = self.batch.signals[name]
-                return out
-            case A.Apply(fn=fn, args=args):
-                return np.asarray(apply_fn(fn, [self.term(x) for x in args]), dtype=np.float64)
-            case A.Ite(cond=c, then=t, other=o):
-                return np.where(self.boolean(c), self.term(t), self.term(o))
-            case A.AggOn(agg=kind, a=a, b=b, term=x):
-                lo, hi = self.windows(a, b)
-                return _window_extreme(self.term(x), lo, hi, kind)
-            case A.AggUntil(agg=kind, a=a, b=b, default=d, term=x, until=u):
-                j, found = self.first_true(u, a, b)
-                lo, hi = self.span(j)
-                return np.where(found, _window_extreme(self.term(x), lo, hi, kind), d)
-            case A.TimeUntil(term=x, a=a, b=b, default=d, until=u):
-                j, found = self.first_true(u, a, b)
-                return np.where(found, np.take_along_axis(self.term(x), j, axis=1), d)
-        raise AssertionError(f"not a term: {node}")
-
-    # -- Boolean semantics ----------------------------------------------------------------
-    def boolean(self, node: A.Formula) -> np.ndarray:
-        return self._memo(node, "bool", self._boolean)
-
-    def _boolean(self, node: A.Formula) -> np.ndarray:
-        match node:
-            case A.BoolConst(value=v):
-                return np.full(self.shape, v)
-            case A.Compare(op=op, lhs=lhs, rhs=rhs):
-                return compare(op, self.term(lhs), self.term(rhs))
-            case A.Not(arg=x):
-                return ~self.boolean(x)
-            case A.And(lhs=lhs, rhs=rhs):
-                return self.boolean(lhs) & self.boolean(rhs)
-            case A.Or(lhs=lhs, rhs=rhs):
-                return self.boolean(lhs) | self.boolean(rhs)
-            case A.LogicOn(agg=kind, a=a, b=b, arg=x):
-                lo, hi = self.windows(a, b)
-                return _window_bool(self.boolean(x), lo, hi, kind)
-            case A.LogicUntil(agg=kind, a=a, b=b, default=d, arg=x, until=u):
-                j, found = self.first_true(u, a, b)
-                lo, hi = self.span(j)
-                return np.where(found, _window_bool(self.boolean(x), lo, hi, kind), d)
-            case A.SampleUntil(arg=x, a=a, b=b, default=d, until=u):
-                j, found = self.first_true(u, a, b)
-                return np.where(found, np.take_along_axis(self.boolean(x), j, axis=1), d)
-            case A.AvgUntil(arg=x, a=a, b=b, until=u):
-                j, found = self.first_true(u, a, b)
-                lo, hi = self.span(j)
-                return found & _window_bool(self.boolean(x), lo, hi, "forall")
-        raise AssertionError(f"not a formula: {node}")
-
-    # -- robust semantics -----------------------------------------------------------------
-    def rob(self, node: A.Formula) -> np.ndarray:
-        return self._memo(node, "robust", self._rob)
-
-    def _rob(self, node: A.Formula) -> np.ndarray:
-        inf = math.inf
-        match node:
-            case A.BoolConst(value=v):
-                return np.full(self.shape, inf if v else -inf)
-            case A.Compare(op=op, lhs=lhs, rhs=rhs):
-                return robust_compare(op, self.term(lhs), self.term(rhs))
-            case A.Not(arg=x):
-                return -self.rob(x)
-            case A.And(lhs=lhs, rhs=rhs):
-                return np.minimum(self.rob(lhs), self.rob(rhs))
-            case A.Or(lhs=lhs, rhs=rhs):
-                return np.maximum(self.rob(lhs), self.rob(rhs))
-            case A.LogicOn(agg=kind, a=a, b=b, arg=x):
-                lo, hi = self.windows(a, b)
-                return _window_extreme(self.rob(x), lo, hi, kind)
-            case A.LogicUntil(agg=kind, a=a, b=b, default=d, arg=x, until=u):
-                j, found = self.first_true(u, a, b)
-                lo, hi = self.span(j)
-                return np.where(
-                    found, _window_extreme(self.rob(x), lo, hi, kind), inf if d else -inf
-                )
-            case A.SampleUntil(arg=x, a=a, b=b, default=d, until=u):
-                j, found = self.first_true(u, a, b)
-                return np.where(
-                    found, np.take_along_axis(self.rob(x), j, axis=1), inf if d else -inf
-                )
-            case A.AvgUntil(arg=x, a=a, b=b, until=u):
-                j, found = self.first_true(u, a, b)
-                lo, hi = self.span(j)
-                worst = _window_extreme(self.rob(x), lo, hi, "min")
-                t = self.windows.ext_t
-                weight = np.maximum(0.0, (t + b) - np.maximum(t[j], t + a))
-                weighted = np.where(weight == 0, 0.0, weight * worst)
-                return np.where(found, weighted, -inf)
-        raise AssertionError(f"not a formula: {node}")
+        n = batch.t.size
+        win = Windows(batch.t)
+        wins = self.program.windows or [(0.0, 0.0)]
+        lo_tab = np.stack([win.in_force(a) for a, _ in wins])
+        hi_tab = np.stack([win.in_force(b) for _, b in wins])
+        if win.uniform:
+            offsets = np.array([(win.offset(a), win.offset(b)) for a, b in wins], dtype=np.int64)
+            widths = offsets[:, 1] - offsets[:, 0] + 1
+            vhgw_len = int(max(((n + w) // w + 1) * w for w in widths))
+        else:
+            offsets = np.zeros((len(wins), 2), dtype=np.int64)
+            vhgw_len = 1
+        names = self.program.signals
+        signals = np.empty((len(names), batch.n_traces, n))
+        for i, name in enumerate(names):
+            signals[i] = batch.signals[name]
+        defaults = np.array([batch.default(name) for name in names], dtype=np.float64)
+        ext_t = np.concatenate([[-math.inf], batch.t])
+        out = np.empty((len(self.exports), batch.n_traces, n))
+        M.run_program(
+            self.code,
+            self.cargs,
+            signals.reshape(len(names), batch.n_traces, n),
+            defaults,
+            ext_t,
+            win.uniform,
+            offsets,
+            lo_tab,
+            hi_tab,
+            self.program.n_regs,
+            vhgw_len,
+            self.out_regs,
+            out,
+        )
+        return {name: (out[e] != 0.0) if self.is_bool[e] else out[e] for e, name in enumerate(self.exports)}
 
 
 def evaluate_fast(node: A.Node, batch: TraceBatch, robust: bool = False) -> np.ndarray:

@@ -67,9 +67,7 @@ def _located(text: str, line: int, column: int, message: str, origin: str) -> Sp
     lines = text.splitlines() or [""]
     src = lines[line - 1] if 0 < line <= len(lines) else ""
     where = f"{origin}:" if origin else ""
-    return SpecError(
-        f"{where}line {line}, column {column}: {message}\n  {src}\n  {' ' * (column - 1)}^"
-    )
+    return SpecError(f"{where}line {line}, column {column}: {message}\n  {src}\n  {' ' * (column - 1)}^")
 
 
 def _syntax_error(text: str, exc: UnexpectedInput, origin: str) -> SpecError:
@@ -134,9 +132,7 @@ class _Builder:
         if isinstance(node, A.Formula):
             raise self.error(tree, "expected a term (a number or signal), found a formula")
         if isinstance(node, _Aggregator):
-            raise self.error(
-                tree, f"'{node.agg.capitalize()}' needs On[a,b] before it or U after it"
-            )
+            raise self.error(tree, f"'{node.agg.capitalize()}' needs On[a,b] before it or U after it")
         return node
 
     def formula(self, tree, env) -> A.Formula:
@@ -144,9 +140,7 @@ class _Builder:
         if isinstance(node, A.Term):
             raise self.error(tree, "expected a formula (true/false), found a term")
         if isinstance(node, _Aggregator):
-            raise self.error(
-                tree, f"'{node.agg.capitalize()}' needs On[a,b] before it or U after it"
-            )
+            raise self.error(tree, f"'{node.agg.capitalize()}' needs On[a,b] before it or U after it")
         return node
 
     def constant(self, tree, env, what: str) -> float:
@@ -215,18 +209,12 @@ class _Builder:
                 if isinstance(operand, A.Formula):
                     default = self.formula(ch[1], env)
                     if not isinstance(default, A.BoolConst):
-                        raise self.error(
-                            ch[1], "the default of a formula Lookup must be true or false"
-                        )
+                        raise self.error(ch[1], "the default of a formula Lookup must be true or false")
                     return A.lookup(a, default.value, operand)
-                return A.lookup(
-                    a, self.constant(ch[1], env, "a Lookup default"), self.term(ch[2], env)
-                )
+                return A.lookup(a, self.constant(ch[1], env, "a Lookup default"), self.term(ch[2], env))
             case "aggregator":
                 agg = str(ch[0].children[0]).lower()
-                operand = (
-                    self.term(ch[1], env) if agg in ("max", "min") else self.formula(ch[1], env)
-                )
+                operand = self.term(ch[1], env) if agg in ("max", "min") else self.formula(ch[1], env)
                 return _Aggregator(agg, operand)
             case "until":
                 return self.until(tree, env)
@@ -282,13 +270,9 @@ class _Builder:
     def call(self, tree, name: str, args: list, env):
         if name in BUILTINS:
             if len(args) != BUILTINS[name]:
-                raise self.error(
-                    tree, f"{name}() takes {BUILTINS[name]} argument(s), got {len(args)}"
-                )
+                raise self.error(tree, f"{name}() takes {BUILTINS[name]} argument(s), got {len(args)}")
             if name == "ite":
-                return A.Ite(
-                    self.formula(args[0], env), self.term(args[1], env), self.term(args[2], env)
-                )
+                return A.Ite(self.formula(args[0], env), self.term(args[1], env), self.term(args[2], env))
             return A.Apply(name, tuple(self.term(a, env) for a in args))
         if name not in self.defs:
             raise self.error(tree, f"unknown definition '{name}'")
@@ -337,9 +321,7 @@ def parse_spec(text: str, params: dict[str, float] | None = None, origin: str = 
                 if name in builder.params:
                     raise builder.error(ch[0], f"parameter '{name}' is declared twice")
                 value = (
-                    overrides.pop(name)
-                    if name in overrides
-                    else builder.constant(ch[1], {}, "a parameter")
+                    overrides.pop(name) if name in overrides else builder.constant(ch[1], {}, "a parameter")
                 )
                 builder.params[name] = float(value)
             case "signal_decl":
@@ -348,9 +330,7 @@ def parse_spec(text: str, params: dict[str, float] | None = None, origin: str = 
             case "def_decl":
                 name = str(ch[0])
                 if name in builder.defs or name in BUILTINS:
-                    raise builder.error(
-                        ch[0], f"definition '{name}' is declared twice or is a builtin"
-                    )
+                    raise builder.error(ch[0], f"definition '{name}' is declared twice or is a builtin")
                 names = tuple(str(c) for c in ch[1].children if c is not None) if ch[1] else ()
                 builder.defs[name] = _Def(names, ch[2])
             case "export_decl":

@@ -128,9 +128,7 @@ class ReferenceEvaluator:
                 return d if j is None else self.boolean(x, j)
             case A.AvgUntil(arg=x, a=a, b=b, until=u):
                 j = self.first_true(u, i, a, b)
-                return j is not None and all(
-                    self.boolean(x, k) for k in range(min(i, j), max(i, j) + 1)
-                )
+                return j is not None and all(self.boolean(x, k) for k in range(min(i, j), max(i, j) + 1))
         raise AssertionError(f"not a formula: {node}")
 
     def robust(self, node: A.Formula, i: int) -> float:
@@ -188,6 +186,4 @@ class ReferenceEvaluator:
 def evaluate_reference(node: A.Node, batch: TraceBatch, robust: bool = False) -> np.ndarray:
     """[n_traces, n] values of a node on every trace of a batch."""
     batch.require(A.signals_of(node))
-    return np.stack(
-        [ReferenceEvaluator(batch, k).evaluate(node, robust) for k in range(batch.n_traces)]
-    )
+    return np.stack([ReferenceEvaluator(batch, k).evaluate(node, robust) for k in range(batch.n_traces)])

@@ -29,9 +29,7 @@ class TraceBatch:
         t = np.asarray(self.t, dtype=np.float64)
         object.__setattr__(self, "t", t)
         if t.ndim != 1 or t.size == 0:
-            raise ValueError(
-                f"column t: expected a non-empty 1-D array of times, got shape {t.shape}"
-            )
+            raise ValueError(f"column t: expected a non-empty 1-D array of times, got shape {t.shape}")
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
             raise ValueError(f"column t, row {bad[0]}: time is not finite ({t[bad[0]]})")
@@ -54,9 +52,7 @@ class TraceBatch:
                     f"column {name}: expected {t.size} samples to match column t, got shape {v.shape}"
                 )
             if n_traces is not None and v.shape[0] != n_traces:
-                raise ValueError(
-                    f"column {name}: {v.shape[0]} traces, other columns have {n_traces}"
-                )
+                raise ValueError(f"column {name}: {v.shape[0]} traces, other columns have {n_traces}")
             n_traces = v.shape[0]
             nan = np.argwhere(np.isnan(v))
             if nan.size:
@@ -69,6 +65,14 @@ class TraceBatch:
     @property
     def n_traces(self) -> int:
         return next(iter(self.signals.values())).shape[0] if self.signals else 1
+
+    def select(self, traces: slice) -> TraceBatch:
+        """The same time base with a subset of the traces (no copies, no re-validation)."""
+        out = object.__new__(TraceBatch)
+        object.__setattr__(out, "t", self.t)
+        object.__setattr__(out, "signals", {k: v[traces] for k, v in self.signals.items()})
+        object.__setattr__(out, "defaults", self.defaults)
+        return out
 
     def default(self, name: str) -> float:
         return float(self.defaults.get(name, -math.inf))

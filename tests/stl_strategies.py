@@ -105,9 +105,9 @@ def traces(draw, uniform: bool | None = None, max_n: int = 25):
     values = st.floats(-2, 2, allow_nan=False) | st.sampled_from([0.0, 0.5, -1.0])
     n_traces = draw(st.integers(1, 3))
     sig = {
-        name: np.array(
-            draw(st.lists(values, min_size=n * n_traces, max_size=n * n_traces))
-        ).reshape(n_traces, n)
+        name: np.array(draw(st.lists(values, min_size=n * n_traces, max_size=n * n_traces))).reshape(
+            n_traces, n
+        )
         for name in ("x", "y")
     }
     defaults = {name: draw(st.sampled_from([-math.inf, 0.0, 1.5, math.inf])) for name in ("x", "y")}

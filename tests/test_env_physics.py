@@ -128,9 +128,7 @@ def test_zero_wind_at_rest_gives_zero_aero_force():
 
 
 states = st.lists(st.floats(-1.0, 1.0), min_size=10, max_size=10).map(np.array)
-commands = st.tuples(
-    st.floats(0, 60000), st.floats(-400, 400), st.floats(-400, 400), st.floats(-1000, 1000)
-)
+commands = st.tuples(st.floats(0, 60000), st.floats(-400, 400), st.floats(-400, 400), st.floats(-1000, 1000))
 
 
 @settings(max_examples=200, deadline=None)

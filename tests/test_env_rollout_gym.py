@@ -57,9 +57,7 @@ def test_nonfinite_state_is_flagged_not_propagated():
     dist = sample_disturbances(0, 2, "nominal", horizon=1.0)
     x0 = dist.initial_state.copy()
     x0[1, 3] = 1e308  # w overflows to inf on the first step
-    tr = rollout(
-        PIDController("pid2"), q, horizon=1.0, disturbances=dist._replace(initial_state=x0)
-    )
+    tr = rollout(PIDController("pid2"), q, horizon=1.0, disturbances=dist._replace(initial_state=x0))
     assert list(tr.diverged) == [False, True]
     assert tr.end_step[1] == 0 and tr.end_step[0] == -1
     assert np.isfinite(tr.state[1]).all()
@@ -70,9 +68,7 @@ def test_leaving_the_bounds_is_flagged():
     dist = sample_disturbances(0, 2, "nominal", horizon=1.0)
     x0 = dist.initial_state.copy()
     x0[0, 7] = 20.0  # p beyond 5 pi
-    tr = rollout(
-        PIDController("pid2"), q, horizon=1.0, disturbances=dist._replace(initial_state=x0)
-    )
+    tr = rollout(PIDController("pid2"), q, horizon=1.0, disturbances=dist._replace(initial_state=x0))
     assert list(tr.left_bounds) == [True, False]
 
 
@@ -122,9 +118,7 @@ def test_observation_contents():
         obs[0], [0.1, -0.2, 0.3, 0.4, 0.7, 0.2, 0.9, 0.0, 0.6, 0.8, 4.0, 1.0, 2.0, 3.0], rtol=1e-6
     )
     low, high = observation_bounds("err3", "nominal")
-    big = build_observation(
-        "err3", "nominal", state * 0 + 100.0, query, np.zeros(1), np.zeros((1, 0))
-    )
+    big = build_observation("err3", "nominal", state * 0 + 100.0, query, np.zeros(1), np.zeros((1, 0)))
     assert np.all(big <= high) and np.all(big >= low)
 
 

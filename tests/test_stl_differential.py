@@ -39,6 +39,27 @@ def test_uniform_window_arithmetic_equals_binary_search(batch, offset):
     assert np.array_equal(fast.in_force(offset), slow.in_force(offset))
 
 
+@settings(max_examples=100, deadline=None)
+@given(node=nodes(), batch=traces(uniform=True), robust=st.booleans())
+def test_uniform_fast_path_equals_general_path(node, batch, robust):
+    import stl.fast as fast
+
+    spec = CompiledSpec({"v": node}, robust)
+    quick = spec.evaluate(batch)["v"]
+    original = fast.Windows.__init__
+
+    def nonuniform(self, t):
+        original(self, t)
+        self.uniform = False
+
+    fast.Windows.__init__ = nonuniform
+    try:
+        slow = spec.evaluate(batch)["v"]
+    finally:
+        fast.Windows.__init__ = original
+    assert same(quick, slow)
+
+
 @settings(max_examples=60, deadline=None)
 @given(a=nodes(), b=nodes(), batch=traces())
 def test_shared_subexpressions_give_the_same_values_as_separate_runs(a, b, batch):
@@ -48,15 +69,24 @@ def test_shared_subexpressions_give_the_same_values_as_separate_runs(a, b, batch
 
 
 def test_compiled_spec_shares_common_subexpressions():
+    from stl import machine
     from stl.parser import parse_formula
 
-    shared = parse_formula("On[0,1] Max (x - y)")
-    spec = CompiledSpec({"p": parse_formula("On[0,1] Max (x - y) > 0"), "q": shared})
-    batch = TraceBatch(np.arange(5.0), {"x": np.arange(5.0), "y": np.zeros(5)})
-    from stl import fast
+    spec = CompiledSpec(
+        {"p": parse_formula("On[0,1] Max (x - y) > 0"), "q": parse_formula("On[0,1] Max (x - y)")},
+        robust={"p"},
+    )
+    ops = list(spec.code[:, 0])
+    assert ops.count(machine.WINDOW) == 1  # the aggregate is computed once for both exports
+    assert ops.count(machine.SUB) == 1
+    assert ops.count(machine.SIGNAL) == 2
 
-    run = fast._Run(batch, robust=False)
-    for node in spec.exports.values():
-        run.value(node)
-    windows = [key for key in run.memo if type(key[0]).__name__ == "AggOn"]
-    assert len(windows) == 1  # the aggregate was computed once for both exports
+
+def test_constant_folding_removes_constant_arithmetic():
+    from stl import machine
+    from stl.parser import parse_formula
+
+    spec = CompiledSpec({"p": parse_formula("x > (2 * 3 - 1) / 5 + On[0,1] Max 4")})
+    assert list(spec.code[:, 0]).count(machine.CONST) == 1
+    batch = TraceBatch(np.arange(3.0), {"x": np.array([4.0, 5.0, 6.0])})
+    assert list(spec.evaluate(batch)["p"][0]) == [False, False, True]
