@@ -197,6 +197,62 @@ class _Program:
         raise AssertionError(f"not a formula: {node}")
 
 
+_READS = {
+    M.CONST: (),
+    M.SIGNAL: (),
+    M.TIME: (),
+    M.WINDOW: (2,),
+    M.FIRST: (2,),
+    M.NEG: (2,),
+    M.ABS: (2,),
+    M.NOT: (2,),
+    M.ITE: (2, 3, 4),
+    M.TAKE: (2, 3, 4),
+    M.SPAN: (2, 3, 4),
+    M.AVG_WEIGHT: (2, 3, 4),
+}
+_BINARY = (2, 3)
+
+
+def allocate_registers(code: np.ndarray, outputs: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Map one-value-per-register code onto few registers by liveness, so that a trace's
+    working set stays in cache. A destination never shares a register with a source of
+    its own instruction (window instructions read other samples than they write)."""
+    code = code.copy()
+    last_use: dict[int, int] = {}
+    for k, ins in enumerate(code):
+        for field in _READS.get(int(ins[0]), _BINARY):
+            last_use[int(ins[field])] = k
+    for reg in outputs:
+        last_use[int(reg)] = len(code)
+    physical: dict[int, int] = {}
+    free: list[int] = []
+    n_physical = 0
+
+    def take() -> int:
+        nonlocal n_physical
+        if free:
+            return free.pop()
+        n_physical += 1
+        return n_physical - 1
+
+    for k, ins in enumerate(code):
+        reads = [int(ins[f]) for f in _READS.get(int(ins[0]), _BINARY)]
+        writes = [int(ins[1])] + ([int(ins[3])] if ins[0] == M.FIRST else [])
+        for f in _READS.get(int(ins[0]), _BINARY):
+            ins[f] = physical[int(ins[f])]
+        for w, field in zip(writes, (1, 3), strict=False):
+            physical[w] = take()
+            ins[field] = physical[w]
+        for r in set(reads):
+            if last_use.get(r) == k:
+                free.append(physical[r])
+        for w in writes:  # a value nobody reads
+            if w not in last_use:
+                free.append(physical[w])
+    return code, np.array([physical[int(r)] for r in outputs], dtype=np.int64), max(n_physical, 1)
+
+
 class CompiledSpec:
     """A set of named properties compiled once for batch evaluation.
 
@@ -219,7 +275,8 @@ class CompiledSpec:
         )
         self.is_bool = [isinstance(n, A.Formula) and k not in names for k, n in self.exports.items()]
         self.program = prog
-        self.code = np.array(prog.code, dtype=np.int64).reshape(-1, 6)
+        code = np.array(prog.code, dtype=np.int64).reshape(-1, 6)
+        self.code, self.out_regs, self.n_regs = allocate_registers(code, self.out_regs)
         self.cargs = np.array(prog.cargs, dtype=np.float64).reshape(-1, 2)
         self.signals = set(prog.signals)
 
@@ -259,7 +316,7 @@ class CompiledSpec:
             offsets,
             lo_tab,
             hi_tab,
-            self.program.n_regs,
+            self.n_regs,
             vhgw_len,
             self.out_regs,
             out,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from sweep import pid_command
+from sweep import pid_command, stl_command
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -13,6 +13,7 @@ app = typer.Typer(
     help="quadsweep: RL attitude controllers for the Crazyflie, judged by robust STL.",
 )
 app.command("pid")(pid_command.pid)
+app.add_typer(stl_command.app, name="stl")
 
 
 @app.callback()
