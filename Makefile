@@ -26,7 +26,8 @@ bench: $(STAMP)
 	$(PY) bench/stl.py
 
 run: $(STAMP)
-	$(VENV)/bin/sweep pid --controller pid2 --episodes 100
+	$(VENV)/bin/sweep pid --model original
+	$(VENV)/bin/sweep pid --model paper
 
 clean:
 	rm -rf $(VENV)

@@ -63,8 +63,15 @@ def main() -> None:
     trace = rollout(PIDController("pid2"), sample_queries(0, 100), preset="original")
     rates = np.stack([trace.p, trace.q, trace.r], axis=-1)
     t = trace.t
+    long_params = {"T": 5.0, "T1": 2.5}  # every window 10x longer
     observe(t, rates, trace.query)  # compile
-    fast_s = best_of(lambda: observe(t, rates, trace.query))
+    observe(t, rates, trace.query, params=long_params)
+    # Interleaved, so that both see the same machine: this one is noisy.
+    short_times, long_times = [], []
+    for _ in range(9):
+        short_times.append(best_of(lambda: observe(t, rates, trace.query), 1))
+        long_times.append(best_of(lambda: observe(t, rates, trace.query, params=long_params), 1))
+    fast_s, long_s = min(short_times), min(long_times)
     n_rows, n = rates.shape[0] * 3, t.size
 
     # Reference vs fast on the same work: one (episode, axis) trace, first samples only.
@@ -86,13 +93,9 @@ def main() -> None:
     k = args.rtamt_traces
     rtamt_per_trace = sum(rtamt_seconds(x[i], q[i]) for i in range(k)) / k
 
-    # Windows 10x longer: T 0.5 -> 5 s, T1 0.25 -> 2.5 s.
-    long_params = {"T": 5.0, "T1": 2.5}
-    observe(t, rates, trace.query, params=long_params)
-    long_s = best_of(lambda: observe(t, rates, trace.query, params=long_params))
-
     result = {
         "observers_300x2000_ms": round(fast_s * 1e3, 2),
+        "observers_300x2000_median_ms": round(float(np.median(short_times)) * 1e3, 2),
         "per_sample_ns": round(fast_s / (n_rows * n) * 1e9, 2),
         "reference_same_work_ratio": round(ref_s / fast_small_s, 1),
         "reference_same_work": f"1 trace x {m} samples",

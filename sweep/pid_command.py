@@ -1,4 +1,4 @@
-"""``sweep pid``: evaluate a PID baseline on seeded evaluation queries."""
+"""``sweep pid``: evaluate the PID baselines on seeded queries with the STL observers."""
 
 from __future__ import annotations
 
@@ -10,30 +10,44 @@ import typer
 from env.pid import make_controller
 from env.queries import sample_queries
 from env.rollout import rollout
+from stl.observers import TABLE_COLUMNS, observe, table_columns
 from sweep.errors import reports_bad_input
+
+HEADERS = ("OK rise", "OK off", "OK ovs", "avg rise", "avg off", "avg ovs", "max rise", "max off", "max ovs")
+
+
+def evaluate_pid(
+    name: str, episodes: int, condition: str, model: str, query_class: str, seed: int, stl_preset: str
+) -> dict:
+    """The paper's nine columns (and a few trace figures) for one PID."""
+    queries = sample_queries(seed, episodes, query_class)
+    trace = rollout(make_controller(name), queries, condition, model, seed)
+    rates = np.stack([trace.p, trace.q, trace.r], axis=-1)
+    row = {"controller": name, "condition": condition, "model": model}
+    row.update(table_columns(observe(trace.t, rates, trace.query, stl_preset)))
+    row["mean_abs_rate_error"] = float(np.abs(rates - trace.query).mean())
+    row["diverged"] = int(trace.diverged.sum())
+    return row
 
 
 @reports_bad_input
 def pid(
-    controller: str = typer.Option("pid2", help="pid1 or pid2"),
+    controller: list[str] = typer.Option(["pid1", "pid2"], help="pid1 and/or pid2 (repeatable)"),
     episodes: int = typer.Option(100, help="number of 20 s evaluation episodes"),
     condition: str = typer.Option("nominal", help="nominal, motor_failure or wind"),
     model: str = typer.Option("paper", help="model preset: paper or original"),
     query_class: str = typer.Option("easy", help="easy, medium or hard"),
+    stl_preset: str = typer.Option("published", help="STL parameters: published or paper-text"),
     seed: int = typer.Option(0, help="query and disturbance seed"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object per controller"),
 ) -> None:
-    """Run a PID over seeded queries and print its tracking figures."""
-    queries = sample_queries(seed, episodes, query_class)
-    trace = rollout(make_controller(controller), queries, condition, model, seed)
-    err = np.abs(np.stack([trace.p, trace.q, trace.r], axis=-1) - trace.query)
-    result = {
-        "controller": controller,
-        "condition": condition,
-        "model": model,
-        "episodes": episodes,
-        "mean_abs_rate_error": float(err.mean()),
-        "diverged": int(trace.diverged.sum()),
-        "left_bounds": int(trace.left_bounds.sum()),
-    }
-    typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
+    """Run PIDs over seeded queries and print the paper's table columns."""
+    rows = [evaluate_pid(c, episodes, condition, model, query_class, seed, stl_preset) for c in controller]
+    if as_json:
+        for row in rows:
+            typer.echo(json.dumps(row))
+        return
+    typer.echo(f"{episodes} episodes, condition {condition}, model {model}, seed {seed}")
+    typer.echo(f"{'controller':<11}" + "".join(f"{h:>9}" for h in HEADERS))
+    for row in rows:
+        typer.echo(f"{row['controller']:<11}" + "".join(f"{row[c]:>9.2f}" for c in TABLE_COLUMNS))

@@ -161,8 +161,33 @@ def test_rk4_matches_solve_ivp(x, cmd, wind):
         atol=1e-13,
     )
     rk4 = ref.integration_step(x, cmd, 1.0, np.array(wind), PAPER)
-    # RK4 local error over 0.01 s is ~1e-9 here; a wrong stage weight shows up at ~1e-5.
-    np.testing.assert_allclose(rk4, sol.y[:, -1], rtol=1e-7, atol=1e-8)
+    # RK4's local error over 0.01 s stays below 1e-6 of the step's change; a wrong stage
+    # weight makes it first or second order, errors of 1e-4 to 1e-2 of the change.
+    change = np.abs(sol.y[:, -1] - x).max()
+    np.testing.assert_allclose(rk4, sol.y[:, -1], rtol=0, atol=1e-6 * change + 1e-12)
+
+
+def test_rk4_is_fourth_order():
+    x = np.array([0.3, 0.5, -0.2, 0.1, 0.2, -0.1, 0.4, 1.0, -2.0, 3.0])
+    cmd = [41683.0, 400.0, 400.0, 993.0]
+    omega = ref.rotor_omegas(cmd, 1.0, PAPER)
+    zero = np.zeros(3)
+
+    def exact(dt):
+        sol = solve_ivp(
+            lambda _t, y: ref.derivatives(y, omega, zero, zero, PAPER),
+            (0, dt),
+            x,
+            method="DOP853",
+            rtol=1e-13,
+            atol=1e-14,
+        )
+        return sol.y[:, -1]
+
+    errors = [
+        np.abs(ref.integration_step(x, cmd, 1.0, None, PAPER, dt) - exact(dt)).max() for dt in (0.02, 0.01)
+    ]
+    assert 20 < errors[0] / errors[1] < 45  # local error O(dt^5): halving dt divides by ~32
 
 
 def test_bad_parameters_are_rejected_with_the_field_name():

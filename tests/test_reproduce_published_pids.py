@@ -1,0 +1,67 @@
+"""env/ + stl/ together reproduce the paper's published PID rows with the `original` preset
+(the reference page: PID2 within about 1 point per column; PID1's OK columns and averages,
+but its max offset and max overshoot came from another code version)."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import SHARED
+from stl.observers import TABLE_COLUMNS
+from sweep.pid_command import evaluate_pid
+
+PUBLISHED = SHARED / "reference" / "published-tables.md"
+
+
+def published_rows() -> dict[tuple[str, str], list[float]]:
+    """(condition, controller) -> the nine published columns, from the nominal and
+    robustness tables of published-tables.md."""
+    rows = {}
+    section = None
+    for line in PUBLISHED.read_text().splitlines():
+        if line.startswith("## "):
+            section = line
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 10 or not cells[1].replace(".", "").isdigit():
+            continue
+        name = cells[0]
+        if "PIDs and best networks" in (section or ""):
+            key = ("nominal", name)
+        elif "/" in name:
+            cond, ctl = (s.strip() for s in name.split("/"))
+            key = ({"motor failure": "motor_failure"}.get(cond, cond), ctl)
+        else:
+            continue
+        rows[key] = [float(c) for c in cells[1:]]
+    return rows
+
+
+@pytest.fixture(scope="module")
+def published():
+    if not PUBLISHED.exists():
+        pytest.skip("shared/reference/published-tables.md not found")
+    return published_rows()
+
+
+@pytest.mark.parametrize("condition", ["nominal", "motor_failure"])
+def test_pid2_rows_match_the_published_ones(published, condition):
+    ours = evaluate_pid("pid2", 100, condition, "original", "easy", 0, "published")
+    want = published[(condition, "pid2")]
+    for column, value in zip(TABLE_COLUMNS, want, strict=True):
+        tolerance = 0.03 if "rise" in column and not column.startswith("ok") else 2.0
+        if column in ("max_offset", "max_overshoot"):
+            # means of per-row maxima: rare events dominate; under failure they move by
+            # +-10% from one 100-query seed to the next (117-136 for max offset, seeds 0-3)
+            tolerance = max(2.0, (0.15 if condition == "motor_failure" else 0.06) * value)
+        assert ours[column] == pytest.approx(value, abs=tolerance), column
+
+
+def test_pid1_ok_columns_and_averages_match(published):
+    ours = evaluate_pid("pid1", 100, "nominal", "original", "easy", 0, "published")
+    want = dict(zip(TABLE_COLUMNS, published[("nominal", "pid1")], strict=True))
+    for column in ("ok_rise", "ok_offset", "ok_overshoot", "avg_overshoot"):
+        assert ours[column] == pytest.approx(want[column], abs=1.5), column
+    assert ours["avg_offset"] == pytest.approx(want["avg_offset"], abs=3.0)
+    assert ours["avg_rise"] == pytest.approx(want["avg_rise"], abs=0.03)
+    # what the released code gives (reference page: about 120 and 40), not 138 and 51
+    assert 105 < ours["max_offset"] < 130 and 30 < ours["max_overshoot"] < 45
