@@ -5,8 +5,8 @@ but its max offset and max overshoot came from another code version)."""
 from __future__ import annotations
 
 import pytest
-
 from conftest import SHARED
+
 from stl.observers import TABLE_COLUMNS
 from sweep.pid_command import evaluate_pid
 
