@@ -6,9 +6,10 @@ Usage: ``python bench/env.py [--json]``; the last line is one JSON object.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
+
+from common import best_of, report  # noqa: I001 (this folder's helper, before it leaves the path)
 
 # This script is named like the package it measures: keep its folder off the import path.
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
@@ -22,15 +23,6 @@ from env.params import get_preset  # noqa: E402
 from env.pid import PIDController  # noqa: E402
 from env.queries import sample_queries  # noqa: E402
 from env.rollout import rollout, sample_disturbances  # noqa: E402
-
-
-def best_of(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def step_us(n_steps: int = 30000) -> float:
@@ -79,10 +71,7 @@ def main() -> None:
         "original_platform_100x20s_s": 44.6,
         "speedup_vs_original": round(44.6 / t_rollout, 1),
     }
-    if not args.json:
-        for key, value in result.items():
-            print(f"{key:>28}: {value}")
-    print(json.dumps(result))
+    report(result, args.json)
 
 
 if __name__ == "__main__":

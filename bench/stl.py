@@ -8,9 +8,10 @@ Usage: ``python bench/stl.py [--json]``; the last line is one JSON object.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
+
+from common import best_of, report  # noqa: I001 (this folder's helper, before it leaves the path)
 
 # Keep this folder off the import path (bench/env.py is named like the env package).
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
@@ -28,15 +29,6 @@ from stl.signals import TraceBatch  # noqa: E402
 
 GF_OURS = "G[25,50](abs(x - q) < 0.02) & F[0,50](abs(x - q) < 0.01)"
 GF_RTAMT = "always[25,50](abs(x - q) < 0.02) and eventually[0,50](abs(x - q) < 0.01)"
-
-
-def best_of(fn, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def rtamt_seconds(x: np.ndarray, q: np.ndarray) -> float:
@@ -106,10 +98,7 @@ def main() -> None:
         "window_10x_per_sample_ratio": round(long_s / fast_s, 3),
         "original_platform_300_s": 12.4,
     }
-    if not args.json:
-        for key, value in result.items():
-            print(f"{key:>34}: {value}")
-    print(json.dumps(result))
+    report(result, args.json)
 
 
 if __name__ == "__main__":
