@@ -12,7 +12,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from env.observations import build_observation, check_obs_set
+from env.observations import build_observation, check_condition, check_obs_set, condition_features
 from env.params import CMD_LIMITS
 
 
@@ -23,8 +23,8 @@ class ControlInput(NamedTuple):
     state: np.ndarray  # [N, 10]
     query: np.ndarray  # [N, 3] target rates (p, q, r)
     prev_thrust: np.ndarray  # [N] previous normalised thrust command in [0, 1]
-    condition_obs: np.ndarray  # [N, k] failure factor (k=1), wind features (k=4) or none (k=0)
-    condition: str  # nominal, motor_failure or wind
+    failure_factor: np.ndarray  # [N] motor-1 PWM ceiling factor (1.0: healthy)
+    wind_features: np.ndarray  # [N, 4] wind direction and magnitude (zeros: no wind)
 
 
 @runtime_checkable
@@ -45,15 +45,24 @@ class PolicyController:
     """A learned attitude policy plus an altitude loop for the thrust.
 
     ``policy`` maps observations [N, obs_dim] (float32) to actions [N, 3] in [-1, 1], which
-    are scaled by (400, 400, 1000). Thrust comes from ``altitude`` (PID2's loop by default,
-    as on the original platform).
+    are scaled by (400, 400, 1000). ``obs_condition`` is the condition the policy was trained
+    under: it fixes the observation layout, whatever condition it is tested under (a
+    failure-aware policy sees factor 1.0 when nominal, a wind-aware one zero wind). Thrust
+    comes from ``altitude`` (PID2's loop by default, as on the original platform).
     """
 
-    def __init__(self, policy: PolicyFn, obs_set: str, altitude: Controller | None = None):
+    def __init__(
+        self,
+        policy: PolicyFn,
+        obs_set: str,
+        obs_condition: str = "nominal",
+        altitude: Controller | None = None,
+    ):
         from env.pid import AltitudePID
 
         self.policy = policy
         self.obs_set = check_obs_set(obs_set)
+        self.obs_condition = check_condition(obs_condition)
         self.altitude = altitude if altitude is not None else AltitudePID("pid2")
 
     def reset(self, n: int) -> None:
@@ -61,7 +70,12 @@ class PolicyController:
 
     def __call__(self, inp: ControlInput) -> np.ndarray:
         obs = build_observation(
-            self.obs_set, inp.condition, inp.state, inp.query, inp.prev_thrust, inp.condition_obs
+            self.obs_set,
+            self.obs_condition,
+            inp.state,
+            inp.query,
+            inp.prev_thrust,
+            condition_features(self.obs_condition, inp.failure_factor, inp.wind_features),
         )
         action = np.asarray(self.policy(obs), dtype=np.float64)
         if action.shape != (obs.shape[0], 3):

@@ -129,6 +129,15 @@ def build_observation(
     return out
 
 
+def condition_features(condition: str, failure_factor: np.ndarray, wind_features: np.ndarray) -> np.ndarray:
+    """The condition part of the observation for a layout: [N, 0], [N, 1] or [N, 4]."""
+    if condition == "motor_failure":
+        return np.asarray(failure_factor, dtype=np.float64)[..., None]
+    if condition == "wind":
+        return np.asarray(wind_features, dtype=np.float64)
+    return np.zeros(np.shape(failure_factor) + (0,))
+
+
 def out_of_bounds(state: np.ndarray) -> np.ndarray:
     """True where a state [..., 10] leaves the params1 bounds (angles excepted) or is non-finite."""
     s = np.asarray(state)

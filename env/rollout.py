@@ -23,7 +23,7 @@ from env.disturbances import (
     wind_velocity,
 )
 from env.kernels import advance_batch
-from env.observations import CHECK_HIGH, CHECK_LOW, CONDITION_OBS_DIM, check_condition
+from env.observations import CHECK_HIGH, CHECK_LOW, check_condition
 from env.params import THRUST_MAX, get_preset, pack
 from env.queries import CONTROL_DT, n_control_steps
 
@@ -52,7 +52,7 @@ class Disturbances(NamedTuple):
     initial_state: np.ndarray  # [N, 10]
     failure_factor: np.ndarray  # [N]
     wind: np.ndarray  # [N, J, 3] wind at each integration step
-    condition_obs: np.ndarray  # [N, K, k] per control step
+    wind_features: np.ndarray  # [N, K, 4] wind direction and magnitude per control step
 
 
 def sample_disturbances(
@@ -67,10 +67,9 @@ def sample_disturbances(
     x0 = sample_initial_states(rng, n)
     factor = np.ones(n)
     wind = np.zeros((n, j, 3))
-    cond = np.zeros((n, k, CONDITION_OBS_DIM[condition]))
+    cond = np.zeros((n, k, 4))
     if condition == "motor_failure":
         factor = np.array([sample_failure_factor(rng, model) for _ in range(n)])
-        cond[:, :, 0] = factor[:, None]
     elif condition == "wind":
         sim_t = SIM_DT * np.arange(j)
         ctl_t = CONTROL_DT * np.arange(k)
@@ -112,7 +111,7 @@ def rollout(
     controller.reset(n)
     for k in range(k_steps):
         inp = ControlInput(
-            k * CONTROL_DT, states, queries[:, k], prev_thrust, dist.condition_obs[:, k], condition
+            k * CONTROL_DT, states, queries[:, k], prev_thrust, dist.failure_factor, dist.wind_features[:, k]
         )
         cmd = np.ascontiguousarray(controller(inp), dtype=np.float64)
         advance_batch(

@@ -32,7 +32,7 @@ def test_compiled_pid_matches_reference(name, errs, zs):
         state = np.zeros((1, 10))
         state[0, 0] = z
         query = np.array([err])  # rates are 0, so e = query
-        out = ctl(ControlInput(0.0, state, query, np.zeros(1), np.zeros((1, 0)), "nominal"))
+        out = ctl(ControlInput(0.0, state, query, np.zeros(1), np.ones(1), np.zeros((1, 4))))
         want, integ, e_prev = ref.rate_pid_step(np.array(err), integ, e_prev, g.kp, g.ki, g.kd, CMD_LIMITS)
         thrust, a_integ, a_prev = ref.altitude_pid_step(z, a_integ, a_prev, form)
         np.testing.assert_allclose(out[0, 1:], want, rtol=1e-12, atol=1e-9)

@@ -114,6 +114,8 @@ def test_observation_contents():
     obs = build_observation(
         "rates_err_thrust7", "wind", state, query, np.array([0.9]), np.array([[0.0, 0.6, 0.8, 4.0]])
     )
+    failure = PolicyController(linear_policy, "err3", obs_condition="motor_failure")
+    assert failure.obs_condition == "motor_failure"
     np.testing.assert_allclose(
         obs[0], [0.1, -0.2, 0.3, 0.4, 0.7, 0.2, 0.9, 0.0, 0.6, 0.8, 4.0, 1.0, 2.0, 3.0], rtol=1e-6
     )
@@ -174,3 +176,34 @@ def test_bad_env_arguments_name_the_parameter():
         gym.make(env.ENV_ID, query_mode="y")
     with pytest.raises(ValueError, match=r"queries: expected shape \[N, 667, 3\]"):
         rollout(PIDController("pid2"), np.zeros((3, 100, 3)))
+
+
+@pytest.mark.parametrize(
+    "layout, test_condition, expected_tail",
+    [
+        ("motor_failure", "nominal", [1.0]),
+        ("motor_failure", "motor_failure", None),
+        ("wind", "nominal", [0.0, 0.0, 0.0, 0.0]),
+    ],
+)
+def test_policy_observation_layout_follows_its_training_condition(layout, test_condition, expected_tail):
+    seen = []
+
+    def recording_policy(obs):
+        seen.append(obs.copy())
+        return np.zeros((obs.shape[0], 3))
+
+    q = sample_queries(0, 2, horizon=1.0)
+    tr = rollout(
+        PolicyController(recording_policy, "err3", obs_condition=layout),
+        q,
+        condition=test_condition,
+        horizon=1.0,
+        preset="original",
+    )
+    dim = 3 + {"motor_failure": 1, "wind": 7}[layout]
+    assert seen[0].shape == (2, dim)
+    if expected_tail is None:  # the sampled factor of the test condition
+        np.testing.assert_allclose(seen[0][:, 3], tr.failure_factor)
+    else:
+        np.testing.assert_allclose(seen[0][0, 3 : 3 + len(expected_tail)], expected_tail)
