@@ -1,0 +1,132 @@
+"""Judge a controller: batched rollouts on the seeded evaluation queries, then the STL
+observers; PIDs and learned policies go through the same path.
+
+The queries and disturbances depend only on the evaluation spec and the test condition,
+so every controller of a sweep meets the same 100 queries, initial states, failure
+factors and gusts (paired comparisons), and a trace can be regenerated exactly.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import time
+import zipfile
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import torch
+
+from env.controllers import Controller, PolicyController
+from env.observations import observation_bounds
+from env.params import CMD_LIMITS
+from env.pid import make_controller
+from env.queries import sample_queries
+from env.rollout import Trace, rollout, sample_disturbances
+from pipelines import schema as S
+from pipelines.spec import BASELINES, EvalSpec
+from stl.observers import AXES, observe, table_columns
+
+_MODULE_ALGOS = {"sac": "sac", "td3": "td3", "ddpg": "ddpg", "ppo": "ppo"}
+
+
+class Evaluation(NamedTuple):
+    metrics: dict[str, float]  # one row of the evaluations table (without its key)
+    episodes: dict[str, np.ndarray]  # columns of the episodes table (without its key)
+    trace: Trace
+
+
+@functools.lru_cache(maxsize=8)
+def _queries(seed: int, n: int, query_class: str, horizon: float) -> np.ndarray:
+    q = sample_queries(seed, n, query_class, horizon)
+    q.setflags(write=False)
+    return q
+
+
+def policy_of(model) -> PolicyController:
+    """A batched, deterministic, gradient-free policy from a Stable-Baselines3 model."""
+    policy = model.policy
+    policy.set_training_mode(False)
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return policy.predict(obs, deterministic=True)[0]
+
+    return act
+
+
+def algo_of_zip(path: Path) -> str:
+    """The SB3 algorithm that saved a zip (DDPG zips read as TD3: same policy class)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+        module = data["policy_class"]["__module__"]
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as exc:
+        raise ValueError(f"controller {path}: not a Stable-Baselines3 zip ({exc})") from None
+    parts = module.split(".")
+    if len(parts) < 2 or parts[1] not in _MODULE_ALGOS:
+        raise ValueError(f"controller {path}: unsupported policy class from {module}")
+    return _MODULE_ALGOS[parts[1]]
+
+
+def load_policy(path: str | Path, obs_set: str, obs_condition: str = "nominal") -> PolicyController:
+    """A saved SB3 model as a controller, checking that its observation space matches."""
+    from pipelines.train import ALGO_CLASSES
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"controller {path}: no such file")
+    model = ALGO_CLASSES[algo_of_zip(path)].load(path, device="cpu")
+    expected = observation_bounds(obs_set, obs_condition)[0].shape
+    if model.observation_space.shape != expected:
+        raise ValueError(
+            f"controller {path}: observation space {model.observation_space.shape} does not match "
+            f"obs set {obs_set!r} under {obs_condition} (expected {expected})"
+        )
+    return PolicyController(policy_of(model), obs_set, obs_condition)
+
+
+def controller_for(source: str, obs_set: str = "err3", obs_condition: str = "nominal") -> Controller:
+    """``pid1``, ``pid2`` or the path of an SB3 zip."""
+    if source in BASELINES:
+        return make_controller(source)
+    return load_policy(source, obs_set, obs_condition)
+
+
+def regenerate_trace(controller: Controller, spec: EvalSpec, condition: str, model: str) -> Trace:
+    """The exact trace an evaluation saw, from the controller and the evaluation spec."""
+    queries = _queries(spec.eval_seed, spec.queries, spec.query_class, spec.horizon_s)
+    dist = sample_disturbances(spec.eval_seed, spec.queries, condition, model, spec.horizon_s)
+    return rollout(controller, queries, condition, model, horizon=spec.horizon_s, disturbances=dist)
+
+
+def evaluate_controller(controller: Controller, spec: EvalSpec, condition: str, model: str) -> Evaluation:
+    """One controller under one test condition: the paper's columns and more."""
+    t0 = time.perf_counter()
+    trace = regenerate_trace(controller, spec, condition, model)
+    t1 = time.perf_counter()
+    rates = np.stack([trace.p, trace.q, trace.r], axis=-1)
+    rows = observe(trace.t, rates, trace.query, spec.stl_preset)
+    t2 = time.perf_counter()
+    metrics = table_columns(rows)
+    oks = [metrics[S.OK_RISE], metrics[S.OK_OFFSET], metrics[S.OK_OVERSHOOT]]
+    metrics[S.STL_SCORE] = float(np.mean(oks)) if np.all(np.isfinite(oks)) else float("nan")
+    reward = np.maximum(-1.0, -np.abs(trace.query - rates).sum(axis=-1) / (3 * np.pi))
+    metrics[S.MEAN_REWARD] = float(reward.mean())
+    commands = trace.commands[:, ::3, 1:] / np.asarray(CMD_LIMITS)  # one row per control step
+    metrics[S.CHATTER] = float(np.abs(np.diff(commands, axis=1)).mean())
+    metrics[S.N_PLATEAUS] = int(rows["n_stable_plateaus"].sum())
+    metrics.update(
+        n_episodes=spec.queries,
+        diverged=int(trace.diverged.sum()),
+        left_bounds=int(trace.left_bounds.sum()),
+        query_class=spec.query_class,
+        eval_seed=spec.eval_seed,
+        stl_preset=spec.stl_preset,
+        simulate_s=t1 - t0,
+        stl_s=t2 - t1,
+    )
+    episodes = {k: v for k, v in rows.items() if k != "axis"}
+    episodes["axis"] = np.array([AXES[a] for a in rows["axis"]])
+    return Evaluation(metrics, episodes, trace)

@@ -1,0 +1,80 @@
+"""Parquet result files of a trial: written under a temporary name, then renamed, so a
+reader never sees half a file.
+
+Layout: ``<out>/results/<trial_id>/trial.parquet`` (one row of the trials table),
+``evaluations_<step>.parquet`` and ``episodes_<step>.parquet`` per checkpoint.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pipelines import schema as S
+
+_ARROW = {"VARCHAR": pa.string(), "BIGINT": pa.int64(), "INTEGER": pa.int32(), "DOUBLE": pa.float64(),
+          "TIMESTAMP": pa.timestamp("us")}
+
+
+def arrow_schema(columns: dict[str, str]) -> pa.Schema:
+    return pa.schema([(name, _ARROW[kind]) for name, kind in columns.items()])
+
+
+def to_table(columns: dict[str, str], data: dict[str, object], n_rows: int) -> pa.Table:
+    """An Arrow table with exactly the schema's columns; scalars are repeated."""
+    missing = set(columns) - set(data)
+    extra = set(data) - set(columns)
+    assert not missing and not extra, f"columns: missing {missing}, extra {extra}"
+    arrays = []
+    for name, kind in columns.items():
+        value = data[name]
+        if np.ndim(value) == 0:
+            value = [value] * n_rows
+        arrays.append(pa.array(list(value) if kind == "TIMESTAMP" else np.asarray(value).tolist(),
+                               type=_ARROW[kind]))
+    return pa.Table.from_arrays(arrays, schema=arrow_schema(columns))
+
+
+def write_atomic(table: pa.Table, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def trial_dir(out: Path, trial_id: str) -> Path:
+    return Path(out) / "results" / trial_id
+
+
+def checkpoint_files(out: Path, trial_id: str) -> list[Path]:
+    d = trial_dir(out, trial_id)
+    return sorted(d.glob("evaluations_*.parquet")) + sorted(d.glob("episodes_*.parquet"))
+
+
+def write_checkpoint(out: Path, trial_id: str, step: int, evaluations: list[dict],
+                     episodes: list[dict]) -> None:
+    """The rows of one checkpoint (all test conditions); episodes first, so that an
+    evaluations file implies its episodes file."""
+    ep_tables = [to_table(S.EPISODES, e, len(e["episode"])) for e in episodes]
+    d = trial_dir(out, trial_id)
+    write_atomic(pa.concat_tables(ep_tables), d / f"episodes_{step}.parquet")
+    ev = {k: [row[k] for row in evaluations] for k in S.EVALUATIONS}
+    write_atomic(to_table(S.EVALUATIONS, ev, len(evaluations)), d / f"evaluations_{step}.parquet")
+
+
+def evaluated_steps(out: Path, trial_id: str) -> set[int]:
+    return {int(p.stem.split("_")[1]) for p in trial_dir(out, trial_id).glob("evaluations_*.parquet")}
+
+
+def write_trial(out: Path, row: dict) -> None:
+    write_atomic(to_table(S.TRIALS, row, 1), trial_dir(out, row["trial_id"]) / "trial.parquet")
+
+
+def remove_checkpoint_rows(out: Path, trial_id: str) -> None:
+    """Drop a trial's metric files (after a failure: no partial rows survive)."""
+    for path in checkpoint_files(out, trial_id):
+        path.unlink(missing_ok=True)

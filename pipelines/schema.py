@@ -1,0 +1,76 @@
+"""Every column and metric name of the experiment database, in one place.
+
+Parquet files under ``<out>/results/`` and the DuckDB tables share these names; the
+dashboards and reports read them from here. Bump :data:`SCHEMA_VERSION` on any change.
+"""
+
+from __future__ import annotations
+
+from stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
+
+SCHEMA_VERSION = 1
+
+# The paper's nine table columns (percent and seconds), then our additions.
+OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
+METRICS = TABLE_COLUMNS
+STL_SCORE = "stl_score"  # mean of the three OK columns: one number to rank and schedule on
+MEAN_REWARD = "mean_reward"
+CHATTER = "chatter"  # mean |change| of the normalised commands per control step
+N_PLATEAUS = "n_plateaus"
+
+TRIAL_KEY = ("trial_id",)
+EVALUATION_KEY = ("trial_id", "checkpoint_step", "test_condition")
+EPISODE_KEY = (*EVALUATION_KEY, "episode", "axis")
+
+# name -> DuckDB type, in table order.
+TRIALS: dict[str, str] = {
+    "trial_id": "VARCHAR",
+    "algo": "VARCHAR",
+    "layers": "VARCHAR",  # "32x32"; "" for a PID
+    "n_layers": "INTEGER",
+    "width": "INTEGER",  # the widest layer
+    "obs": "VARCHAR",
+    "train_condition": "VARCHAR",
+    "model": "VARCHAR",
+    "seed": "BIGINT",
+    "total_steps": "BIGINT",
+    "checkpoints": "INTEGER",
+    "status": "VARCHAR",  # running, completed, failed
+    "error": "VARCHAR",
+    "started_at": "TIMESTAMP",
+    "finished_at": "TIMESTAMP",
+    "train_wall_s": "DOUBLE",
+    "steps_per_s": "DOUBLE",
+    "spec_json": "VARCHAR",
+    "package_version": "VARCHAR",
+}
+EVALUATIONS: dict[str, str] = {
+    "trial_id": "VARCHAR",
+    "checkpoint_step": "BIGINT",
+    "test_condition": "VARCHAR",
+    **{m: "DOUBLE" for m in METRICS},
+    STL_SCORE: "DOUBLE",
+    MEAN_REWARD: "DOUBLE",
+    CHATTER: "DOUBLE",
+    N_PLATEAUS: "BIGINT",
+    "n_episodes": "INTEGER",
+    "diverged": "INTEGER",
+    "left_bounds": "INTEGER",
+    "query_class": "VARCHAR",
+    "eval_seed": "BIGINT",
+    "stl_preset": "VARCHAR",
+    "simulate_s": "DOUBLE",
+    "stl_s": "DOUBLE",
+}
+EPISODES: dict[str, str] = {
+    "trial_id": "VARCHAR",
+    "checkpoint_step": "BIGINT",
+    "test_condition": "VARCHAR",
+    "episode": "INTEGER",
+    "axis": "VARCHAR",
+    **{s: ("BIGINT" if s.startswith(("n_", "rising_r", "rising_n")) or s.endswith("violations")
+           else "DOUBLE") for s in STAT_NAMES},
+    **{r: "DOUBLE" for r in ROBUSTNESS_NAMES},
+}
+TABLES = {"trials": (TRIALS, TRIAL_KEY), "evaluations": (EVALUATIONS, EVALUATION_KEY),
+          "episodes": (EPISODES, EPISODE_KEY)}

@@ -1,0 +1,162 @@
+"""The frozen, validated description of one trial, and its content-hash ``trial_id``."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any
+
+from env.observations import CONDITIONS, OBS_SETS
+from env.params import PRESETS as MODEL_PRESETS
+from env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
+from stl.observers import PRESETS as STL_PRESETS
+
+ALGORITHMS = ("sac", "td3", "ddpg", "ppo")
+BASELINES = ("pid1", "pid2")
+NOISE_KINDS = ("normal", "ou", "none")
+# Action noise by default for the deterministic-policy algorithms: TD3 does not explore
+# without it (the original ran TD3 with none); DDPG gets the original's OU noise.
+DEFAULT_NOISE = {"td3": ("normal", 0.1), "ddpg": ("ou", 0.5)}
+
+
+def package_version() -> str:
+    try:
+        return version("quadsweep")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "0+unknown"
+
+
+def _one_of(name: str, value: Any, allowed) -> Any:
+    if value not in allowed:
+        raise ValueError(f"{name}: unknown value {value!r}; expected one of {', '.join(allowed)}")
+    return value
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """How every checkpoint is judged: the same seeded queries for every controller."""
+
+    queries: int = 100
+    query_class: str = "easy"
+    test_conditions: tuple[str, ...] = ("nominal",)
+    stl_preset: str = "published"
+    eval_seed: int = 0
+    horizon_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "test_conditions", tuple(self.test_conditions))
+        if not (isinstance(self.queries, int) and self.queries > 0):
+            raise ValueError(f"eval.queries: expected a positive integer, got {self.queries!r}")
+        _one_of("eval.query_class", self.query_class, QUERY_CLASSES)
+        _one_of("eval.stl_preset", self.stl_preset, STL_PRESETS)
+        if not self.test_conditions:
+            raise ValueError("eval.test_conditions: expected at least one condition")
+        for i, c in enumerate(self.test_conditions):
+            _one_of(f"eval.test_conditions[{i}]", c, CONDITIONS)
+        if not self.horizon_s > 0:
+            raise ValueError(f"eval.horizon_s: expected a positive duration, got {self.horizon_s!r}")
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    kind: str = "normal"
+    sigma: float = 0.1
+
+    def __post_init__(self) -> None:
+        _one_of("action_noise.kind", self.kind, NOISE_KINDS)
+        if not self.sigma >= 0:
+            raise ValueError(f"action_noise.sigma: expected >= 0, got {self.sigma!r}")
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One point of a sweep: a controller to train (or a PID baseline) and how to judge it."""
+
+    algo: str
+    layers: tuple[int, ...] = (64, 64)
+    obs: str = "err3"
+    train_condition: str = "nominal"
+    model: str = "paper"
+    total_steps: int = 100_000
+    checkpoints: int = 10
+    seed: int = 0
+    query_mode: str | None = None  # None: the model preset's training query mode
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    action_noise: NoiseSpec | None = None  # None: the algorithm's default
+    eval: EvalSpec = field(default_factory=EvalSpec)
+
+    def __post_init__(self) -> None:
+        _one_of("algo", self.algo, ALGORITHMS + BASELINES)
+        object.__setattr__(self, "layers", tuple(self.layers))
+        _one_of("obs", self.obs, OBS_SETS)
+        _one_of("train_condition", self.train_condition, CONDITIONS)
+        _one_of("model", self.model, MODEL_PRESETS)
+        if self.query_mode is not None:
+            _one_of("query_mode", self.query_mode, TRAIN_QUERY_MODES)
+        if isinstance(self.eval, dict):
+            object.__setattr__(self, "eval", EvalSpec(**self.eval))
+        if isinstance(self.action_noise, dict):
+            object.__setattr__(self, "action_noise", NoiseSpec(**self.action_noise))
+        if self.is_baseline:
+            return
+        if not self.layers or not all(isinstance(w, int) and w > 0 for w in self.layers):
+            raise ValueError(f"layers: expected a non-empty list of positive widths, got {list(self.layers)}")
+        if not (isinstance(self.total_steps, int) and self.total_steps > 0):
+            raise ValueError(f"total_steps: expected a positive integer, got {self.total_steps!r}")
+        if not (isinstance(self.checkpoints, int) and self.checkpoints > 0):
+            raise ValueError(f"checkpoints: expected a positive integer, got {self.checkpoints!r}")
+        if self.total_steps % self.checkpoints:
+            raise ValueError(
+                f"total_steps: {self.total_steps} is not divisible into {self.checkpoints} checkpoints"
+            )
+        if not isinstance(self.hyperparams, dict):
+            raise ValueError(f"hyperparams: expected a mapping, got {self.hyperparams!r}")
+
+    @property
+    def is_baseline(self) -> bool:
+        return self.algo in BASELINES
+
+    @property
+    def checkpoint_every(self) -> int:
+        return self.total_steps // self.checkpoints
+
+    @property
+    def noise(self) -> NoiseSpec | None:
+        if self.algo not in DEFAULT_NOISE:
+            return None
+        if self.action_noise is not None:
+            return None if self.action_noise.kind == "none" else self.action_noise
+        kind, sigma = DEFAULT_NOISE[self.algo]
+        return NoiseSpec(kind, sigma)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def canonical(self) -> str:
+        """Canonical JSON: sorted keys, tuples as lists; baselines ignore training fields."""
+        d = self.to_dict()
+        if self.is_baseline:
+            for key in ("layers", "obs", "train_condition", "total_steps", "checkpoints", "seed",
+                        "query_mode", "hyperparams", "action_noise"):
+                d.pop(key)
+        return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)
+
+    @property
+    def trial_id(self) -> str:
+        """Short content hash of the canonical spec and the package version."""
+        digest = hashlib.sha256(f"{package_version()}\n{self.canonical()}".encode()).hexdigest()
+        return digest[:12]
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrialSpec:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"{unknown[0]}: unknown field; expected one of {', '.join(sorted(known))}")
+        return cls(**data)
+
+    def layers_text(self) -> str:
+        return "x".join(str(w) for w in self.layers) if not self.is_baseline else ""

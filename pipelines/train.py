@@ -1,0 +1,140 @@
+"""Training with Stable-Baselines3: model construction, checkpoints, resume."""
+
+from __future__ import annotations
+
+import inspect
+import os
+import re
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+from stable_baselines3 import DDPG, PPO, SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+from env.crazyflie_attitude import CrazyflieAttitudeEnv
+from pipelines.spec import TrialSpec
+
+ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
+OFF_POLICY = ("sac", "td3", "ddpg")
+_CHECKPOINT = re.compile(r"step_(\d+)\.zip$")
+REPLAY_BUFFER = "replay_buffer.pkl"
+
+
+def make_env(spec: TrialSpec) -> CrazyflieAttitudeEnv:
+    return CrazyflieAttitudeEnv(
+        obs_set=spec.obs, condition=spec.train_condition, model=spec.model, query_mode=spec.query_mode
+    )
+
+
+def check_hyperparams(spec: TrialSpec) -> None:
+    """Unknown hyperparameters are reported before any training starts."""
+    cls = ALGO_CLASSES[spec.algo]
+    accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
+    managed = {"policy_kwargs", "seed", "device", "action_noise", "verbose"}
+    for key in spec.hyperparams:
+        if key not in accepted or key in managed:
+            raise ValueError(
+                f"hyperparams.{spec.algo}.{key}: unknown or managed by quadsweep; "
+                f"expected one of {', '.join(sorted(accepted - managed))}"
+            )
+
+
+def build_model(spec: TrialSpec, env) -> BaseAlgorithm:
+    """A fresh SB3 model: ReLU MLP of spec.layers, gamma 0.99, SB3 defaults otherwise."""
+    check_hyperparams(spec)
+    # A fresh dict each time: SB3's off-policy algorithms mutate the policy_kwargs they get.
+    policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": torch.nn.ReLU}
+    kwargs = {"gamma": 0.99, **spec.hyperparams}
+    noise = action_noise(spec)
+    if noise is not None:
+        kwargs["action_noise"] = noise
+    return ALGO_CLASSES[spec.algo]("MlpPolicy", env, policy_kwargs=policy_kwargs, seed=spec.seed,
+                                   device="cpu", verbose=0, **kwargs)
+
+
+def action_noise(spec: TrialSpec):
+    noise = spec.noise
+    if noise is None:
+        return None
+    mean, sigma = np.zeros(3), noise.sigma * np.ones(3)
+    if noise.kind == "ou":
+        return OrnsteinUhlenbeckActionNoise(mean, sigma)
+    return NormalActionNoise(mean, sigma)
+
+
+def checkpoints_in(directory: Path) -> dict[int, Path]:
+    """Saved checkpoints by training step."""
+    if not directory.is_dir():
+        return {}
+    found = {}
+    for path in directory.iterdir():
+        m = _CHECKPOINT.search(path.name)
+        if m:
+            found[int(m.group(1))] = path
+    return dict(sorted(found.items()))
+
+
+def save_checkpoint(model: BaseAlgorithm, directory: Path, step: int, algo: str) -> Path:
+    """The model (and the replay buffer, to resume) under temporary names, then renamed."""
+    directory.mkdir(parents=True, exist_ok=True)
+    final = directory / f"step_{step}.zip"
+    tmp = directory / f".step_{step}.tmp.zip"
+    model.save(tmp)
+    if algo in OFF_POLICY:
+        buf_tmp = directory / ".replay_buffer.tmp.pkl"
+        model.save_replay_buffer(buf_tmp)
+        os.replace(buf_tmp, directory / REPLAY_BUFFER)
+    os.replace(tmp, final)
+    return final
+
+
+class _Checkpointing(BaseCallback):
+    """Every ``every`` steps: save, then hand the model to ``on_checkpoint``."""
+
+    def __init__(self, spec: TrialSpec, directory: Path,
+                 on_checkpoint: Callable[[int, BaseAlgorithm], None]):
+        super().__init__()
+        self.spec, self.directory, self.on_checkpoint = spec, directory, on_checkpoint
+        self.outside_s = 0.0  # time spent saving and evaluating, not training
+
+    def _on_step(self) -> bool:
+        step = self.num_timesteps
+        if step % self.spec.checkpoint_every == 0 and step <= self.spec.total_steps:
+            t0 = time.perf_counter()
+            save_checkpoint(self.model, self.directory, step, self.spec.algo)
+            self.on_checkpoint(step, self.model)
+            self.outside_s += time.perf_counter() - t0
+        return True
+
+
+def train(spec: TrialSpec, directory: Path, on_checkpoint: Callable[[int, BaseAlgorithm], None],
+          threads: int = 1) -> tuple[float, int]:
+    """Train (or resume from the last checkpoint in ``directory``) up to spec.total_steps.
+
+    Returns (training wall time excluding checkpoint work, steps trained in this call)."""
+    torch.set_num_threads(max(1, threads))
+    env = make_env(spec)
+    done = checkpoints_in(directory)
+    if done:
+        last = max(done)
+        model = ALGO_CLASSES[spec.algo].load(done[last], env=env, device="cpu")
+        buffer = directory / REPLAY_BUFFER
+        if spec.algo in OFF_POLICY and buffer.exists():
+            model.load_replay_buffer(buffer)
+        model.action_noise = action_noise(spec)
+    else:
+        last = 0
+        model = build_model(spec, env)
+    remaining = spec.total_steps - last
+    if remaining <= 0:
+        return 0.0, 0
+    callback = _Checkpointing(spec, directory, on_checkpoint)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not done,
+                progress_bar=False)
+    return time.perf_counter() - t0 - callback.outside_s, remaining

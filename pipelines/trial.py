@@ -1,0 +1,125 @@
+"""One trial of a sweep: train, checkpoint, evaluate every checkpoint under every test
+condition, write the rows. PID baselines are trials with a single checkpoint (step 0)."""
+
+from __future__ import annotations
+
+import json
+import traceback
+from collections.abc import Callable
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import NamedTuple
+
+from env.controllers import Controller, PolicyController
+from env.pid import make_controller
+from pipelines import results as R
+from pipelines import schema as S
+from pipelines.evaluate import evaluate_controller, policy_of
+from pipelines.spec import TrialSpec, package_version
+from pipelines.train import ALGO_CLASSES, checkpoints_in, train
+
+# Called after each evaluated checkpoint with (step, {condition: metrics}); the sweep
+# reports these to Ray Tune.
+Reporter = Callable[[int, dict[str, dict[str, float]]], None]
+
+
+class TrialResult(NamedTuple):
+    trial_id: str
+    status: str
+    error: str
+    checkpoints: int
+    train_wall_s: float
+    steps_per_s: float
+
+
+def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
+    """(trial directory, checkpoint directory) under ``<out>/trials/<trial_id>``."""
+    root = Path(out) / "trials" / spec.trial_id
+    return root, root / "checkpoints"
+
+
+def _now() -> datetime:
+    return datetime.now(timezone.utc).replace(tzinfo=None)
+
+
+def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall, sps) -> dict:
+    return {
+        "trial_id": spec.trial_id,
+        "algo": spec.algo,
+        "layers": spec.layers_text(),
+        "n_layers": 0 if spec.is_baseline else len(spec.layers),
+        "width": 0 if spec.is_baseline else max(spec.layers),
+        "obs": spec.obs,
+        "train_condition": spec.train_condition,
+        "model": spec.model,
+        "seed": spec.seed,
+        "total_steps": 0 if spec.is_baseline else spec.total_steps,
+        "checkpoints": 1 if spec.is_baseline else spec.checkpoints,
+        "status": status,
+        "error": error,
+        "started_at": started,
+        "finished_at": finished,
+        "train_wall_s": wall,
+        "steps_per_s": sps,
+        "spec_json": spec.canonical(),
+        "package_version": package_version(),
+    }
+
+
+def evaluate_checkpoint(spec: TrialSpec, out: Path, step: int, controller: Controller,
+                        report: Reporter | None = None) -> dict[str, dict[str, float]]:
+    """Evaluate one checkpoint under every test condition and write its rows."""
+    evaluations, episodes, by_condition = [], [], {}
+    for condition in spec.eval.test_conditions:
+        ev = evaluate_controller(controller, spec.eval, condition, spec.model)
+        key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": condition}
+        evaluations.append({**key, **ev.metrics})
+        episodes.append({**key, **ev.episodes})
+        by_condition[condition] = ev.metrics
+    R.write_checkpoint(out, spec.trial_id, step, evaluations, episodes)
+    if report is not None:
+        report(step, by_condition)
+    return by_condition
+
+
+def _policy_controller(spec: TrialSpec, model) -> PolicyController:
+    return PolicyController(policy_of(model), spec.obs, spec.train_condition)
+
+
+def run_trial(spec: TrialSpec, out: str | Path, threads: int = 1, report: Reporter | None = None,
+              raise_errors: bool = False) -> TrialResult:
+    """Run (or resume) a trial; a trial that raises is recorded as failed, with no metric rows."""
+    out = Path(out)
+    root, ckpt_dir = trial_paths(out, spec)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "spec.json").write_text(json.dumps(json.loads(spec.canonical()), indent=2))
+    started = _now()
+    R.write_trial(out, _trial_row(spec, "running", "", started, None, 0.0, 0.0))
+    wall, sps, n_ckpt = 0.0, 0.0, 0
+    try:
+        if spec.is_baseline:
+            evaluate_checkpoint(spec, out, 0, make_controller(spec.algo), report)
+            n_ckpt = 1
+        else:
+            done = R.evaluated_steps(out, spec.trial_id)
+            cls = ALGO_CLASSES[spec.algo]
+            for step, path in checkpoints_in(ckpt_dir).items():  # saved, not yet evaluated
+                if step not in done:
+                    model = cls.load(path, device="cpu")
+                    evaluate_checkpoint(spec, out, step, _policy_controller(spec, model), report)
+
+            def on_checkpoint(step, model):
+                evaluate_checkpoint(spec, out, step, _policy_controller(spec, model), report)
+
+            wall, trained = train(spec, ckpt_dir, on_checkpoint, threads)
+            sps = trained / wall if wall > 0 else 0.0
+            n_ckpt = len(checkpoints_in(ckpt_dir))
+    except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
+        R.remove_checkpoint_rows(out, spec.trial_id)
+        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), wall, sps))
+        if raise_errors:
+            raise
+        return TrialResult(spec.trial_id, "failed", detail, 0, wall, sps)
+    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), wall, sps))
+    return TrialResult(spec.trial_id, "completed", "", n_ckpt, wall, sps)
