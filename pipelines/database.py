@@ -86,8 +86,10 @@ def ingest(out: str | Path) -> IngestSummary:
                     continue
                 _replace_trial(con, trial_id, trial_file, metric_files, fp)
                 changed += 1
-            counts = [con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
-                      for t in ("trials", "evaluations", "episodes")]
+            counts = [
+                con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
+                for t in ("trials", "evaluations", "episodes")
+            ]
         finally:
             con.close()
     return IngestSummary(counts[0], changed, counts[1], counts[2])
@@ -98,15 +100,17 @@ def _replace_trial(con, trial_id: str, trial_file: Path, metric_files: list[Path
     try:
         for table in ("episodes", "evaluations", "trials"):
             con.execute(f"DELETE FROM {table} WHERE trial_id = ?", [trial_id])
-        con.execute(f"INSERT INTO trials SELECT {', '.join(S.TRIALS)} FROM read_parquet(?)",
-                    [str(trial_file)])
+        con.execute(
+            f"INSERT INTO trials SELECT {', '.join(S.TRIALS)} FROM read_parquet(?)", [str(trial_file)]
+        )
         status = con.execute("SELECT status FROM trials WHERE trial_id = ?", [trial_id]).fetchall()[0][0]
         if status == "completed":
             for table, columns in (("evaluations", S.EVALUATIONS), ("episodes", S.EPISODES)):
                 files = [str(f) for f in metric_files if f.name.startswith(table)]
                 if files:
-                    con.execute(f"INSERT INTO {table} SELECT {', '.join(columns)} FROM read_parquet(?)",
-                                [files])
+                    con.execute(
+                        f"INSERT INTO {table} SELECT {', '.join(columns)} FROM read_parquet(?)", [files]
+                    )
         con.execute("INSERT OR REPLACE INTO ingested VALUES (?, ?)", [trial_id, fp])
         con.execute("COMMIT")
     except Exception:

@@ -28,7 +28,8 @@ from pipelines import schema as S
 from pipelines.spec import BASELINES, EvalSpec
 from stl.observers import AXES, observe, table_columns
 
-_MODULE_ALGOS = {"sac": "sac", "td3": "td3", "ddpg": "ddpg", "ppo": "ppo"}
+# policy class module -> algorithm to load with (PPO's ActorCriticPolicy lives in common)
+_MODULE_ALGOS = {"sac": "sac", "td3": "td3", "ddpg": "ddpg", "ppo": "ppo", "common": "ppo"}
 
 
 class Evaluation(NamedTuple):

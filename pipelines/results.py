@@ -16,8 +16,13 @@ import pyarrow.parquet as pq
 
 from pipelines import schema as S
 
-_ARROW = {"VARCHAR": pa.string(), "BIGINT": pa.int64(), "INTEGER": pa.int32(), "DOUBLE": pa.float64(),
-          "TIMESTAMP": pa.timestamp("us")}
+_ARROW = {
+    "VARCHAR": pa.string(),
+    "BIGINT": pa.int64(),
+    "INTEGER": pa.int32(),
+    "DOUBLE": pa.float64(),
+    "TIMESTAMP": pa.timestamp("us"),
+}
 
 
 def arrow_schema(columns: dict[str, str]) -> pa.Schema:
@@ -34,8 +39,9 @@ def to_table(columns: dict[str, str], data: dict[str, object], n_rows: int) -> p
         value = data[name]
         if np.ndim(value) == 0:
             value = [value] * n_rows
-        arrays.append(pa.array(list(value) if kind == "TIMESTAMP" else np.asarray(value).tolist(),
-                               type=_ARROW[kind]))
+        arrays.append(
+            pa.array(list(value) if kind == "TIMESTAMP" else np.asarray(value).tolist(), type=_ARROW[kind])
+        )
     return pa.Table.from_arrays(arrays, schema=arrow_schema(columns))
 
 
@@ -55,8 +61,9 @@ def checkpoint_files(out: Path, trial_id: str) -> list[Path]:
     return sorted(d.glob("evaluations_*.parquet")) + sorted(d.glob("episodes_*.parquet"))
 
 
-def write_checkpoint(out: Path, trial_id: str, step: int, evaluations: list[dict],
-                     episodes: list[dict]) -> None:
+def write_checkpoint(
+    out: Path, trial_id: str, step: int, evaluations: list[dict], episodes: list[dict]
+) -> None:
     """The rows of one checkpoint (all test conditions); episodes first, so that an
     evaluations file implies its episodes file."""
     ep_tables = [to_table(S.EPISODES, e, len(e["episode"])) for e in episodes]
@@ -64,6 +71,29 @@ def write_checkpoint(out: Path, trial_id: str, step: int, evaluations: list[dict
     write_atomic(pa.concat_tables(ep_tables), d / f"episodes_{step}.parquet")
     ev = {k: [row[k] for row in evaluations] for k in S.EVALUATIONS}
     write_atomic(to_table(S.EVALUATIONS, ev, len(evaluations)), d / f"evaluations_{step}.parquet")
+
+
+def trace_path(out: Path, trial_id: str, step: int, condition: str) -> Path:
+    return Path(out) / "traces" / trial_id / f"step_{step}_{condition}.parquet"
+
+
+TRACE_STATE = ("z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
+
+
+def trace_table(trace) -> pa.Table:
+    """A rollout trace in long form: one row per (episode, sample)."""
+    n, m = trace.p.shape
+    cols = {"episode": np.repeat(np.arange(n), m), "t": np.tile(trace.t, n)}
+    for i, name in enumerate(TRACE_STATE):
+        cols[name] = trace.state[:, :, i].ravel()
+    for i, axis in enumerate("pqr"):
+        cols[f"query_{axis}"] = trace.query[:, :, i].ravel()
+    for i, name in enumerate(("cmd_thrust", "cmd_phi", "cmd_theta", "cmd_psi")):
+        cols[name] = trace.commands[:, :, i].ravel()
+    for i, axis in enumerate("xyz"):
+        cols[f"wind_{axis}"] = trace.wind[:, :, i].ravel()
+    cols["failure_factor"] = np.repeat(trace.failure_factor, m)
+    return pa.table(cols)
 
 
 def evaluated_steps(out: Path, trial_id: str) -> set[int]:

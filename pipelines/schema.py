@@ -68,9 +68,16 @@ EPISODES: dict[str, str] = {
     "test_condition": "VARCHAR",
     "episode": "INTEGER",
     "axis": "VARCHAR",
-    **{s: ("BIGINT" if s.startswith(("n_", "rising_r", "rising_n")) or s.endswith("violations")
-           else "DOUBLE") for s in STAT_NAMES},
+    **{
+        s: (
+            "BIGINT" if s.startswith(("n_", "rising_r", "rising_n")) or s.endswith("violations") else "DOUBLE"
+        )
+        for s in STAT_NAMES
+    },
     **{r: "DOUBLE" for r in ROBUSTNESS_NAMES},
 }
-TABLES = {"trials": (TRIALS, TRIAL_KEY), "evaluations": (EVALUATIONS, EVALUATION_KEY),
-          "episodes": (EPISODES, EPISODE_KEY)}
+TABLES = {
+    "trials": (TRIALS, TRIAL_KEY),
+    "evaluations": (EVALUATIONS, EVALUATION_KEY),
+    "episodes": (EPISODES, EPISODE_KEY),
+}

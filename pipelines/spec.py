@@ -35,6 +35,23 @@ def _one_of(name: str, value: Any, allowed) -> Any:
     return value
 
 
+def from_mapping(cls, data: Any, where: str = ""):
+    """Build a spec dataclass from a mapping; unknown or ill-typed fields name their path."""
+    if isinstance(data, cls):
+        return data
+    prefix = f"{where}." if where else ""
+    if not isinstance(data, dict):
+        raise ValueError(f"{where or cls.__name__}: expected a mapping, got {data!r}")
+    known = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in known:
+            raise ValueError(f"{prefix}{key}: unknown field; expected one of {', '.join(sorted(known))}")
+    try:
+        return cls(**data)
+    except TypeError as exc:
+        raise ValueError(f"{where or cls.__name__}: {exc}") from None
+
+
 @dataclass(frozen=True)
 class EvalSpec:
     """How every checkpoint is judged: the same seeded queries for every controller."""
@@ -96,10 +113,10 @@ class TrialSpec:
         _one_of("model", self.model, MODEL_PRESETS)
         if self.query_mode is not None:
             _one_of("query_mode", self.query_mode, TRAIN_QUERY_MODES)
-        if isinstance(self.eval, dict):
-            object.__setattr__(self, "eval", EvalSpec(**self.eval))
-        if isinstance(self.action_noise, dict):
-            object.__setattr__(self, "action_noise", NoiseSpec(**self.action_noise))
+        object.__setattr__(self, "eval", from_mapping(EvalSpec, self.eval, "eval"))
+        if self.action_noise is not None:
+            noise = from_mapping(NoiseSpec, self.action_noise, "action_noise")
+            object.__setattr__(self, "action_noise", noise)
         if self.is_baseline:
             return
         if not self.layers or not all(isinstance(w, int) and w > 0 for w in self.layers):
@@ -139,8 +156,17 @@ class TrialSpec:
         """Canonical JSON: sorted keys, tuples as lists; baselines ignore training fields."""
         d = self.to_dict()
         if self.is_baseline:
-            for key in ("layers", "obs", "train_condition", "total_steps", "checkpoints", "seed",
-                        "query_mode", "hyperparams", "action_noise"):
+            for key in (
+                "layers",
+                "obs",
+                "train_condition",
+                "total_steps",
+                "checkpoints",
+                "seed",
+                "query_mode",
+                "hyperparams",
+                "action_noise",
+            ):
                 d.pop(key)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)
 
@@ -152,11 +178,7 @@ class TrialSpec:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrialSpec:
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"{unknown[0]}: unknown field; expected one of {', '.join(sorted(known))}")
-        return cls(**data)
+        return from_mapping(cls, data)
 
     def layers_text(self) -> str:
         return "x".join(str(w) for w in self.layers) if not self.is_baseline else ""

@@ -53,8 +53,9 @@ def build_model(spec: TrialSpec, env) -> BaseAlgorithm:
     noise = action_noise(spec)
     if noise is not None:
         kwargs["action_noise"] = noise
-    return ALGO_CLASSES[spec.algo]("MlpPolicy", env, policy_kwargs=policy_kwargs, seed=spec.seed,
-                                   device="cpu", verbose=0, **kwargs)
+    return ALGO_CLASSES[spec.algo](
+        "MlpPolicy", env, policy_kwargs=policy_kwargs, seed=spec.seed, device="cpu", verbose=0, **kwargs
+    )
 
 
 def action_noise(spec: TrialSpec):
@@ -96,8 +97,7 @@ def save_checkpoint(model: BaseAlgorithm, directory: Path, step: int, algo: str)
 class _Checkpointing(BaseCallback):
     """Every ``every`` steps: save, then hand the model to ``on_checkpoint``."""
 
-    def __init__(self, spec: TrialSpec, directory: Path,
-                 on_checkpoint: Callable[[int, BaseAlgorithm], None]):
+    def __init__(self, spec: TrialSpec, directory: Path, on_checkpoint: Callable[[int, BaseAlgorithm], None]):
         super().__init__()
         self.spec, self.directory, self.on_checkpoint = spec, directory, on_checkpoint
         self.outside_s = 0.0  # time spent saving and evaluating, not training
@@ -112,8 +112,9 @@ class _Checkpointing(BaseCallback):
         return True
 
 
-def train(spec: TrialSpec, directory: Path, on_checkpoint: Callable[[int, BaseAlgorithm], None],
-          threads: int = 1) -> tuple[float, int]:
+def train(
+    spec: TrialSpec, directory: Path, on_checkpoint: Callable[[int, BaseAlgorithm], None], threads: int = 1
+) -> tuple[float, int]:
     """Train (or resume from the last checkpoint in ``directory``) up to spec.total_steps.
 
     Returns (training wall time excluding checkpoint work, steps trained in this call)."""
@@ -135,6 +136,7 @@ def train(spec: TrialSpec, directory: Path, on_checkpoint: Callable[[int, BaseAl
         return 0.0, 0
     callback = _Checkpointing(spec, directory, on_checkpoint)
     t0 = time.perf_counter()
-    model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not done,
-                progress_bar=False)
+    model.learn(
+        total_timesteps=remaining, callback=callback, reset_num_timesteps=not done, progress_bar=False
+    )
     return time.perf_counter() - t0 - callback.outside_s, remaining

@@ -5,18 +5,17 @@ from __future__ import annotations
 
 import json
 import traceback
-from collections.abc import Callable
-from datetime import datetime, timezone
+from collections.abc import Callable, Collection
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import NamedTuple
 
 from env.controllers import Controller, PolicyController
 from env.pid import make_controller
 from pipelines import results as R
-from pipelines import schema as S
 from pipelines.evaluate import evaluate_controller, policy_of
 from pipelines.spec import TrialSpec, package_version
-from pipelines.train import ALGO_CLASSES, checkpoints_in, train
+from pipelines.train import ALGO_CLASSES, check_hyperparams, checkpoints_in, train
 
 # Called after each evaluated checkpoint with (step, {condition: metrics}); the sweep
 # reports these to Ray Tune.
@@ -30,6 +29,7 @@ class TrialResult(NamedTuple):
     checkpoints: int
     train_wall_s: float
     steps_per_s: float
+    trained_steps: int  # in this call: less than total_steps when it resumed
 
 
 def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
@@ -39,7 +39,7 @@ def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
 
 
 def _now() -> datetime:
-    return datetime.now(timezone.utc).replace(tzinfo=None)
+    return datetime.now(UTC).replace(tzinfo=None)
 
 
 def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall, sps) -> dict:
@@ -66,12 +66,21 @@ def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall
     }
 
 
-def evaluate_checkpoint(spec: TrialSpec, out: Path, step: int, controller: Controller,
-                        report: Reporter | None = None) -> dict[str, dict[str, float]]:
-    """Evaluate one checkpoint under every test condition and write its rows."""
+def evaluate_checkpoint(
+    spec: TrialSpec,
+    out: Path,
+    step: int,
+    controller: Controller,
+    report: Reporter | None = None,
+    save_trace: bool = False,
+) -> dict[str, dict[str, float]]:
+    """Evaluate one checkpoint under every test condition and write its rows (and, if asked,
+    its traces under ``<out>/traces/``)."""
     evaluations, episodes, by_condition = [], [], {}
     for condition in spec.eval.test_conditions:
         ev = evaluate_controller(controller, spec.eval, condition, spec.model)
+        if save_trace:
+            R.write_atomic(R.trace_table(ev.trace), R.trace_path(out, spec.trial_id, step, condition))
         key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": condition}
         evaluations.append({**key, **ev.metrics})
         episodes.append({**key, **ev.episodes})
@@ -86,19 +95,33 @@ def _policy_controller(spec: TrialSpec, model) -> PolicyController:
     return PolicyController(policy_of(model), spec.obs, spec.train_condition)
 
 
-def run_trial(spec: TrialSpec, out: str | Path, threads: int = 1, report: Reporter | None = None,
-              raise_errors: bool = False) -> TrialResult:
-    """Run (or resume) a trial; a trial that raises is recorded as failed, with no metric rows."""
+def run_trial(
+    spec: TrialSpec,
+    out: str | Path,
+    threads: int = 1,
+    report: Reporter | None = None,
+    raise_errors: bool = False,
+    save_traces: Collection[int] | str = (),
+) -> TrialResult:
+    """Run (or resume) a trial; a trial that raises is recorded as failed, with no metric rows.
+
+    ``save_traces``: checkpoint steps whose evaluation traces are written, or ``"all"``."""
     out = Path(out)
+    if not spec.is_baseline:
+        check_hyperparams(spec)  # bad input fails before anything is written
+
+    def wants_trace(step: int) -> bool:
+        return save_traces == "all" or step in save_traces
+
     root, ckpt_dir = trial_paths(out, spec)
     root.mkdir(parents=True, exist_ok=True)
     (root / "spec.json").write_text(json.dumps(json.loads(spec.canonical()), indent=2))
     started = _now()
     R.write_trial(out, _trial_row(spec, "running", "", started, None, 0.0, 0.0))
-    wall, sps, n_ckpt = 0.0, 0.0, 0
+    wall, sps, n_ckpt, trained = 0.0, 0.0, 0, 0
     try:
         if spec.is_baseline:
-            evaluate_checkpoint(spec, out, 0, make_controller(spec.algo), report)
+            evaluate_checkpoint(spec, out, 0, make_controller(spec.algo), report, wants_trace(0))
             n_ckpt = 1
         else:
             done = R.evaluated_steps(out, spec.trial_id)
@@ -106,10 +129,14 @@ def run_trial(spec: TrialSpec, out: str | Path, threads: int = 1, report: Report
             for step, path in checkpoints_in(ckpt_dir).items():  # saved, not yet evaluated
                 if step not in done:
                     model = cls.load(path, device="cpu")
-                    evaluate_checkpoint(spec, out, step, _policy_controller(spec, model), report)
+                    evaluate_checkpoint(
+                        spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
+                    )
 
             def on_checkpoint(step, model):
-                evaluate_checkpoint(spec, out, step, _policy_controller(spec, model), report)
+                evaluate_checkpoint(
+                    spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
+                )
 
             wall, trained = train(spec, ckpt_dir, on_checkpoint, threads)
             sps = trained / wall if wall > 0 else 0.0
@@ -120,6 +147,6 @@ def run_trial(spec: TrialSpec, out: str | Path, threads: int = 1, report: Report
         R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), wall, sps))
         if raise_errors:
             raise
-        return TrialResult(spec.trial_id, "failed", detail, 0, wall, sps)
+        return TrialResult(spec.trial_id, "failed", detail, 0, wall, sps, trained)
     R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), wall, sps))
-    return TrialResult(spec.trial_id, "completed", "", n_ckpt, wall, sps)
+    return TrialResult(spec.trial_id, "completed", "", n_ckpt, wall, sps, trained)

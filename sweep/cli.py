@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from sweep import pid_command, stl_command
+from sweep import pid_command, stl_command, trial_command
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -14,6 +14,9 @@ app = typer.Typer(
 )
 app.command("pid")(pid_command.pid)
 app.add_typer(stl_command.app, name="stl")
+app.command("train")(trial_command.train_command)
+app.command("evaluate")(trial_command.evaluate_command)
+app.command("ingest")(trial_command.ingest_command)
 
 
 @app.callback()

@@ -1,0 +1,153 @@
+"""``sweep train``, ``sweep evaluate`` and ``sweep ingest``: one trial, one controller, one database."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import typer
+import yaml
+
+from pipelines import schema as S
+from pipelines.database import ingest
+from pipelines.evaluate import controller_for, evaluate_controller
+from pipelines.spec import EvalSpec, TrialSpec
+from pipelines.trial import run_trial
+from sweep.errors import reports_bad_input
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML ({exc})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping of trial fields")
+    return data
+
+
+def _layers(text: str) -> list[int]:
+    try:
+        return [int(w) for w in text.replace("x", ",").split(",") if w.strip()]
+    except ValueError:
+        raise ValueError(f"--layers {text!r}: expected widths like 32,32 or 32x32") from None
+
+
+@reports_bad_input
+def train_command(
+    config: Path | None = typer.Option(None, help="YAML with trial fields (flags override it)"),
+    algo: str | None = typer.Option(None, help="sac, td3, ddpg, ppo (or pid1, pid2: no training)"),
+    layers: str | None = typer.Option(None, help="hidden layer widths, e.g. 32,32"),
+    obs: str | None = typer.Option(None, help="err3, rates_err6 or rates_err_thrust7"),
+    train_condition: str | None = typer.Option(None, help="nominal, motor_failure or wind"),
+    model: str | None = typer.Option(None, help="model preset: paper or original"),
+    total_steps: int | None = typer.Option(None, help="training steps"),
+    checkpoints: int | None = typer.Option(None, help="number of checkpoints"),
+    seed: int | None = typer.Option(None, help="training seed"),
+    queries: int | None = typer.Option(None, help="evaluation queries per checkpoint"),
+    test_condition: list[str] = typer.Option([], help="test condition (repeatable)"),
+    out: Path = typer.Option(Path("runs/trial"), help="output directory"),
+    threads: int = typer.Option(1, help="torch threads for this trial"),
+    save_traces: bool = typer.Option(False, "--save-traces", help="also write every checkpoint's traces"),
+) -> None:
+    """Run one trial (train, checkpoint, evaluate, write rows) and ingest it."""
+    data = _read_yaml(config) if config else {}
+    flags = {
+        "algo": algo,
+        "obs": obs,
+        "train_condition": train_condition,
+        "model": model,
+        "total_steps": total_steps,
+        "checkpoints": checkpoints,
+        "seed": seed,
+    }
+    data.update({k: v for k, v in flags.items() if v is not None})
+    if layers is not None:
+        data["layers"] = _layers(layers)
+    ev = dict(data.pop("eval", {}) or {})
+    if queries is not None:
+        ev["queries"] = queries
+    if test_condition:
+        ev["test_conditions"] = test_condition
+    if "algo" not in data:
+        raise ValueError("algo: missing; give --algo or an algo field in --config")
+    spec = TrialSpec.from_dict({**data, "eval": ev})
+    typer.echo(f"trial {spec.trial_id}: {spec.algo} {spec.layers_text() or '-'} -> {out}")
+    result = run_trial(spec, out, threads=threads, save_traces="all" if save_traces else ())
+    summary = ingest(out)
+    typer.echo(
+        f"{result.status}: {result.checkpoints} checkpoint(s), {result.steps_per_s:.0f} steps/s; "
+        f"database {out / 'sweep.duckdb'}: {summary.evaluations} evaluations"
+    )
+    if result.status != "completed":
+        typer.echo(f"error: {result.error}", err=True)
+        raise typer.Exit(1)
+
+
+def _trained_layout(path: Path) -> tuple[str, str] | None:
+    """(obs, train_condition) from the spec.json of the trial a checkpoint belongs to."""
+    for parent in path.resolve().parents[:3]:
+        spec_file = parent / "spec.json"
+        if spec_file.exists():
+            data = json.loads(spec_file.read_text())
+            return data.get("obs", "err3"), data.get("train_condition", "nominal")
+    return None
+
+
+@reports_bad_input
+def evaluate_command(
+    controller: str = typer.Option(..., help="pid1, pid2 or the path of an SB3 checkpoint zip"),
+    condition: str = typer.Option("nominal", help="nominal, motor_failure or wind"),
+    queries: int = typer.Option(100, help="number of 20 s queries"),
+    query_class: str = typer.Option("easy", help="easy, medium or hard"),
+    seed: int = typer.Option(0, help="evaluation seed (queries and disturbances)"),
+    model: str = typer.Option("paper", help="model preset: paper or original"),
+    stl_preset: str = typer.Option("published", help="published or paper-text"),
+    obs: str | None = typer.Option(None, help="observation set of a checkpoint (default: its trial's)"),
+    train_condition: str | None = typer.Option(None, help="condition the checkpoint was trained under"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Evaluate one controller on seeded queries and print the paper's columns."""
+    t0 = time.perf_counter()
+    layout = _trained_layout(Path(controller)) if controller not in ("pid1", "pid2") else None
+    obs_set = obs or (layout[0] if layout else "err3")
+    obs_condition = train_condition or (layout[1] if layout else "nominal")
+    spec = EvalSpec(
+        queries=queries,
+        query_class=query_class,
+        test_conditions=(condition,),
+        stl_preset=stl_preset,
+        eval_seed=seed,
+    )
+    ev = evaluate_controller(controller_for(controller, obs_set, obs_condition), spec, condition, model)
+    timing = {
+        "simulate_s": ev.metrics["simulate_s"],
+        "stl_s": ev.metrics["stl_s"],
+        "total_s": time.perf_counter() - t0,
+    }
+    metrics = {m: ev.metrics[m] for m in S.METRICS}
+    if as_json:
+        typer.echo(
+            json.dumps(
+                {"controller": controller, "condition": condition, "metrics": metrics, "timing": timing}
+            )
+        )
+        return
+    typer.echo(f"{controller} under {condition} ({queries} queries, seed {seed}, model {model})")
+    for name, value in metrics.items():
+        typer.echo(f"  {name:<14}{value:10.2f}")
+    typer.echo(f"  stl_score     {ev.metrics[S.STL_SCORE]:10.2f}   chatter {ev.metrics[S.CHATTER]:.4f}")
+    typer.echo("  " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
+
+
+@reports_bad_input
+def ingest_command(out: Path = typer.Argument(..., help="a sweep or trial output directory")) -> None:
+    """Bring <out>/sweep.duckdb up to date with the Parquet results (idempotent)."""
+    if not (out / "results").is_dir():
+        raise ValueError(f"{out}: no results directory to ingest")
+    s = ingest(out)
+    typer.echo(
+        f"{out / 'sweep.duckdb'}: {s.trials} trials ({s.changed} updated), "
+        f"{s.evaluations} evaluations, {s.episodes} episode rows"
+    )
