@@ -24,6 +24,8 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/env.py
 	$(PY) bench/stl.py
+	$(PY) bench/evaluate.py
+	$(PY) bench/train.py
 
 run: $(STAMP)
 	$(VENV)/bin/sweep pid --model original

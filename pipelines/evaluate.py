@@ -45,14 +45,18 @@ def _queries(seed: int, n: int, query_class: str, horizon: float) -> np.ndarray:
     return q
 
 
-def policy_of(model) -> PolicyController:
-    """A batched, deterministic, gradient-free policy from a Stable-Baselines3 model."""
+def policy_of(model):
+    """A batched, deterministic, gradient-free policy function of a Stable-Baselines3 model.
+
+    One forward pass per call for the whole batch. It skips ``predict``'s per-call checks:
+    our action space is Box(-1, 1), where SB3's (un)scaling is the identity and the
+    controller clips to it anyway."""
     policy = model.policy
     policy.set_training_mode(False)
 
     def act(obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            return policy.predict(obs, deterministic=True)[0]
+            return policy._predict(torch.from_numpy(obs), deterministic=True).numpy()
 
     return act
 

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import typer
 
 from env.pid import make_controller
-from env.queries import sample_queries
-from env.rollout import rollout
-from stl.observers import TABLE_COLUMNS, observe, table_columns
+from pipelines.evaluate import evaluate_controller
+from pipelines.spec import EvalSpec
+from stl.observers import TABLE_COLUMNS
 from sweep.errors import reports_bad_input
 
 HEADERS = ("OK rise", "OK off", "OK ovs", "avg rise", "avg off", "avg ovs", "max rise", "max off", "max ovs")
@@ -19,15 +18,16 @@ HEADERS = ("OK rise", "OK off", "OK ovs", "avg rise", "avg off", "avg ovs", "max
 def evaluate_pid(
     name: str, episodes: int, condition: str, model: str, query_class: str, seed: int, stl_preset: str
 ) -> dict:
-    """The paper's nine columns (and a few trace figures) for one PID."""
-    queries = sample_queries(seed, episodes, query_class)
-    trace = rollout(make_controller(name), queries, condition, model, seed)
-    rates = np.stack([trace.p, trace.q, trace.r], axis=-1)
-    row = {"controller": name, "condition": condition, "model": model}
-    row.update(table_columns(observe(trace.t, rates, trace.query, stl_preset)))
-    row["mean_abs_rate_error"] = float(np.abs(rates - trace.query).mean())
-    row["diverged"] = int(trace.diverged.sum())
-    return row
+    """The paper's nine columns (and the evaluation's other figures) for one PID."""
+    spec = EvalSpec(
+        queries=episodes,
+        query_class=query_class,
+        test_conditions=(condition,),
+        stl_preset=stl_preset,
+        eval_seed=seed,
+    )
+    metrics = evaluate_controller(make_controller(name), spec, condition, model).metrics
+    return {"controller": name, "condition": condition, "model": model, **metrics}
 
 
 @reports_bad_input

@@ -26,8 +26,15 @@ TINY = {
 
 
 def tiny_spec(algo: str, **kw) -> TrialSpec:
-    base = dict(algo=algo, layers=(8, 8), total_steps=200, checkpoints=2, seed=1,
-                hyperparams=TINY.get(algo, {}), eval=EVAL)
+    base = dict(
+        algo=algo,
+        layers=(8, 8),
+        total_steps=200,
+        checkpoints=2,
+        seed=1,
+        hyperparams=TINY.get(algo, {}),
+        eval=EVAL,
+    )
     return TrialSpec(**{**base, **kw})
 
 
@@ -35,8 +42,9 @@ def tiny_spec(algo: str, **kw) -> TrialSpec:
 def test_trial_trains_checkpoints_evaluates_and_writes_rows(tmp_path, algo):
     spec = tiny_spec(algo)
     seen = []
-    result = run_trial(spec, tmp_path, report=lambda step, m: seen.append((step, sorted(m))),
-                       raise_errors=True)
+    result = run_trial(
+        spec, tmp_path, report=lambda step, m: seen.append((step, sorted(m))), raise_errors=True
+    )
     assert result.status == "completed" and result.checkpoints == 2 and result.trained_steps == 200
     assert result.steps_per_s > 0
     _, ckpt = trial_paths(tmp_path, spec)
@@ -50,8 +58,10 @@ def test_trial_trains_checkpoints_evaluates_and_writes_rows(tmp_path, algo):
     assert [r[0] for r in con.execute("DESCRIBE episodes").fetchall()] == list(S.EPISODES)
     row = con.execute("SELECT algo, layers, n_layers, width, status FROM trials").fetchall()[0]
     assert row == (algo, "8x8", 2, 8, "completed")
-    scores = con.execute("SELECT stl_score, (ok_rise + ok_offset + ok_overshoot) / 3 FROM evaluations "
-                         "WHERE ok_rise IS NOT NULL AND NOT isnan(ok_rise)").fetchall()
+    scores = con.execute(
+        "SELECT stl_score, (ok_rise + ok_offset + ok_overshoot) / 3 FROM evaluations "
+        "WHERE ok_rise IS NOT NULL AND NOT isnan(ok_rise)"
+    ).fetchall()
     for score, mean in scores:
         assert score == pytest.approx(mean)
     con.close()
@@ -59,8 +69,10 @@ def test_trial_trains_checkpoints_evaluates_and_writes_rows(tmp_path, algo):
     policy = load_policy(ckpt / "step_200.zip", "err3")
     again = evaluate_controller(policy, EVAL, "nominal", "paper").metrics
     con = duckdb.connect(str(tmp_path / "sweep.duckdb"), read_only=True)
-    stored = con.execute("SELECT ok_overshoot, chatter FROM evaluations WHERE checkpoint_step = 200 "
-                         "AND test_condition = 'nominal'").fetchall()[0]
+    stored = con.execute(
+        "SELECT ok_overshoot, chatter FROM evaluations WHERE checkpoint_step = 200 "
+        "AND test_condition = 'nominal'"
+    ).fetchall()[0]
     con.close()
     np.testing.assert_allclose([again["ok_overshoot"], again["chatter"]], stored, equal_nan=True)
 
@@ -127,8 +139,10 @@ def test_ingest_is_idempotent_and_incremental(tmp_path):
     third = ingest(tmp_path)
     assert (third.trials, third.changed, third.evaluations) == (2, 1, 4)
     con = open_readonly(tmp_path)
-    dupes = con.execute("SELECT count(*) FROM (SELECT trial_id, checkpoint_step, test_condition, "
-                        "count(*) c FROM evaluations GROUP BY ALL HAVING c > 1)").fetchall()
+    dupes = con.execute(
+        "SELECT count(*) FROM (SELECT trial_id, checkpoint_step, test_condition, "
+        "count(*) c FROM evaluations GROUP BY ALL HAVING c > 1)"
+    ).fetchall()
     assert dupes == [(0,)]
     con.close()
 
@@ -148,8 +162,9 @@ def test_pid_evaluation_is_deterministic_per_seed():
     spec = EvalSpec(queries=6, horizon_s=5.0, test_conditions=("wind",))
     a = evaluate_controller(controller_for("pid2"), spec, "wind", "paper").metrics
     b = evaluate_controller(controller_for("pid2"), spec, "wind", "paper").metrics
-    c = evaluate_controller(controller_for("pid2"), EvalSpec(queries=6, horizon_s=5.0, eval_seed=1),
-                            "wind", "paper").metrics
+    c = evaluate_controller(
+        controller_for("pid2"), EvalSpec(queries=6, horizon_s=5.0, eval_seed=1), "wind", "paper"
+    ).metrics
     keys = [*S.METRICS, S.MEAN_REWARD, S.CHATTER]
     assert [a[k] for k in keys] == [b[k] for k in keys]
     assert [a[k] for k in keys] != [c[k] for k in keys]
@@ -207,3 +222,16 @@ def test_reader_refuses_a_missing_or_foreign_database(tmp_path):
         open_readonly(tmp_path)
     with pytest.raises(ValueError, match="schema version 0"):
         ingest(tmp_path)
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3", "ddpg", "ppo"])
+def test_fast_batched_policy_equals_sb3_predict(algo):
+    from pipelines.evaluate import policy_of
+    from pipelines.train import build_model, make_env
+
+    spec = tiny_spec(algo)
+    model = build_model(spec, make_env(spec))
+    obs = np.random.default_rng(0).normal(scale=2.0, size=(100, 3)).astype(np.float32)
+    fast = np.clip(policy_of(model)(obs), -1, 1)
+    plain = model.predict(obs, deterministic=True)[0]
+    np.testing.assert_allclose(fast, plain, rtol=1e-6, atol=1e-7)

@@ -43,9 +43,10 @@ def published():
     return published_rows()
 
 
+@pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("condition", ["nominal", "motor_failure"])
-def test_pid2_rows_match_the_published_ones(published, condition):
-    ours = evaluate_pid("pid2", 100, condition, "original", "easy", 0, "published")
+def test_pid2_rows_match_the_published_ones(published, condition, seed):
+    ours = evaluate_pid("pid2", 100, condition, "original", "easy", seed, "published")
     want = published[(condition, "pid2")]
     for column, value in zip(TABLE_COLUMNS, want, strict=True):
         tolerance = 0.03 if "rise" in column and not column.startswith("ok") else 2.0
@@ -54,10 +55,13 @@ def test_pid2_rows_match_the_published_ones(published, condition):
             # +-10% from one 100-query seed to the next (117-136 for max offset, seeds 0-3)
             tolerance = max(2.0, (0.15 if condition == "motor_failure" else 0.06) * value)
         assert ours[column] == pytest.approx(value, abs=tolerance), column
+    if condition == "motor_failure":
+        assert ours["ok_rise"] < 60  # the paper: PID2 drops under 60% OK rise at factor 0.8
 
 
-def test_pid1_ok_columns_and_averages_match(published):
-    ours = evaluate_pid("pid1", 100, "nominal", "original", "easy", 0, "published")
+@pytest.mark.parametrize("seed", [0, 1])
+def test_pid1_ok_columns_and_averages_match(published, seed):
+    ours = evaluate_pid("pid1", 100, "nominal", "original", "easy", seed, "published")
     want = dict(zip(TABLE_COLUMNS, published[("nominal", "pid1")], strict=True))
     for column in ("ok_rise", "ok_offset", "ok_overshoot", "avg_overshoot"):
         assert ours[column] == pytest.approx(want[column], abs=1.5), column
