@@ -28,8 +28,7 @@ bench: $(STAMP)
 	$(PY) bench/train.py
 
 run: $(STAMP)
-	$(VENV)/bin/sweep pid --model original
-	$(VENV)/bin/sweep pid --model paper
+	$(VENV)/bin/sweep run grids/quickstart.yaml --out runs/quickstart
 
 clean:
 	rm -rf $(VENV)

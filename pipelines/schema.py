@@ -37,6 +37,7 @@ TRIALS: dict[str, str] = {
     "checkpoints": "INTEGER",
     "status": "VARCHAR",  # running, completed, failed
     "error": "VARCHAR",
+    "attempts": "INTEGER",  # runs of this trial so far (retries and resumes included)
     "started_at": "TIMESTAMP",
     "finished_at": "TIMESTAMP",
     "train_wall_s": "DOUBLE",

@@ -10,6 +10,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import NamedTuple
 
+import pyarrow.parquet as pq
+
 from env.controllers import Controller, PolicyController
 from env.pid import make_controller
 from pipelines import results as R
@@ -42,7 +44,16 @@ def _now() -> datetime:
     return datetime.now(UTC).replace(tzinfo=None)
 
 
-def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall, sps) -> dict:
+def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
+    """(status, attempts) recorded by earlier runs of a trial; ("", 0) if none."""
+    path = R.trial_dir(out, trial_id) / "trial.parquet"
+    if not path.exists():
+        return "", 0
+    row = pq.read_table(path, columns=["status", "attempts"]).to_pylist()[0]
+    return row["status"], int(row["attempts"] or 0)
+
+
+def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall, sps, attempts: int) -> dict:
     return {
         "trial_id": spec.trial_id,
         "algo": spec.algo,
@@ -57,6 +68,7 @@ def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall
         "checkpoints": 1 if spec.is_baseline else spec.checkpoints,
         "status": status,
         "error": error,
+        "attempts": attempts,
         "started_at": started,
         "finished_at": finished,
         "train_wall_s": wall,
@@ -117,7 +129,8 @@ def run_trial(
     root.mkdir(parents=True, exist_ok=True)
     (root / "spec.json").write_text(json.dumps(json.loads(spec.canonical()), indent=2))
     started = _now()
-    R.write_trial(out, _trial_row(spec, "running", "", started, None, 0.0, 0.0))
+    attempts = previous_status(out, spec.trial_id)[1] + 1
+    R.write_trial(out, _trial_row(spec, "running", "", started, None, 0.0, 0.0, attempts))
     wall, sps, n_ckpt, trained = 0.0, 0.0, 0, 0
     try:
         if spec.is_baseline:
@@ -144,9 +157,9 @@ def run_trial(
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
         R.remove_checkpoint_rows(out, spec.trial_id)
         detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-        R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), wall, sps))
+        R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), wall, sps, attempts))
         if raise_errors:
             raise
         return TrialResult(spec.trial_id, "failed", detail, 0, wall, sps, trained)
-    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), wall, sps))
+    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), wall, sps, attempts))
     return TrialResult(spec.trial_id, "completed", "", n_ckpt, wall, sps, trained)

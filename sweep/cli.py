@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from sweep import pid_command, stl_command, trial_command
+from sweep import pid_command, run_command, stl_command, trial_command
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -12,6 +12,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     help="quadsweep: RL attitude controllers for the Crazyflie, judged by robust STL.",
 )
+app.command("run")(run_command.run)
 app.command("pid")(pid_command.pid)
 app.add_typer(stl_command.app, name="stl")
 app.command("train")(trial_command.train_command)

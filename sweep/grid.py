@@ -1,0 +1,230 @@
+"""grid.yaml: a validated description of a sweep, expanded into trial specs.
+
+```yaml
+name: smoke
+axes:                      # a mapping, or a list of mappings (their union)
+  algo: [sac, td3]
+  layers: [[16, 16]]       # or: depths: [1, 2] and widths: [4, 8]
+  obs: [err3]
+  train_condition: [nominal]
+  seed: [0]
+total_steps: 2000
+checkpoints: 2
+hyperparams: {sac: {learning_starts: 100}}
+action_noise: {td3: {kind: normal, sigma: 0.1}}
+model: paper
+query_mode: null           # the model preset's training queries
+eval: {queries: 100, query_class: easy, test_conditions: [nominal], stl_preset: published, eval_seed: 0}
+baselines: [pid1, pid2]    # evaluated once, no training
+resources: {workers: 2, cpus_per_trial: 1}
+```
+
+Errors name the YAML path of the offending key, e.g.
+``axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from env.observations import CONDITIONS, OBS_SETS
+from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
+from pipelines.train import check_hyperparams
+
+AXES = ("algo", "layers", "depths", "widths", "obs", "train_condition", "seed")
+TOP = (
+    "name",
+    "axes",
+    "total_steps",
+    "checkpoints",
+    "hyperparams",
+    "action_noise",
+    "model",
+    "query_mode",
+    "eval",
+    "baselines",
+    "resources",
+)
+
+
+class GridError(ValueError):
+    """A malformed grid; the message starts with the YAML path of the offending key."""
+
+
+@dataclass(frozen=True)
+class Resources:
+    workers: int | None = None  # None: the number of CPUs
+    cpus_per_trial: int = 1
+
+
+@dataclass(frozen=True)
+class Grid:
+    name: str
+    trials: tuple[TrialSpec, ...]
+    baselines: tuple[TrialSpec, ...]
+    resources: Resources = field(default_factory=Resources)
+
+    @property
+    def all_trials(self) -> tuple[TrialSpec, ...]:
+        return self.baselines + self.trials
+
+
+def _list(value: Any, path: str) -> list:
+    if not isinstance(value, list) or not value:
+        raise GridError(f"{path}: expected a non-empty list, got {value!r}")
+    return value
+
+
+def _choices(values: list, path: str, allowed, what: str) -> list:
+    for i, v in enumerate(values):
+        if v not in allowed:
+            raise GridError(f"{path}[{i}]: unknown {what} {v!r}; expected one of {', '.join(allowed)}")
+    return values
+
+
+def _positive_ints(values: list, path: str) -> list[int]:
+    for i, v in enumerate(values):
+        if not (isinstance(v, int) and not isinstance(v, bool) and v > 0):
+            raise GridError(f"{path}[{i}]: expected a positive integer, got {v!r}")
+    return values
+
+
+def _layer_lists(axes: dict, path: str) -> list[tuple[int, ...]]:
+    if "layers" in axes and ("depths" in axes or "widths" in axes):
+        raise GridError(f"{path}: give either layers or depths and widths, not both")
+    if "layers" in axes:
+        out = []
+        for i, layers in enumerate(_list(axes["layers"], f"{path}.layers")):
+            out.append(tuple(_positive_ints(_list(layers, f"{path}.layers[{i}]"), f"{path}.layers[{i}]")))
+        return out
+    if "depths" in axes or "widths" in axes:
+        if not ("depths" in axes and "widths" in axes):
+            raise GridError(f"{path}: depths and widths go together")
+        depths = _positive_ints(_list(axes["depths"], f"{path}.depths"), f"{path}.depths")
+        widths = _positive_ints(_list(axes["widths"], f"{path}.widths"), f"{path}.widths")
+        return [(w,) * d for d in depths for w in widths]
+    return [(64, 64)]
+
+
+def _expand_block(axes: Any, path: str) -> list[dict]:
+    if not isinstance(axes, dict):
+        raise GridError(f"{path}: expected a mapping of axes, got {axes!r}")
+    for key in axes:
+        if key not in AXES:
+            raise GridError(f"{path}.{key}: unknown axis; expected one of {', '.join(AXES)}")
+    if "algo" not in axes:
+        raise GridError(f"{path}.algo: missing; expected a list of algorithms")
+    algos = _choices(_list(axes["algo"], f"{path}.algo"), f"{path}.algo", ALGORITHMS, "algorithm")
+    layers = _layer_lists(axes, path)
+    obs = _choices(
+        _list(axes.get("obs", ["err3"]), f"{path}.obs"), f"{path}.obs", OBS_SETS, "observation set"
+    )
+    conds = _choices(
+        _list(axes.get("train_condition", ["nominal"]), f"{path}.train_condition"),
+        f"{path}.train_condition",
+        CONDITIONS,
+        "condition",
+    )
+    seeds = axes.get("seed", [0])
+    for i, s in enumerate(_list(seeds, f"{path}.seed")):
+        if not (isinstance(s, int) and not isinstance(s, bool)):
+            raise GridError(f"{path}.seed[{i}]: expected an integer, got {s!r}")
+    return [
+        dict(algo=a, layers=ly, obs=o, train_condition=c, seed=s)
+        for a, ly, o, c, s in itertools.product(algos, layers, obs, conds, seeds)
+    ]
+
+
+def parse_grid(data: Any, source: str = "grid") -> Grid:
+    """Validate a grid mapping and expand it into trial specs (baselines first)."""
+    if not isinstance(data, dict):
+        raise GridError(f"{source}: expected a mapping at the top level")
+    for key in data:
+        if key not in TOP:
+            raise GridError(f"{key}: unknown key; expected one of {', '.join(TOP)}")
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip() or "/" in name:
+        raise GridError(f"name: expected a non-empty name without '/', got {name!r}")
+    if "axes" not in data:
+        raise GridError("axes: missing; expected the algorithms, layers, ... to sweep")
+    blocks = data["axes"] if isinstance(data["axes"], list) else [data["axes"]]
+    points = []
+    for i, block in enumerate(blocks):
+        points += _expand_block(block, "axes" if not isinstance(data["axes"], list) else f"axes[{i}]")
+
+    try:
+        ev = from_mapping(EvalSpec, data.get("eval") or {}, "eval")
+    except ValueError as exc:
+        raise GridError(str(exc)) from None
+    hyper = data.get("hyperparams") or {}
+    noise = data.get("action_noise") or {}
+    for key, mapping in (("hyperparams", hyper), ("action_noise", noise)):
+        if not isinstance(mapping, dict):
+            raise GridError(f"{key}: expected a mapping by algorithm, got {mapping!r}")
+        for algo in mapping:
+            if algo not in ALGORITHMS:
+                raise GridError(f"{key}.{algo}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
+            if not isinstance(mapping[algo], dict):
+                raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
+    common = {k: data[k] for k in ("total_steps", "checkpoints", "model", "query_mode") if k in data}
+    trials = []
+    for point in points:
+        algo = point["algo"]
+        kw = {**point, **common, "eval": ev, "hyperparams": dict(hyper.get(algo, {}))}
+        if algo in noise:
+            kw["action_noise"] = _noise(noise[algo], f"action_noise.{algo}")
+        trials.append(_trial(kw))
+    baselines = []
+    for i, b in enumerate(data.get("baselines") or []):
+        if b not in BASELINES:
+            raise GridError(f"baselines[{i}]: unknown baseline {b!r}; expected one of {', '.join(BASELINES)}")
+        baselines.append(_trial({"algo": b, "model": data.get("model", "paper"), "eval": ev}))
+    res = data.get("resources") or {}
+    if not isinstance(res, dict):
+        raise GridError(f"resources: expected a mapping, got {res!r}")
+    for key in res:
+        if key not in ("workers", "cpus_per_trial"):
+            raise GridError(f"resources.{key}: unknown; expected workers or cpus_per_trial")
+    for key in ("workers", "cpus_per_trial"):
+        v = res.get(key)
+        if v is not None and not (isinstance(v, int) and v > 0):
+            raise GridError(f"resources.{key}: expected a positive integer, got {v!r}")
+    ids = [t.trial_id for t in baselines + trials]
+    if len(set(ids)) != len(ids):
+        raise GridError("axes: the grid repeats a point (two trials with the same trial_id)")
+    return Grid(
+        name, tuple(trials), tuple(baselines), Resources(res.get("workers"), res.get("cpus_per_trial", 1))
+    )
+
+
+def _noise(value: Any, path: str) -> NoiseSpec:
+    try:
+        return from_mapping(NoiseSpec, value, path)
+    except ValueError as exc:
+        raise GridError(str(exc)) from None
+
+
+def _trial(kw: dict) -> TrialSpec:
+    try:
+        spec = TrialSpec(**kw)
+        if not spec.is_baseline:
+            check_hyperparams(spec)
+        return spec
+    except ValueError as exc:
+        raise GridError(str(exc)) from None
+
+
+def load_grid(path: str | Path) -> Grid:
+    path = Path(path)
+    if not path.is_file():
+        raise GridError(f"{path}: no such grid file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise GridError(f"{path}: not valid YAML ({exc})") from None
+    return parse_grid(data, str(path))

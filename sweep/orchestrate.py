@@ -1,0 +1,229 @@
+"""Run a grid on Ray Tune: an embedded local Ray by default, or an existing cluster.
+
+Each Tune trial runs one pipelines trial (which resumes from its own checkpoints), reports
+every evaluated checkpoint with ``tune.report(..., checkpoint=...)``, and is retried by
+``FailureConfig``. The driver is the database's only writer: it ingests as trials finish
+and at the end. Trials already completed in the out dir (by trial_id) are skipped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import secrets
+import tempfile
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from pathlib import Path
+from typing import NamedTuple
+
+from pipelines.database import db_path, ingest
+from pipelines.spec import TrialSpec
+from pipelines.trial import previous_status, run_trial, trial_paths
+from sweep.grid import Grid
+
+QUIET_ENV = {
+    "RAY_USAGE_STATS_ENABLED": "0",
+    "RAY_AIR_NEW_OUTPUT": "0",
+    "RAY_CHDIR_TO_TRIAL_DIR": "0",
+    "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
+}
+_SOCKET_ROOM = 50  # Ray's session sockets must fit in 107 bytes below its temp dir
+
+
+class SweepSummary(NamedTuple):
+    total: int
+    completed: int
+    failed: int
+    skipped: int
+    database: Path
+
+    @property
+    def ok(self) -> bool:
+        return self.completed == self.total
+
+
+def _trainable(config: dict) -> None:
+    """One Tune trial: a pipelines trial, reporting each evaluated checkpoint."""
+    from ray import tune
+
+    spec = TrialSpec.from_dict(config["trial"])
+    out = Path(config["out"])
+    _, ckpt_dir = trial_paths(out, spec)
+    t0 = time.perf_counter()
+
+    def report(step: int, by_condition: dict) -> None:
+        first = next(iter(by_condition.values()))
+        metrics = {k: v for k, v in first.items() if isinstance(v, int | float)}
+        for condition, m in by_condition.items():
+            metrics[f"stl_score/{condition}"] = m["stl_score"]
+        metrics.update(
+            checkpoint_step=step,
+            quadsweep_trial=spec.trial_id,
+            steps_per_s=step / max(time.perf_counter() - t0, 1e-9),
+        )
+        zip_path = ckpt_dir / f"step_{step}.zip"
+        if not zip_path.exists():  # a PID baseline has no checkpoint
+            tune.report(metrics)
+            return
+        with tempfile.TemporaryDirectory(dir=ckpt_dir) as tmp:
+            os.link(zip_path, Path(tmp) / zip_path.name)  # Tune persists a copy of the dir
+            tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(tmp))
+
+    run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
+
+
+def trial_state(out: Path, spec: TrialSpec) -> str:
+    return previous_status(out, spec.trial_id)[0]
+
+
+def _auth_token(out: Path) -> Path:
+    """The embedded cluster's token, under the out dir: authentication stays on, and the
+    user's home directory is not touched."""
+    token = out / ".ray-auth" / "token"
+    if not token.exists():
+        token.parent.mkdir(parents=True, exist_ok=True)
+        token.write_text(secrets.token_hex(32))
+        token.chmod(0o600)
+    return token
+
+
+def _temp_dir(out: Path) -> Path:
+    """Ray's temp dir (sessions, logs) at ``<out>/.ray``; when that path is too long for
+    Ray's Unix sockets, a short dir under the system temp dir, linked from there."""
+    temp = out / ".ray"
+    if len(str(temp)) <= _SOCKET_ROOM:
+        return temp
+    short = Path(tempfile.gettempdir()) / f"qs-{hashlib.sha1(str(out).encode()).hexdigest()[:8]}"
+    short.mkdir(exist_ok=True)
+    if not temp.is_symlink():
+        temp.symlink_to(short, target_is_directory=True)
+    return short
+
+
+@contextmanager
+def ray_runtime(out: Path, workers: int, address: str | None):
+    """Ray for the sweep: embedded (``num_cpus = workers``) or an existing cluster."""
+    import ray
+
+    os.environ.update(QUIET_ENV)
+    if address is None:
+        os.environ["RAY_AUTH_TOKEN_PATH"] = str(_auth_token(out))
+        ray.init(
+            num_cpus=workers,
+            include_dashboard=False,
+            _temp_dir=str(_temp_dir(out)),
+            log_to_driver=False,
+            logging_level=logging.ERROR,
+        )
+    else:
+        ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+    try:
+        yield
+    finally:
+        ray.shutdown()
+
+
+def _progress_callback(out: Path, total: int, skipped: int, workers: int, echo: Callable[[str], None]):
+    from ray.tune import Callback
+
+    class Progress(Callback):
+        """Live progress on the terminal; ingests as trials finish (the driver is the writer)."""
+
+        def __init__(self):
+            self.start = time.time()
+            self.done = skipped
+            self.failed = 0
+            self.running: set[str] = set()
+            self.best: tuple[float, str] | None = None
+            self.rates: dict[str, float] = {}
+            self.finished_at: list[float] = []
+
+        def line(self, event: str) -> None:
+            left = total - self.done - self.failed - len(self.running)
+            best = f"best stl_score {self.best[0]:.1f} ({self.best[1]})" if self.best else "best -"
+            eta = "-"
+            finished = len(self.finished_at)
+            if finished:
+                per_trial = (self.finished_at[-1] * workers) / finished
+                eta = f"{(left + 0.5 * len(self.running)) * per_trial / max(workers, 1) / 60:.1f} min"
+            echo(
+                f"[{time.time() - self.start:5.0f}s] {self.done}/{total} done, {len(self.running)} running, "
+                f"{self.failed} failed, {left} left | {sum(self.rates.values()):.0f} steps/s | {best} "
+                f"| ETA {eta} | {event}"
+            )
+
+        def on_trial_start(self, iteration, trials, trial, **info):
+            self.running.add(trial.trial_id)
+            self.line(f"started {trial.config['trial']['algo']}")
+
+        def on_trial_result(self, iteration, trials, trial, result, **info):
+            score = result.get("stl_score")
+            name = f"{trial.config['trial']['algo']} {result.get('quadsweep_trial', '')}"
+            if score is not None and score == score and (self.best is None or score > self.best[0]):
+                self.best = (float(score), name)
+            self.rates[trial.trial_id] = float(result.get("steps_per_s", 0.0))
+
+        def on_trial_complete(self, iteration, trials, trial, **info):
+            self._finished(trial, "completed")
+
+        def on_trial_error(self, iteration, trials, trial, **info):
+            self._finished(trial, "failed")
+
+        def _finished(self, trial, how: str) -> None:
+            self.running.discard(trial.trial_id)
+            self.rates.pop(trial.trial_id, None)
+            if how == "completed":
+                self.done += 1
+            else:
+                self.failed += 1
+            self.finished_at.append(time.time() - self.start)
+            ingest(out)
+            self.line(f"{how} {trial.config['trial']['algo']}")
+
+    return Progress()
+
+
+def run_sweep(
+    grid: Grid,
+    out: str | Path,
+    workers: int | None = None,
+    address: str | None = None,
+    max_failures: int = 2,
+    echo: Callable[[str], None] = print,
+) -> SweepSummary:
+    """Run every trial of the grid not yet completed in ``out``; ingest; summarise."""
+    from ray import tune
+
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    workers = workers or grid.resources.workers or os.cpu_count() or 1
+    cpus = grid.resources.cpus_per_trial
+    specs = grid.all_trials
+    pending = [s for s in specs if trial_state(out, s) != "completed"]
+    skipped = len(specs) - len(pending)
+    echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed), {workers} workers -> {out}")
+    if pending:
+        with ray_runtime(out, workers, address):
+            tuner = tune.Tuner(
+                tune.with_resources(_trainable, {"cpu": cpus}),
+                param_space={
+                    "trial": tune.grid_search([s.to_dict() for s in pending]),
+                    "out": str(out),
+                    "cpus": cpus,
+                },
+                tune_config=tune.TuneConfig(max_concurrent_trials=workers, reuse_actors=False),
+                run_config=tune.RunConfig(
+                    name=f"{grid.name}-{time.strftime('%Y%m%d-%H%M%S')}",
+                    storage_path=str(out / "ray_results"),
+                    failure_config=tune.FailureConfig(max_failures=max_failures),
+                    verbose=0,
+                    callbacks=[_progress_callback(out, len(specs), skipped, workers, echo)],
+                ),
+            )
+            tuner.fit()
+    ingest(out)
+    states = [trial_state(out, s) for s in specs]
+    return SweepSummary(len(specs), states.count("completed"), states.count("failed"), skipped, db_path(out))

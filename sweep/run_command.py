@@ -1,0 +1,36 @@
+"""``sweep run GRID.yaml``: run a grid on Ray Tune into an experiment database."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from sweep.errors import reports_bad_input
+from sweep.grid import load_grid
+from sweep.orchestrate import run_sweep
+
+
+@reports_bad_input
+def run(
+    grid_file: Path = typer.Argument(..., help="grid.yaml"),
+    workers: int | None = typer.Option(None, help="concurrent trials (default: the grid's, else CPUs)"),
+    address: str | None = typer.Option(None, help="an existing Ray cluster: auto or HOST:PORT"),
+    out: Path | None = typer.Option(None, help="output directory (default: runs/<grid name>)"),
+    max_failures: int = typer.Option(2, help="retries of a failing trial"),
+) -> None:
+    """Train and evaluate every point of a grid; resume where a previous run stopped."""
+    grid = load_grid(grid_file)
+    out = out or Path("runs") / grid.name
+    if workers is not None and workers <= 0:
+        raise ValueError(f"--workers: expected a positive number, got {workers}")
+    summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo)
+    typer.echo(
+        f"{summary.completed}/{summary.total} trials completed, {summary.failed} failed "
+        f"({summary.skipped} were already done)"
+    )
+    typer.echo(f"database: {summary.database}")
+    typer.echo(f"next: sweep report {out}   |   sweep dashboard {out}")
+    if not summary.ok:
+        typer.echo("not every trial completed: run the same command again to resume", err=True)
+        raise typer.Exit(1)

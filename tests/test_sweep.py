@@ -1,0 +1,252 @@
+"""The sweep on a real Ray runtime: grid validation and expansion, resume after kill -9,
+retries of a failing trial, and a sweep on an existing cluster (`--address`)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import duckdb
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from sweep.cli import app
+from sweep.grid import GridError, load_grid, parse_grid
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+
+
+def test_grid_expansion_counts_and_stable_ids():
+    paper = load_grid(ROOT / "grids" / "paper.yaml")
+    assert len(paper.trials) == 4 * 20 * 3 + 2 * 20 * 2 and len(paper.baselines) == 2
+    again = load_grid(ROOT / "grids" / "paper.yaml")
+    assert [t.trial_id for t in paper.all_trials] == [t.trial_id for t in again.all_trials]
+    assert len({t.trial_id for t in paper.all_trials}) == 322
+    assert {t.layers for t in paper.trials} == {(w,) * d for d in (1, 2, 3, 4) for w in (4, 8, 16, 32, 64)}
+    smoke = load_grid(ROOT / "grids" / "smoke.yaml")
+    assert [t.algo for t in smoke.all_trials] == ["pid1", "pid2", "sac", "td3", "ddpg", "ppo"]
+    assert smoke.resources.workers == 2
+    # the same point in another grid is the same trial
+    one = parse_grid(
+        {
+            "name": "one",
+            "axes": {"algo": ["sac"], "layers": [[16, 16]]},
+            "total_steps": 2000,
+            "checkpoints": 2,
+            "hyperparams": {"sac": {"learning_starts": 200}},
+            "eval": {"queries": 100},
+        }
+    )
+    assert one.trials[0].trial_id == smoke.trials[0].trial_id
+
+
+@pytest.mark.parametrize(
+    "grid, message",
+    [
+        (
+            {"name": "g", "axes": {"algo": ["sac", "td3", "sax"]}},
+            "axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo",
+        ),
+        (
+            {"name": "g", "axes": {"algo": ["sac"], "layers": [[16, -1]]}},
+            "axes.layers[0][1]: expected a positive",
+        ),
+        ({"name": "g", "axes": {"algo": ["sac"], "depths": [1]}}, "axes: depths and widths go together"),
+        (
+            {"name": "g", "axes": {"algo": ["sac"], "obs": ["err3", "err9"]}},
+            "axes.obs[1]: unknown observation set 'err9'",
+        ),
+        (
+            {"name": "g", "axes": [{"algo": ["sac"]}, {"algo": ["td3"], "colour": [1]}]},
+            "axes[1].colour: unknown axis",
+        ),
+        (
+            {"name": "g", "axes": {"algo": ["sac"]}, "total_steps": 1000, "checkpoints": 3},
+            "total_steps: 1000 is not divisible into 3 checkpoints",
+        ),
+        (
+            {"name": "g", "axes": {"algo": ["sac"]}, "eval": {"test_conditions": ["rain"]}},
+            "eval.test_conditions[0]: unknown value 'rain'",
+        ),
+        (
+            {"name": "g", "axes": {"algo": ["sac"]}, "hyperparams": {"sac": {"lr": 1}}},
+            "hyperparams.sac.lr: unknown",
+        ),
+        ({"name": "g", "axes": {"algo": ["sac"]}, "baselines": ["pid7"]}, "baselines[0]: unknown baseline"),
+        (
+            {"name": "g", "axes": {"algo": ["sac"]}, "resources": {"workers": 0}},
+            "resources.workers: expected a positive integer",
+        ),
+        ({"axes": {"algo": ["sac"]}}, "name: expected a non-empty name"),
+        ({"name": "g", "axes": {"algo": ["sac"]}, "speed": 3}, "speed: unknown key"),
+    ],
+)
+def test_malformed_grids_name_the_yaml_path(grid, message):
+    with pytest.raises(GridError) as info:
+        parse_grid(grid)
+    assert message in str(info.value)
+
+
+def test_cli_rejects_a_bad_grid_without_traceback_or_output(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"name": "g", "axes": {"algo": ["sac", "td3", "sax"]}}))
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(bad), "--out", str(out)])
+    assert result.exit_code == 2
+    assert result.output.strip() == (
+        "error: axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo"
+    )
+    assert not out.exists()
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("name: [unclosed\n")
+    result = runner.invoke(app, ["run", str(broken)])
+    assert result.exit_code == 2 and "not valid YAML" in result.output
+
+
+def tiny_grid(tmp_path: Path, **extra) -> Path:
+    grid = {
+        "name": "tiny",
+        "axes": {"algo": ["td3"], "layers": [[8]], "seed": [0, 1]},
+        "total_steps": 300,
+        "checkpoints": 3,
+        "hyperparams": {"td3": {"learning_starts": 50, "batch_size": 32}},
+        "eval": {"queries": 3, "horizon_s": 2.0},
+        "baselines": ["pid2"],
+        "resources": {"workers": 1},
+        **extra,
+    }
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    return path
+
+
+def sweep_cmd(grid: Path, out: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "sweep.cli", "run", str(grid), "--out", str(out), *args]
+
+
+def db_rows(out: Path, sql: str):
+    con = duckdb.connect(str(out / "sweep.duckdb"), read_only=True)
+    try:
+        return con.execute(sql).fetchall()
+    finally:
+        con.close()
+
+
+def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
+    grid, out = tiny_grid(tmp_path), tmp_path / "out"
+    proc = subprocess.Popen(
+        sweep_cmd(grid, out),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        text=True,
+    )
+    deadline = time.time() + 240
+    try:
+        while time.time() < deadline:  # wait for the first trial to complete
+            done = (
+                [p for p in (out / "results").glob("*/trial.parquet") if b"completed" in p.read_bytes()]
+                if (out / "results").exists()
+                else []
+            )
+            if done:
+                break
+            assert proc.poll() is None, proc.stdout.read()
+            time.sleep(0.5)
+        else:
+            pytest.fail("no trial completed within 240 s")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its Ray processes
+        proc.wait()
+    rerun = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=400)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert "3/3 trials completed" in rerun.stdout and "already completed" in rerun.stdout
+    assert db_rows(out, "SELECT status, count(*) FROM trials GROUP BY 1") == [("completed", 3)]
+    assert db_rows(out, "SELECT count(*) FROM evaluations") == [(2 * 3 + 1,)]
+    assert db_rows(
+        out,
+        "SELECT count(*) FROM (SELECT trial_id, checkpoint_step, test_condition FROM "
+        "evaluations GROUP BY ALL HAVING count(*) > 1)",
+    ) == [(0,)]
+    assert db_rows(out, "SELECT count(*) FROM episodes") == [(7 * 3 * 3,)]
+    # running it once more does nothing and changes nothing
+    third = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=120)
+    assert third.returncode == 0 and "(3 already completed)" in third.stdout
+    assert not (Path.home() / ".ray" / "auth_token").exists() or "RAY_AUTH" in os.environ
+
+
+def test_failing_trial_is_retried_then_recorded_while_the_rest_complete(tmp_path):
+    grid = tiny_grid(
+        tmp_path,
+        axes={"algo": ["td3", "sac"], "layers": [[8]], "seed": [0]},
+        hyperparams={
+            "td3": {"learning_starts": 50, "batch_size": 32},
+            "sac": {"learning_starts": 50, "target_entropy": "bogus"},
+        },
+    )
+    out = tmp_path / "out"
+    result = subprocess.run(
+        sweep_cmd(grid, out, "--max-failures", "1"), capture_output=True, text=True, timeout=400
+    )
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "2/3 trials completed, 1 failed" in result.stdout
+    rows = db_rows(out, "SELECT algo, status, attempts, error FROM trials ORDER BY algo")
+    by_algo = {r[0]: r[1:] for r in rows}
+    assert by_algo["sac"][:2] == ("failed", 2)  # the first try and one retry
+    assert "bogus" in by_algo["sac"][2]
+    assert by_algo["td3"][0] == by_algo["pid2"][0] == "completed"
+    assert db_rows(
+        out, "SELECT count(*) FROM evaluations e JOIN trials t USING (trial_id) WHERE t.algo = 'sac'"
+    ) == [(0,)]
+
+
+@pytest.mark.skipif(
+    shutil.which("ray") is None and not (Path(sys.executable).parent / "ray").exists(), reason="no ray CLI"
+)
+def test_sweep_on_an_existing_cluster(tmp_path):
+    ray_cli = str(Path(sys.executable).parent / "ray")
+    token = tmp_path / "token"
+    token.write_text("quadsweep-test-token-" + os.urandom(8).hex())
+    env = {**os.environ, "RAY_AUTH_TOKEN_PATH": str(token), "RAY_USAGE_STATS_ENABLED": "0"}
+    temp = Path(f"/tmp/qs-cluster-{os.getpid()}")
+    port = 26379 + os.getpid() % 1000
+    start = subprocess.run(
+        [
+            ray_cli,
+            "start",
+            "--head",
+            "--node-ip-address=127.0.0.1",
+            f"--port={port}",
+            "--num-cpus=2",
+            "--include-dashboard=false",
+            f"--temp-dir={temp}",
+            "--disable-usage-stats",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert start.returncode == 0, start.stdout + start.stderr
+    try:
+        grid, out = tiny_grid(tmp_path, resources={"workers": 2}), tmp_path / "out"
+        result = subprocess.run(
+            sweep_cmd(grid, out, "--address", f"127.0.0.1:{port}"),
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=400,
+        )
+        assert result.returncode == 0, result.stdout + result.stderr
+        assert db_rows(out, "SELECT count(*) FROM trials WHERE status = 'completed'") == [(3,)]
+        assert not (out / ".ray").exists()  # the cluster's temp dir, not ours
+    finally:
+        subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True, timeout=120)
+        shutil.rmtree(temp, ignore_errors=True)
