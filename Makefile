@@ -26,6 +26,7 @@ bench: $(STAMP)
 	$(PY) bench/stl.py
 	$(PY) bench/evaluate.py
 	$(PY) bench/train.py
+	$(PY) bench/sweep.py
 
 run: $(STAMP)
 	$(VENV)/bin/sweep run grids/quickstart.yaml --out runs/quickstart

@@ -10,6 +10,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import NamedTuple
 
+import numba
 import pyarrow.parquet as pq
 
 from env.controllers import Controller, PolicyController
@@ -121,6 +122,8 @@ def run_trial(
     out = Path(out)
     if not spec.is_baseline:
         check_hyperparams(spec)  # bad input fails before anything is written
+    # The trial's CPU budget binds the STL kernels' threads as well as torch's.
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
 
     def wants_trace(step: int) -> bool:
         return save_traces == "all" or step in save_traces

@@ -110,7 +110,11 @@ def ray_runtime(out: Path, workers: int, address: str | None):
 
     os.environ.update(QUIET_ENV)
     if address is None:
-        os.environ["RAY_AUTH_TOKEN_PATH"] = str(_auth_token(out))
+        # A token already configured (by the user, or by an earlier sweep of this process:
+        # Ray loads it once per process) is kept; otherwise one is made under the out dir.
+        configured = os.environ.get("RAY_AUTH_TOKEN_PATH")
+        if not (os.environ.get("RAY_AUTH_TOKEN") or (configured and Path(configured).is_file())):
+            os.environ["RAY_AUTH_TOKEN_PATH"] = str(_auth_token(out))
         ray.init(
             num_cpus=workers,
             include_dashboard=False,
@@ -214,7 +218,7 @@ def run_sweep(
                     "out": str(out),
                     "cpus": cpus,
                 },
-                tune_config=tune.TuneConfig(max_concurrent_trials=workers, reuse_actors=False),
+                tune_config=tune.TuneConfig(max_concurrent_trials=workers, reuse_actors=True),
                 run_config=tune.RunConfig(
                     name=f"{grid.name}-{time.strftime('%Y%m%d-%H%M%S')}",
                     storage_path=str(out / "ray_results"),
