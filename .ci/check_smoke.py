@@ -27,8 +27,10 @@ def main(out: str, grid_file: str = "grids/smoke.yaml") -> None:
     ).fetchall()[0]
     assert overlaps > 0, "no two trials ran at the same time: the second worker did nothing"
     con.close()
-    print(f"smoke sweep ok: {expected_trials} trials completed, {rows} evaluations, "
-          f"{episodes} episode rows, {overlaps} overlapping trial pairs")
+    print(
+        f"smoke sweep ok: {expected_trials} trials completed, {rows} evaluations, "
+        f"{episodes} episode rows, {overlaps} overlapping trial pairs"
+    )
 
 
 if __name__ == "__main__":

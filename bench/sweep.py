@@ -25,7 +25,8 @@ def grid(name: str, steps: int, seeds: int, queries: int) -> dict:
     return {
         "name": name,
         "axes": {"algo": ["td3"], "layers": [[16, 16]], "seed": list(range(seeds))},
-        "total_steps": steps, "checkpoints": 1,
+        "total_steps": steps,
+        "checkpoints": 1,
         "hyperparams": {"td3": {"learning_starts": 100}},
         "eval": {"queries": queries},
     }
@@ -91,17 +92,20 @@ def main() -> None:
         one = timed_sweep(four, tmp / "one", workers=1)
         two = timed_sweep(four, tmp / "two", workers=2)
         ceiling = (ceiling_before + machine_parallel_ceiling()) / 2
-    report({
-        "ray_start_s": round(ray_start_s, 2),
-        "tiny_trials": n_tiny,
-        "tiny_sweep_s": round(tiny_wall, 2),
-        "per_trial_overhead_s": round(overhead, 2),
-        "ingest_noop_s": round(ingest_s, 3),
-        "four_trials_1_worker_s": round(one, 1),
-        "four_trials_2_workers_s": round(two, 1),
-        "speedup_2_over_1": round(one / two, 2),
-        "machine_parallel_ceiling": round(ceiling, 2),
-    }, args.json)
+    report(
+        {
+            "ray_start_s": round(ray_start_s, 2),
+            "tiny_trials": n_tiny,
+            "tiny_sweep_s": round(tiny_wall, 2),
+            "per_trial_overhead_s": round(overhead, 2),
+            "ingest_noop_s": round(ingest_s, 3),
+            "four_trials_1_worker_s": round(one, 1),
+            "four_trials_2_workers_s": round(two, 1),
+            "speedup_2_over_1": round(one / two, 2),
+            "machine_parallel_ceiling": round(ceiling, 2),
+        },
+        args.json,
+    )
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from sweep import pid_command, run_command, stl_command, trial_command
+from sweep import pid_command, report_command, run_command, stl_command, trial_command
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -13,6 +13,8 @@ app = typer.Typer(
     help="quadsweep: RL attitude controllers for the Crazyflie, judged by robust STL.",
 )
 app.command("run")(run_command.run)
+app.command("report")(report_command.report)
+app.command("dashboard")(report_command.dashboard)
 app.command("pid")(pid_command.pid)
 app.add_typer(stl_command.app, name="stl")
 app.command("train")(trial_command.train_command)

@@ -1,0 +1,111 @@
+"""The report's figures (matplotlib, files on disk): query tracking of PID2 and of the best
+network (regenerated exactly from the checkpoint and the query seed), OK metrics against
+training steps per algorithm, and per architecture."""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from pipelines import schema as S  # noqa: E402
+from pipelines.evaluate import controller_for, regenerate_trace  # noqa: E402
+from pipelines.spec import TrialSpec  # noqa: E402
+from pipelines.trial import trial_paths  # noqa: E402
+
+OK_LABELS = {S.OK_RISE: "OK rise", S.OK_OFFSET: "OK offset", S.OK_OVERSHOOT: "OK overshoot"}
+
+
+def _controller(out: Path, row: dict):
+    spec = TrialSpec.from_dict(json.loads(row["spec_json"]))
+    if spec.is_baseline:
+        return spec, controller_for(spec.algo)
+    _, ckpt = trial_paths(out, spec)
+    return spec, controller_for(
+        str(ckpt / f"step_{row['checkpoint_step']}.zip"), spec.obs, spec.train_condition
+    )
+
+
+def tracking_figure(out: Path, rows: list[tuple[str, dict]], path: Path, seconds: float = 8.0) -> Path:
+    """Episode 0 of the evaluation queries, all three axes, for each (label, evaluation row)."""
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    query_drawn = False
+    for label, row in rows:
+        spec, ctl = _controller(out, row)
+        trace = regenerate_trace(ctl, spec.eval, row["test_condition"], spec.model)
+        keep = trace.t <= seconds
+        for a, (ax, name) in enumerate(zip(axes, ("p", "q", "r"), strict=True)):
+            if not query_drawn:
+                ax.step(
+                    trace.t[keep], trace.query[0, keep, a], where="post", color="black", lw=1.2, label="query"
+                )
+            ax.plot(trace.t[keep], getattr(trace, name)[0, keep], lw=1.0, label=label)
+            ax.set_ylabel(f"{name} (rad/s)")
+        query_drawn = True
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle("Query tracking, evaluation episode 0")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def training_figure(rows: list[dict], path: Path, condition: str = "nominal") -> Path:
+    """Mean OK columns over each algorithm's trials against training steps."""
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
+    nets = [r for r in rows if r["algo"] not in ("pid1", "pid2") and r["test_condition"] == condition]
+    for metric, ax in zip(OK_LABELS, axes, strict=True):
+        by_algo: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+        for r in nets:
+            by_algo[r["algo"]][r["checkpoint_step"]].append(r[metric])
+        for algo, steps in sorted(by_algo.items()):
+            xs = sorted(steps)
+            ax.plot(xs, [np.nanmean(steps[x]) for x in xs], marker="o", label=algo)
+        for pid in ("pid2", "pid1"):
+            ref = [r[metric] for r in rows if r["algo"] == pid and r["test_condition"] == condition]
+            if ref:
+                ax.axhline(ref[0], ls="--", lw=1, color="grey" if pid == "pid1" else "black", label=pid)
+        ax.set_title(OK_LABELS[metric])
+        ax.set_xlabel("training steps")
+    axes[0].set_ylabel("%")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def architecture_figure(rows: list[dict], path: Path, condition: str = "nominal") -> Path:
+    """OK columns of each architecture's last checkpoint (mean over its trials)."""
+    nets = [r for r in rows if r["algo"] not in ("pid1", "pid2") and r["test_condition"] == condition]
+    last: dict[str, int] = {}
+    for r in nets:
+        last[r["trial_id"]] = max(last.get(r["trial_id"], 0), r["checkpoint_step"])
+    groups: dict[str, list[dict]] = defaultdict(list)
+    for r in nets:
+        if r["checkpoint_step"] == last[r["trial_id"]]:
+            groups[f"{r['algo']} {r['layers']}"].append(r)
+    names = sorted(groups)
+    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(names) + 3), 3.8))
+    width = 0.8 / len(OK_LABELS)
+    for k, metric in enumerate(OK_LABELS):
+        ax.bar(
+            np.arange(len(names)) + k * width,
+            [np.nanmean([r[metric] for r in groups[n]]) for n in names],
+            width,
+            label=OK_LABELS[metric],
+        )
+    ax.set_xticks(np.arange(len(names)) + width, names, rotation=45, ha="right", fontsize=8)
+    ax.set_ylabel("% (last checkpoint)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

@@ -1,0 +1,202 @@
+"""``sweep report``: the paper's tables (md, csv, json, html) with figures, or the sweep as
+one standalone HiPlot page."""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import math
+from pathlib import Path
+
+from dashboards import figures
+from dashboards.published import PUBLISHED_PID_ROWS
+from dashboards.tables import Report, build_report, load_rows
+from pipelines import schema as S
+
+FORMATS = ("md", "csv", "json", "html", "hiplot")
+HEADERS = ("OK rise", "OK off", "OK ovs", "avg rise", "avg off", "avg ovs", "max rise", "max off", "max ovs")
+TITLES = {
+    "pids_and_best_networks": "PIDs and best networks, nominal",
+    "observation_sets": "Influence of the observation set (nominal)",
+    "robustness": "Nominal-trained best networks and PIDs under perturbations",
+    "trained_under_motor_failure": "Networks trained under motor failure",
+    "trained_under_wind": "Networks trained under wind",
+}
+
+
+def add_published(report: Report) -> None:
+    """The paper's published PID rows beside ours, under the same tables."""
+    for rows in report.tables.values():
+        extra = []
+        for row in rows:
+            key = (row["controller"], row["condition"])
+            if key in PUBLISHED_PID_ROWS:
+                pub = dict(zip(S.METRICS, PUBLISHED_PID_ROWS[key], strict=True))
+                extra.append(
+                    (
+                        row,
+                        {
+                            "controller": f"{row['controller']} (published)",
+                            "condition": row["condition"],
+                            **pub,
+                        },
+                    )
+                )
+        for row, pub in reversed(extra):
+            rows.insert(rows.index(row) + 1, pub)
+    report.notes.append(
+        "(published) rows: the paper's numbers, from the `original` model; compare "
+        "with a sweep run with `model: original`"
+    )
+
+
+def _cell(value) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.2f}"
+
+
+def render_md(report: Report, images: dict[str, str]) -> str:
+    lines = []
+    for name, rows in report.tables.items():
+        lines += [
+            f"## {TITLES.get(name, name)}",
+            "",
+            "| controller | condition | " + " | ".join(HEADERS) + " |",
+            "|---|---|" + "---|" * len(HEADERS),
+        ]
+        for r in rows:
+            lines.append(
+                f"| {r['controller']} | {r['condition']} | "
+                + " | ".join(_cell(r[m]) for m in S.METRICS)
+                + " |"
+            )
+        lines.append("")
+    for title, src in images.items():
+        lines += [f"![{title}]({src})", ""]
+    lines += [f"- {n}" for n in report.notes]
+    return "\n".join(lines) + "\n"
+
+
+def render_csv(report: Report) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(["table", "controller", "condition", *S.METRICS])
+    for name, rows in report.tables.items():
+        for r in rows:
+            writer.writerow([name, r["controller"], r["condition"], *(r[m] for m in S.METRICS)])
+    return buf.getvalue()
+
+
+def render_json(report: Report) -> str:
+    def clean(v):
+        return None if isinstance(v, float) and math.isnan(v) else v
+
+    tables = {
+        name: [{k: clean(v) for k, v in r.items()} for r in rows] for name, rows in report.tables.items()
+    }
+    return json.dumps({"tables": tables})
+
+
+def render_html(report: Report, images: dict[str, Path]) -> str:
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'><title>quadsweep report</title>",
+        "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}"
+        "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child,td:nth-child(2)"
+        "{text-align:left}</style></head><body><h1>quadsweep report</h1>",
+    ]
+    for name, rows in report.tables.items():
+        parts.append(
+            f"<h2>{html.escape(TITLES.get(name, name))}</h2><table><tr><th>controller</th>"
+            "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in HEADERS) + "</tr>"
+        )
+        for r in rows:
+            parts.append(
+                f"<tr><td>{html.escape(r['controller'])}</td><td>{html.escape(r['condition'])}</td>"
+                + "".join(f"<td>{_cell(r[m])}</td>" for m in S.METRICS)
+                + "</tr>"
+            )
+        parts.append("</table>")
+    for title, path in images.items():
+        data = base64.b64encode(path.read_bytes()).decode()
+        parts.append(
+            f"<h2>{html.escape(title)}</h2><img alt='{html.escape(title)}' "
+            f"src='data:image/png;base64,{data}'>"
+        )
+    parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in report.notes) + "</ul></body></html>")
+    return "".join(parts)
+
+
+def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
+    """The three figures for a report, written under ``directory``."""
+    directory.mkdir(parents=True, exist_ok=True)
+    rows = load_rows(out)
+    by_key = {(r["trial_id"], r["checkpoint_step"], r["test_condition"]): r for r in rows}
+    images: dict[str, Path] = {}
+    table = [
+        r for r in report.tables.get("pids_and_best_networks", []) if "(published)" not in r["controller"]
+    ]
+    pid2 = [r for r in table if r["controller"] == "pid2"]
+    nets = [r for r in table if r["controller"] not in ("pid1", "pid2")]
+    best = sorted(nets, key=lambda r: -(r["ok_rise"] if r["ok_rise"] == r["ok_rise"] else -1))[:1]
+    tracked = [
+        (r["controller"], by_key[(r["trial_id"], r["checkpoint_step"], r["condition"])]) for r in pid2 + best
+    ]
+    if tracked:
+        images["Query tracking: PID2 and the best networks"] = figures.tracking_figure(
+            out, tracked[:3], directory / "tracking.png"
+        )
+    if any(r["algo"] not in ("pid1", "pid2") for r in rows):
+        images["OK metrics against training steps"] = figures.training_figure(
+            rows, directory / "training.png"
+        )
+        images["OK metrics per architecture"] = figures.architecture_figure(
+            rows, directory / "architectures.png"
+        )
+    return images
+
+
+def write_report(
+    out: str | Path,
+    fmt: str,
+    dest: Path | None,
+    compare_published: bool = False,
+    test_seed: int | None = None,
+) -> str:
+    """Render a report; returns the text (also written to ``dest`` when given)."""
+    out = Path(out)
+    if fmt not in FORMATS:
+        raise ValueError(f"--format: unknown value {fmt!r}; expected one of {', '.join(FORMATS)}")
+    if fmt == "hiplot":
+        from dashboards.hiplot_app import build_experiment
+
+        if dest is None:
+            raise ValueError("--format hiplot needs --out FILE.html")
+        load_rows(out)  # the same checks as the other formats
+        build_experiment(out).to_html(str(dest))
+        return f"wrote {dest}"
+    report = build_report(out, test_seed)
+    if compare_published:
+        add_published(report)
+    images: dict[str, Path] = {}
+    if fmt in ("md", "html"):
+        fig_dir = (dest.parent / f"{dest.stem}_figures") if dest else out / "report_figures"
+        images = make_figures(out, report, fig_dir)
+    if fmt == "md":
+        base = dest.parent if dest else None
+        text = render_md(report, {t: str(p.relative_to(base) if base else p) for t, p in images.items()})
+    elif fmt == "csv":
+        text = render_csv(report)
+    elif fmt == "json":
+        text = render_json(report)
+    else:
+        text = render_html(report, images)
+    if dest is not None:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        tmp = dest.with_name(f".{dest.name}.tmp")
+        tmp.write_text(text)
+        tmp.replace(dest)
+    return text

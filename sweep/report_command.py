@@ -1,0 +1,43 @@
+"""``sweep report`` and ``sweep dashboard``: the paper's tables, figures and HiPlot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from dashboards.report import write_report
+from dashboards.tables import load_rows
+from sweep.errors import reports_bad_input
+
+
+@reports_bad_input
+def report(
+    out_dir: Path = typer.Argument(..., help="a sweep's output directory"),
+    fmt: str = typer.Option("md", "--format", help="md, csv, json, html or hiplot"),
+    out: Path | None = typer.Option(None, "--out", help="write here instead of printing"),
+    compare_published: bool = typer.Option(False, help="the paper's published PID rows beside ours"),
+    test_seed: int | None = typer.Option(None, help="re-evaluate the selected checkpoints on this seed"),
+) -> None:
+    """The paper's tables from <out_dir>/sweep.duckdb."""
+    text = write_report(out_dir, fmt, out, compare_published, test_seed)
+    if out is None:
+        typer.echo(text, nl=False)
+    else:
+        typer.echo(f"wrote {out}")
+
+
+@reports_bad_input
+def dashboard(
+    out_dir: Path = typer.Argument(..., help="a sweep's output directory"),
+    host: str = typer.Option("127.0.0.1", help="address to bind (loopback unless told otherwise)"),
+    port: int = typer.Option(5005, help="port"),
+) -> None:
+    """A HiPlot session on the experiment database (read-only; works during a sweep)."""
+    from dashboards.hiplot_app import create_app, dashboard_url
+
+    load_rows(out_dir)
+    app = create_app(out_dir)
+    shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+    typer.echo(f"open {dashboard_url(shown, port, out_dir)}")
+    app.run(host=host, port=port, debug=False, use_reloader=False)
