@@ -30,6 +30,7 @@ bench: $(STAMP)
 
 run: $(STAMP)
 	$(VENV)/bin/sweep run grids/quickstart.yaml --out runs/quickstart
+	$(VENV)/bin/sweep report runs/quickstart
 
 clean:
 	rm -rf $(VENV)

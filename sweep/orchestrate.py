@@ -130,7 +130,7 @@ def ray_runtime(out: Path, workers: int, address: str | None):
         ray.shutdown()
 
 
-def _progress_callback(out: Path, total: int, skipped: int, workers: int, echo: Callable[[str], None]):
+def _progress_callback(out: Path, total: int, skipped: int, mean_steps: float, echo: Callable[[str], None]):
     from ray.tune import Callback
 
     class Progress(Callback):
@@ -143,24 +143,33 @@ def _progress_callback(out: Path, total: int, skipped: int, workers: int, echo: 
             self.running: set[str] = set()
             self.best: tuple[float, str] | None = None
             self.rates: dict[str, float] = {}
-            self.finished_at: list[float] = []
+            self.steps: dict[str, int] = {}
+            self.total_steps: dict[str, int] = {}
+            self.mean_steps = mean_steps
+
+        def eta(self, left: int) -> str:
+            """Remaining steps of the running trials at their rates, plus the pending ones at
+            the mean rate, spread over the workers; baselines count as no steps."""
+            rate = sum(self.rates.values())
+            if rate <= 0:
+                return "-"
+            remaining = sum(max(0, self.total_steps.get(k, 0) - self.steps.get(k, 0)) for k in self.running)
+            remaining += left * self.mean_steps
+            return f"{remaining / rate / 60:.1f} min"
 
         def line(self, event: str) -> None:
             left = total - self.done - self.failed - len(self.running)
             best = f"best stl_score {self.best[0]:.1f} ({self.best[1]})" if self.best else "best -"
-            eta = "-"
-            finished = len(self.finished_at)
-            if finished:
-                per_trial = (self.finished_at[-1] * workers) / finished
-                eta = f"{(left + 0.5 * len(self.running)) * per_trial / max(workers, 1) / 60:.1f} min"
             echo(
                 f"[{time.time() - self.start:5.0f}s] {self.done}/{total} done, {len(self.running)} running, "
                 f"{self.failed} failed, {left} left | {sum(self.rates.values()):.0f} steps/s | {best} "
-                f"| ETA {eta} | {event}"
+                f"| ETA {self.eta(left)} | {event}"
             )
 
         def on_trial_start(self, iteration, trials, trial, **info):
             self.running.add(trial.trial_id)
+            spec = trial.config["trial"]
+            self.total_steps[trial.trial_id] = 0 if spec["algo"].startswith("pid") else spec["total_steps"]
             self.line(f"started {trial.config['trial']['algo']}")
 
         def on_trial_result(self, iteration, trials, trial, result, **info):
@@ -169,6 +178,9 @@ def _progress_callback(out: Path, total: int, skipped: int, workers: int, echo: 
             if score is not None and score == score and (self.best is None or score > self.best[0]):
                 self.best = (float(score), name)
             self.rates[trial.trial_id] = float(result.get("steps_per_s", 0.0))
+            self.steps[trial.trial_id] = int(result.get("checkpoint_step", 0))
+            if self.total_steps.get(trial.trial_id):
+                self.line(f"{name}: checkpoint {self.steps[trial.trial_id]}, stl_score {score:.1f}")
 
         def on_trial_complete(self, iteration, trials, trial, **info):
             self._finished(trial, "completed")
@@ -183,7 +195,6 @@ def _progress_callback(out: Path, total: int, skipped: int, workers: int, echo: 
                 self.done += 1
             else:
                 self.failed += 1
-            self.finished_at.append(time.time() - self.start)
             ingest(out)
             self.line(f"{how} {trial.config['trial']['algo']}")
 
@@ -209,6 +220,7 @@ def run_sweep(
     pending = [s for s in specs if trial_state(out, s) != "completed"]
     skipped = len(specs) - len(pending)
     echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed), {workers} workers -> {out}")
+    mean_steps = sum(0 if s.is_baseline else s.total_steps for s in pending) / max(len(pending), 1)
     if pending:
         with ray_runtime(out, workers, address):
             tuner = tune.Tuner(
@@ -224,7 +236,7 @@ def run_sweep(
                     storage_path=str(out / "ray_results"),
                     failure_config=tune.FailureConfig(max_failures=max_failures),
                     verbose=0,
-                    callbacks=[_progress_callback(out, len(specs), skipped, workers, echo)],
+                    callbacks=[_progress_callback(out, len(specs), skipped, mean_steps, echo)],
                 ),
             )
             tuner.fit()

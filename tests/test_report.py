@@ -1,0 +1,266 @@
+"""``sweep report`` and the dashboard's data: tables from a database with known rows, the
+formats, the figures, the refusal of other URIs, and bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from datetime import datetime
+
+import duckdb
+import pytest
+from typer.testing import CliRunner
+
+from dashboards.hiplot_app import create_app, experiment_uri
+from dashboards.report import write_report
+from dashboards.tables import build_report
+from pipelines import results as R
+from pipelines import schema as S
+from pipelines.database import ingest
+from pipelines.spec import EvalSpec, TrialSpec
+from pipelines.trial import run_trial
+from sweep.cli import app
+
+runner = CliRunner()
+EVAL = EvalSpec(queries=3, test_conditions=("nominal", "motor_failure"), horizon_s=2.0)
+
+
+def fake_trial(out, spec: TrialSpec, evaluations: dict[tuple[int, str], tuple[float, float, float]]):
+    """Rows with known OK columns, written the way a trial writes them."""
+    now = datetime(2026, 1, 1)
+    R.write_trial(
+        out,
+        {
+            "trial_id": spec.trial_id,
+            "algo": spec.algo,
+            "layers": spec.layers_text(),
+            "n_layers": 0 if spec.is_baseline else len(spec.layers),
+            "width": 0 if spec.is_baseline else max(spec.layers),
+            "obs": spec.obs,
+            "train_condition": spec.train_condition,
+            "model": spec.model,
+            "seed": spec.seed,
+            "total_steps": spec.total_steps,
+            "checkpoints": spec.checkpoints,
+            "status": "completed",
+            "error": "",
+            "attempts": 1,
+            "started_at": now,
+            "finished_at": now,
+            "train_wall_s": 1.0,
+            "steps_per_s": 1.0,
+            "spec_json": spec.canonical(),
+            "package_version": "test",
+        },
+    )
+    steps = sorted({s for s, _ in evaluations})
+    for step in steps:
+        evs, eps = [], []
+        for (s, cond), (rise, off, ovs) in evaluations.items():
+            if s != step:
+                continue
+            key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": cond}
+            metrics = {m: 1.0 for m in S.METRICS}
+            metrics.update(ok_rise=rise, ok_offset=off, ok_overshoot=ovs)
+            evs.append(
+                {
+                    **key,
+                    **metrics,
+                    "stl_score": (rise + off + ovs) / 3,
+                    "mean_reward": -0.1,
+                    "chatter": 0.1,
+                    "n_plateaus": 10,
+                    "n_episodes": 1,
+                    "diverged": 0,
+                    "left_bounds": 0,
+                    "query_class": "easy",
+                    "eval_seed": 0,
+                    "stl_preset": "published",
+                    "simulate_s": 0.1,
+                    "stl_s": 0.1,
+                }
+            )
+            eps.append(
+                {
+                    **key,
+                    "episode": [0],
+                    "axis": ["p"],
+                    **{c: [1] for c in S.EPISODES if c not in (*S.EVALUATION_KEY, "episode", "axis")},
+                }
+            )
+        R.write_checkpoint(out, spec.trial_id, step, evs, eps)
+
+
+@pytest.fixture()
+def known_db(tmp_path):
+    pid2 = TrialSpec(algo="pid2")
+    fake_trial(tmp_path, pid2, {(0, "nominal"): (70, 50, 90), (0, "motor_failure"): (55, 30, 80)})
+    fake_trial(tmp_path, TrialSpec(algo="pid1"), {(0, "nominal"): (8, 3, 95)})
+    sac = TrialSpec(algo="sac", layers=(32, 32), total_steps=200, checkpoints=2)
+    fake_trial(
+        tmp_path,
+        sac,
+        {
+            (100, "nominal"): (80, 60, 95),
+            (100, "motor_failure"): (60, 20, 85),
+            (200, "nominal"): (90, 40, 99),  # higher OK rise, but below PID2's OK offset
+        },
+    )
+    td3 = TrialSpec(algo="td3", layers=(16,), total_steps=200, checkpoints=2)
+    fake_trial(tmp_path, td3, {(100, "nominal"): (60, 70, 80), (200, "nominal"): (65, 10, 85)})
+    sac_f = TrialSpec(
+        algo="sac", layers=(8,), train_condition="motor_failure", total_steps=100, checkpoints=1
+    )
+    fake_trial(tmp_path, sac_f, {(100, "motor_failure"): (58, 35, 81), (100, "nominal"): (75, 55, 92)})
+    ingest(tmp_path)
+    return tmp_path
+
+
+def test_tables_follow_the_papers_selection(known_db):
+    report = build_report(known_db)
+    names = list(report.tables)
+    assert names == ["pids_and_best_networks", "robustness", "trained_under_motor_failure"]
+    main = report.tables["pids_and_best_networks"]
+    assert [r["controller"] for r in main] == [
+        "pid2",
+        "pid1",
+        "sac 32x32 err3 seed 0 @ 100",
+        "td3 16 err3 seed 0 @ 200",
+    ]
+    assert [r["ok_rise"] for r in main] == [70, 8, 80, 65]  # sac: the checkpoint meeting PID2
+    assert any("td3: no checkpoint meets PID2" in n for n in report.notes)
+    robust = report.tables["robustness"]
+    assert [(r["controller"], r["condition"], r["ok_rise"]) for r in robust] == [
+        ("sac 32x32 err3 seed 0 @ 100", "motor_failure", 60),
+        ("pid2", "motor_failure", 55),
+    ]
+    failure = report.tables["trained_under_motor_failure"]
+    assert [(r["condition"], r["ok_rise"]) for r in failure] == [("motor_failure", 58), ("nominal", 75)]
+    assert any("observation_sets omitted: the sweep trained a single" in n for n in report.notes)
+    assert any("trained_under_wind omitted" in n for n in report.notes)
+
+
+def test_json_csv_md_formats(known_db):
+    data = json.loads(write_report(known_db, "json", None))
+    assert list(data) == ["tables"]
+    row = data["tables"]["pids_and_best_networks"][0]
+    assert {"controller", "condition", *S.METRICS} <= set(row)
+    assert row["controller"] == "pid2" and row["ok_offset"] == 50
+    csv_text = write_report(known_db, "csv", None)
+    assert csv_text.splitlines()[0] == "table,controller,condition," + ",".join(S.METRICS)
+    assert len(csv_text.splitlines()) == 1 + 4 + 2 + 2
+    published = write_report(known_db, "csv", None, compare_published=True)
+    assert "pid2 (published),nominal,70.52,0.52,100.0" in published
+
+
+def test_published_rows_are_the_papers(golden_dir):
+    from dashboards.published import PUBLISHED_PID_ROWS
+
+    text = (golden_dir.parents[1] / "reference" / "published-tables.md").read_text()
+    for (pid, cond), values in PUBLISHED_PID_ROWS.items():
+        label = pid if cond == "nominal" else f"{cond.replace('_', ' ')} / {pid}"
+        line = next(x for x in text.splitlines() if x.startswith(f"| {label} |"))
+        cells = [float(c) for c in line.strip("|").split("|")[1:]]
+        assert cells == list(values), (pid, cond)
+
+
+@pytest.fixture(scope="module")
+def real_db(tmp_path_factory):
+    out = tmp_path_factory.mktemp("real")
+    for spec in (
+        TrialSpec(algo="pid2", eval=EVAL),
+        TrialSpec(algo="pid1", eval=EVAL),
+        TrialSpec(
+            algo="td3",
+            layers=(8,),
+            total_steps=200,
+            checkpoints=2,
+            hyperparams={"learning_starts": 50, "batch_size": 32},
+            eval=EVAL,
+        ),
+    ):
+        run_trial(spec, out, raise_errors=True)
+    ingest(out)
+    return out
+
+
+def test_html_and_md_reports_carry_figures(real_db, tmp_path):
+    html_path = tmp_path / "report.html"
+    write_report(real_db, "html", html_path)
+    text = html_path.read_text()
+    assert text.count("data:image/png;base64,") == 3 and "PIDs and best networks" in text
+    md_path = tmp_path / "report.md"
+    md = write_report(real_db, "md", md_path)
+    figures = sorted((tmp_path / "report_figures").glob("*.png"))
+    assert [f.name for f in figures] == ["architectures.png", "tracking.png", "training.png"]
+    assert all(f.stat().st_size > 10_000 for f in figures)
+    assert "](report_figures/tracking.png)" in md
+
+
+def test_hiplot_page_and_data_endpoint(real_db, tmp_path):
+    page = tmp_path / "sweep.html"
+    result = runner.invoke(app, ["report", str(real_db), "--format", "hiplot", "--out", str(page)])
+    assert result.exit_code == 0, result.output
+    assert page.stat().st_size > 100_000 and "td3" in page.read_text()
+    client = create_app(real_db).test_client()
+    data = client.get("/data", query_string={"uri": experiment_uri(real_db)}).get_json()
+    rows = data["experiment"]["datapoints"]
+    con = duckdb.connect(str(real_db / "sweep.duckdb"), read_only=True)
+    (n,) = con.execute("SELECT count(*) FROM evaluations").fetchall()[0]
+    con.close()
+    assert len(rows) == n == 2 * 2 + 2 * 2
+    assert {r["values"]["algo"] for r in rows} == {"pid1", "pid2", "td3"}
+    assert data["experiment"]["colorby"] == "stl_score"
+    assert client.get("/").status_code == 200
+
+
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "/etc/passwd",
+        "../sweep.duckdb",
+        "https://example.com/x.csv",
+        "demo",
+        "quadsweep:other",
+        "sweep.duckdb",
+    ],
+)
+def test_dashboard_refuses_any_other_uri(real_db, uri):
+    client = create_app(real_db).test_client()
+    response = client.get("/data", query_string={"uri": uri})
+    assert response.status_code == 404
+    body = response.get_data(as_text=True)
+    assert "unknown experiment" in body and "root:" not in body and "datapoints" not in body
+
+
+def test_report_bad_input(tmp_path):
+    result = runner.invoke(app, ["report", str(tmp_path)])
+    assert result.exit_code == 2 and "no experiment database" in result.output
+    old = tmp_path / "old"
+    old.mkdir()
+    con = duckdb.connect(str(old / "sweep.duckdb"))
+    con.execute("CREATE TABLE meta (key VARCHAR, value VARCHAR)")
+    con.execute("INSERT INTO meta VALUES ('schema_version', '0')")
+    con.close()
+    result = runner.invoke(app, ["report", str(old)])
+    assert result.exit_code == 2 and "schema version 0, expected 1" in result.output
+    empty = tmp_path / "empty"
+    (empty / "results").mkdir(parents=True)
+    ingest(empty)
+    for args in (["report", str(empty)], ["dashboard", str(empty)]):
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2 and "no evaluations yet" in result.output, args
+        assert "Traceback" not in result.output
+    result = runner.invoke(app, ["report", str(empty), "--format", "pdf"])
+    assert result.exit_code == 2
+
+
+def test_test_seed_reevaluates_the_selected_checkpoints(real_db):
+    stored = build_report(real_db)
+    fresh = build_report(real_db, test_seed=123)
+    a = stored.tables["pids_and_best_networks"]
+    b = fresh.tables["pids_and_best_networks"]
+    assert [r["controller"] for r in a] == [r["controller"] for r in b]
+    assert [r["ok_rise"] for r in a] != [r["ok_rise"] for r in b]
+    assert any("test seed 123" in n for n in fresh.notes)
+    assert all(not math.isnan(r["avg_offset"]) for r in b if r["controller"] == "pid2")
