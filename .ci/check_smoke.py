@@ -3,9 +3,7 @@ evaluation rows, and the two workers' trials overlapping in time."""
 
 from __future__ import annotations
 
-import json
 import sys
-from pathlib import Path
 
 from pipelines.database import open_readonly
 from sweep.grid import load_grid
