@@ -250,3 +250,26 @@ def test_sweep_on_an_existing_cluster(tmp_path):
     finally:
         subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True, timeout=120)
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_ctrl_c_stops_cleanly_and_the_rerun_resumes(tmp_path):
+    grid = tiny_grid(tmp_path, total_steps=3000, checkpoints=3, baselines=[])
+    out = tmp_path / "out"
+    proc = subprocess.Popen(sweep_cmd(grid, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    for line in proc.stdout:  # wait for the first reported checkpoint
+        lines.append(line)
+        if "checkpoint 1000" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    rest = proc.stdout.read()
+    assert proc.wait(timeout=120) == 1
+    text = "".join(lines) + rest
+    assert "not every trial completed: run the same command again to resume" in text
+    assert "Traceback" not in text
+    rerun = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=400)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert db_rows(out, "SELECT count(*), sum(CASE WHEN status = 'completed' THEN 1 END) FROM trials") == [
+        (2, 2)
+    ]
+    assert db_rows(out, "SELECT count(*) FROM evaluations") == [(2 * 3,)]
