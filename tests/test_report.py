@@ -18,6 +18,7 @@ from pipelines import results as R
 from pipelines import schema as S
 from pipelines.database import ingest
 from pipelines.spec import EvalSpec, TrialSpec
+from pipelines.trial import _trial_row as trial_row
 from pipelines.trial import run_trial
 from sweep.cli import app
 
@@ -28,31 +29,7 @@ EVAL = EvalSpec(queries=3, test_conditions=("nominal", "motor_failure"), horizon
 def fake_trial(out, spec: TrialSpec, evaluations: dict[tuple[int, str], tuple[float, float, float]]):
     """Rows with known OK columns, written the way a trial writes them."""
     now = datetime(2026, 1, 1)
-    R.write_trial(
-        out,
-        {
-            "trial_id": spec.trial_id,
-            "algo": spec.algo,
-            "layers": spec.layers_text(),
-            "n_layers": 0 if spec.is_baseline else len(spec.layers),
-            "width": 0 if spec.is_baseline else max(spec.layers),
-            "obs": spec.obs,
-            "train_condition": spec.train_condition,
-            "model": spec.model,
-            "seed": spec.seed,
-            "total_steps": spec.total_steps,
-            "checkpoints": spec.checkpoints,
-            "status": "completed",
-            "error": "",
-            "attempts": 1,
-            "started_at": now,
-            "finished_at": now,
-            "train_wall_s": 1.0,
-            "steps_per_s": 1.0,
-            "spec_json": spec.canonical(),
-            "package_version": "test",
-        },
-    )
+    R.write_trial(out, trial_row(spec, "completed", "", now, now, 1.0, 1.0, 1))
     steps = sorted({s for s, _ in evaluations})
     for step in steps:
         evs, eps = [], []
