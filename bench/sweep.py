@@ -7,6 +7,7 @@ Usage: ``python bench/sweep.py [--json]``; the last line is one JSON object.
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import tempfile
 import time
@@ -32,25 +33,22 @@ def grid(name: str, steps: int, seeds: int, queries: int) -> dict:
     }
 
 
-def _burn(n: int) -> float:
+BURN = "x = 0\nfor i in range(10_000_000):\n    x += i * i\n"
+
+
+def _burn_processes(n: int) -> float:
+    """Wall time of n fresh Python processes each doing the same pure-Python work at once."""
     t0 = time.perf_counter()
-    x = 0
-    for i in range(n):
-        x += i * i
+    procs = [subprocess.Popen([sys.executable, "-c", BURN]) for _ in range(n)]
+    for p in procs:
+        p.wait()
     return time.perf_counter() - t0
 
 
-def machine_parallel_ceiling(n: int = 10_000_000) -> float:
-    """Pure-Python work on 1 vs 2 processes: the best speed-up this machine gives right now
+def machine_parallel_ceiling() -> float:
+    """Twice the work on 2 processes vs 1: the best speed-up this machine gives right now
     (its 2 vCPUs do not always deliver two cores' worth)."""
-    import multiprocessing as mp
-
-    one = _burn(n) + _burn(n)
-    with mp.get_context("spawn").Pool(2) as pool:
-        t0 = time.perf_counter()
-        pool.map(_burn, [n, n])
-        two = time.perf_counter() - t0
-    return one / two
+    return 2 * _burn_processes(1) / _burn_processes(2)
 
 
 def timed_sweep(spec: dict, out: Path, workers: int) -> float:
