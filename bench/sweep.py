@@ -100,7 +100,7 @@ def main() -> None:
             "four_trials_1_worker_s": round(one, 1),
             "four_trials_2_workers_s": round(two, 1),
             "speedup_2_over_1": round(one / two, 2),
-        "speedup_excluding_ray_start": round((one - ray_start_s) / (two - ray_start_s), 2),
+            "speedup_excluding_ray_start": round((one - ray_start_s) / (two - ray_start_s), 2),
             "machine_parallel_ceiling": round(ceiling, 2),
         },
         args.json,

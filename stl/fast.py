@@ -43,9 +43,8 @@ class Windows:
         self.n = t.size
         steps = np.diff(t)
         self.dt = float(steps[0]) if steps.size else 1.0
-        self.uniform = bool(steps.size) and bool(np.allclose(steps, self.dt, rtol=1e-9, atol=1e-12))
-        if not steps.size:
-            self.uniform = True
+        # one sample is trivially uniform
+        self.uniform = not steps.size or bool(np.allclose(steps, self.dt, rtol=1e-9, atol=1e-12))
 
     def offset(self, offset: float) -> int:
         """On a uniform time base: how many samples away t + offset lies (rounded down)."""

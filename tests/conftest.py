@@ -11,6 +11,30 @@ GOLDEN = SHARED / "golden" / "trajectory_cp_6"
 
 
 @pytest.fixture(scope="session")
+def tiny_sweep_db(tmp_path_factory) -> Path:
+    """An experiment database from real tiny trials: both PIDs and a TD3 with 2 checkpoints,
+    each tested nominal and under motor failure on 3 short queries."""
+    from pipelines.database import ingest
+    from pipelines.spec import EvalSpec, TrialSpec
+    from pipelines.trial import run_trial
+
+    out = tmp_path_factory.mktemp("tiny_sweep")
+    ev = EvalSpec(queries=3, test_conditions=("nominal", "motor_failure"), horizon_s=2.0)
+    td3 = TrialSpec(
+        algo="td3",
+        layers=(8,),
+        total_steps=200,
+        checkpoints=2,
+        hyperparams={"learning_starts": 50, "batch_size": 32},
+        eval=ev,
+    )
+    for spec in (TrialSpec(algo="pid2", eval=ev), TrialSpec(algo="pid1", eval=ev), td3):
+        run_trial(spec, out, raise_errors=True)
+    ingest(out)
+    return out
+
+
+@pytest.fixture(scope="session")
 def golden_dir() -> Path:
     if not GOLDEN.exists():
         pytest.skip(f"golden trace not found at {GOLDEN}")

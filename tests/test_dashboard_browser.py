@@ -16,10 +16,6 @@ from pathlib import Path
 import duckdb
 import pytest
 
-from pipelines.database import ingest
-from pipelines.spec import EvalSpec, TrialSpec
-from pipelines.trial import run_trial
-
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = [
     "--no-sandbox",
@@ -43,34 +39,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def sweep_db(tmp_path_factory):
-    out = tmp_path_factory.mktemp("browser")
-    ev = EvalSpec(queries=3, horizon_s=2.0, test_conditions=("nominal", "wind"))
-    for spec in (
-        TrialSpec(algo="pid2", eval=ev),
-        TrialSpec(algo="pid1", eval=ev),
-        TrialSpec(
-            algo="td3",
-            layers=(8,),
-            total_steps=150,
-            checkpoints=3,
-            hyperparams={"learning_starts": 50, "batch_size": 32},
-            eval=ev,
-        ),
-    ):
-        run_trial(spec, out, raise_errors=True)
-    ingest(out)
-    return out
-
-
-def test_parallel_plot_shows_every_row(sweep_db, tmp_path):
+def test_parallel_plot_shows_every_row(tiny_sweep_db, tmp_path):
+    sweep_db = tiny_sweep_db
     from playwright.sync_api import sync_playwright
 
     con = duckdb.connect(str(sweep_db / "sweep.duckdb"), read_only=True)
     (n_rows,) = con.execute("SELECT count(*) FROM evaluations").fetchall()[0]
     con.close()
-    assert n_rows == 2 * 2 + 3 * 2
+    assert n_rows == 2 * 2 + 2 * 2
     port = free_port()
     server = subprocess.Popen(
         [sys.executable, "-m", "sweep.cli", "dashboard", str(sweep_db), "--port", str(port)],

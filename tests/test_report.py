@@ -19,7 +19,6 @@ from pipelines import schema as S
 from pipelines.database import ingest
 from pipelines.spec import EvalSpec, TrialSpec
 from pipelines.trial import _trial_row as trial_row
-from pipelines.trial import run_trial
 from sweep.cli import app
 
 runner = CliRunner()
@@ -141,24 +140,9 @@ def test_published_rows_are_the_papers(golden_dir):
         assert cells == list(values), (pid, cond)
 
 
-@pytest.fixture(scope="module")
-def real_db(tmp_path_factory):
-    out = tmp_path_factory.mktemp("real")
-    for spec in (
-        TrialSpec(algo="pid2", eval=EVAL),
-        TrialSpec(algo="pid1", eval=EVAL),
-        TrialSpec(
-            algo="td3",
-            layers=(8,),
-            total_steps=200,
-            checkpoints=2,
-            hyperparams={"learning_starts": 50, "batch_size": 32},
-            eval=EVAL,
-        ),
-    ):
-        run_trial(spec, out, raise_errors=True)
-    ingest(out)
-    return out
+@pytest.fixture()
+def real_db(tiny_sweep_db):
+    return tiny_sweep_db
 
 
 def test_html_and_md_reports_carry_figures(real_db, tmp_path):
