@@ -1,0 +1,94 @@
+"""Plain reference implementations of the smaller kernels, and hypothesis checks that the
+compiled ones agree: the observation builder and the observers' statistics pass."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from env.observations import OBS_SETS, build_observation, observation_bounds
+from stl.observers import _statistics
+
+finite = st.floats(-20, 20, allow_nan=False)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    obs_set=st.sampled_from(sorted(OBS_SETS)),
+    condition=st.sampled_from(["nominal", "motor_failure", "wind"]),
+    state=arrays(np.float64, (4, 10), elements=finite),
+    query=arrays(np.float64, (4, 3), elements=finite),
+    thrust=arrays(np.float64, (4,), elements=st.floats(-1, 2)),
+    extra=arrays(np.float64, (4, 4), elements=finite),
+)
+def test_observation_kernel_matches_plain_numpy(obs_set, condition, state, query, thrust, extra):
+    k = {"nominal": 0, "motor_failure": 1, "wind": 4}[condition]
+    cond = extra[:, :k]
+    base = np.concatenate([state[:, 7:10], query - state[:, 7:10], thrust[:, None]], axis=1)
+    parts = [base[:, list(OBS_SETS[obs_set])], cond] + ([state[:, 1:4]] if k == 4 else [])
+    low, high = observation_bounds(obs_set, condition)
+    want = np.clip(np.concatenate(parts, axis=1), low, high).astype(np.float32)
+    got = build_observation(obs_set, condition, state, query, thrust, cond)
+    np.testing.assert_array_equal(got, want)
+
+
+def plain_statistics(plateau, step, overshoot, offset, rise, robs, evaluated, alpha, beta):
+    """The golden README's definitions, one trace at a time, in plain Python."""
+    rows = []
+    for k in range(plateau.shape[0]):
+        idx = [i for i in range(plateau.shape[1]) if evaluated[i] and plateau[k, i]]
+        size = [abs(step[k, i]) for i in idx]
+        off = [
+            100 * offset[k, i] / s if offset[k, i] > beta * s else 0.0 for i, s in zip(idx, size, strict=True)
+        ]
+        ovs = [
+            100 * overshoot[k, i] / s if overshoot[k, i] > alpha * s else 0.0
+            for i, s in zip(idx, size, strict=True)
+        ]
+        reached = [rise[k, i] for i in idx if math.isfinite(rise[k, i])]
+        nan = math.nan
+        rows.append(
+            [
+                len(idx),
+                sum(1 for i, s in zip(idx, size, strict=True) if offset[k, i] > beta * s),
+                sum(off) / len(idx) if idx else nan,
+                max(off) if idx else nan,
+                sum(1 for i, s in zip(idx, size, strict=True) if overshoot[k, i] > alpha * s),
+                sum(ovs) / len(idx) if idx else nan,
+                max(ovs) if idx else nan,
+                len(reached),
+                len(idx) - len(reached),
+                sum(reached) / len(reached) if reached else nan,
+                max(reached) if reached else nan,
+                *[
+                    min([r[k, i] for i in range(plateau.shape[1]) if evaluated[i]], default=math.inf)
+                    for r in robs
+                ],
+            ]
+        )
+    return np.array(rows, dtype=float)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    data=st.data(),
+    n=st.integers(1, 12),
+)
+def test_statistics_kernel_matches_plain_python(data, n):
+    shape = (3, n)
+    plateau = data.draw(arrays(np.bool_, shape))
+    step = data.draw(arrays(np.float64, shape, elements=st.floats(0.01, 1) | st.floats(-1, -0.01)))
+    overshoot = data.draw(arrays(np.float64, shape, elements=st.floats(-1, 1)))
+    offset = data.draw(arrays(np.float64, shape, elements=st.floats(0, 1)))
+    rise = data.draw(arrays(np.float64, shape, elements=st.floats(0, 0.5) | st.just(math.inf)))
+    robs = [data.draw(arrays(np.float64, shape, elements=st.floats(-5, 5))) for _ in range(3)]
+    evaluated = data.draw(arrays(np.bool_, (n,)))
+    alpha, beta = data.draw(st.floats(0, 0.5)), data.draw(st.floats(0, 0.5))
+    got = np.empty((3, 14))
+    _statistics(plateau, step, overshoot, offset, rise, *robs, evaluated, alpha, beta, got)
+    want = plain_statistics(plateau, step, overshoot, offset, rise, robs, evaluated, alpha, beta)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12, equal_nan=True)
