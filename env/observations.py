@@ -143,9 +143,3 @@ def out_of_bounds(state: np.ndarray) -> np.ndarray:
     s = np.asarray(state)
     return ~((s >= CHECK_LOW) & (s <= CHECK_HIGH)).all(axis=-1)
 
-
-def wrap_angles(state: np.ndarray) -> np.ndarray:
-    """A copy of the state with the Euler angles wrapped to [-pi, pi]."""
-    s = np.array(state, dtype=np.float64, copy=True)
-    s[..., 4:7] = (s[..., 4:7] + math.pi) % (2 * math.pi) - math.pi
-    return s

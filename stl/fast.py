@@ -279,10 +279,6 @@ class CompiledSpec:
         self.cargs = np.array(prog.cargs, dtype=np.float64).reshape(-1, 2)
         self.signals = set(prog.signals)
 
-    @property
-    def n_instructions(self) -> int:
-        return len(self.code)
-
     def evaluate(self, batch: TraceBatch) -> dict[str, np.ndarray]:
         """[n_traces, n] per export: float for terms and robust formulas, bool otherwise."""
         batch.require(self.signals)

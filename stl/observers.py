@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from stl.fast import CompiledSpec
-from stl.parser import Spec, load_spec
+from stl.parser import load_spec
 from stl.signals import TIME_TOL, TraceBatch
 
 SPEC_PATH = Path(__file__).with_name("specs") / "attitude.stl"
@@ -80,10 +80,10 @@ def observer_params(preset: str = "published", overrides: dict[str, float] | Non
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(items: tuple[tuple[str, float], ...]) -> tuple[Spec, CompiledSpec]:
+def _compiled(items: tuple[tuple[str, float], ...]) -> CompiledSpec:
     spec = load_spec(SPEC_PATH, dict(items))
     exports = {k: spec.exports[k] for k in (*_TERMS, *_PROPERTIES)}
-    return spec, CompiledSpec(exports, robust=_PROPERTIES)
+    return CompiledSpec(exports, robust=_PROPERTIES)
 
 
 def observe(
@@ -108,7 +108,7 @@ def observe(
             f"got {rates.shape} and {queries.shape}"
         )
     values = observer_params(preset, params)
-    _, compiled = _compiled(tuple(sorted(values.items())))
+    compiled = _compiled(tuple(sorted(values.items())))
     n_ep, n, _ = rates.shape
     x = rates.transpose(0, 2, 1).reshape(n_ep * 3, n)
     q = queries.transpose(0, 2, 1).reshape(n_ep * 3, n)

@@ -66,14 +66,6 @@ class TraceBatch:
     def n_traces(self) -> int:
         return next(iter(self.signals.values())).shape[0] if self.signals else 1
 
-    def select(self, traces: slice) -> TraceBatch:
-        """The same time base with a subset of the traces (no copies, no re-validation)."""
-        out = object.__new__(TraceBatch)
-        object.__setattr__(out, "t", self.t)
-        object.__setattr__(out, "signals", {k: v[traces] for k, v in self.signals.items()})
-        object.__setattr__(out, "defaults", self.defaults)
-        return out
-
     def default(self, name: str) -> float:
         return float(self.defaults.get(name, -math.inf))
 
