@@ -1,6 +1,9 @@
 """The report's figures (matplotlib, files on disk): query tracking of PID2 and of the best
 network (regenerated exactly from the checkpoint and the query seed), OK metrics against
-training steps per algorithm, and per architecture."""
+training steps per algorithm, per architecture, and against a condition's severity.
+
+Figures use matplotlib's object-oriented ``Figure`` API, which needs no pyplot and no global
+backend switch, so importing this module changes nothing for anyone else."""
 
 from __future__ import annotations
 
@@ -8,16 +11,14 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pipelines import schema as S  # noqa: E402
-from pipelines.evaluate import controller_for, regenerate_trace  # noqa: E402
-from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import trial_paths  # noqa: E402
+from env.conditions import KINDS, Condition
+from pipelines import schema as S
+from pipelines.evaluate import controller_for, regenerate_trace
+from pipelines.spec import TrialSpec
+from pipelines.trial import trial_paths
 
 OK_LABELS = {S.OK_RISE: "OK rise", S.OK_OFFSET: "OK offset", S.OK_OVERSHOOT: "OK overshoot"}
 
@@ -34,11 +35,15 @@ def _controller(out: Path, row: dict):
 
 def tracking_figure(out: Path, rows: list[tuple[str, dict]], path: Path, seconds: float = 8.0) -> Path:
     """Episode 0 of the evaluation queries, all three axes, for each (label, evaluation row)."""
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig = Figure(figsize=(10, 7))
+    axes = fig.subplots(3, 1, sharex=True)
     query_drawn = False
     for label, row in rows:
         spec, ctl = _controller(out, row)
-        trace = regenerate_trace(ctl, spec.eval, row["test_condition"], spec.model)
+        cond = row["test_condition"]
+        trace = regenerate_trace(
+            ctl, spec.eval, Condition(cond, None if cond == "nominal" else row[S.SEVERITY]), spec.model
+        )
         keep = trace.t <= seconds
         for a, (ax, name) in enumerate(zip(axes, ("p", "q", "r"), strict=True)):
             if not query_drawn:
@@ -53,13 +58,13 @@ def tracking_figure(out: Path, rows: list[tuple[str, dict]], path: Path, seconds
     fig.suptitle("Query tracking, evaluation episode 0")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 
 def training_figure(rows: list[dict], path: Path, condition: str = "nominal") -> Path:
     """Mean OK columns over each algorithm's trials against training steps."""
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
+    fig = Figure(figsize=(12, 3.6))
+    axes = fig.subplots(1, 3, sharey=True)
     nets = [r for r in rows if r["algo"] not in ("pid1", "pid2") and r["test_condition"] == condition]
     for metric, ax in zip(OK_LABELS, axes, strict=True):
         by_algo: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
@@ -78,7 +83,6 @@ def training_figure(rows: list[dict], path: Path, condition: str = "nominal") ->
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 
@@ -93,7 +97,8 @@ def architecture_figure(rows: list[dict], path: Path, condition: str = "nominal"
         if r["checkpoint_step"] == last[r["trial_id"]]:
             groups[f"{r['algo']} {r['layers']}"].append(r)
     names = sorted(groups)
-    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(names) + 3), 3.8))
+    fig = Figure(figsize=(max(6, 0.6 * len(names) + 3), 3.8))
+    ax = fig.subplots()
     width = 0.8 / len(OK_LABELS)
     for k, metric in enumerate(OK_LABELS):
         ax.bar(
@@ -107,5 +112,28 @@ def architecture_figure(rows: list[dict], path: Path, condition: str = "nominal"
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
+    return path
+
+
+def severity_figure(curves: list[dict], path: Path) -> Path:
+    """The three OK columns against severity: one row of panels per condition, one line per
+    controller (rows of the report's ``severity_curves`` table)."""
+    conditions = sorted({r["condition"] for r in curves})
+    fig = Figure(figsize=(12, 3.4 * len(conditions)))
+    axes = np.atleast_2d(fig.subplots(len(conditions), 3, sharey=True, squeeze=False))
+    for row_axes, condition in zip(axes, conditions, strict=True):
+        by_controller: dict[str, list[dict]] = defaultdict(list)
+        for r in curves:
+            if r["condition"] == condition:
+                by_controller[r["controller"]].append(r)
+        for metric, ax in zip(OK_LABELS, row_axes, strict=True):
+            for name, rows in sorted(by_controller.items()):
+                rows = sorted(rows, key=lambda r: r[S.SEVERITY])
+                ax.plot([r[S.SEVERITY] for r in rows], [r[metric] for r in rows], marker="o", label=name)
+            ax.set_title(f"{OK_LABELS[metric]}, {condition}")
+            ax.set_xlabel(f"severity ({KINDS[condition].severity_unit})")
+        row_axes[0].set_ylabel("%")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
     return path

@@ -26,10 +26,12 @@ PARAMETERS = (
     "width",
     "obs",
     "train_condition",
+    "train_severity",
     "model",
     "seed",
     "checkpoint_step",
     "test_condition",
+    S.SEVERITY,
 )
 MEASURES = (*S.METRICS, S.STL_SCORE, S.CHATTER, S.MEAN_REWARD)
 COLUMNS = (*PARAMETERS, *MEASURES)
@@ -62,7 +64,7 @@ def dashboard_rows(out: Path) -> list[dict]:
 def build_experiment(out: Path) -> hip.Experiment:
     exp = hip.Experiment()
     for row in dashboard_rows(out):
-        uid = f"{row['trial_id']}/{row['checkpoint_step']}/{row['test_condition']}"
+        uid = f"{row['trial_id']}/{row['checkpoint_step']}/{row['test_condition']}@{row[S.SEVERITY]:g}"
         values = {k: ("" if row[k] is None else row[k]) for k in COLUMNS}
         values["layers"] = values["layers"] or "-"
         exp.datapoints.append(hip.Datapoint(uid=uid, values=values))

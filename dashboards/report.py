@@ -24,6 +24,7 @@ TITLES = {
     "robustness": "Nominal-trained best networks and PIDs under perturbations",
     "trained_under_motor_failure": "Networks trained under motor failure",
     "trained_under_wind": "Networks trained under wind",
+    "severity_curves": "PIDs and nominal best networks against the condition's severity",
 }
 
 
@@ -41,6 +42,7 @@ def add_published(report: Report) -> None:
                         {
                             "controller": f"{row['controller']} (published)",
                             "condition": row["condition"],
+                            S.SEVERITY: row.get(S.SEVERITY),
                             **pub,
                         },
                     )
@@ -51,6 +53,12 @@ def add_published(report: Report) -> None:
         "(published) rows: the paper's numbers, from the `original` model; compare "
         "with a sweep run with `model: original`"
     )
+
+
+def _condition(row: dict) -> str:
+    """``wind (3)``: the condition and its severity; nominal alone."""
+    sev, name = row.get(S.SEVERITY), row["condition"]
+    return name if name == "nominal" or sev is None else f"{name} ({sev:g})"
 
 
 def _cell(value) -> str:
@@ -70,7 +78,7 @@ def render_md(report: Report, images: dict[str, str]) -> str:
         ]
         for r in rows:
             lines.append(
-                f"| {r['controller']} | {r['condition']} | "
+                f"| {r['controller']} | {_condition(r)} | "
                 + " | ".join(_cell(r[m]) for m in S.METRICS)
                 + " |"
             )
@@ -84,10 +92,12 @@ def render_md(report: Report, images: dict[str, str]) -> str:
 def render_csv(report: Report) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf)
-    writer.writerow(["table", "controller", "condition", *S.METRICS])
+    writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.METRICS])
     for name, rows in report.tables.items():
         for r in rows:
-            writer.writerow([name, r["controller"], r["condition"], *(r[m] for m in S.METRICS)])
+            writer.writerow(
+                [name, r["controller"], r["condition"], r.get(S.SEVERITY), *(r[m] for m in S.METRICS)]
+            )
     return buf.getvalue()
 
 
@@ -115,7 +125,7 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
         )
         for r in rows:
             parts.append(
-                f"<tr><td>{html.escape(r['controller'])}</td><td>{html.escape(r['condition'])}</td>"
+                f"<tr><td>{html.escape(r['controller'])}</td><td>{html.escape(_condition(r))}</td>"
                 + "".join(f"<td>{_cell(r[m])}</td>" for m in S.METRICS)
                 + "</tr>"
             )
@@ -134,7 +144,7 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
     """The three figures for a report, written under ``directory``."""
     directory.mkdir(parents=True, exist_ok=True)
     rows = load_rows(out)
-    by_key = {(r["trial_id"], r["checkpoint_step"], r["test_condition"]): r for r in rows}
+    by_key = {(r["trial_id"], r["checkpoint_step"], r["test_condition"], r[S.SEVERITY]): r for r in rows}
     images: dict[str, Path] = {}
     table = [
         r for r in report.tables.get("pids_and_best_networks", []) if "(published)" not in r["controller"]
@@ -143,7 +153,8 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
     nets = [r for r in table if r["controller"] not in ("pid1", "pid2")]
     best = sorted(nets, key=lambda r: -(r["ok_rise"] if r["ok_rise"] == r["ok_rise"] else -1))[:1]
     tracked = [
-        (r["controller"], by_key[(r["trial_id"], r["checkpoint_step"], r["condition"])]) for r in pid2 + best
+        (r["controller"], by_key[(r["trial_id"], r["checkpoint_step"], r["condition"], r[S.SEVERITY])])
+        for r in pid2 + best
     ]
     if tracked:
         images["Query tracking: PID2 and the best networks"] = figures.tracking_figure(
@@ -155,6 +166,10 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
         )
         images["OK metrics per architecture"] = figures.architecture_figure(
             rows, directory / "architectures.png"
+        )
+    if curves := report.tables.get("severity_curves"):
+        images["Robustness curves: OK metrics against severity"] = figures.severity_figure(
+            curves, directory / "severity.png"
         )
     return images
 

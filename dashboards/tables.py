@@ -16,6 +16,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from env.conditions import Condition, default_severity
+from env.params import get_preset
 from pipelines import schema as S
 from pipelines.database import open_readonly
 from pipelines.evaluate import controller_for, evaluate_controller
@@ -42,7 +44,7 @@ def load_rows(out: Path) -> list[dict]:
         rel = con.execute(
             "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, e.* "
             "FROM evaluations e JOIN trials t USING (trial_id) WHERE t.status = 'completed' "
-            "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition"
+            "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition, e.severity"
         )
         names = [d[0] for d in rel.description]
         rows = [dict(zip(names, r, strict=True)) for r in rel.fetchall()]
@@ -51,6 +53,11 @@ def load_rows(out: Path) -> list[dict]:
     if not rows:
         raise ValueError(f"{out}: the experiment database has no evaluations yet")
     return rows
+
+
+def at_default_severity(row: dict) -> bool:
+    """Whether an evaluation is at its model's default severity (the paper's one point)."""
+    return row[S.SEVERITY] == default_severity(row["test_condition"], get_preset(row["model"]))
 
 
 def controller_name(row: dict) -> str:
@@ -76,7 +83,11 @@ def select_best(candidates: list[dict], pid2: dict | None) -> tuple[dict, bool]:
 
 
 def _table_row(row: dict, **extra) -> dict:
-    out = {"controller": controller_name(row), "condition": row["test_condition"]}
+    out = {
+        "controller": controller_name(row),
+        "condition": row["test_condition"],
+        S.SEVERITY: row[S.SEVERITY],
+    }
     out.update({m: row[m] for m in S.METRICS})
     out.update(trial_id=row["trial_id"], checkpoint_step=row["checkpoint_step"], **extra)
     return out
@@ -94,20 +105,17 @@ class _Index:
         return found[0] if found else None
 
     def same_checkpoint(self, row: dict, condition: str) -> dict | None:
-        found = [
-            r
-            for r in self.rows
-            if r["trial_id"] == row["trial_id"]
-            and r["checkpoint_step"] == row["checkpoint_step"]
-            and r["test_condition"] == condition
-        ]
+        found = self.where(
+            trial_id=row["trial_id"], checkpoint_step=row["checkpoint_step"], test_condition=condition
+        )
         return found[0] if found else None
 
 
 def build_report(out: str | Path, test_seed: int | None = None) -> Report:
     """The paper's tables (those the sweep has data for)."""
     out = Path(out)
-    idx = _Index(load_rows(out))
+    all_rows = load_rows(out)
+    idx = _Index([r for r in all_rows if at_default_severity(r)])
     report = Report(notes=[SELECTION_RULE])
     networks = [r for r in idx.rows if r["algo"] not in ("pid1", "pid2")]
     algos = sorted({r["algo"] for r in networks})
@@ -177,8 +185,27 @@ def build_report(out: str | Path, test_seed: int | None = None) -> Report:
                     table.append(_table_row(nominal))
         _add(report, f"trained_under_{condition}", table, f"the sweep trained no network under {condition}")
 
+    # Robustness curves: the PIDs and the nominal best networks at every tested severity.
+    everything = _Index(all_rows)
+    table = []
+    for condition in ("motor_failure", "wind"):
+        sources = [idx.pid(name, "nominal") for name in pids] + list(nominal_best.values())
+        curves = [
+            sorted(
+                everything.where(
+                    trial_id=r["trial_id"], checkpoint_step=r["checkpoint_step"], test_condition=condition
+                ),
+                key=lambda e: e[S.SEVERITY],
+            )
+            for r in sources
+            if r is not None
+        ]
+        if any(len(c) > 1 for c in curves):
+            table += [_table_row(e) for c in curves for e in c]
+    _add(report, "severity_curves", table, "no condition was tested at more than one severity")
+
     if test_seed is not None:
-        _reevaluate(out, report, idx, test_seed)
+        _reevaluate(out, report, everything, test_seed)
     return report
 
 
@@ -194,7 +221,7 @@ def _reevaluate(out: Path, report: Report, idx: _Index, seed: int) -> None:
     cache: dict[tuple, dict] = {}
     for rows in report.tables.values():
         for row in rows:
-            key = (row["trial_id"], row["checkpoint_step"], row["condition"])
+            key = (row["trial_id"], row["checkpoint_step"], row["condition"], row[S.SEVERITY])
             if key not in cache:
                 source = next(r for r in idx.rows if r["trial_id"] == row["trial_id"])
                 spec = TrialSpec.from_dict(json.loads(source["spec_json"]))
@@ -206,6 +233,7 @@ def _reevaluate(out: Path, report: Report, idx: _Index, seed: int) -> None:
                     ctl = controller_for(
                         str(ckpt / f"step_{row['checkpoint_step']}.zip"), spec.obs, spec.train_condition
                     )
-                cache[key] = evaluate_controller(ctl, ev, row["condition"], spec.model).metrics
+                cond = Condition(row["condition"], None if row["condition"] == "nominal" else row[S.SEVERITY])
+                cache[key] = evaluate_controller(ctl, ev, cond, spec.model).metrics
             row.update({m: cache[key][m] for m in S.METRICS})
     report.notes.append(f"selected on the stored evaluations; numbers re-evaluated on test seed {seed}")

@@ -10,15 +10,19 @@ observation set (``err3``: e; ``rates_err6``: rates and e; ``rates_err_thrust7``
 previous normalised thrust), with ``e = query - rate``; the ``motor_failure`` condition
 appends the failure factor, the ``wind`` condition the wind direction (3), magnitude (1)
 and u, v, w (3). Bounds are those of the paper's table params1; observations are clipped
-to them.
+to them. ``severity`` (None: the model preset's default) sets how harsh the condition is
+(:mod:`env.conditions`).
 
 ### Reward
-``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step.
+``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
+(:func:`env.reward.tracking_reward`).
 
 ### Starting state
-z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0; a new
-training query (``query_mode``: ``original``, ``paper`` or ``multi_axis``), failure factor
-and gust schedule per episode, all from ``self.np_random``.
+z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0, then the
+condition's disturbances (:func:`env.conditions.sample_episode`, shared with the batch
+rollout), then a new training query (``query_mode``: ``original``, ``paper`` or
+``multi_axis``), all from ``self.np_random``. ``reset(seed=s, options={"episode": i})``
+draws the disturbances of episode i of an evaluation seeded s instead.
 
 ### Episode end
 Truncated after the episode length (1 s = 34 control steps). Terminated early when the
@@ -34,29 +38,21 @@ import gymnasium as gym
 import numpy as np
 from numba import njit
 
-from env.disturbances import (
-    sample_failure_factor,
-    sample_gusts,
-    sample_initial_states,
-    wind_features,
-    wind_velocity,
-)
+from env.conditions import KINDS, Condition, episode_rng, sample_episode
 from env.kernels import advance_batch
 from env.observations import (
     CHECK_HIGH,
     CHECK_LOW,
     OBS_SETS,
-    check_condition,
     check_obs_set,
     observation_bounds,
     observation_kernel,
 )
-from env.params import CMD_LIMITS, THRUST_MAX, get_preset, pack
-from env.pid import CONTROL_DT, altitude_pid_kernel
+from env.params import CMD_LIMITS, CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
+from env.pid import altitude_pid_kernel
 from env.queries import n_control_steps, sample_training_query
-from env.rollout import SIM_DT, SUBSTEPS
+from env.reward import tracking_reward
 
-REWARD_SCALE = 3 * np.pi
 _NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
 
 
@@ -68,6 +64,7 @@ def _train_step(
     query,
     next_query,
     next_cond,
+    velocity,
     alt,
     thrust,
     factor,
@@ -86,7 +83,7 @@ def _train_step(
 ):
     """One control step of one quadcopter: altitude loop, 3 RK4 steps, reward, observation.
 
-    flags [3] (bool): alive, left bounds (in/out); returns the reward."""
+    flags [2] (bool, in/out): alive, left bounds; returns the reward."""
     altitude_pid_kernel(state[:, 0], alt[0:1], alt[1:2], 2, CONTROL_DT, THRUST_MAX, thrust)
     cmd[0, 0] = thrust[0]
     for a in range(3):
@@ -114,8 +111,8 @@ def _train_step(
     err = 0.0
     for a in range(3):
         err += abs(query[a] - state[0, 7 + a])
-    observation_kernel(state, next_query, thrust, next_cond, features, obs_low, obs_high, obs)
-    return max(-1.0, -err / REWARD_SCALE)
+    observation_kernel(state, next_query, thrust, next_cond, features, velocity, obs_low, obs_high, obs)
+    return tracking_reward(err)
 
 
 class CrazyflieAttitudeEnv(gym.Env):
@@ -126,13 +123,16 @@ class CrazyflieAttitudeEnv(gym.Env):
         obs_set: str = "err3",
         condition: str = "nominal",
         model: str = "paper",
+        severity: float | None = None,
         query_mode: str | None = None,
         query_class: str = "easy",
         episode_s: float = 1.0,
     ):
         self.obs_set = check_obs_set(obs_set)
-        self.condition = check_condition(condition)
         self.preset = get_preset(model)
+        self.condition = condition
+        self.severity = Condition(condition, severity).resolved(self.preset)
+        self._kind = KINDS[condition]
         self.query_mode = query_mode or self.preset.train_query_mode
         self.query_class = query_class
         self.episode_s = float(episode_s)
@@ -140,7 +140,6 @@ class CrazyflieAttitudeEnv(gym.Env):
             raise ValueError(f"episode_s: expected a positive duration, got {episode_s!r}")
         sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
         self._n_steps = n_control_steps(self.episode_s)
-        self._aero = self.condition == "wind"
         self._P = pack(self.preset.params)
         self._features = np.array(OBS_SETS[obs_set], dtype=np.int64)
         low, high = observation_bounds(obs_set, condition)
@@ -155,24 +154,19 @@ class CrazyflieAttitudeEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        rng = self.np_random
-        self._state = sample_initial_states(rng, 1)
-        query = sample_training_query(rng, self.query_mode, self.episode_s, self.query_class)
-        self._factor = np.ones(1)
-        self._wind = np.zeros((1, self._n_steps * SUBSTEPS, 3))
-        cond = np.zeros((self._n_steps + 1, 0))
-        if self.condition == "motor_failure":
-            self._factor[0] = sample_failure_factor(rng, self.preset)
-            cond = np.full((self._n_steps + 1, 1), self._factor[0])
-            if self.preset.failure_zero_yaw_query:
-                query[:, 2] = 0.0
-        elif self.condition == "wind":
-            gusts = sample_gusts(rng, self.preset.gust_sampler, self.episode_s)
-            self._wind[0] = wind_velocity(gusts, SIM_DT * np.arange(self._wind.shape[1]))
-            cond = wind_features(gusts, CONTROL_DT * np.arange(self._n_steps + 1))
-        # One row past the end, so the last step can build its (unused) next observation.
+        episode = (options or {}).get("episode")
+        rng = self.np_random if episode is None else episode_rng(0 if seed is None else seed, episode)
+        n_sim = self._n_steps * SUBSTEPS
+        # One control row past the end, so the last step can build its (unused) next observation.
+        dist = sample_episode(rng, self.condition, self.severity, self.preset, self._n_steps + 1, n_sim)
+        self._state = dist.initial_state[None, :].copy()
+        self._factor = np.array([dist.failure_factor])
+        self._wind = dist.wind[None]
+        query = sample_training_query(self.np_random, self.query_mode, self.episode_s, self.query_class)
+        if self.condition == "motor_failure" and self.preset.failure_zero_yaw_query:
+            query[:, 2] = 0.0
         self._query = np.concatenate([query, query[-1:]])
-        self._cond = np.ascontiguousarray(cond)
+        self._cond = np.ascontiguousarray(dist.features)
         self._k = 0
         self._flags[:] = (True, False)
         self._alt[:] = 0.0
@@ -184,6 +178,7 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._thrust,
             self._cond[0:1],
             self._features,
+            self._kind.observes_velocity,
             low,
             high,
             self._obs,
@@ -199,10 +194,11 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._query[k],
             self._query[k + 1 : k + 2],
             self._cond[k + 1 : k + 2],
+            self._kind.observes_velocity,
             self._alt,
             self._thrust,
             self._factor,
-            self._aero,
+            self._kind.aero,
             self._wind,
             k * SUBSTEPS,
             self._P,

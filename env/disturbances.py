@@ -1,13 +1,23 @@
-"""Disturbances: partial failure of motor 1, discrete ``1 - cos`` wind gusts, initial states.
+"""Disturbances: discrete ``1 - cos`` wind gusts and initial states.
 
-Gust samplers (both alternate rest and gust segments, each U[0.1, 0.2] s long, starting with
-rest, with a peak magnitude U(0, 10) m/s per gust, profile
-``W(t) = a/2 (1 - cos(2 pi (t - t0) / len)) dir`` over a gust segment of length len):
-- ``original``: the direction is a normalised uniform vector of [-1, 1]^3, redrawn for every
-  segment; the wind observation is the instantaneous unit vector and norm (zeros at rest).
-- ``paper``: the direction is uniform on the sphere and fixed for the episode, as the paper's
-  discrete gusts from a fixed direction; the wind observation is the direction and the peak
-  magnitude of the current or next gust (what a ground station could announce).
+Both gust samplers alternate rest and gust segments, starting with rest, with the profile
+``W(t) = a/2 (1 - cos(2 pi (t - t0) / len)) dir`` over a gust of length len and peak a; the
+severity ``s`` is the largest peak (m/s).
+
+| sampler | rest (s) | gust length (s) | peak a | direction |
+|---|---|---|---|---|
+| ``original`` | U[0.1, 0.2] | U[0.1, 0.2] | U(0, s) | normalised U[-1, 1]^3, redrawn per segment |
+| ``paper`` | U[1, 3] | U[0.5, 1.5] | U(s/2, s) | uniform on the sphere, fixed per episode |
+
+``original`` is what its code did: about 67 gusts per 20 s, continuous turbulence rather
+than discrete gusts. ``paper`` follows the paper's discrete gusts from a fixed direction,
+with the timing of a certification-style ``1 - cos`` discrete gust scaled to a 92 mm
+vehicle: a gust lasts about one query plateau (0.5-0.8 s in the easy class), so it hits
+some plateaus and spares others, and the rests keep the gusts discrete (about 7 per 20 s).
+
+Wind observation: ``original``, the instantaneous unit vector and norm (zeros at rest);
+``paper``, the direction and the peak of the current or next gust (what a ground station
+could announce).
 """
 
 from __future__ import annotations
@@ -16,10 +26,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from env.params import ModelPreset, check_failure_factor
 
-SEGMENT_S = (0.1, 0.2)
-GUST_PEAK = (0.0, 10.0)
+class GustShape(NamedTuple):
+    rest_s: tuple[float, float]
+    length_s: tuple[float, float]
+    peak_fraction: tuple[float, float]  # of the severity
+    fixed_direction: bool
+
+
+GUST_SHAPES: dict[str, GustShape] = {
+    "original": GustShape((0.1, 0.2), (0.1, 0.2), (0.0, 1.0), False),
+    "paper": GustShape((1.0, 3.0), (0.5, 1.5), (0.5, 1.0), True),
+}
 
 
 class GustSchedule(NamedTuple):
@@ -30,33 +48,30 @@ class GustSchedule(NamedTuple):
     sampler: str
 
 
-def sample_failure_factor(rng: np.random.Generator, preset: ModelPreset) -> float:
-    lo, hi = preset.failure_range
-    return check_failure_factor(lo if lo == hi else float(rng.uniform(lo, hi)))
-
-
 def _unit(v: np.ndarray) -> np.ndarray:
     norm = float(np.linalg.norm(v))
     return v / norm if norm > 0 else np.array([1.0, 0.0, 0.0])
 
 
-def sample_gusts(rng: np.random.Generator, sampler: str, horizon: float) -> GustSchedule:
-    """The gust segments of one episode of length ``horizon``."""
-    if sampler not in ("paper", "original"):
-        raise ValueError(f"gust sampler: unknown value {sampler!r}; expected one of paper, original")
-    fixed = _unit(rng.standard_normal(3)) if sampler == "paper" else None
+def sample_gusts(rng: np.random.Generator, sampler: str, horizon: float, peak_max: float) -> GustSchedule:
+    """The gust segments of one episode of length ``horizon``, peaks up to ``peak_max`` m/s."""
+    if sampler not in GUST_SHAPES:
+        raise ValueError(f"gust sampler: unknown value {sampler!r}; expected one of {', '.join(GUST_SHAPES)}")
+    shape = GUST_SHAPES[sampler]
+    fixed = _unit(rng.standard_normal(3)) if shape.fixed_direction else None
     starts, lengths, peaks, dirs = [], [], [], []
     t = 0.0
     while t < horizon:
-        t += rng.uniform(*SEGMENT_S)  # rest
-        length = rng.uniform(*SEGMENT_S)
-        peak = rng.uniform(*GUST_PEAK)
+        t += rng.uniform(*shape.rest_s)
+        length = rng.uniform(*shape.length_s)
+        peak = peak_max * rng.uniform(*shape.peak_fraction)
         direction = fixed if fixed is not None else _unit(rng.uniform(-1.0, 1.0, 3))
-        if t < horizon:
-            starts.append(t)
-            lengths.append(length)
-            peaks.append(peak)
-            dirs.append(direction)
+        # Kept even when it starts past the horizon: the next gust is announced in the
+        # observation, and must not depend on how long the episode is.
+        starts.append(t)
+        lengths.append(length)
+        peaks.append(peak)
+        dirs.append(direction)
         t += length
     return GustSchedule(
         np.array(starts), np.array(lengths), np.array(peaks), np.array(dirs).reshape(-1, 3), sampler
@@ -106,12 +121,12 @@ def wind_features(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
     return out
 
 
-def sample_initial_states(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Initial states [n, 10]: z U[0,1], u,v,w U[-1,1], phi,theta U[-0.3,0.3], psi U[-1,1],
+def sample_initial_state(rng: np.random.Generator) -> np.ndarray:
+    """An initial state [10]: z U[0,1], u,v,w U[-1,1], phi,theta U[-0.3,0.3], psi U[-1,1],
     p = q = r = 0."""
-    x = np.zeros((n, 10))
-    x[:, 0] = rng.uniform(0.0, 1.0, n)
-    x[:, 1:4] = rng.uniform(-1.0, 1.0, (n, 3))
-    x[:, 4:6] = rng.uniform(-0.3, 0.3, (n, 2))
-    x[:, 6] = rng.uniform(-1.0, 1.0, n)
+    x = np.zeros(10)
+    x[0] = rng.uniform(0.0, 1.0)
+    x[1:4] = rng.uniform(-1.0, 1.0, 3)
+    x[4:6] = rng.uniform(-0.3, 0.3, 2)
+    x[6] = rng.uniform(-1.0, 1.0)
     return x

@@ -3,6 +3,10 @@
 The same equations as :mod:`env.reference`, written as scalar loops over packed
 parameters (:func:`env.params.pack`) so that numba compiles them to tight machine code.
 Drag and wind are computed once per integration step from the pre-step state.
+
+The packed-vector indices below are looked up by name in :data:`env.params.PACKED_FIELDS`
+at import, so a field added or moved there cannot silently shift them (numba freezes
+these module globals as compile-time constants).
 """
 
 from __future__ import annotations
@@ -12,8 +16,14 @@ import math
 import numpy as np
 from numba import njit
 
-# Indices into the packed parameter vector (order of env.params.PACKED_FIELDS).
-IX, IY, IZ, M, G, CT, CD, C1, C2, H, ARM, ROTOR_D, PWM_MAX, KX, KY, KZ = range(16)
+from env.params import PACKED_FIELDS
+
+_FIELD_NAMES = (
+    "Ix Iy Iz m g CT CD C1 C2 h arm rotor_d pwm_max Kx Ky Kz drag_ground_velocity aero_moment_over_inertia"
+)
+IX, IY, IZ, M, G, CT, CD, C1, C2, H, ARM, ROTOR_D, PWM_MAX, KX, KY, KZ, DRAG_GROUND_V, AERO_OVER_I = (
+    PACKED_FIELDS.index(name) for name in _FIELD_NAMES.split()
+)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -46,12 +56,13 @@ def aero_force_moment(x, omega, wx, wy, wz, P, fa, ma):
         ma[k] = 0.0
     d, h = P[ROTOR_D], P[H]
     pr, qr, rr = x[7], x[8], x[9]
+    gv = P[DRAG_GROUND_V]  # 1: u, v, w enter the rotor airspeed; 0: ground speed held near 0
     for i in range(4):
         ang = 0.5 * math.pi * i + 0.75 * math.pi
         px, py = d * math.sin(ang), d * math.cos(ang)
-        vx = qr * h - rr * py + x[1] - rx
-        vy = rr * px - pr * h + x[2] - ry
-        vz = pr * py - qr * px + x[3] - rz
+        vx = qr * h - rr * py + gv * x[1] - rx
+        vy = rr * px - pr * h + gv * x[2] - ry
+        vz = pr * py - qr * px + gv * x[3] - rz
         fx, fy, fz = omega[i] * P[KX] * vx, omega[i] * P[KY] * vy, omega[i] * P[KZ] * vz
         fa[0] += fx
         fa[1] += fy
@@ -104,6 +115,12 @@ def rk4_step(x, omega, rotor, aero, wx, wy, wz, P, dt, work):
     wrench[:6] = rotor[:6]
     if aero:
         aero_force_moment(x, omega, wx, wy, wz, P, fm[:3], fm[3:6])
+        if P[AERO_OVER_I] == 0.0:
+            # The original adds the raw aero moment to p', q', r': pre-multiplying by the
+            # inertia cancels the division that derivatives() applies to every moment.
+            fm[3] *= P[IX]
+            fm[4] *= P[IY]
+            fm[5] *= P[IZ]
         for i in range(6):
             wrench[i] += fm[i]
     derivatives(x, wrench, P, k1)

@@ -1,4 +1,4 @@
-"""Observation sets, test/training conditions and the state bounds of table params1.
+"""Observation sets and the state bounds of table params1.
 
 Observations are raw (not normalised), in the fixed order ``[p, q, r, e_p, e_q, e_r,
 thrust]`` filtered by the observation set, with ``e = query - rate`` and ``thrust`` the
@@ -13,13 +13,13 @@ import math
 import numpy as np
 from numba import njit
 
+from env.conditions import KINDS, check_condition
+
 OBS_SETS: dict[str, tuple[int, ...]] = {
     "err3": (3, 4, 5),
     "rates_err6": (0, 1, 2, 3, 4, 5),
     "rates_err_thrust7": (0, 1, 2, 3, 4, 5, 6),
 }
-CONDITIONS: tuple[str, ...] = ("nominal", "motor_failure", "wind")
-CONDITION_OBS_DIM = {"nominal": 0, "motor_failure": 1, "wind": 4}
 
 RATE_MAX = 5 * math.pi
 VEL_MAX = 30.0
@@ -59,31 +59,32 @@ def check_obs_set(obs_set: str) -> str:
     return obs_set
 
 
-def check_condition(condition: str) -> str:
-    if condition not in CONDITIONS:
-        raise ValueError(f"condition: unknown value {condition!r}; expected one of {', '.join(CONDITIONS)}")
-    return condition
-
-
 def observation_bounds(obs_set: str, condition: str) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds (float32) of the observation vector."""
     idx = list(OBS_SETS[check_obs_set(obs_set)])
     low, high = [_BASE_LOW[idx]], [_BASE_HIGH[idx]]
-    if check_condition(condition) == "motor_failure":
+    kind = KINDS[check_condition(condition)]
+    if kind.obs_features == 1:  # the failure factor
         low.append(np.array([0.0]))
         high.append(np.array([1.0]))
-    elif condition == "wind":
-        low.append(_WIND_LOW)
-        high.append(_WIND_HIGH)
+    elif kind.obs_features:
+        low.append(_WIND_LOW[: kind.obs_features])
+        high.append(_WIND_HIGH[: kind.obs_features])
+    if kind.observes_velocity:
+        low.append(_WIND_LOW[4:])
+        high.append(_WIND_HIGH[4:])
     return np.concatenate(low).astype(np.float32), np.concatenate(high).astype(np.float32)
 
 
 @njit(cache=True)
-def observation_kernel(state, query, prev_thrust, condition_obs, features, low, high, out):
+def observation_kernel(state, query, prev_thrust, condition_obs, features, velocity, low, high, out):
     """Fill out [N, dim] with the observations of a batch, clipped to [low, high].
 
-    ``features`` indexes the base vector [p, q, r, e_p, e_q, e_r, thrust]; condition_obs
-    [N, k] follows (k = 1: failure factor; k = 4: wind direction and magnitude, then u, v, w).
+    | columns | content |
+    |---|---|
+    | ``[0, nf)`` | the base vector [p, q, r, e_p, e_q, e_r, thrust] indexed by ``features`` |
+    | ``[nf, nf + k)`` | condition_obs [N, k]: failure factor (k = 1) or wind direction and magnitude (4) |
+    | ``[nf + k, nf + k + 3)`` | u, v, w, when ``velocity`` is set (the wind condition) |
     """
     base = np.empty(7)
     nf = features.shape[0]
@@ -97,9 +98,9 @@ def observation_kernel(state, query, prev_thrust, condition_obs, features, low, 
             out[n, i] = base[features[i]]
         for i in range(k):
             out[n, nf + i] = condition_obs[n, i]
-        if k == 4:
+        if velocity:
             for i in range(3):
-                out[n, nf + 4 + i] = state[n, 1 + i]
+                out[n, nf + k + i] = state[n, 1 + i]
         for i in range(out.shape[1]):
             out[n, i] = min(max(out[n, i], low[i]), high[i])
 
@@ -114,7 +115,12 @@ def build_observation(
 ) -> np.ndarray:
     """Observations [N, dim] (float32) for a batch, clipped to :func:`observation_bounds`."""
     low, high = observation_bounds(obs_set, condition)
-    assert condition_obs.shape[1] == CONDITION_OBS_DIM[condition], condition_obs.shape
+    kind = KINDS[condition]
+    if condition_obs.shape[1:] != (kind.obs_features,):
+        raise ValueError(
+            f"condition_obs: expected [N, {kind.obs_features}] features for {condition}, "
+            f"got shape {condition_obs.shape}"
+        )
     out = np.empty((state.shape[0], low.shape[0]), dtype=np.float32)
     observation_kernel(
         np.ascontiguousarray(state, dtype=np.float64),
@@ -122,6 +128,7 @@ def build_observation(
         np.ascontiguousarray(prev_thrust, dtype=np.float64),
         np.ascontiguousarray(condition_obs, dtype=np.float64),
         np.array(OBS_SETS[obs_set], dtype=np.int64),
+        kind.observes_velocity,
         low,
         high,
         out,
@@ -131,10 +138,11 @@ def build_observation(
 
 def condition_features(condition: str, failure_factor: np.ndarray, wind_features: np.ndarray) -> np.ndarray:
     """The condition part of the observation for a layout: [N, 0], [N, 1] or [N, 4]."""
-    if condition == "motor_failure":
+    k = KINDS[check_condition(condition)].obs_features
+    if k == 1:
         return np.asarray(failure_factor, dtype=np.float64)[..., None]
-    if condition == "wind":
-        return np.asarray(wind_features, dtype=np.float64)
+    if k:
+        return np.asarray(wind_features, dtype=np.float64)[..., :k]
     return np.zeros(np.shape(failure_factor) + (0,))
 
 
@@ -142,4 +150,3 @@ def out_of_bounds(state: np.ndarray) -> np.ndarray:
     """True where a state [..., 10] leaves the params1 bounds (angles excepted) or is non-finite."""
     s = np.asarray(state)
     return ~((s >= CHECK_LOW) & (s <= CHECK_HIGH)).all(axis=-1)
-

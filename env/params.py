@@ -1,7 +1,11 @@
-"""Crazyflie 2.0 physical parameters and the two model presets (``paper``, ``original``).
+"""Crazyflie 2.0 physical parameters, the model's timing, and the two model presets.
 
 Parameters are frozen dataclasses; the compiled kernels take them packed into a flat
-float64 vector (:func:`pack`) whose layout is fixed by :data:`PACKED_FIELDS`.
+float64 vector (:func:`pack`) whose layout is fixed by :data:`PACKED_FIELDS` (booleans
+pack as 0.0 / 1.0).
+
+:data:`MODEL_VERSION` is part of every trial's identity: bump it whenever the physics, the
+disturbances or the presets change, so that old results are never mixed with new ones.
 """
 
 from __future__ import annotations
@@ -12,6 +16,13 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+
+MODEL_VERSION = 2  # 2: calibrated wind and failure, severities, the original's aero moments
+
+# Timing, defined once: RK4 steps of SIM_DT, each command held for SUBSTEPS of them.
+SIM_DT = 0.01
+SUBSTEPS = 3
+CONTROL_DT = 0.03  # SIM_DT * SUBSTEPS, written out so that grid times stay exact decimals
 
 PWM_MAX = 65535.0
 THRUST_MAX = 52428.0
@@ -26,6 +37,18 @@ class CrazyflieParams:
 
     ``arm`` is the moment arm used for Mx and My; ``rotor_d`` the rotor distance used for
     the rotor positions of the aerodynamic model. The two differ in the ``original`` preset.
+
+    Two switches of the aerodynamic model (they act only where drag is on, under ``wind``):
+
+    - ``drag_ground_velocity``: the rotor airspeed includes the body's translational velocity
+      (u, v, w). True in ``original`` (its code). False in ``paper``: the rate loop is the inner
+      loop of a vehicle whose outer loop holds ground speed near zero, so the rotors see only
+      their rotation and the wind. Without that, the task's unbounded ground speed (no
+      velocity loop; 95th percentile about 108 m/s after 20 s) makes a drag moment of about
+      83 sin(tilt) rad/s^2 against 3.8 rad/s^2 of control authority: a tumble in still air.
+    - ``aero_moment_over_inertia``: the aerodynamic moments enter p', q', r' divided by the
+      inertia like every other moment (True, ``paper``), or added raw (False, ``original``:
+      what its code did, which is why the published wind rows look like the nominal ones).
     """
 
     Ix: float = 1.657171e-5
@@ -44,6 +67,8 @@ class CrazyflieParams:
     Kx: float = -9.1785e-7
     Ky: float = -9.1785e-7
     Kz: float = -10.311e-7
+    drag_ground_velocity: bool = True
+    aero_moment_over_inertia: bool = True
 
     def __post_init__(self) -> None:
         for name in ("Ix", "Iy", "Iz", "m"):
@@ -68,24 +93,23 @@ PACKED_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Crazyf
 
 def pack(params: CrazyflieParams) -> np.ndarray:
     """Flat float64 vector of the parameters, in :data:`PACKED_FIELDS` order, for kernels."""
-    return np.array([getattr(params, name) for name in PACKED_FIELDS], dtype=np.float64)
+    return np.array([float(getattr(params, name)) for name in PACKED_FIELDS], dtype=np.float64)
 
 
 @dataclass(frozen=True)
 class ModelPreset:
-    """A physics model plus the disturbance and training-query conventions that go with it."""
+    """A physics model plus the disturbance and training-query conventions that go with it.
+
+    ``failure_severity`` and ``wind_severity`` are the default severities of the two
+    non-nominal conditions (see :mod:`env.conditions` for what a severity means)."""
 
     name: str
     params: CrazyflieParams
-    failure_range: tuple[float, float]  # factor sampled uniformly in [lo, hi] per episode
+    failure_severity: float
+    wind_severity: float
     gust_sampler: GustSampler
     train_query_mode: str
     failure_zero_yaw_query: bool  # the original zeroed the yaw query when failure is observed
-
-    def __post_init__(self) -> None:
-        lo, hi = self.failure_range
-        if not (0.0 < lo <= hi <= 1.0):
-            raise ValueError(f"failure_range must satisfy 0 < lo <= hi <= 1, got {self.failure_range}")
 
 
 _D = 0.046 / math.sqrt(2.0)
@@ -93,16 +117,24 @@ _D = 0.046 / math.sqrt(2.0)
 PRESETS: dict[str, ModelPreset] = {
     "paper": ModelPreset(
         name="paper",
-        params=CrazyflieParams(h=0.005, arm=_D, rotor_d=_D),
-        failure_range=(0.8, 1.0),
+        params=CrazyflieParams(h=0.005, arm=_D, rotor_d=_D, drag_ground_velocity=False),
+        failure_severity=0.2,
+        wind_severity=3.0,
         gust_sampler="paper",
         train_query_mode="paper",
         failure_zero_yaw_query=False,
     ),
     "original": ModelPreset(
         name="original",
-        params=CrazyflieParams(h=0.01, arm=_D / math.sqrt(2.0), rotor_d=_D),
-        failure_range=(0.8, 0.8),
+        params=CrazyflieParams(
+            h=0.01,
+            arm=_D / math.sqrt(2.0),
+            rotor_d=_D,
+            drag_ground_velocity=True,
+            aero_moment_over_inertia=False,
+        ),
+        failure_severity=0.2,
+        wind_severity=10.0,
         gust_sampler="original",
         train_query_mode="original",
         failure_zero_yaw_query=True,

@@ -20,9 +20,7 @@ import numpy as np
 from numba import njit
 
 from env.controllers import ControlInput
-from env.params import CMD_LIMITS, THRUST_MAX
-
-CONTROL_DT = 0.03
+from env.params import CMD_LIMITS, CONTROL_DT, THRUST_MAX
 
 
 @dataclass(frozen=True)

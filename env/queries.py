@@ -20,7 +20,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-CONTROL_DT = 0.03
+from env.params import CONTROL_DT
+
 INTEGRAL_LIMIT = math.pi / 4
 
 

@@ -85,7 +85,7 @@ def aero_force_moment(
     force = np.zeros(3)
     moment = np.zeros(3)
     for i, pos in enumerate(rotor_positions(p)):
-        v_rotor = np.cross(x[7:10], pos) + x[1:4]
+        v_rotor = np.cross(x[7:10], pos) + (x[1:4] if p.drag_ground_velocity else 0.0)
         f = omega[i] * K * (v_rotor - rel_wind)
         force += f
         moment += np.cross(pos, f)
@@ -100,9 +100,13 @@ def derivatives(
     p: CrazyflieParams,
 ) -> np.ndarray:
     """The 10-state ODE of the paper, eq. (dynamic) with the aerodynamic terms of eq. (aerodynamic);
-    aerodynamic moments are divided by the inertia like the rotor moments."""
+    aerodynamic moments are divided by the inertia like the rotor moments, unless
+    ``p.aero_moment_over_inertia`` is off (the original code's raw addition to p', q', r')."""
     _, u, v, w, phi, theta, _, pr, qr, rr = x
     F, Mx, My, Mz = thrust_and_moments(omega, p)
+    aero_dp, aero_dq, aero_dr = (
+        np.asarray(aero_moment) / (p.Ix, p.Iy, p.Iz) if p.aero_moment_over_inertia else aero_moment
+    )
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st, tt = math.cos(theta), math.sin(theta), math.tan(theta)
     return np.array(
@@ -114,9 +118,9 @@ def derivatives(
             pr + cf * tt * rr + tt * sf * qr,
             cf * qr - sf * rr,
             cf / ct * rr + sf / ct * qr,
-            (p.Iy - p.Iz) / p.Ix * qr * rr + (Mx + aero_moment[0]) / p.Ix,
-            (p.Iz - p.Ix) / p.Iy * pr * rr + (My + aero_moment[1]) / p.Iy,
-            (p.Ix - p.Iy) / p.Iz * pr * qr + (Mz + aero_moment[2]) / p.Iz,
+            (p.Iy - p.Iz) / p.Ix * qr * rr + Mx / p.Ix + aero_dp,
+            (p.Iz - p.Ix) / p.Iy * pr * rr + My / p.Iy + aero_dq,
+            (p.Ix - p.Iy) / p.Iz * pr * qr + Mz / p.Iz + aero_dr,
         ]
     )
 

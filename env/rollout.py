@@ -14,21 +14,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from env.conditions import KINDS, Condition, check_condition, episode_rng, sample_episode
 from env.controllers import ControlInput, Controller
-from env.disturbances import (
-    sample_failure_factor,
-    sample_gusts,
-    sample_initial_states,
-    wind_features,
-    wind_velocity,
-)
 from env.kernels import advance_batch
-from env.observations import CHECK_HIGH, CHECK_LOW, check_condition
-from env.params import THRUST_MAX, get_preset, pack
-from env.queries import CONTROL_DT, n_control_steps
-
-SIM_DT = 0.01
-SUBSTEPS = 3
+from env.observations import CHECK_HIGH, CHECK_LOW
+from env.params import CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
+from env.queries import n_control_steps
 
 
 class Trace(NamedTuple):
@@ -56,28 +47,27 @@ class Disturbances(NamedTuple):
 
 
 def sample_disturbances(
-    seed: int, n: int, condition: str, preset: str = "paper", horizon: float = 20.0
+    seed: int,
+    n: int,
+    condition: str,
+    preset: str = "paper",
+    horizon: float = 20.0,
+    severity: float | None = None,
 ) -> Disturbances:
-    """Initial states, failure factors and wind for n episodes, all from one seed."""
-    check_condition(condition)
+    """Initial states, failure factors and wind for n episodes; episode i draws from
+    :func:`env.conditions.episode_rng` ``(seed, i)``. ``severity`` None: the preset's default."""
     model = get_preset(preset)
-    rng = np.random.default_rng(seed)
+    sev = Condition(condition, severity).resolved(model)
     k = n_control_steps(horizon)
     j = k * SUBSTEPS
-    x0 = sample_initial_states(rng, n)
-    factor = np.ones(n)
-    wind = np.zeros((n, j, 3))
-    cond = np.zeros((n, k, 4))
-    if condition == "motor_failure":
-        factor = np.array([sample_failure_factor(rng, model) for _ in range(n)])
-    elif condition == "wind":
-        sim_t = SIM_DT * np.arange(j)
-        ctl_t = CONTROL_DT * np.arange(k)
-        for i in range(n):
-            schedule = sample_gusts(rng, model.gust_sampler, horizon)
-            wind[i] = wind_velocity(schedule, sim_t)
-            cond[i] = wind_features(schedule, ctl_t)
-    return Disturbances(x0, factor, wind, cond)
+    episodes = [sample_episode(episode_rng(seed, i), condition, sev, model, k, j) for i in range(n)]
+    x0 = np.stack([e.initial_state for e in episodes])
+    factor = np.array([e.failure_factor for e in episodes])
+    wind = np.stack([e.wind for e in episodes])
+    feats = np.zeros((n, k, 4))  # what ControlInput carries: zeros unless there is wind
+    if KINDS[condition].aero:
+        feats = np.stack([e.features for e in episodes])
+    return Disturbances(x0, factor, wind, feats)
 
 
 def rollout(
@@ -88,6 +78,7 @@ def rollout(
     seed: int = 0,
     horizon: float = 20.0,
     disturbances: Disturbances | None = None,
+    severity: float | None = None,
 ) -> Trace:
     """Run ``len(queries)`` episodes; ``queries`` is [N, control steps, 3] (rad/s)."""
     queries = np.asarray(queries, dtype=np.float64)
@@ -97,7 +88,7 @@ def rollout(
             f"queries: expected shape [N, {k_steps}, 3] for a {horizon} s episode, got {queries.shape}"
         )
     n = queries.shape[0]
-    dist = disturbances or sample_disturbances(seed, n, condition, preset, horizon)
+    dist = disturbances or sample_disturbances(seed, n, condition, preset, horizon, severity)
     P = pack(get_preset(preset).params)
     n_samples = int(round(horizon / SIM_DT))
     states = np.ascontiguousarray(dist.initial_state, dtype=np.float64).copy()
@@ -106,7 +97,7 @@ def rollout(
     alive = np.ones(n, dtype=np.bool_)
     left_bounds = np.zeros(n, dtype=np.bool_)
     end_step = np.full(n, -1, dtype=np.int64)
-    aero = condition == "wind"
+    aero = KINDS[check_condition(condition)].aero
     prev_thrust = np.zeros(n)
     controller.reset(n)
     for k in range(k_steps):

@@ -18,11 +18,13 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
+from env.conditions import Condition
 from env.controllers import Controller, PolicyController
 from env.observations import observation_bounds
-from env.params import CMD_LIMITS
+from env.params import CMD_LIMITS, SUBSTEPS, get_preset
 from env.pid import make_controller
 from env.queries import sample_queries
+from env.reward import tracking_reward
 from env.rollout import Trace, rollout, sample_disturbances
 from pipelines import schema as S
 from pipelines.spec import BASELINES, EvalSpec
@@ -99,17 +101,25 @@ def controller_for(source: str, obs_set: str = "err3", obs_condition: str = "nom
     return load_policy(source, obs_set, obs_condition)
 
 
-def regenerate_trace(controller: Controller, spec: EvalSpec, condition: str, model: str) -> Trace:
+def as_condition(condition: Condition | str) -> Condition:
+    return condition if isinstance(condition, Condition) else Condition(condition)
+
+
+def regenerate_trace(controller: Controller, spec: EvalSpec, condition: Condition | str, model: str) -> Trace:
     """The exact trace an evaluation saw, from the controller and the evaluation spec."""
+    cond = as_condition(condition)
     queries = _queries(spec.eval_seed, spec.queries, spec.query_class, spec.horizon_s)
-    dist = sample_disturbances(spec.eval_seed, spec.queries, condition, model, spec.horizon_s)
-    return rollout(controller, queries, condition, model, horizon=spec.horizon_s, disturbances=dist)
+    dist = sample_disturbances(spec.eval_seed, spec.queries, cond.name, model, spec.horizon_s, cond.severity)
+    return rollout(controller, queries, cond.name, model, horizon=spec.horizon_s, disturbances=dist)
 
 
-def evaluate_controller(controller: Controller, spec: EvalSpec, condition: str, model: str) -> Evaluation:
-    """One controller under one test condition: the paper's columns and more."""
+def evaluate_controller(
+    controller: Controller, spec: EvalSpec, condition: Condition | str, model: str
+) -> Evaluation:
+    """One controller under one test condition (and severity): the paper's columns and more."""
+    cond = as_condition(condition)
     t0 = time.perf_counter()
-    trace = regenerate_trace(controller, spec, condition, model)
+    trace = regenerate_trace(controller, spec, cond, model)
     t1 = time.perf_counter()
     rates = np.stack([trace.p, trace.q, trace.r], axis=-1)
     rows = observe(trace.t, rates, trace.query, spec.stl_preset)
@@ -117,12 +127,12 @@ def evaluate_controller(controller: Controller, spec: EvalSpec, condition: str, 
     metrics = table_columns(rows)
     oks = [metrics[S.OK_RISE], metrics[S.OK_OFFSET], metrics[S.OK_OVERSHOOT]]
     metrics[S.STL_SCORE] = float(np.mean(oks)) if np.all(np.isfinite(oks)) else float("nan")
-    reward = np.maximum(-1.0, -np.abs(trace.query - rates).sum(axis=-1) / (3 * np.pi))
-    metrics[S.MEAN_REWARD] = float(reward.mean())
-    commands = trace.commands[:, ::3, 1:] / np.asarray(CMD_LIMITS)  # one row per control step
+    metrics[S.MEAN_REWARD] = float(tracking_reward(np.abs(trace.query - rates).sum(axis=-1)).mean())
+    commands = trace.commands[:, ::SUBSTEPS, 1:] / np.asarray(CMD_LIMITS)  # one row per control step
     metrics[S.CHATTER] = float(np.abs(np.diff(commands, axis=1)).mean())
     metrics[S.N_PLATEAUS] = int(rows["n_stable_plateaus"].sum())
     metrics.update(
+        severity=cond.resolved(get_preset(model)),
         n_episodes=spec.queries,
         diverged=int(trace.diverged.sum()),
         left_bounds=int(trace.left_bounds.sum()),

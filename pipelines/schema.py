@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: severity in the evaluation and episode keys
 
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
@@ -19,7 +19,8 @@ CHATTER = "chatter"  # mean |change| of the normalised commands per control step
 N_PLATEAUS = "n_plateaus"
 
 TRIAL_KEY = ("trial_id",)
-EVALUATION_KEY = ("trial_id", "checkpoint_step", "test_condition")
+SEVERITY = "severity"  # of the test condition, resolved (0 for nominal): env.conditions
+EVALUATION_KEY = ("trial_id", "checkpoint_step", "test_condition", SEVERITY)
 EPISODE_KEY = (*EVALUATION_KEY, "episode", "axis")
 
 # name -> DuckDB type, in table order.
@@ -31,6 +32,7 @@ TRIALS: dict[str, str] = {
     "width": "INTEGER",  # the widest layer
     "obs": "VARCHAR",
     "train_condition": "VARCHAR",
+    "train_severity": "DOUBLE",  # resolved
     "model": "VARCHAR",
     "seed": "BIGINT",
     "total_steps": "BIGINT",
@@ -49,6 +51,7 @@ EVALUATIONS: dict[str, str] = {
     "trial_id": "VARCHAR",
     "checkpoint_step": "BIGINT",
     "test_condition": "VARCHAR",
+    SEVERITY: "DOUBLE",
     **{m: "DOUBLE" for m in METRICS},
     STL_SCORE: "DOUBLE",
     MEAN_REWARD: "DOUBLE",
@@ -67,6 +70,7 @@ EPISODES: dict[str, str] = {
     "trial_id": "VARCHAR",
     "checkpoint_step": "BIGINT",
     "test_condition": "VARCHAR",
+    SEVERITY: "DOUBLE",
     "episode": "INTEGER",
     "axis": "VARCHAR",
     **{

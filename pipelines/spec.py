@@ -9,7 +9,9 @@ from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-from env.observations import CONDITIONS, OBS_SETS
+from env.conditions import CONDITIONS, Condition, check_severity, parse_conditions
+from env.observations import OBS_SETS
+from env.params import MODEL_VERSION
 from env.params import PRESETS as MODEL_PRESETS
 from env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
 from stl.observers import PRESETS as STL_PRESETS
@@ -54,25 +56,33 @@ def from_mapping(cls, data: Any, where: str = ""):
 
 @dataclass(frozen=True)
 class EvalSpec:
-    """How every checkpoint is judged: the same seeded queries for every controller."""
+    """How every checkpoint is judged: the same seeded queries for every controller.
+
+    ``test_conditions`` entries: a name (the model's default severity), ``{wind: 3.0}``,
+    ``{wind: [0, 1.5, 3]}`` (one test per severity) or a :class:`Condition`."""
 
     queries: int = 100
     query_class: str = "easy"
-    test_conditions: tuple[str, ...] = ("nominal",)
+    test_conditions: tuple[Condition, ...] = (Condition("nominal"),)
     stl_preset: str = "published"
     eval_seed: int = 0
     horizon_s: float = 20.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "test_conditions", tuple(self.test_conditions))
+        if isinstance(self.test_conditions, str | dict | Condition):
+            raise ValueError(f"eval.test_conditions: expected a list, got {self.test_conditions!r}")
+        conditions = []
+        for i, c in enumerate(self.test_conditions):
+            conditions += parse_conditions(c, f"eval.test_conditions[{i}]")
+        object.__setattr__(self, "test_conditions", tuple(conditions))
+        if len(set(conditions)) != len(conditions):
+            raise ValueError("eval.test_conditions: a condition and severity is listed twice")
         if not (isinstance(self.queries, int) and self.queries > 0):
             raise ValueError(f"eval.queries: expected a positive integer, got {self.queries!r}")
         _one_of("eval.query_class", self.query_class, QUERY_CLASSES)
         _one_of("eval.stl_preset", self.stl_preset, STL_PRESETS)
         if not self.test_conditions:
             raise ValueError("eval.test_conditions: expected at least one condition")
-        for i, c in enumerate(self.test_conditions):
-            _one_of(f"eval.test_conditions[{i}]", c, CONDITIONS)
         if not self.horizon_s > 0:
             raise ValueError(f"eval.horizon_s: expected a positive duration, got {self.horizon_s!r}")
 
@@ -96,6 +106,7 @@ class TrialSpec:
     layers: tuple[int, ...] = (64, 64)
     obs: str = "err3"
     train_condition: str = "nominal"
+    train_severity: float | None = None  # None: the model preset's default
     model: str = "paper"
     total_steps: int = 100_000
     checkpoints: int = 10
@@ -110,6 +121,7 @@ class TrialSpec:
         object.__setattr__(self, "layers", tuple(self.layers))
         _one_of("obs", self.obs, OBS_SETS)
         _one_of("train_condition", self.train_condition, CONDITIONS)
+        check_severity(self.train_condition, self.train_severity, "train_severity")
         _one_of("model", self.model, MODEL_PRESETS)
         if self.query_mode is not None:
             _one_of("query_mode", self.query_mode, TRAIN_QUERY_MODES)
@@ -160,6 +172,7 @@ class TrialSpec:
                 "layers",
                 "obs",
                 "train_condition",
+                "train_severity",
                 "total_steps",
                 "checkpoints",
                 "seed",
@@ -172,8 +185,10 @@ class TrialSpec:
 
     @property
     def trial_id(self) -> str:
-        """Short content hash of the canonical spec and the package version."""
-        digest = hashlib.sha256(f"{package_version()}\n{self.canonical()}".encode()).hexdigest()
+        """Short content hash of the canonical spec, the package version and the model version
+        (so that results of older physics are never taken for this trial's)."""
+        text = f"{package_version()}\nmodel {MODEL_VERSION}\n{self.canonical()}"
+        digest = hashlib.sha256(text.encode()).hexdigest()
         return digest[:12]
 
     @classmethod

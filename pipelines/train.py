@@ -27,7 +27,11 @@ REPLAY_BUFFER = "replay_buffer.pkl"
 
 def make_env(spec: TrialSpec) -> CrazyflieAttitudeEnv:
     return CrazyflieAttitudeEnv(
-        obs_set=spec.obs, condition=spec.train_condition, model=spec.model, query_mode=spec.query_mode
+        obs_set=spec.obs,
+        condition=spec.train_condition,
+        model=spec.model,
+        severity=spec.train_severity,
+        query_mode=spec.query_mode,
     )
 
 

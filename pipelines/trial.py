@@ -13,14 +13,18 @@ from typing import NamedTuple
 import numba
 import pyarrow.parquet as pq
 
+from env.conditions import Condition
 from env.controllers import Controller, PolicyController
+from env.params import get_preset
 from env.pid import make_controller
 from pipelines import results as R
+from pipelines import schema as S
 from pipelines.evaluate import evaluate_controller, policy_of
 from pipelines.spec import TrialSpec, package_version
 from pipelines.train import ALGO_CLASSES, check_hyperparams, checkpoints_in, train
 
-# Called after each evaluated checkpoint with (step, {condition: metrics}); the sweep
+# Called after each evaluated checkpoint with (step, {condition label: metrics}), where the
+# label is the condition's name at its default severity, ``wind@1.5`` at another; the sweep
 # reports these to Ray Tune.
 Reporter = Callable[[int, dict[str, dict[str, float]]], None]
 
@@ -63,6 +67,9 @@ def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall
         "width": 0 if spec.is_baseline else max(spec.layers),
         "obs": spec.obs,
         "train_condition": spec.train_condition,
+        "train_severity": Condition(spec.train_condition, spec.train_severity).resolved(
+            get_preset(spec.model)
+        ),
         "model": spec.model,
         "seed": spec.seed,
         "total_steps": 0 if spec.is_baseline else spec.total_steps,
@@ -90,14 +97,16 @@ def evaluate_checkpoint(
     """Evaluate one checkpoint under every test condition and write its rows (and, if asked,
     its traces under ``<out>/traces/``)."""
     evaluations, episodes, by_condition = [], [], {}
+    preset = get_preset(spec.model)
     for condition in spec.eval.test_conditions:
         ev = evaluate_controller(controller, spec.eval, condition, spec.model)
+        label = condition.label(preset)
         if save_trace:
-            R.write_atomic(R.trace_table(ev.trace), R.trace_path(out, spec.trial_id, step, condition))
-        key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": condition}
+            R.write_atomic(R.trace_table(ev.trace), R.trace_path(out, spec.trial_id, step, label))
+        key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": condition.name}
         evaluations.append({**key, **ev.metrics})
-        episodes.append({**key, **ev.episodes})
-        by_condition[condition] = ev.metrics
+        episodes.append({**key, S.SEVERITY: ev.metrics[S.SEVERITY], **ev.episodes})
+        by_condition[label] = ev.metrics
     R.write_checkpoint(out, spec.trial_id, step, evaluations, episodes)
     if report is not None:
         report(step, by_condition)

@@ -6,7 +6,7 @@ axes:                      # a mapping, or a list of mappings (their union)
   algo: [sac, td3]
   layers: [[16, 16]]       # or: depths: [1, 2] and widths: [4, 8]
   obs: [err3]
-  train_condition: [nominal]
+  train_condition: [nominal]   # or wind, wind@2.0, {wind: [1.5, 3.0]}: severities (env.conditions)
   seed: [0]
 total_steps: 2000
 checkpoints: 2
@@ -14,7 +14,8 @@ hyperparams: {sac: {learning_starts: 100}}
 action_noise: {td3: {kind: normal, sigma: 0.1}}
 model: paper
 query_mode: null           # the model preset's training queries
-eval: {queries: 100, query_class: easy, test_conditions: [nominal], stl_preset: published, eval_seed: 0}
+eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
+       stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
 resources: {workers: 2, cpus_per_trial: 1}
 ```
@@ -32,7 +33,8 @@ from typing import Any
 
 import yaml
 
-from env.observations import CONDITIONS, OBS_SETS
+from env.conditions import parse_conditions
+from env.observations import OBS_SETS
 from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
 from pipelines.train import check_hyperparams
 
@@ -124,18 +126,18 @@ def _expand_block(axes: Any, path: str) -> list[dict]:
     obs = _choices(
         _list(axes.get("obs", ["err3"]), f"{path}.obs"), f"{path}.obs", OBS_SETS, "observation set"
     )
-    conds = _choices(
-        _list(axes.get("train_condition", ["nominal"]), f"{path}.train_condition"),
-        f"{path}.train_condition",
-        CONDITIONS,
-        "condition",
-    )
+    conds = []
+    for i, entry in enumerate(_list(axes.get("train_condition", ["nominal"]), f"{path}.train_condition")):
+        try:
+            conds += parse_conditions(entry, f"{path}.train_condition[{i}]")
+        except ValueError as exc:
+            raise GridError(str(exc)) from None
     seeds = axes.get("seed", [0])
     for i, s in enumerate(_list(seeds, f"{path}.seed")):
         if not (isinstance(s, int) and not isinstance(s, bool)):
             raise GridError(f"{path}.seed[{i}]: expected an integer, got {s!r}")
     return [
-        dict(algo=a, layers=ly, obs=o, train_condition=c, seed=s)
+        dict(algo=a, layers=ly, obs=o, train_condition=c.name, train_severity=c.severity, seed=s)
         for a, ly, o, c, s in itertools.product(algos, layers, obs, conds, seeds)
     ]
 

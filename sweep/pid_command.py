@@ -6,6 +6,7 @@ import json
 
 import typer
 
+from env.conditions import Condition, check_condition, check_severity
 from env.pid import make_controller
 from pipelines.evaluate import evaluate_controller
 from pipelines.spec import EvalSpec
@@ -16,17 +17,25 @@ HEADERS = ("OK rise", "OK off", "OK ovs", "avg rise", "avg off", "avg ovs", "max
 
 
 def evaluate_pid(
-    name: str, episodes: int, condition: str, model: str, query_class: str, seed: int, stl_preset: str
+    name: str,
+    episodes: int,
+    condition: str,
+    model: str,
+    query_class: str,
+    seed: int,
+    stl_preset: str,
+    severity: float | None = None,
 ) -> dict:
     """The paper's nine columns (and the evaluation's other figures) for one PID."""
+    cond = Condition(check_condition(condition), check_severity(condition, severity, "--severity"))
     spec = EvalSpec(
         queries=episodes,
         query_class=query_class,
-        test_conditions=(condition,),
+        test_conditions=(cond,),
         stl_preset=stl_preset,
         eval_seed=seed,
     )
-    metrics = evaluate_controller(make_controller(name), spec, condition, model).metrics
+    metrics = evaluate_controller(make_controller(name), spec, cond, model).metrics
     return {"controller": name, "condition": condition, "model": model, **metrics}
 
 
@@ -35,6 +44,7 @@ def pid(
     controller: list[str] = typer.Option(["pid1", "pid2"], help="pid1 and/or pid2 (repeatable)"),
     episodes: int = typer.Option(100, help="number of 20 s evaluation episodes"),
     condition: str = typer.Option("nominal", help="nominal, motor_failure or wind"),
+    severity: float | None = typer.Option(None, help="condition severity (default: the model's)"),
     model: str = typer.Option("paper", help="model preset: paper or original"),
     query_class: str = typer.Option("easy", help="easy, medium or hard"),
     stl_preset: str = typer.Option("published", help="STL parameters: published or paper-text"),
@@ -42,12 +52,18 @@ def pid(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object per controller"),
 ) -> None:
     """Run PIDs over seeded queries and print the paper's table columns."""
-    rows = [evaluate_pid(c, episodes, condition, model, query_class, seed, stl_preset) for c in controller]
+    rows = [
+        evaluate_pid(c, episodes, condition, model, query_class, seed, stl_preset, severity)
+        for c in controller
+    ]
     if as_json:
         for row in rows:
             typer.echo(json.dumps(row))
         return
-    typer.echo(f"{episodes} episodes, condition {condition}, model {model}, seed {seed}")
+    typer.echo(
+        f"{episodes} episodes, condition {condition} (severity {rows[0]['severity']:g}), "
+        f"model {model}, seed {seed}"
+    )
     typer.echo(f"{'controller':<11}" + "".join(f"{h:>9}" for h in HEADERS))
     for row in rows:
         typer.echo(f"{row['controller']:<11}" + "".join(f"{row[c]:>9.2f}" for c in TABLE_COLUMNS))

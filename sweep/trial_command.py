@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 import yaml
 
+from env.conditions import Condition, check_condition, check_severity
 from pipelines import schema as S
 from pipelines.database import ingest
 from pipelines.evaluate import controller_for, evaluate_controller
@@ -41,12 +42,17 @@ def train_command(
     layers: str | None = typer.Option(None, help="hidden layer widths, e.g. 32,32"),
     obs: str | None = typer.Option(None, help="err3, rates_err6 or rates_err_thrust7"),
     train_condition: str | None = typer.Option(None, help="nominal, motor_failure or wind"),
+    train_severity: float | None = typer.Option(
+        None, help="severity of the training condition (default: the model's)"
+    ),
     model: str | None = typer.Option(None, help="model preset: paper or original"),
     total_steps: int | None = typer.Option(None, help="training steps"),
     checkpoints: int | None = typer.Option(None, help="number of checkpoints"),
     seed: int | None = typer.Option(None, help="training seed"),
     queries: int | None = typer.Option(None, help="evaluation queries per checkpoint"),
-    test_condition: list[str] = typer.Option([], help="test condition (repeatable)"),
+    test_condition: list[str] = typer.Option(
+        [], help="test condition, e.g. wind or wind@1.5 (a severity; repeatable)"
+    ),
     out: Path = typer.Option(Path("runs/trial"), help="output directory"),
     threads: int = typer.Option(1, help="torch threads for this trial"),
     save_traces: bool = typer.Option(False, "--save-traces", help="also write every checkpoint's traces"),
@@ -57,6 +63,7 @@ def train_command(
         "algo": algo,
         "obs": obs,
         "train_condition": train_condition,
+        "train_severity": train_severity,
         "model": model,
         "total_steps": total_steps,
         "checkpoints": checkpoints,
@@ -99,6 +106,9 @@ def _trained_layout(path: Path) -> tuple[str, str] | None:
 def evaluate_command(
     controller: str = typer.Option(..., help="pid1, pid2 or the path of an SB3 checkpoint zip"),
     condition: str = typer.Option("nominal", help="nominal, motor_failure or wind"),
+    severity: float | None = typer.Option(
+        None, help="condition severity: wind peak gust m/s, motor_failure loss (default: the model's)"
+    ),
     queries: int = typer.Option(100, help="number of 20 s queries"),
     query_class: str = typer.Option("easy", help="easy, medium or hard"),
     seed: int = typer.Option(0, help="evaluation seed (queries and disturbances)"),
@@ -113,14 +123,15 @@ def evaluate_command(
     layout = _trained_layout(Path(controller)) if controller not in ("pid1", "pid2") else None
     obs_set = obs or (layout[0] if layout else "err3")
     obs_condition = train_condition or (layout[1] if layout else "nominal")
+    cond = Condition(check_condition(condition), check_severity(condition, severity, "--severity"))
     spec = EvalSpec(
         queries=queries,
         query_class=query_class,
-        test_conditions=(condition,),
+        test_conditions=(cond,),
         stl_preset=stl_preset,
         eval_seed=seed,
     )
-    ev = evaluate_controller(controller_for(controller, obs_set, obs_condition), spec, condition, model)
+    ev = evaluate_controller(controller_for(controller, obs_set, obs_condition), spec, cond, model)
     timing = {
         "simulate_s": ev.metrics["simulate_s"],
         "stl_s": ev.metrics["stl_s"],
@@ -130,11 +141,20 @@ def evaluate_command(
     if as_json:
         typer.echo(
             json.dumps(
-                {"controller": controller, "condition": condition, "metrics": metrics, "timing": timing}
+                {
+                    "controller": controller,
+                    "condition": condition,
+                    "severity": ev.metrics[S.SEVERITY],
+                    "metrics": metrics,
+                    "timing": timing,
+                }
             )
         )
         return
-    typer.echo(f"{controller} under {condition} ({queries} queries, seed {seed}, model {model})")
+    typer.echo(
+        f"{controller} under {condition} (severity {ev.metrics[S.SEVERITY]:g}; {queries} queries, "
+        f"seed {seed}, model {model})"
+    )
     for name, value in metrics.items():
         typer.echo(f"  {name:<14}{value:10.2f}")
     typer.echo(f"  stl_score     {ev.metrics[S.STL_SCORE]:10.2f}   chatter {ev.metrics[S.CHATTER]:.4f}")

@@ -31,7 +31,8 @@ def test_train_evaluate_ingest(tmp_path):
     result = runner.invoke(app, ["evaluate", "--controller", str(ckpt), "--queries", "3", "--json"])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
-    assert set(data) == {"controller", "condition", "metrics", "timing"}
+    assert set(data) == {"controller", "condition", "severity", "metrics", "timing"}
+    assert data["severity"] == 0.0  # nominal
     assert list(data["metrics"]) == list(METRICS)
     assert set(data["timing"]) == {"simulate_s", "stl_s", "total_s"}
     result = runner.invoke(app, ["ingest", str(out)])

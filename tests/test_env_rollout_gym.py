@@ -34,13 +34,15 @@ def test_trace_shapes_and_determinism():
     assert not np.array_equal(a.state, c.state)
 
 
-def test_motor_failure_factor_per_preset():
-    q = sample_queries(0, 50)
-    orig = rollout(PIDController("pid2"), q, condition="motor_failure", preset="original")
-    assert np.all(orig.failure_factor == 0.8)
-    paper = rollout(PIDController("pid2"), q, condition="motor_failure", preset="paper")
-    assert paper.failure_factor.min() >= 0.8 and paper.failure_factor.max() <= 1.0
-    assert paper.failure_factor.std() > 0.03
+@pytest.mark.parametrize("preset", ["original", "paper"])
+def test_motor_failure_factor_is_one_minus_the_severity(preset):
+    q = sample_queries(0, 5, horizon=1.0)
+    default = rollout(PIDController("pid2"), q, condition="motor_failure", preset=preset, horizon=1.0)
+    np.testing.assert_allclose(default.failure_factor, 0.8)  # the default severity 0.2
+    harsh = rollout(
+        PIDController("pid2"), q, condition="motor_failure", preset=preset, horizon=1.0, severity=0.25
+    )
+    np.testing.assert_allclose(harsh.failure_factor, 0.75)
 
 
 def test_pid2_tracks_evaluation_queries_better_than_pid1():

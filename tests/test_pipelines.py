@@ -218,7 +218,7 @@ def test_reader_refuses_a_missing_or_foreign_database(tmp_path):
     con.execute("CREATE TABLE meta (key VARCHAR, value VARCHAR)")
     con.execute("INSERT INTO meta VALUES ('schema_version', '0')")
     con.close()
-    with pytest.raises(ValueError, match="schema version 0, expected 1"):
+    with pytest.raises(ValueError, match=f"schema version 0, expected {S.SCHEMA_VERSION}"):
         open_readonly(tmp_path)
     with pytest.raises(ValueError, match="schema version 0"):
         ingest(tmp_path)

@@ -14,6 +14,8 @@ from typer.testing import CliRunner
 from dashboards.hiplot_app import create_app, experiment_uri
 from dashboards.report import write_report
 from dashboards.tables import build_report
+from env.conditions import default_severity
+from env.params import get_preset
 from pipelines import results as R
 from pipelines import schema as S
 from pipelines.database import ingest
@@ -35,7 +37,12 @@ def fake_trial(out, spec: TrialSpec, evaluations: dict[tuple[int, str], tuple[fl
         for (s, cond), (rise, off, ovs) in evaluations.items():
             if s != step:
                 continue
-            key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": cond}
+            key = {
+                "trial_id": spec.trial_id,
+                "checkpoint_step": step,
+                "test_condition": cond,
+                S.SEVERITY: default_severity(cond, get_preset(spec.model)),
+            }
             metrics = {m: 1.0 for m in S.METRICS}
             metrics.update(ok_rise=rise, ok_offset=off, ok_overshoot=ovs)
             evs.append(
@@ -123,10 +130,10 @@ def test_json_csv_md_formats(known_db):
     assert {"controller", "condition", *S.METRICS} <= set(row)
     assert row["controller"] == "pid2" and row["ok_offset"] == 50
     csv_text = write_report(known_db, "csv", None)
-    assert csv_text.splitlines()[0] == "table,controller,condition," + ",".join(S.METRICS)
+    assert csv_text.splitlines()[0] == "table,controller,condition,severity," + ",".join(S.METRICS)
     assert len(csv_text.splitlines()) == 1 + 4 + 2 + 2
     published = write_report(known_db, "csv", None, compare_published=True)
-    assert "pid2 (published),nominal,70.52,0.52,100.0" in published
+    assert "pid2 (published),nominal,0.0,70.52,0.52,100.0" in published
 
 
 def test_published_rows_are_the_papers(golden_dir):
@@ -204,7 +211,7 @@ def test_report_bad_input(tmp_path):
     con.execute("INSERT INTO meta VALUES ('schema_version', '0')")
     con.close()
     result = runner.invoke(app, ["report", str(old)])
-    assert result.exit_code == 2 and "schema version 0, expected 1" in result.output
+    assert result.exit_code == 2 and f"schema version 0, expected {S.SCHEMA_VERSION}" in result.output
     empty = tmp_path / "empty"
     (empty / "results").mkdir(parents=True)
     ingest(empty)

@@ -1,0 +1,182 @@
+"""Test and training conditions: what each one is, its severity, and how the disturbances of
+one episode are sampled. The gymnasium env and the batch rollout both sample through
+:func:`sample_episode`, so they see the same episode for the same seed and index.
+
+| condition | severity | 0 means | valid range | default: paper / original |
+|---|---|---|---|---|
+| ``nominal`` | none (always 0) | - | - | - |
+| ``motor_failure`` | loss of motor 1's maximum PWM, ``1 - factor`` | a healthy motor | [0, 1) | 0.2 / 0.2 |
+| ``wind`` | peak gust speed (m/s) | drag on, still air | [0, 20] | 3 / 10 |
+
+- Motor failure caps motor 1's PWM at ``(1 - severity) * 65535`` in every episode (the
+  original code's fixed factor; 0.2 is its factor 0.8). The altitude loop clips thrust at
+  52,428 = 0.8 * 65535, so the cap binds from severity 0.2 on (below it, only when mixing
+  adds to a saturated thrust); beyond about 0.21 a PID2-held vehicle can no longer fly.
+- Wind turns drag on (the nominal model neglects aerodynamic effects) and blows the
+  preset's gusts (:mod:`env.disturbances`), whose peaks scale with the severity.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from env.disturbances import sample_gusts, sample_initial_state, wind_features, wind_velocity
+from env.params import CONTROL_DT, SIM_DT, ModelPreset, check_failure_factor
+
+
+@dataclass(frozen=True)
+class ConditionKind:
+    """What a condition does to an episode, and what a policy trained under it observes."""
+
+    name: str
+    severity_unit: str  # "" for nominal: it takes no severity
+    max_severity: float
+    max_inclusive: bool
+    aero: bool  # drag and wind act
+    obs_features: int  # condition features appended to the observation (before u, v, w)
+    observes_velocity: bool  # the observation ends with the body velocities u, v, w
+
+
+KINDS: dict[str, ConditionKind] = {
+    "nominal": ConditionKind("nominal", "", 0.0, True, False, 0, False),
+    "motor_failure": ConditionKind("motor_failure", "loss of motor 1's maximum", 1.0, False, False, 1, False),
+    "wind": ConditionKind("wind", "peak gust speed, m/s", 20.0, True, True, 4, True),
+}
+CONDITIONS: tuple[str, ...] = tuple(KINDS)
+
+
+def check_condition(condition: str) -> str:
+    if condition not in KINDS:
+        raise ValueError(f"condition: unknown value {condition!r}; expected one of {', '.join(CONDITIONS)}")
+    return condition
+
+
+def check_severity(condition: str, severity: float | None, field: str = "severity") -> float | None:
+    """A severity for ``condition`` (None: the preset's default); ValueError naming ``field``."""
+    kind = KINDS[check_condition(condition)]
+    if severity is None:
+        return None
+    if condition == "nominal":
+        raise ValueError(f"{field}: nominal takes no severity, got {severity!r}")
+    if isinstance(severity, bool) or not isinstance(severity, int | float) or not math.isfinite(severity):
+        raise ValueError(f"{field}: expected a number for {condition}, got {severity!r}")
+    upper_ok = severity <= kind.max_severity if kind.max_inclusive else severity < kind.max_severity
+    if severity < 0 or not upper_ok:
+        bracket = "]" if kind.max_inclusive else ")"
+        raise ValueError(
+            f"{field}: {severity!r} is outside [0, {kind.max_severity:g}{bracket} for {condition} "
+            f"({kind.severity_unit})"
+        )
+    return float(severity)
+
+
+def default_severity(condition: str, preset: ModelPreset) -> float:
+    return {"nominal": 0.0, "motor_failure": preset.failure_severity, "wind": preset.wind_severity}[
+        check_condition(condition)
+    ]
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A condition and its severity (None: the model preset's default)."""
+
+    name: str
+    severity: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "severity", check_severity(self.name, self.severity))
+
+    def resolved(self, preset: ModelPreset) -> float:
+        """The severity in force under ``preset``."""
+        return default_severity(self.name, preset) if self.severity is None else self.severity
+
+    def label(self, preset: ModelPreset) -> str:
+        """``wind`` at the preset's default severity, ``wind@1.5`` at another."""
+        sev = self.resolved(preset)
+        return self.name if sev == default_severity(self.name, preset) else f"{self.name}@{sev:g}"
+
+
+def parse_conditions(value: Any, path: str) -> list[Condition]:
+    """One entry of a condition list: ``wind``, ``wind@3.0``, ``{wind: 3.0}``, ``{wind: [0, 1.5,
+    3]}`` (one condition per severity) or ``{name: wind, severity: 3.0}`` (the stored form)."""
+    if isinstance(value, Condition):
+        return [value]
+    if isinstance(value, str):
+        name, at, sev = value.partition("@")
+        check_named(name, path)
+        if not at:
+            return [Condition(name)]
+        try:
+            severity = float(sev)
+        except ValueError:
+            raise ValueError(f"{path}: severity {sev!r} of {value!r} is not a number") from None
+        return [Condition(name, check_severity(name, severity, path))]
+    if isinstance(value, dict) and set(value) <= {"name", "severity"} and "name" in value:
+        check_named(value["name"], f"{path}.name")
+        return [
+            Condition(value["name"], check_severity(value["name"], value.get("severity"), f"{path}.severity"))
+        ]
+    if isinstance(value, dict) and len(value) == 1:
+        ((name, sev),) = value.items()
+        check_named(name, path)
+        severities = sev if isinstance(sev, list) else [sev]
+        if not severities:
+            raise ValueError(f"{path}.{name}: expected a severity or a non-empty list of severities")
+        return [
+            Condition(
+                name, check_severity(name, s, f"{path}.{name}" + (f"[{i}]" if isinstance(sev, list) else ""))
+            )
+            for i, s in enumerate(severities)
+        ]
+    raise ValueError(f"{path}: expected a condition name or {{condition: severity}}, got {value!r}")
+
+
+def check_named(name: Any, path: str) -> None:
+    if name not in KINDS:
+        raise ValueError(f"{path}: unknown condition {name!r}; expected one of {', '.join(CONDITIONS)}")
+
+
+class EpisodeDisturbance(NamedTuple):
+    """Everything random about one episode except its query."""
+
+    initial_state: np.ndarray  # [10]
+    failure_factor: float  # motor 1's PWM ceiling, as a fraction of PWM_MAX
+    wind: np.ndarray  # [J, 3] absolute wind at each integration step (inertial frame)
+    features: np.ndarray  # [K, obs_features] what a condition-aware policy observes per control step
+
+
+def episode_rng(seed: int, episode: int) -> np.random.Generator:
+    """The generator of episode ``episode`` of an evaluation seeded ``seed``: each episode has
+    its own stream, so episode i is the same whatever the batch size, in the env or in a batch."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(episode)]))
+
+
+def sample_episode(
+    rng: np.random.Generator,
+    condition: str,
+    severity: float,
+    preset: ModelPreset,
+    n_control: int,
+    n_sim: int,
+) -> EpisodeDisturbance:
+    """Initial state, then the condition's disturbances, for ``n_control`` control steps and
+    ``n_sim`` integration steps. Draws happen in this order whatever the lengths, so a
+    shorter episode sees a prefix of a longer one's wind."""
+    kind = KINDS[check_condition(condition)]
+    x0 = sample_initial_state(rng)
+    factor = 1.0
+    wind = np.zeros((n_sim, 3))
+    features = np.zeros((n_control, kind.obs_features))
+    if condition == "motor_failure":
+        factor = check_failure_factor(1.0 - severity)
+        features[:, 0] = factor
+    elif condition == "wind":
+        horizon = max(n_sim * SIM_DT, n_control * CONTROL_DT)
+        gusts = sample_gusts(rng, preset.gust_sampler, horizon, severity)
+        wind = wind_velocity(gusts, SIM_DT * np.arange(n_sim))
+        features = wind_features(gusts, CONTROL_DT * np.arange(n_control))
+    return EpisodeDisturbance(x0, factor, wind, features)
