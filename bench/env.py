@@ -1,4 +1,5 @@
-"""Benchmark of env/: one gymnasium step, the 100 x 20 s PID2 rollout, compiled vs reference.
+"""Benchmark of env/: one gymnasium step, the 100 x 20 s PID2 rollout (nominal and under wind,
+in the same run), compiled vs reference.
 
 Usage: ``python bench/env.py [--json]``; the last line is one JSON object.
 """
@@ -25,8 +26,8 @@ from env.queries import sample_queries  # noqa: E402
 from env.rollout import rollout, sample_disturbances  # noqa: E402
 
 
-def step_us(n_steps: int = 30000) -> float:
-    e = gym.make(env.ENV_ID).unwrapped
+def step_us(n_steps: int = 30000, condition: str = "nominal") -> float:
+    e = gym.make(env.ENV_ID, condition=condition).unwrapped
     e.reset(seed=0)
     action = np.zeros(3, dtype=np.float32)
     for _ in range(100):  # JIT compile outside the timing
@@ -51,7 +52,9 @@ def main() -> None:
 
     queries = sample_queries(0, 100)
     rollout(PIDController("pid2"), queries[:2])  # compile
+    rollout(PIDController("pid2"), queries[:2], condition="wind")
     t_rollout = best_of(lambda: rollout(PIDController("pid2"), queries), 5)
+    t_wind = best_of(lambda: rollout(PIDController("pid2"), queries, condition="wind"), 5)
 
     n_ref = args.reference_episodes
     dist = sample_disturbances(0, n_ref, "nominal")
@@ -63,9 +66,14 @@ def main() -> None:
         1,
     )
     t_fast = best_of(lambda: rollout(PIDController("pid2"), queries[:n_ref], disturbances=dist), 5)
+    step_nominal, step_wind = step_us(), step_us(condition="wind")
     result = {
-        "step_us": round(step_us(), 2),
+        "step_us": round(step_nominal, 2),
+        "step_wind_us": round(step_wind, 2),
+        "step_wind_over_nominal": round(step_wind / step_nominal, 3),
         "rollout_pid2_100x20s_s": round(t_rollout, 4),
+        "rollout_wind_100x20s_s": round(t_wind, 4),
+        "rollout_wind_over_nominal": round(t_wind / t_rollout, 3),
         "rollout_reference_ratio": round(t_ref / t_fast, 1),
         "reference_episodes": n_ref,
         "original_platform_100x20s_s": 44.6,

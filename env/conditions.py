@@ -18,13 +18,14 @@ one episode are sampled. The gymnasium env and the batch rollout both sample thr
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from env.disturbances import sample_gusts, sample_initial_state, wind_features, wind_velocity
+from env.disturbances import episode_signals, sample_gusts, sample_initial_state
 from env.params import CONTROL_DT, SIM_DT, ModelPreset, check_failure_factor
 
 
@@ -149,6 +150,13 @@ class EpisodeDisturbance(NamedTuple):
     features: np.ndarray  # [K, obs_features] what a condition-aware policy observes per control step
 
 
+@functools.lru_cache(maxsize=16)
+def _times(dt: float, n: int) -> np.ndarray:
+    times = dt * np.arange(n)
+    times.setflags(write=False)
+    return times
+
+
 def episode_rng(seed: int, episode: int) -> np.random.Generator:
     """The generator of episode ``episode`` of an evaluation seeded ``seed``: each episode has
     its own stream, so episode i is the same whatever the batch size, in the env or in a batch."""
@@ -177,6 +185,5 @@ def sample_episode(
     elif condition == "wind":
         horizon = max(n_sim * SIM_DT, n_control * CONTROL_DT)
         gusts = sample_gusts(rng, preset.gust_sampler, horizon, severity)
-        wind = wind_velocity(gusts, SIM_DT * np.arange(n_sim))
-        features = wind_features(gusts, CONTROL_DT * np.arange(n_control))
+        wind, features = episode_signals(gusts, _times(SIM_DT, n_sim), _times(CONTROL_DT, n_control))
     return EpisodeDisturbance(x0, factor, wind, features)

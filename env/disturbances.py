@@ -22,9 +22,11 @@ could announce).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 
 class GustShape(NamedTuple):
@@ -33,11 +35,16 @@ class GustShape(NamedTuple):
     peak_fraction: tuple[float, float]  # of the severity
     fixed_direction: bool
 
+    @property
+    def bounds(self) -> np.ndarray:
+        return np.array([*self.rest_s, *self.length_s, *self.peak_fraction])
+
 
 GUST_SHAPES: dict[str, GustShape] = {
     "original": GustShape((0.1, 0.2), (0.1, 0.2), (0.0, 1.0), False),
     "paper": GustShape((1.0, 3.0), (0.5, 1.5), (0.5, 1.0), True),
 }
+_BOUNDS = {name: shape.bounds for name, shape in GUST_SHAPES.items()}  # built once: resets are hot
 
 
 class GustSchedule(NamedTuple):
@@ -48,34 +55,151 @@ class GustSchedule(NamedTuple):
     sampler: str
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    norm = float(np.linalg.norm(v))
-    return v / norm if norm > 0 else np.array([1.0, 0.0, 0.0])
+_BLOCK = 16  # gusts drawn per generator call: columns rest, length, peak, direction noise (3)
+
+
+@njit(cache=True)
+def _gusts_from_block(u, end, horizon, shape, peak_max, fixed, per_gust, starts, lengths, peaks, dirs):
+    """Turn one block of uniforms u [B, 6] into gusts, kept while the last gust ended before
+    the horizon, written into starts, lengths, peaks [B] and dirs [B, 3]; returns (kept, new
+    end). ``shape`` = (rest lo, hi, length lo, hi, peak fraction lo, hi). The direction is
+    ``fixed`` [3], or with ``per_gust`` one per gust from u[:, 3:]; both are normalised here."""
+    n = 0
+    for i in range(u.shape[0]):
+        rest = shape[0] + (shape[1] - shape[0]) * u[i, 0]
+        length = shape[2] + (shape[3] - shape[2]) * u[i, 1]
+        if end < horizon:
+            starts[n] = end + rest
+            lengths[n] = length
+            peaks[n] = peak_max * (shape[4] + (shape[5] - shape[4]) * u[i, 2])
+            if per_gust:
+                dx, dy, dz = 2.0 * u[i, 3] - 1.0, 2.0 * u[i, 4] - 1.0, 2.0 * u[i, 5] - 1.0
+            else:
+                dx, dy, dz = fixed[0], fixed[1], fixed[2]
+            norm = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if norm == 0.0:
+                dx, dy, dz, norm = 1.0, 0.0, 0.0, 1.0
+            dirs[n, 0], dirs[n, 1], dirs[n, 2] = dx / norm, dy / norm, dz / norm
+            n += 1
+        end += rest + length
+    return n, end
 
 
 def sample_gusts(rng: np.random.Generator, sampler: str, horizon: float, peak_max: float) -> GustSchedule:
-    """The gust segments of one episode of length ``horizon``, peaks up to ``peak_max`` m/s."""
+    """The gust segments of one episode of length ``horizon``, peaks up to ``peak_max`` m/s.
+
+    Gusts come in blocks of a fixed size, drawn until one starts past the horizon (kept: the
+    next gust is announced in the observation), so a shorter episode's gusts are a prefix of
+    a longer one's drawn from the same generator state."""
     if sampler not in GUST_SHAPES:
         raise ValueError(f"gust sampler: unknown value {sampler!r}; expected one of {', '.join(GUST_SHAPES)}")
     shape = GUST_SHAPES[sampler]
-    fixed = _unit(rng.standard_normal(3)) if shape.fixed_direction else None
-    starts, lengths, peaks, dirs = [], [], [], []
-    t = 0.0
-    while t < horizon:
-        t += rng.uniform(*shape.rest_s)
-        length = rng.uniform(*shape.length_s)
-        peak = peak_max * rng.uniform(*shape.peak_fraction)
-        direction = fixed if fixed is not None else _unit(rng.uniform(-1.0, 1.0, 3))
-        # Kept even when it starts past the horizon: the next gust is announced in the
-        # observation, and must not depend on how long the episode is.
-        starts.append(t)
-        lengths.append(length)
-        peaks.append(peak)
-        dirs.append(direction)
-        t += length
-    return GustSchedule(
-        np.array(starts), np.array(lengths), np.array(peaks), np.array(dirs).reshape(-1, 3), sampler
-    )
+    fixed = rng.standard_normal(3) if shape.fixed_direction else np.zeros(3)
+    bounds = _BOUNDS[sampler]
+    parts, end = [], 0.0
+    while end < horizon:
+        cols = np.empty(3 * _BLOCK), np.empty((_BLOCK, 3))
+        s, ln, pk = cols[0][:_BLOCK], cols[0][_BLOCK : 2 * _BLOCK], cols[0][2 * _BLOCK :]
+        n, end = _gusts_from_block(
+            rng.random((_BLOCK, 6)),
+            end,
+            horizon,
+            bounds,
+            peak_max,
+            fixed,
+            not shape.fixed_direction,
+            s,
+            ln,
+            pk,
+            cols[1],
+        )
+        parts.append((s[:n], ln[:n], pk[:n], cols[1][:n]))
+    if len(parts) > 1:
+        parts = [tuple(np.concatenate(arrays) for arrays in zip(*parts, strict=True))]
+    return GustSchedule(*parts[0], sampler)
+
+
+# The compiled path: one pass over increasing times with a moving gust index.
+_VELOCITY, _ANNOUNCED, _INSTANTANEOUS = 0, 1, 2  # what _gust_pass writes into out [T, 3 or 4]
+
+
+@njit(cache=True)
+def _gust_pass(starts, lengths, peaks, dirs, times, mode, out):
+    """| mode | out row at time t |
+    |---|---|
+    | 0 velocity | the wind vector W_a(t) [3] |
+    | 1 announced | direction [3] and peak [1] of the gust in progress, else of the next one |
+    | 2 instantaneous | unit vector [3] and norm [1] of W_a(t) (zeros at rest) |
+
+    ``times`` must be increasing; gust i is in progress over [starts[i], starts[i] + lengths[i]]."""
+    n_gusts = starts.shape[0]
+    g = -1  # the last gust started at or before t
+    for k in range(times.shape[0]):
+        t = times[k]
+        while g + 1 < n_gusts and starts[g + 1] <= t:
+            g += 1
+        active = g >= 0 and t <= starts[g] + lengths[g]
+        for c in range(out.shape[1]):
+            out[k, c] = 0.0
+        if mode == _ANNOUNCED:
+            nxt = g if active else g + 1
+            if nxt < n_gusts:
+                for c in range(3):
+                    out[k, c] = dirs[nxt, c]
+                out[k, 3] = peaks[nxt]
+            continue
+        if not active:
+            continue
+        mag = 0.5 * peaks[g] * (1.0 - math.cos(2.0 * math.pi * (t - starts[g]) / lengths[g]))
+        if mode == _VELOCITY:
+            for c in range(3):
+                out[k, c] = mag * dirs[g, c]
+        elif mag > 0.0:
+            norm = abs(mag) * math.sqrt(dirs[g, 0] ** 2 + dirs[g, 1] ** 2 + dirs[g, 2] ** 2)
+            for c in range(3):
+                out[k, c] = mag * dirs[g, c] / norm
+            out[k, 3] = norm
+
+
+@njit(cache=True)
+def _episode_signals(starts, lengths, peaks, dirs, sim_times, ctl_times, mode, wind, features):
+    """Both signals of an episode in one call: the wind at ``sim_times``, the observed wind
+    (``mode``) at ``ctl_times``."""
+    _gust_pass(starts, lengths, peaks, dirs, sim_times, _VELOCITY, wind)
+    _gust_pass(starts, lengths, peaks, dirs, ctl_times, mode, features)
+
+
+def episode_signals(
+    schedule: GustSchedule, sim_times: np.ndarray, ctl_times: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(:func:`wind_velocity` at sim_times, :func:`wind_features` at ctl_times), in one pass."""
+    s = schedule
+    wind, features = np.empty((sim_times.size, 3)), np.empty((ctl_times.size, 4))
+    mode = _INSTANTANEOUS if s.sampler == "original" else _ANNOUNCED
+    _episode_signals(s.starts, s.lengths, s.peaks, s.directions, sim_times, ctl_times, mode, wind, features)
+    return wind, features
+
+
+def _signals(schedule: GustSchedule, times: np.ndarray, mode: int, width: int) -> np.ndarray:
+    out = np.empty((np.size(times), width))
+    s = schedule  # sample_gusts builds contiguous float64 arrays
+    _gust_pass(s.starts, s.lengths, s.peaks, s.directions, np.asarray(times, dtype=np.float64), mode, out)
+    return out
+
+
+def wind_velocity(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
+    """Absolute wind W_a [T, 3] (m/s, inertial frame) at the increasing ``times``."""
+    return _signals(schedule, times, _VELOCITY, 3)
+
+
+def wind_features(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
+    """The wind part of the observation [T, 4] at the increasing ``times``: direction (3) and
+    magnitude (1), as the sampler's table says."""
+    mode = _INSTANTANEOUS if schedule.sampler == "original" else _ANNOUNCED
+    return _signals(schedule, times, mode, 4)
+
+
+# The plain reference of the two functions above (the differential tests' oracle).
 
 
 def _gust_index(schedule: GustSchedule, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -88,8 +212,8 @@ def _gust_index(schedule: GustSchedule, times: np.ndarray) -> tuple[np.ndarray, 
     return safe, active
 
 
-def wind_velocity(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
-    """Absolute wind W_a [T, 3] (m/s, inertial frame) at the given times."""
+def wind_velocity_reference(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
+    """Absolute wind W_a [T, 3] (m/s, inertial frame) at the given times (plain numpy)."""
     times = np.asarray(times, dtype=float)
     out = np.zeros((times.size, 3))
     if not len(schedule.starts):
@@ -101,12 +225,12 @@ def wind_velocity(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
     return out
 
 
-def wind_features(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
-    """The wind part of the observation [T, 4]: direction (3) and magnitude (1)."""
+def wind_features_reference(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
+    """The wind part of the observation [T, 4]: direction (3) and magnitude (1) (plain numpy)."""
     times = np.asarray(times, dtype=float)
     out = np.zeros((times.size, 4))
     if schedule.sampler == "original":
-        w = wind_velocity(schedule, times)
+        w = wind_velocity_reference(schedule, times)
         norm = np.linalg.norm(w, axis=1)
         on = norm > 0
         out[on, :3] = w[on] / norm[on, None]
@@ -121,12 +245,11 @@ def wind_features(schedule: GustSchedule, times: np.ndarray) -> np.ndarray:
     return out
 
 
+_INITIAL_LOW = np.array([0.0, -1.0, -1.0, -1.0, -0.3, -0.3, -1.0, 0.0, 0.0, 0.0])
+_INITIAL_HIGH = np.array([1.0, 1.0, 1.0, 1.0, 0.3, 0.3, 1.0, 0.0, 0.0, 0.0])
+
+
 def sample_initial_state(rng: np.random.Generator) -> np.ndarray:
     """An initial state [10]: z U[0,1], u,v,w U[-1,1], phi,theta U[-0.3,0.3], psi U[-1,1],
-    p = q = r = 0."""
-    x = np.zeros(10)
-    x[0] = rng.uniform(0.0, 1.0)
-    x[1:4] = rng.uniform(-1.0, 1.0, 3)
-    x[4:6] = rng.uniform(-0.3, 0.3, 2)
-    x[6] = rng.uniform(-1.0, 1.0)
-    return x
+    p = q = r = 0 (one generator call)."""
+    return rng.uniform(_INITIAL_LOW, _INITIAL_HIGH)

@@ -25,6 +25,11 @@ IX, IY, IZ, M, G, CT, CD, C1, C2, H, ARM, ROTOR_D, PWM_MAX, KX, KY, KZ, DRAG_GRO
     PACKED_FIELDS.index(name) for name in _FIELD_NAMES.split()
 )
 
+# Rotor i sits at angle pi/2 i + 3 pi/4 (env.reference.rotor_positions): constants, not trig
+# per step.
+_ROTOR_ANGLES = 0.5 * np.pi * np.arange(4) + 0.75 * np.pi
+ROTOR_SIN, ROTOR_COS = np.sin(_ROTOR_ANGLES), np.cos(_ROTOR_ANGLES)
+
 
 @njit(cache=True, error_model="numpy", inline="always")
 def rotor_omegas(thrust, c_phi, c_theta, c_psi, factor, P, out):
@@ -42,10 +47,9 @@ def rotor_omegas(thrust, c_phi, c_theta, c_psi, factor, P, out):
 
 
 @njit(cache=True, error_model="numpy")
-def aero_force_moment(x, omega, wx, wy, wz, P, fa, ma):
-    """Rotor induced drag and its moment (body frame), written into fa and ma."""
-    cf, sf = math.cos(x[4]), math.sin(x[4])
-    ct, st = math.cos(x[5]), math.sin(x[5])
+def aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fa, ma):
+    """Rotor induced drag and its moment (body frame), written into fa and ma; cf, sf, ct, st
+    are the cosines and sines of phi and theta of x (shared with the first RK4 stage)."""
     cp, sp = math.cos(x[6]), math.sin(x[6])
     # R^T @ W_a, with R the body-to-inertial rotation.
     rx = cp * ct * wx + ct * sp * wy - st * wz
@@ -58,8 +62,7 @@ def aero_force_moment(x, omega, wx, wy, wz, P, fa, ma):
     pr, qr, rr = x[7], x[8], x[9]
     gv = P[DRAG_GROUND_V]  # 1: u, v, w enter the rotor airspeed; 0: ground speed held near 0
     for i in range(4):
-        ang = 0.5 * math.pi * i + 0.75 * math.pi
-        px, py = d * math.sin(ang), d * math.cos(ang)
+        px, py = d * ROTOR_SIN[i], d * ROTOR_COS[i]
         vx = qr * h - rr * py + gv * x[1] - rx
         vy = rr * px - pr * h + gv * x[2] - ry
         vz = pr * py - qr * px + gv * x[3] - rz
@@ -87,10 +90,14 @@ def rotor_wrench(omega, P, out):
 @njit(cache=True, error_model="numpy")
 def derivatives(x, wrench, P, out):
     """The 10-state ODE under a body-frame wrench (Fx, Fy, Fz, Mx, My, Mz)."""
+    derivatives_at(x, math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5]), wrench, P, out)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def derivatives_at(x, cf, sf, ct, st, wrench, P, out):
+    """:func:`derivatives` with the cosines and sines of phi and theta given."""
     u, v, w = x[1], x[2], x[3]
     pr, qr, rr = x[7], x[8], x[9]
-    cf, sf = math.cos(x[4]), math.sin(x[4])
-    ct, st = math.cos(x[5]), math.sin(x[5])
     tt = st / ct
     g, m = P[G], P[M]
     Ix, Iy, Iz = P[IX], P[IY], P[IZ]
@@ -113,8 +120,10 @@ def rk4_step(x, omega, rotor, aero, wx, wy, wz, P, dt, work):
     model neglects aerodynamic effects); they are computed from the pre-step state."""
     k1, k2, k3, k4, tmp, wrench, fm = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     wrench[:6] = rotor[:6]
+    # The pre-step attitude's trig serves both the drag and the first stage.
+    cf, sf, ct, st = math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5])
     if aero:
-        aero_force_moment(x, omega, wx, wy, wz, P, fm[:3], fm[3:6])
+        aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fm[:3], fm[3:6])
         if P[AERO_OVER_I] == 0.0:
             # The original adds the raw aero moment to p', q', r': pre-multiplying by the
             # inertia cancels the division that derivatives() applies to every moment.
@@ -123,7 +132,7 @@ def rk4_step(x, omega, rotor, aero, wx, wy, wz, P, dt, work):
             fm[5] *= P[IZ]
         for i in range(6):
             wrench[i] += fm[i]
-    derivatives(x, wrench, P, k1)
+    derivatives_at(x, cf, sf, ct, st, wrench, P, k1)
     for i in range(10):
         tmp[i] = x[i] + 0.5 * dt * k1[i]
     derivatives(tmp, wrench, P, k2)

@@ -9,8 +9,8 @@ axes:
   obs: [err3]
   train_condition: [nominal]
   seed: [0]
-total_steps: 20000
-checkpoints: 2
+total_steps: 30000
+checkpoints: 3
 query_mode: multi_axis
 action_noise:
   td3: {kind: normal, sigma: 0.1}

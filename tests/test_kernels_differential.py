@@ -1,5 +1,6 @@
 """Plain reference implementations of the smaller kernels, and hypothesis checks that the
-compiled ones agree: the observation builder and the observers' statistics pass."""
+compiled ones agree: the observation builder, the gust signals and the observers'
+statistics pass."""
 
 from __future__ import annotations
 
@@ -10,6 +11,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from env.disturbances import (
+    GustSchedule,
+    sample_gusts,
+    wind_features,
+    wind_features_reference,
+    wind_velocity,
+    wind_velocity_reference,
+)
 from env.observations import OBS_SETS, build_observation, observation_bounds
 from stl.observers import _statistics
 
@@ -92,3 +101,25 @@ def test_statistics_kernel_matches_plain_python(data, n):
     _statistics(plateau, step, overshoot, offset, rise, *robs, evaluated, alpha, beta, got)
     want = plain_statistics(plateau, step, overshoot, offset, rise, robs, evaluated, alpha, beta)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12, equal_nan=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    sampler=st.sampled_from(["paper", "original"]),
+    seed=st.integers(0, 2**32 - 1),
+    horizon=st.floats(0.05, 25.0),
+    peak=st.one_of(st.just(0.0), st.floats(1e-3, 20.0)),  # no subnormal speeds: norms underflow
+    times=arrays(np.float64, st.integers(1, 300), elements=st.floats(0.0, 30.0)),
+)
+def test_gust_signals_match_the_numpy_reference(sampler, seed, horizon, peak, times):
+    gusts = sample_gusts(np.random.default_rng(seed), sampler, horizon, peak)
+    times = np.sort(times)
+    np.testing.assert_allclose(wind_velocity(gusts, times), wind_velocity_reference(gusts, times), atol=1e-12)
+    np.testing.assert_allclose(wind_features(gusts, times), wind_features_reference(gusts, times), atol=1e-12)
+
+
+def test_gust_signals_without_gusts_are_zero():
+    empty = GustSchedule(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, 3)), "paper")
+    times = np.linspace(0, 1, 5)
+    assert not wind_velocity(empty, times).any() and not wind_features(empty, times).any()
+    assert not wind_features_reference(empty, times).any()

@@ -73,7 +73,7 @@ def test_grid_expansion_counts_and_stable_ids():
         ),
         (
             {"name": "g", "axes": {"algo": ["sac"]}, "eval": {"test_conditions": ["rain"]}},
-            "eval.test_conditions[0]: unknown value 'rain'",
+            "eval.test_conditions[0]: unknown condition 'rain'",
         ),
         (
             {"name": "g", "axes": {"algo": ["sac"]}, "hyperparams": {"sac": {"lr": 1}}},
