@@ -11,13 +11,11 @@ import json
 import math
 from pathlib import Path
 
-from dashboards import figures
 from dashboards.published import PUBLISHED_PID_ROWS
 from dashboards.tables import Report, build_report, load_rows
 from pipelines import schema as S
 
 FORMATS = ("md", "csv", "json", "html", "hiplot")
-HEADERS = ("OK rise", "OK off", "OK ovs", "avg rise", "avg off", "avg ovs", "max rise", "max off", "max ovs")
 TITLES = {
     "pids_and_best_networks": "PIDs and best networks, nominal",
     "observation_sets": "Influence of the observation set (nominal)",
@@ -73,8 +71,8 @@ def render_md(report: Report, images: dict[str, str]) -> str:
         lines += [
             f"## {TITLES.get(name, name)}",
             "",
-            "| controller | condition | " + " | ".join(HEADERS) + " |",
-            "|---|---|" + "---|" * len(HEADERS),
+            "| controller | condition | " + " | ".join(S.METRIC_HEADERS) + " |",
+            "|---|---|" + "---|" * len(S.METRIC_HEADERS),
         ]
         for r in rows:
             lines.append(
@@ -121,7 +119,7 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
     for name, rows in report.tables.items():
         parts.append(
             f"<h2>{html.escape(TITLES.get(name, name))}</h2><table><tr><th>controller</th>"
-            "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in HEADERS) + "</tr>"
+            "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in S.METRIC_HEADERS) + "</tr>"
         )
         for r in rows:
             parts.append(
@@ -141,7 +139,9 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
 
 
 def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
-    """The three figures for a report, written under ``directory``."""
+    """The report's figures, written under ``directory``."""
+    from dashboards import figures
+
     directory.mkdir(parents=True, exist_ok=True)
     rows = load_rows(out)
     by_key = {(r["trial_id"], r["checkpoint_step"], r["test_condition"], r[S.SEVERITY]): r for r in rows}

@@ -16,9 +16,8 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-import torch
 
-from env.conditions import Condition
+from env.conditions import Condition, check_condition, check_severity
 from env.controllers import Controller, PolicyController
 from env.observations import observation_bounds
 from env.params import CMD_LIMITS, SUBSTEPS, get_preset
@@ -53,6 +52,8 @@ def policy_of(model):
     One forward pass per call for the whole batch. It skips ``predict``'s per-call checks:
     our action space is Box(-1, 1), where SB3's (un)scaling is the identity and the
     controller clips to it anyway."""
+    import torch
+
     policy = model.policy
     policy.set_training_mode(False)
 
@@ -145,3 +146,26 @@ def evaluate_controller(
     episodes = {k: v for k, v in rows.items() if k != "axis"}
     episodes["axis"] = np.array([AXES[a] for a in rows["axis"]])
     return Evaluation(metrics, episodes, trace)
+
+
+def evaluate_pid(
+    name: str,
+    episodes: int,
+    condition: str,
+    model: str,
+    query_class: str,
+    seed: int,
+    stl_preset: str,
+    severity: float | None = None,
+) -> dict:
+    """The paper's nine columns (and the evaluation's other figures) for one PID."""
+    cond = Condition(check_condition(condition), check_severity(condition, severity))
+    spec = EvalSpec(
+        queries=episodes,
+        query_class=query_class,
+        test_conditions=(cond,),
+        stl_preset=stl_preset,
+        eval_seed=seed,
+    )
+    metrics = evaluate_controller(make_controller(name), spec, cond, model).metrics
+    return {"controller": name, "condition": condition, "model": model, **metrics}

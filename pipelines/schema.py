@@ -13,6 +13,17 @@ SCHEMA_VERSION = 2  # 2: severity in the evaluation and episode keys
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
 METRICS = TABLE_COLUMNS
+METRIC_HEADERS = (  # the paper's column titles, in METRICS order
+    "OK rise",
+    "OK off",
+    "OK ovs",
+    "avg rise",
+    "avg off",
+    "avg ovs",
+    "max rise",
+    "max off",
+    "max ovs",
+)
 STL_SCORE = "stl_score"  # mean of the three OK columns: one number to rank and schedule on
 MEAN_REWARD = "mean_reward"
 CHATTER = "chatter"  # mean |change| of the normalised commands per control step

@@ -21,7 +21,6 @@ from pipelines import results as R
 from pipelines import schema as S
 from pipelines.evaluate import evaluate_controller, policy_of
 from pipelines.spec import TrialSpec, package_version
-from pipelines.train import ALGO_CLASSES, check_hyperparams, checkpoints_in, train
 
 # Called after each evaluated checkpoint with (step, {condition label: metrics}), where the
 # label is the condition's name at its default severity, ``wind@1.5`` at another; the sweep
@@ -43,6 +42,15 @@ def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
     """(trial directory, checkpoint directory) under ``<out>/trials/<trial_id>``."""
     root = Path(out) / "trials" / spec.trial_id
     return root, root / "checkpoints"
+
+
+def spec_of_checkpoint(path: Path) -> TrialSpec | None:
+    """The spec of the trial a checkpoint zip of :func:`trial_paths` belongs to; None for a
+    zip outside a trial directory."""
+    spec_file = Path(path).resolve().parent.parent / "spec.json"
+    if not spec_file.is_file():
+        return None
+    return TrialSpec.from_dict(json.loads(spec_file.read_text()))
 
 
 def _now() -> datetime:
@@ -130,6 +138,8 @@ def run_trial(
     ``save_traces``: checkpoint steps whose evaluation traces are written, or ``"all"``."""
     out = Path(out)
     if not spec.is_baseline:
+        from pipelines.train import ALGO_CLASSES, check_hyperparams, checkpoints_in, train
+
         check_hyperparams(spec)  # bad input fails before anything is written
     # The trial's CPU budget binds the STL kernels' threads as well as torch's.
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))

@@ -13,6 +13,7 @@ from typing import Literal
 
 NumAgg = Literal["max", "min"]
 BoolAgg = Literal["forall", "exists"]
+TIME_SIGNAL = "t"  # the time itself, a signal every trace has (syntax and semantics both use it)
 FUNCTIONS = {"+": 2, "-": 2, "*": 2, "/": 2, "neg": 1, "abs": 1, "min": 2, "max": 2}
 COMPARISONS = ("<", "<=", ">", ">=")
 
@@ -68,7 +69,7 @@ class AggOn(Term):
 
 @dataclass(frozen=True)
 class AggUntil(Term):
-    """``(Max e) U[a,b](d) f``: the aggregate over [t, t'], t' the first instant of
+    """``(Max e) U{d}[a,b] f``: the aggregate over [t, t'], t' the first instant of
     [t+a, t+b] where f holds; d if there is none."""
 
     agg: NumAgg
@@ -81,7 +82,7 @@ class AggUntil(Term):
 
 @dataclass(frozen=True)
 class TimeUntil(Term):
-    """``e U[a,b](d) f``: the value of e at t', the first instant of [t+a, t+b] where f holds."""
+    """``e U{d}[a,b] f``: the value of e at t', the first instant of [t+a, t+b] where f holds."""
 
     term: Term
     a: float
@@ -131,7 +132,7 @@ class LogicOn(Formula):
 
 @dataclass(frozen=True)
 class LogicUntil(Formula):
-    """``(Forall f) U[a,b](d) g``: the logic aggregate over [t, t']; STL's U is Forall, d = false."""
+    """``(Forall f) U{d}[a,b] g``: the logic aggregate over [t, t']; STL's U is Forall, d = false."""
 
     agg: BoolAgg
     a: float
@@ -143,7 +144,7 @@ class LogicUntil(Formula):
 
 @dataclass(frozen=True)
 class SampleUntil(Formula):
-    """``f U[a,b](d) g``: the value of f at t', the first instant of [t+a, t+b] where g holds."""
+    """``f U{d}[a,b] g``: the value of f at t', the first instant of [t+a, t+b] where g holds."""
 
     arg: Formula
     a: float

@@ -18,7 +18,6 @@ import numpy as np
 from stl import ast as A
 from stl import machine as M
 from stl.fold import fold
-from stl.parser import TIME_SIGNAL
 from stl.signals import TIME_TOL, TraceBatch
 
 _FUNCTIONS = {
@@ -113,7 +112,7 @@ class _Program:
             case A.Const(value=v):
                 return self.emit(M.CONST, c1=v)
             case A.Signal(name=name):
-                if name == TIME_SIGNAL:
+                if name == A.TIME_SIGNAL:
                     return self.emit(M.TIME)
                 return self.emit(M.SIGNAL, self.signal(name))
             case A.Apply(fn=fn, args=args):

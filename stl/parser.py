@@ -8,6 +8,7 @@ names, arity, window bounds (constant, ``a <= b``).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,14 +19,21 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from stl import ast as A
 from stl.fold import fold
 
-_GRAMMAR = Lark(
-    (Path(__file__).with_name("grammar.lark")).read_text(),
-    parser="lalr",
-    start=["start", "expr_start"],
-    propagate_positions=True,
-    maybe_placeholders=True,
-)
-TIME_SIGNAL = "t"
+
+@functools.cache
+def _grammar() -> Lark:
+    """The LALR parser, built on first use: building its tables at import would tax every
+    command that never parses a formula."""
+    return Lark(
+        (Path(__file__).with_name("grammar.lark")).read_text(),
+        parser="lalr",
+        start=["start", "expr_start"],
+        propagate_positions=True,
+        maybe_placeholders=True,
+    )
+
+
+TIME_SIGNAL = A.TIME_SIGNAL
 BUILTINS = {"abs": 1, "min": 2, "max": 2, "ite": 3}
 _TOKEN_NAMES = {
     "RPAR": "')'",
@@ -291,7 +299,7 @@ class _Builder:
 
 def _parse(text: str, start: str, origin: str) -> Tree:
     try:
-        return _GRAMMAR.parse(text, start=start)
+        return _grammar().parse(text, start=start)
     except UnexpectedInput as exc:
         raise _syntax_error(text, exc, origin) from None
 

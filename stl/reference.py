@@ -16,7 +16,6 @@ import numpy as np
 
 from stl import ast as A
 from stl.fold import apply_fn, compare, robust_compare
-from stl.parser import TIME_SIGNAL
 from stl.signals import TIME_TOL, TraceBatch
 
 
@@ -41,7 +40,7 @@ class ReferenceEvaluator:
             name: [batch.default(name)] + [float(x) for x in sig[trace]]
             for name, sig in batch.signals.items()
         }
-        self.values[TIME_SIGNAL] = list(self.times)
+        self.values[A.TIME_SIGNAL] = list(self.times)
         self.memo: dict = {}
 
     # -- time windows ---------------------------------------------------------------------

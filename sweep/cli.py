@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import typer
 
-from sweep import pid_command, report_command, run_command, stl_command, trial_command
+from sweep import pid_command, report_command, run_command, status_command, stl_command, trial_command
 
 app = typer.Typer(
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
     help="quadsweep: RL attitude controllers for the Crazyflie, judged by robust STL.",
 )
 app.command("run")(run_command.run)
+app.command("status")(status_command.status)
 app.command("report")(report_command.report)
 app.command("dashboard")(report_command.dashboard)
 app.command("pid")(pid_command.pid)

@@ -36,7 +36,6 @@ import yaml
 from env.conditions import parse_conditions
 from env.observations import OBS_SETS
 from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
-from pipelines.train import check_hyperparams
 
 AXES = ("algo", "layers", "depths", "widths", "obs", "train_condition", "seed")
 TOP = (
@@ -215,6 +214,8 @@ def _trial(kw: dict) -> TrialSpec:
     try:
         spec = TrialSpec(**kw)
         if not spec.is_baseline:
+            from pipelines.train import check_hyperparams  # SB3's signatures: imports torch
+
             check_hyperparams(spec)
         return spec
     except ValueError as exc:

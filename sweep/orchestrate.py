@@ -23,6 +23,8 @@ from pipelines.database import db_path, ingest
 from pipelines.spec import TrialSpec
 from pipelines.trial import previous_status, run_trial, trial_paths
 from sweep.grid import Grid
+from sweep.ownership import own_out_dir
+from sweep.status import eta_minutes, write_plan
 
 QUIET_ENV = {
     "RAY_USAGE_STATS_ENABLED": "0",
@@ -130,7 +132,9 @@ def ray_runtime(out: Path, workers: int, address: str | None):
         ray.shutdown()
 
 
-def _progress_callback(out: Path, total: int, skipped: int, mean_steps: float, echo: Callable[[str], None]):
+def _progress_callback(
+    out: Path, total: int, skipped: int, mean_steps: float, echo: Callable[[str], None], live=None
+):
     from ray.tune import Callback
 
     class Progress(Callback):
@@ -145,30 +149,50 @@ def _progress_callback(out: Path, total: int, skipped: int, mean_steps: float, e
             self.rates: dict[str, float] = {}
             self.steps: dict[str, int] = {}
             self.total_steps: dict[str, int] = {}
+            self.names: dict[str, str] = {}
+            self.scores: dict[str, float] = {}
             self.mean_steps = mean_steps
 
         def eta(self, left: int) -> str:
-            """Remaining steps of the running trials at their rates, plus the pending ones at
-            the mean rate, spread over the workers; baselines count as no steps."""
-            rate = sum(self.rates.values())
-            if rate <= 0:
-                return "-"
+            """Remaining steps of the running trials, plus the pending ones at the mean trial
+            length, at the running trials' rates; baselines count as no steps."""
             remaining = sum(max(0, self.total_steps.get(k, 0) - self.steps.get(k, 0)) for k in self.running)
-            remaining += left * self.mean_steps
-            return f"{remaining / rate / 60:.1f} min"
+            minutes = eta_minutes(remaining, left * self.mean_steps, sum(self.rates.values()))
+            return "-" if minutes is None else f"{minutes:.1f} min"
 
-        def line(self, event: str) -> None:
+        def summary(self) -> str:
             left = total - self.done - self.failed - len(self.running)
             best = f"best stl_score {self.best[0]:.1f} ({self.best[1]})" if self.best else "best -"
-            echo(
+            return (
                 f"[{time.time() - self.start:5.0f}s] {self.done}/{total} done, {len(self.running)} running, "
                 f"{self.failed} failed, {left} left | {sum(self.rates.values()):.0f} steps/s | {best} "
-                f"| ETA {self.eta(left)} | {event}"
+                f"| ETA {self.eta(left)}"
             )
+
+        def running_rows(self) -> list[tuple[str, str, str, str]]:
+            rows = []
+            for k in sorted(self.running):
+                score = self.scores.get(k)
+                rows.append(
+                    (
+                        self.names.get(k, k),
+                        f"{self.steps.get(k, 0)}/{self.total_steps.get(k, 0)}",
+                        "-" if score is None else f"{score:.1f}",
+                        f"{self.rates.get(k, 0.0):.0f}",
+                    )
+                )
+            return rows
+
+        def line(self, event: str) -> None:
+            if live is not None:
+                live.update(self, event)
+            else:
+                echo(f"{self.summary()} | {event}")
 
         def on_trial_start(self, iteration, trials, trial, **info):
             self.running.add(trial.trial_id)
             spec = trial.config["trial"]
+            self.names[trial.trial_id] = f"{spec['algo']} {'x'.join(map(str, spec.get('layers', [])))}"
             self.total_steps[trial.trial_id] = 0 if spec["algo"].startswith("pid") else spec["total_steps"]
             self.line(f"started {trial.config['trial']['algo']}")
 
@@ -179,6 +203,8 @@ def _progress_callback(out: Path, total: int, skipped: int, mean_steps: float, e
                 self.best = (float(score), name)
             self.rates[trial.trial_id] = float(result.get("steps_per_s", 0.0))
             self.steps[trial.trial_id] = int(result.get("checkpoint_step", 0))
+            if score is not None and score == score:
+                self.scores[trial.trial_id] = float(score)
             if self.total_steps.get(trial.trial_id):
                 self.line(f"{name}: checkpoint {self.steps[trial.trial_id]}, stl_score {score:.1f}")
 
@@ -208,18 +234,46 @@ def run_sweep(
     address: str | None = None,
     max_failures: int = 2,
     echo: Callable[[str], None] = print,
+    live=None,
 ) -> SweepSummary:
-    """Run every trial of the grid not yet completed in ``out``; ingest; summarise."""
+    """Run every trial of the grid not yet completed in ``out``; ingest; summarise. The out dir
+    is owned for the whole run: a second sweep on it is refused (:mod:`sweep.ownership`)."""
+    out = Path(out).resolve()
+    with own_out_dir(out):
+        return _run_owned(grid, out, workers, address, max_failures, echo, live)
+
+
+def _run_owned(
+    grid: Grid,
+    out: Path,
+    workers: int | None,
+    address: str | None,
+    max_failures: int,
+    echo: Callable[[str], None],
+    live,
+) -> SweepSummary:
     from ray import tune
 
-    out = Path(out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
     workers = workers or grid.resources.workers or os.cpu_count() or 1
     cpus = grid.resources.cpus_per_trial
     specs = grid.all_trials
     pending = [s for s in specs if trial_state(out, s) != "completed"]
     skipped = len(specs) - len(pending)
     echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed), {workers} workers -> {out}")
+    write_plan(
+        out,
+        grid.name,
+        [
+            {
+                "trial_id": s.trial_id,
+                "algo": s.algo,
+                "layers": s.layers_text(),
+                "total_steps": 0 if s.is_baseline else s.total_steps,
+            }
+            for s in specs
+        ],
+        workers,
+    )
     mean_steps = sum(0 if s.is_baseline else s.total_steps for s in pending) / max(len(pending), 1)
     if pending:
         with ray_runtime(out, workers, address):
@@ -236,7 +290,7 @@ def run_sweep(
                     storage_path=str(out / "ray_results"),
                     failure_config=tune.FailureConfig(max_failures=max_failures),
                     verbose=0,
-                    callbacks=[_progress_callback(out, len(specs), skipped, mean_steps, echo)],
+                    callbacks=[_progress_callback(out, len(specs), skipped, mean_steps, echo, live)],
                 ),
             )
             tuner.fit()

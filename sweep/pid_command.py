@@ -6,37 +6,7 @@ import json
 
 import typer
 
-from env.conditions import Condition, check_condition, check_severity
-from env.pid import make_controller
-from pipelines.evaluate import evaluate_controller
-from pipelines.spec import EvalSpec
-from stl.observers import TABLE_COLUMNS
 from sweep.errors import reports_bad_input
-
-HEADERS = ("OK rise", "OK off", "OK ovs", "avg rise", "avg off", "avg ovs", "max rise", "max off", "max ovs")
-
-
-def evaluate_pid(
-    name: str,
-    episodes: int,
-    condition: str,
-    model: str,
-    query_class: str,
-    seed: int,
-    stl_preset: str,
-    severity: float | None = None,
-) -> dict:
-    """The paper's nine columns (and the evaluation's other figures) for one PID."""
-    cond = Condition(check_condition(condition), check_severity(condition, severity, "--severity"))
-    spec = EvalSpec(
-        queries=episodes,
-        query_class=query_class,
-        test_conditions=(cond,),
-        stl_preset=stl_preset,
-        eval_seed=seed,
-    )
-    metrics = evaluate_controller(make_controller(name), spec, cond, model).metrics
-    return {"controller": name, "condition": condition, "model": model, **metrics}
 
 
 @reports_bad_input
@@ -52,6 +22,9 @@ def pid(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object per controller"),
 ) -> None:
     """Run PIDs over seeded queries and print the paper's table columns."""
+    from pipelines import schema as S
+    from pipelines.evaluate import evaluate_pid
+
     rows = [
         evaluate_pid(c, episodes, condition, model, query_class, seed, stl_preset, severity)
         for c in controller
@@ -64,6 +37,6 @@ def pid(
         f"{episodes} episodes, condition {condition} (severity {rows[0]['severity']:g}), "
         f"model {model}, seed {seed}"
     )
-    typer.echo(f"{'controller':<11}" + "".join(f"{h:>9}" for h in HEADERS))
+    typer.echo(f"{'controller':<11}" + "".join(f"{h:>9}" for h in S.METRIC_HEADERS))
     for row in rows:
-        typer.echo(f"{row['controller']:<11}" + "".join(f"{row[c]:>9.2f}" for c in TABLE_COLUMNS))
+        typer.echo(f"{row['controller']:<11}" + "".join(f"{row[c]:>9.2f}" for c in S.METRICS))

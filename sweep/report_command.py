@@ -3,23 +3,27 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 import typer
 
-from dashboards.report import write_report
-from dashboards.tables import load_rows
 from sweep.errors import reports_bad_input
+
+# The formats of dashboards.report.FORMATS, spelled here so that --help imports no library.
+ReportFormat = Literal["md", "csv", "json", "html", "hiplot"]
 
 
 @reports_bad_input
 def report(
     out_dir: Path = typer.Argument(..., help="a sweep's output directory"),
-    fmt: str = typer.Option("md", "--format", help="md, csv, json, html or hiplot"),
+    fmt: ReportFormat = typer.Option("md", "--format", help="output format"),
     out: Path | None = typer.Option(None, "--out", help="write here instead of printing"),
     compare_published: bool = typer.Option(False, help="the paper's published PID rows beside ours"),
     test_seed: int | None = typer.Option(None, help="re-evaluate the selected checkpoints on this seed"),
 ) -> None:
     """The paper's tables from <out_dir>/sweep.duckdb."""
+    from dashboards.report import write_report
+
     text = write_report(out_dir, fmt, out, compare_published, test_seed)
     if out is None:
         typer.echo(text, nl=False)
@@ -35,6 +39,7 @@ def dashboard(
 ) -> None:
     """A HiPlot session on the experiment database (read-only; works during a sweep)."""
     from dashboards.hiplot_app import create_app, dashboard_url
+    from dashboards.tables import load_rows
 
     load_rows(out_dir)
     app = create_app(out_dir)

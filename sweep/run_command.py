@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import typer
 
 from sweep.errors import reports_bad_input
-from sweep.grid import load_grid
-from sweep.orchestrate import run_sweep
 
 
 @reports_bad_input
@@ -20,11 +19,20 @@ def run(
     max_failures: int = typer.Option(2, help="retries of a failing trial"),
 ) -> None:
     """Train and evaluate every point of a grid; resume where a previous run stopped."""
+    from sweep.grid import load_grid
+    from sweep.orchestrate import run_sweep
+
     grid = load_grid(grid_file)
     out = out or Path("runs") / grid.name
     if workers is not None and workers <= 0:
         raise ValueError(f"--workers: expected a positive number, got {workers}")
-    summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo)
+    if sys.stdout.isatty():  # a person watching: a live table; otherwise plain lines
+        from sweep.live import LiveView
+
+        with LiveView() as live:
+            summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo, live=live)
+    else:
+        summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo)
     typer.echo(
         f"{summary.completed}/{summary.total} trials completed, {summary.failed} failed "
         f"({summary.skipped} were already done)"

@@ -5,16 +5,14 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 
-from pipelines.tracefile import read_trace_file, resample_query_breakpoints
-from stl.fast import CompiledSpec
-from stl.observers import AXES, STAT_NAMES, observe
-from stl.parser import load_spec, parse_formula
-from stl.signals import TraceBatch
 from sweep.errors import reports_bad_input
+
+if TYPE_CHECKING:
+    import numpy as np
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, help="Robust STL with aggregates.")
 
@@ -53,6 +51,11 @@ def eval_command(
     as_json: bool = typer.Option(False, "--json", help='print {"t": [...], "<name>": [...]}'),
 ) -> None:
     """The value of a formula or term (or of each export of a spec) at every trace sample."""
+    from stl.fast import CompiledSpec
+    from stl.parser import load_spec, parse_formula
+    from stl.signals import TraceBatch
+    from sweep.tracefile import read_trace_file
+
     params = parse_params(param)
     columns = read_trace_file(trace)
     t = columns.pop("t")
@@ -76,6 +79,11 @@ def observe_command(
     as_json: bool = typer.Option(False, "--json", help='print {"p": {...}, "q": {...}, "r": {...}}'),
 ) -> None:
     """Per-axis statistics of the paper's overshoot, offset and rising-time observers."""
+    import numpy as np
+
+    from stl.observers import AXES, STAT_NAMES, observe
+    from sweep.tracefile import read_trace_file, resample_query_breakpoints
+
     columns = read_trace_file(trace)
     t = columns["t"]
     if queries is not None:

@@ -7,18 +7,13 @@ import time
 from pathlib import Path
 
 import typer
-import yaml
 
-from env.conditions import Condition, check_condition, check_severity
-from pipelines import schema as S
-from pipelines.database import ingest
-from pipelines.evaluate import controller_for, evaluate_controller
-from pipelines.spec import EvalSpec, TrialSpec
-from pipelines.trial import run_trial
 from sweep.errors import reports_bad_input
 
 
 def _read_yaml(path: Path) -> dict:
+    import yaml
+
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as exc:
@@ -58,6 +53,10 @@ def train_command(
     save_traces: bool = typer.Option(False, "--save-traces", help="also write every checkpoint's traces"),
 ) -> None:
     """Run one trial (train, checkpoint, evaluate, write rows) and ingest it."""
+    from pipelines.database import ingest
+    from pipelines.spec import TrialSpec
+    from pipelines.trial import run_trial
+
     data = _read_yaml(config) if config else {}
     flags = {
         "algo": algo,
@@ -92,16 +91,6 @@ def train_command(
         raise typer.Exit(1)
 
 
-def _trained_layout(path: Path) -> tuple[str, str] | None:
-    """(obs, train_condition) from the spec.json of the trial a checkpoint belongs to."""
-    for parent in path.resolve().parents[:3]:
-        spec_file = parent / "spec.json"
-        if spec_file.exists():
-            data = json.loads(spec_file.read_text())
-            return data.get("obs", "err3"), data.get("train_condition", "nominal")
-    return None
-
-
 @reports_bad_input
 def evaluate_command(
     controller: str = typer.Option(..., help="pid1, pid2 or the path of an SB3 checkpoint zip"),
@@ -120,9 +109,15 @@ def evaluate_command(
 ) -> None:
     """Evaluate one controller on seeded queries and print the paper's columns."""
     t0 = time.perf_counter()
-    layout = _trained_layout(Path(controller)) if controller not in ("pid1", "pid2") else None
-    obs_set = obs or (layout[0] if layout else "err3")
-    obs_condition = train_condition or (layout[1] if layout else "nominal")
+    from env.conditions import Condition, check_condition, check_severity
+    from pipelines import schema as S
+    from pipelines.evaluate import controller_for, evaluate_controller
+    from pipelines.spec import BASELINES, EvalSpec
+    from pipelines.trial import spec_of_checkpoint
+
+    trained = None if controller in BASELINES else spec_of_checkpoint(Path(controller))
+    obs_set = obs or (trained.obs if trained else "err3")
+    obs_condition = train_condition or (trained.train_condition if trained else "nominal")
     cond = Condition(check_condition(condition), check_severity(condition, severity, "--severity"))
     spec = EvalSpec(
         queries=queries,
@@ -164,6 +159,8 @@ def evaluate_command(
 @reports_bad_input
 def ingest_command(out: Path = typer.Argument(..., help="a sweep or trial output directory")) -> None:
     """Bring <out>/sweep.duckdb up to date with the Parquet results (idempotent)."""
+    from pipelines.database import ingest
+
     if not (out / "results").is_dir():
         raise ValueError(f"{out}: no results directory to ingest")
     s = ingest(out)

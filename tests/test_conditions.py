@@ -13,9 +13,9 @@ from env.params import get_preset
 from env.pid import PIDController
 from env.queries import sample_queries
 from env.rollout import rollout, sample_disturbances
+from pipelines.evaluate import evaluate_pid
 from pipelines.spec import EvalSpec, TrialSpec
 from sweep.grid import GridError, load_grid, parse_grid
-from sweep.pid_command import evaluate_pid
 
 OK = ("ok_rise", "ok_offset", "ok_overshoot")
 SEED = 3  # the calibration was chosen on seeds 7 and 11; the tests check it elsewhere

@@ -8,8 +8,8 @@ from __future__ import annotations
 import pytest
 from conftest import SHARED
 
+from pipelines.evaluate import evaluate_pid
 from stl.observers import TABLE_COLUMNS
-from sweep.pid_command import evaluate_pid
 
 PUBLISHED = SHARED / "reference" / "published-tables.md"
 
