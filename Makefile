@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(PY) bench/evaluate.py
 	$(PY) bench/train.py
 	$(PY) bench/sweep.py
+	$(PY) bench/cli.py
 
 run: $(STAMP)
 	$(VENV)/bin/sweep run grids/quickstart.yaml --out runs/quickstart

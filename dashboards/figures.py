@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from env.conditions import KINDS, Condition
 from pipelines import schema as S
 from pipelines.evaluate import controller_for, regenerate_trace
-from pipelines.spec import TrialSpec
+from pipelines.spec import BASELINES, TrialSpec
 from pipelines.trial import trial_paths
 
 OK_LABELS = {S.OK_RISE: "OK rise", S.OK_OFFSET: "OK offset", S.OK_OVERSHOOT: "OK overshoot"}
@@ -65,7 +65,7 @@ def training_figure(rows: list[dict], path: Path, condition: str = "nominal") ->
     """Mean OK columns over each algorithm's trials against training steps."""
     fig = Figure(figsize=(12, 3.6))
     axes = fig.subplots(1, 3, sharey=True)
-    nets = [r for r in rows if r["algo"] not in ("pid1", "pid2") and r["test_condition"] == condition]
+    nets = [r for r in rows if r["algo"] not in BASELINES and r["test_condition"] == condition]
     for metric, ax in zip(OK_LABELS, axes, strict=True):
         by_algo: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
         for r in nets:
@@ -88,7 +88,7 @@ def training_figure(rows: list[dict], path: Path, condition: str = "nominal") ->
 
 def architecture_figure(rows: list[dict], path: Path, condition: str = "nominal") -> Path:
     """OK columns of each architecture's last checkpoint (mean over its trials)."""
-    nets = [r for r in rows if r["algo"] not in ("pid1", "pid2") and r["test_condition"] == condition]
+    nets = [r for r in rows if r["algo"] not in BASELINES and r["test_condition"] == condition]
     last: dict[str, int] = {}
     for r in nets:
         last[r["trial_id"]] = max(last.get(r["trial_id"], 0), r["checkpoint_step"])

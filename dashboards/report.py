@@ -14,6 +14,7 @@ from pathlib import Path
 from dashboards.published import PUBLISHED_PID_ROWS
 from dashboards.tables import Report, build_report, load_rows
 from pipelines import schema as S
+from pipelines.spec import BASELINES
 
 FORMATS = ("md", "csv", "json", "html", "hiplot")
 TITLES = {
@@ -150,7 +151,7 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
         r for r in report.tables.get("pids_and_best_networks", []) if "(published)" not in r["controller"]
     ]
     pid2 = [r for r in table if r["controller"] == "pid2"]
-    nets = [r for r in table if r["controller"] not in ("pid1", "pid2")]
+    nets = [r for r in table if r["controller"] not in BASELINES]
     best = sorted(nets, key=lambda r: -(r["ok_rise"] if r["ok_rise"] == r["ok_rise"] else -1))[:1]
     tracked = [
         (r["controller"], by_key[(r["trial_id"], r["checkpoint_step"], r["condition"], r[S.SEVERITY])])
@@ -160,7 +161,7 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
         images["Query tracking: PID2 and the best networks"] = figures.tracking_figure(
             out, tracked[:3], directory / "tracking.png"
         )
-    if any(r["algo"] not in ("pid1", "pid2") for r in rows):
+    if any(r["algo"] not in BASELINES for r in rows):
         images["OK metrics against training steps"] = figures.training_figure(
             rows, directory / "training.png"
         )

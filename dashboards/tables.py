@@ -21,7 +21,7 @@ from env.params import get_preset
 from pipelines import schema as S
 from pipelines.database import open_readonly
 from pipelines.evaluate import controller_for, evaluate_controller
-from pipelines.spec import TrialSpec
+from pipelines.spec import BASELINES, TrialSpec
 from pipelines.trial import trial_paths
 
 OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
@@ -61,7 +61,7 @@ def at_default_severity(row: dict) -> bool:
 
 
 def controller_name(row: dict) -> str:
-    if row["algo"] in ("pid1", "pid2"):
+    if row["algo"] in BASELINES:
         return row["algo"]
     return f"{row['algo']} {row['layers']} {row['obs']} seed {row['seed']} @ {row['checkpoint_step']}"
 
@@ -117,7 +117,7 @@ def build_report(out: str | Path, test_seed: int | None = None) -> Report:
     all_rows = load_rows(out)
     idx = _Index([r for r in all_rows if at_default_severity(r)])
     report = Report(notes=[SELECTION_RULE])
-    networks = [r for r in idx.rows if r["algo"] not in ("pid1", "pid2")]
+    networks = [r for r in idx.rows if r["algo"] not in BASELINES]
     algos = sorted({r["algo"] for r in networks})
     pids = [p for p in ("pid2", "pid1") if idx.where(algo=p)]
 

@@ -1,4 +1,5 @@
-"""The controller protocol shared by PIDs and learned policies, and the policy adapter.
+"""The controller protocol shared by PIDs and learned policies (:mod:`env.pid`,
+:mod:`env.policy`), and what a controller sees.
 
 A controller maps a batch of :class:`ControlInput` (one row per quadcopter) to a batch of
 commands ``[thrust, cmd_phi, cmd_theta, cmd_psi]`` in PWM units; it is called once per
@@ -7,13 +8,9 @@ commands ``[thrust, cmd_phi, cmd_theta, cmd_psi]`` in PWM units; it is called on
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
-
-from env.observations import build_observation, check_condition, check_obs_set, condition_features
-from env.params import CMD_LIMITS
 
 
 class ControlInput(NamedTuple):
@@ -36,50 +33,3 @@ class Controller(Protocol):
 
     def __call__(self, inp: ControlInput) -> np.ndarray:
         """Commands [N, 4] in PWM units for this control step."""
-
-
-PolicyFn = Callable[[np.ndarray], np.ndarray]
-
-
-class PolicyController:
-    """A learned attitude policy plus an altitude loop for the thrust.
-
-    ``policy`` maps observations [N, obs_dim] (float32) to actions [N, 3] in [-1, 1], which
-    are scaled by (400, 400, 1000). ``obs_condition`` is the condition the policy was trained
-    under: it fixes the observation layout, whatever condition it is tested under (a
-    failure-aware policy sees factor 1.0 when nominal, a wind-aware one zero wind). Thrust
-    comes from ``altitude`` (PID2's loop by default, as on the original platform).
-    """
-
-    def __init__(
-        self,
-        policy: PolicyFn,
-        obs_set: str,
-        obs_condition: str = "nominal",
-        altitude: Controller | None = None,
-    ):
-        from env.pid import AltitudePID
-
-        self.policy = policy
-        self.obs_set = check_obs_set(obs_set)
-        self.obs_condition = check_condition(obs_condition)
-        self.altitude = altitude if altitude is not None else AltitudePID("pid2")
-
-    def reset(self, n: int) -> None:
-        self.altitude.reset(n)
-
-    def __call__(self, inp: ControlInput) -> np.ndarray:
-        obs = build_observation(
-            self.obs_set,
-            self.obs_condition,
-            inp.state,
-            inp.query,
-            inp.prev_thrust,
-            condition_features(self.obs_condition, inp.failure_factor, inp.wind_features),
-        )
-        action = np.asarray(self.policy(obs), dtype=np.float64)
-        if action.shape != (obs.shape[0], 3):
-            raise ValueError(f"policy output: expected shape {(obs.shape[0], 3)}, got {action.shape}")
-        out = self.altitude(inp)
-        out[:, 1:] = np.clip(action, -1.0, 1.0) * np.asarray(CMD_LIMITS)
-        return out

@@ -18,16 +18,17 @@ from typing import NamedTuple
 import numpy as np
 
 from env.conditions import Condition, check_condition, check_severity
-from env.controllers import Controller, PolicyController
+from env.controllers import Controller
 from env.observations import observation_bounds
 from env.params import CMD_LIMITS, SUBSTEPS, get_preset
 from env.pid import make_controller
+from env.policy import PolicyController
 from env.queries import sample_queries
 from env.reward import tracking_reward
 from env.rollout import Trace, rollout, sample_disturbances
 from pipelines import schema as S
 from pipelines.spec import BASELINES, EvalSpec
-from stl.observers import AXES, observe, table_columns
+from stl.observers import AXES, N_STABLE_PLATEAUS, observe, table_columns
 
 # policy class module -> algorithm to load with (PPO's ActorCriticPolicy lives in common)
 _MODULE_ALGOS = {"sac": "sac", "td3": "td3", "ddpg": "ddpg", "ppo": "ppo", "common": "ppo"}
@@ -131,7 +132,7 @@ def evaluate_controller(
     metrics[S.MEAN_REWARD] = float(tracking_reward(np.abs(trace.query - rates).sum(axis=-1)).mean())
     commands = trace.commands[:, ::SUBSTEPS, 1:] / np.asarray(CMD_LIMITS)  # one row per control step
     metrics[S.CHATTER] = float(np.abs(np.diff(commands, axis=1)).mean())
-    metrics[S.N_PLATEAUS] = int(rows["n_stable_plateaus"].sum())
+    metrics[S.TOTAL_PLATEAUS] = int(rows[N_STABLE_PLATEAUS].sum())
     metrics.update(
         severity=cond.resolved(get_preset(model)),
         n_episodes=spec.queries,

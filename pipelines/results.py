@@ -33,7 +33,8 @@ def to_table(columns: dict[str, str], data: dict[str, object], n_rows: int) -> p
     """An Arrow table with exactly the schema's columns; scalars are repeated."""
     missing = set(columns) - set(data)
     extra = set(data) - set(columns)
-    assert not missing and not extra, f"columns: missing {missing}, extra {extra}"
+    if missing or extra:  # our own rows against our own schema: a bug, never bad input
+        raise RuntimeError(f"rows do not match the schema: missing {sorted(missing)}, extra {sorted(extra)}")
     arrays = []
     for name, kind in columns.items():
         value = data[name]

@@ -27,7 +27,7 @@ METRIC_HEADERS = (  # the paper's column titles, in METRICS order
 STL_SCORE = "stl_score"  # mean of the three OK columns: one number to rank and schedule on
 MEAN_REWARD = "mean_reward"
 CHATTER = "chatter"  # mean |change| of the normalised commands per control step
-N_PLATEAUS = "n_plateaus"
+TOTAL_PLATEAUS = "n_plateaus"  # a checkpoint's stable plateaus: the sum of n_stable_plateaus
 
 TRIAL_KEY = ("trial_id",)
 SEVERITY = "severity"  # of the test condition, resolved (0 for nominal): env.conditions
@@ -67,7 +67,7 @@ EVALUATIONS: dict[str, str] = {
     STL_SCORE: "DOUBLE",
     MEAN_REWARD: "DOUBLE",
     CHATTER: "DOUBLE",
-    N_PLATEAUS: "BIGINT",
+    TOTAL_PLATEAUS: "BIGINT",
     "n_episodes": "INTEGER",
     "diverged": "INTEGER",
     "left_bounds": "INTEGER",

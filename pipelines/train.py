@@ -1,4 +1,6 @@
-"""Training with Stable-Baselines3: model construction, checkpoints, resume."""
+"""Training with Stable-Baselines3: model construction, checkpoints, resume, and training
+curves: SB3's episode reward and losses plus each checkpoint's evaluation, as TensorBoard
+event files under the trial's ``tensorboard/`` directory."""
 
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import torch
 from stable_baselines3 import DDPG, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
 from env.crazyflie_attitude import CrazyflieAttitudeEnv
@@ -98,10 +101,16 @@ def save_checkpoint(model: BaseAlgorithm, directory: Path, step: int, algo: str)
     return final
 
 
-class _Checkpointing(BaseCallback):
-    """Every ``every`` steps: save, then hand the model to ``on_checkpoint``."""
+# on_checkpoint(step, model) -> {condition label: evaluation metrics}, logged as eval/...
+OnCheckpoint = Callable[[int, BaseAlgorithm], dict[str, dict[str, float]] | None]
+CURVE_METRICS = ("stl_score", "ok_rise", "ok_offset", "ok_overshoot", "chatter")
 
-    def __init__(self, spec: TrialSpec, directory: Path, on_checkpoint: Callable[[int, BaseAlgorithm], None]):
+
+class _Checkpointing(BaseCallback):
+    """Every ``every`` steps: save, then hand the model to ``on_checkpoint`` and log its
+    evaluation beside SB3's own curves."""
+
+    def __init__(self, spec: TrialSpec, directory: Path, on_checkpoint: OnCheckpoint):
         super().__init__()
         self.spec, self.directory, self.on_checkpoint = spec, directory, on_checkpoint
         self.outside_s = 0.0  # time spent saving and evaluating, not training
@@ -111,15 +120,23 @@ class _Checkpointing(BaseCallback):
         if step % self.spec.checkpoint_every == 0 and step <= self.spec.total_steps:
             t0 = time.perf_counter()
             save_checkpoint(self.model, self.directory, step, self.spec.algo)
-            self.on_checkpoint(step, self.model)
+            for label, metrics in (self.on_checkpoint(step, self.model) or {}).items():
+                for name in CURVE_METRICS:
+                    self.logger.record(f"eval/{name}/{label}", metrics[name])
+            self.logger.dump(step)
             self.outside_s += time.perf_counter() - t0
         return True
 
 
 def train(
-    spec: TrialSpec, directory: Path, on_checkpoint: Callable[[int, BaseAlgorithm], None], threads: int = 1
+    spec: TrialSpec,
+    directory: Path,
+    on_checkpoint: OnCheckpoint,
+    threads: int = 1,
+    curves: Path | None = None,
 ) -> tuple[float, int]:
-    """Train (or resume from the last checkpoint in ``directory``) up to spec.total_steps.
+    """Train (or resume from the last checkpoint in ``directory``) up to spec.total_steps;
+    with ``curves``, write TensorBoard event files there (a resumed run adds a file).
 
     Returns (training wall time excluding checkpoint work, steps trained in this call)."""
     torch.set_num_threads(max(1, threads))
@@ -138,6 +155,9 @@ def train(
     remaining = spec.total_steps - last
     if remaining <= 0:
         return 0.0, 0
+    # A logger of our own either way: SB3's default one makes an empty SB3-<date> folder in
+    # the system temp dir at every learn().
+    model.set_logger(configure(str(curves), ["tensorboard"]) if curves is not None else Logger(None, []))
     callback = _Checkpointing(spec, directory, on_checkpoint)
     t0 = time.perf_counter()
     model.learn(

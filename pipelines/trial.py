@@ -14,9 +14,10 @@ import numba
 import pyarrow.parquet as pq
 
 from env.conditions import Condition
-from env.controllers import Controller, PolicyController
+from env.controllers import Controller
 from env.params import get_preset
 from env.pid import make_controller
+from env.policy import PolicyController
 from pipelines import results as R
 from pipelines import schema as S
 from pipelines.evaluate import evaluate_controller, policy_of
@@ -26,6 +27,9 @@ from pipelines.spec import TrialSpec, package_version
 # label is the condition's name at its default severity, ``wind@1.5`` at another; the sweep
 # reports these to Ray Tune.
 Reporter = Callable[[int, dict[str, dict[str, float]]], None]
+
+
+CURVES = "tensorboard"  # the training curves' directory in a trial's directory
 
 
 class TrialResult(NamedTuple):
@@ -132,10 +136,12 @@ def run_trial(
     report: Reporter | None = None,
     raise_errors: bool = False,
     save_traces: Collection[int] | str = (),
+    curves: bool = True,
 ) -> TrialResult:
     """Run (or resume) a trial; a trial that raises is recorded as failed, with no metric rows.
 
-    ``save_traces``: checkpoint steps whose evaluation traces are written, or ``"all"``."""
+    ``save_traces``: checkpoint steps whose evaluation traces are written, or ``"all"``;
+    ``curves``: training curves as TensorBoard event files under ``trials/<id>/tensorboard``."""
     out = Path(out)
     if not spec.is_baseline:
         from pipelines.train import ALGO_CLASSES, check_hyperparams, checkpoints_in, train
@@ -169,11 +175,11 @@ def run_trial(
                     )
 
             def on_checkpoint(step, model):
-                evaluate_checkpoint(
+                return evaluate_checkpoint(
                     spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                 )
 
-            wall, trained = train(spec, ckpt_dir, on_checkpoint, threads)
+            wall, trained = train(spec, ckpt_dir, on_checkpoint, threads, root / CURVES if curves else None)
             sps = trained / wall if wall > 0 else 0.0
             n_ckpt = len(checkpoints_in(ckpt_dir))
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked

@@ -65,6 +65,9 @@ class _Program:
         self.code: list[tuple[int, int, int, int, int, int]] = []
         self.cargs: list[tuple[float, float]] = []
         self.regs: dict[tuple[A.Node, str], int] = {}
+        # (condition, a, b) -> the (index, found) registers of its FIRST scan, shared by every
+        # until over the same condition and window.
+        self.scans: dict[tuple[A.Formula, float, float], tuple[int, int]] = {}
         self.n_regs = 0
         self.signals: list[str] = []
         self.windows: list[tuple[float, float]] = []
@@ -98,14 +101,12 @@ class _Program:
         return self.regs[key]
 
     def first(self, cond: A.Formula, a: float, b: float) -> tuple[int, int]:
-        key = (A.TimeUntil(A.Const(0.0), a, b, 0.0, cond), "first")  # memo key for the scan
-        if key not in self.regs:
+        key = (cond, a, b)
+        if key not in self.scans:
             c = self.value(cond, "bool")
             found = self.new_reg()
-            j = self.emit(M.FIRST, c, found, 0, self.window(a, b))
-            self.regs[key] = j
-            self.regs[(key[0], "found")] = found
-        return self.regs[key], self.regs[(key[0], "found")]
+            self.scans[key] = (self.emit(M.FIRST, c, found, 0, self.window(a, b)), found)
+        return self.scans[key]
 
     def _term(self, node: A.Term) -> int:
         match node:
@@ -121,7 +122,9 @@ class _Program:
             case A.Ite(cond=c, then=t, other=o):
                 return self.emit(M.ITE, self.value(c, "bool"), self.value(t, "term"), self.value(o, "term"))
             case A.AggOn(agg=kind, a=a, b=b, term=x):
-                return self.emit(M.WINDOW, self.value(x, "term"), int(kind == "max"), 0, self.window(a, b))
+                return self.emit(
+                    M.WINDOW, self.value(x, "term"), win=self.window(a, b), c2=float(kind == "max")
+                )
             case A.AggUntil(agg=kind, a=a, b=b, default=d, term=x, until=u):
                 j, found = self.first(u, a, b)
                 return self.emit(M.SPAN, self.value(x, "term"), j, found, c1=d, c2=float(kind == "max"))
@@ -143,7 +146,9 @@ class _Program:
             case A.Or(lhs=lhs, rhs=rhs):
                 return self.emit(M.OR, self.value(lhs, "bool"), self.value(rhs, "bool"))
             case A.LogicOn(agg=kind, a=a, b=b, arg=x):
-                return self.emit(M.WINDOW, self.value(x, "bool"), int(kind == "exists"), 0, self.window(a, b))
+                return self.emit(
+                    M.WINDOW, self.value(x, "bool"), win=self.window(a, b), c2=float(kind == "exists")
+                )
             case A.LogicUntil(agg=kind, a=a, b=b, default=d, arg=x, until=u):
                 j, found = self.first(u, a, b)
                 return self.emit(
@@ -173,7 +178,7 @@ class _Program:
                 return self.emit(M.MAX, self.value(lhs, "robust"), self.value(rhs, "robust"))
             case A.LogicOn(agg=kind, a=a, b=b, arg=x):
                 return self.emit(
-                    M.WINDOW, self.value(x, "robust"), int(kind == "exists"), 0, self.window(a, b)
+                    M.WINDOW, self.value(x, "robust"), win=self.window(a, b), c2=float(kind == "exists")
                 )
             case A.LogicUntil(agg=kind, a=a, b=b, default=d, arg=x, until=u):
                 j, found = self.first(u, a, b)
@@ -289,7 +294,7 @@ class CompiledSpec:
         if win.uniform:
             offsets = np.array([(win.offset(a), win.offset(b)) for a, b in wins], dtype=np.int64)
             widths = offsets[:, 1] - offsets[:, 0] + 1
-            vhgw_len = int(max(((n + w) // w + 1) * w for w in widths))
+            vhgw_len = int(max(M.vhgw_padded_length(n + 1, w) for w in widths))  # + the virtual sample
         else:
             offsets = np.zeros((len(wins), 2), dtype=np.int64)
             vhgw_len = 1

@@ -6,6 +6,24 @@ arguments ``(c1, c2)``; registers are rows of length n + 1 (column 0: the virtua
 before the trace). Booleans are 0.0/1.0. Every instruction is O(n) per trace: window
 extremes by van Herk-Gil-Werman (uniform time base) or a monotone deque (any time base),
 untils by a backward scan for the next sample where the condition holds.
+
+Operands of each opcode (``R[x]``: register x; ``win``: index into the window tables; a
+flag "max" is 1.0 for max/exists, 0.0 for min/forall; unused fields are 0):
+
+| op | dst | a1 | a2 | a3 | win | c1 | c2 |
+|---|---|---|---|---|---|---|---|
+| CONST | value | | | | | the constant | |
+| SIGNAL | value | signal index | | | | | |
+| TIME | t | | | | | | |
+| ADD ... GE, AND, OR | value | left | right | | | | |
+| NEG, ABS, NOT | value | operand | | | | | |
+| ITE | value | condition | then | else | | | |
+| MARGIN | robustness | left | right | | | scale | |
+| WINDOW | extreme over [t+a, t+b] | source | | | (a, b) | | max |
+| FIRST | first index in [t+a, t+b] where R[a1] holds | condition | 2nd destination: found | | (a, b) | | |
+| TAKE | R[a1] at that index, else c1 | source | index | found | | default | |
+| SPAN | extreme of R[a1] from t to that index, else c1 | source | index | found | | default | max |
+| AVG_WEIGHT | robust Uavg weight times R[a1] | worst | index | found | | a | b |
 """
 
 from __future__ import annotations
@@ -42,6 +60,13 @@ from numba import njit, prange
     SPAN,
     AVG_WEIGHT,
 ) = range(25)
+
+
+@njit(cache=True, inline="always")
+def vhgw_padded_length(n, w):
+    """Length of the padded copy y of an n-sample register for windows of w samples: whole
+    blocks of w covering every window start plus one more block for the last window's end."""
+    return ((n - 1 + w) // w + 1) * w
 
 
 @njit(cache=True, inline="always")
@@ -82,7 +107,7 @@ def _vhgw_extreme(x, lo_off, hi_off, is_max, out, y, prefix, suffix):
     n = x.shape[0]
     w = hi_off - lo_off + 1
     base = 1 + lo_off  # y[p] = x[p + base]: sample i's window is y[i-1 .. i-1+w-1]
-    m = ((n - 1 + w) // w + 1) * w
+    m = vhgw_padded_length(n, w)
     for p in range(m):
         y[p] = x[min(max(p + base, 0), n - 1)]
     for start in range(0, m, w):
@@ -179,6 +204,8 @@ def _run_trace(
     n = ext_t.shape[0]
     R = np.empty((n_regs, n))
     dq = np.empty(n, dtype=np.int64)
+    # Integer scratch rows, reused by instruction: FIRST keeps its "next true sample" in lo;
+    # SPAN its window bounds in lo and hi.
     lo = np.empty(n, dtype=np.int64)
     hi = np.empty(n, dtype=np.int64)
     y = np.empty(vhgw_len)
@@ -201,9 +228,9 @@ def _run_trace(
                 r[i] = ext_t[i]
         elif op == WINDOW:
             if uniform:
-                _vhgw_extreme(R[a1], offsets[win, 0], offsets[win, 1], a2 == 1, r, y, prefix, suffix)
+                _vhgw_extreme(R[a1], offsets[win, 0], offsets[win, 1], c2 == 1.0, r, y, prefix, suffix)
             else:
-                _deque_extreme(R[a1], lo_tab[win], hi_tab[win], a2 == 1, r, dq)
+                _deque_extreme(R[a1], lo_tab[win], hi_tab[win], c2 == 1.0, r, dq)
         elif op == FIRST:
             # r: index of the first real sample of [max(L,1), R] where R[a1] holds (clipped
             # to n-1 when there is none); R[a2]: 1.0 if found. Backward scan for "next true".

@@ -26,7 +26,7 @@ PRESETS: dict[str, dict[str, float]] = {
     "paper-text": {"eps": 0.01, "T1": 0.25, "T": 0.5, "d": 0.005, "alpha": 0.10, "beta": 0.05, "gamma": 0.05},
 }
 # Statistics per (episode, axis), named as in the golden expected.json.
-N_PLATEAUS = "n_stable_plateaus"
+N_STABLE_PLATEAUS = "n_stable_plateaus"  # per (episode, axis) row
 OFFSET_VIOLATIONS = "offset_violations"
 OFFSET_AVG = "offset_rel_pct_avg"
 OFFSET_MAX = "offset_rel_pct_max"
@@ -38,7 +38,7 @@ RISING_NOT_REACHED = "rising_not_reached"
 RISE_AVG = "rising_time_avg_s"
 RISE_MAX = "rising_time_max_s"
 STAT_NAMES = (
-    N_PLATEAUS,
+    N_STABLE_PLATEAUS,
     OFFSET_VIOLATIONS,
     OFFSET_AVG,
     OFFSET_MAX,
@@ -129,7 +129,7 @@ def observe(
         "episode": np.repeat(np.arange(n_ep), 3),
         "axis": np.tile(np.arange(3), n_ep),
     }
-    counts = {N_PLATEAUS, OFFSET_VIOLATIONS, OVERSHOOT_VIOLATIONS, RISING_REACHED, RISING_NOT_REACHED}
+    counts = {N_STABLE_PLATEAUS, OFFSET_VIOLATIONS, OVERSHOOT_VIOLATIONS, RISING_REACHED, RISING_NOT_REACHED}
     for i, name in enumerate(STAT_NAMES + ROBUSTNESS_NAMES):
         out[name] = stats[:, i].astype(np.int64) if name in counts else stats[:, i]
     return out
@@ -197,7 +197,7 @@ def table_columns(rows: dict[str, np.ndarray]) -> dict[str, float]:
     offset/overshoot are means of the per-row averages and maxima; rising-time avg and max
     are averaged over rows that reached at least once. nan when no row qualifies.
     """
-    plateaus = np.asarray(rows[N_PLATEAUS], dtype=float)
+    plateaus = np.asarray(rows[N_STABLE_PLATEAUS], dtype=float)
     has = plateaus > 0
     reached = np.asarray(rows[RISING_REACHED], dtype=float)
     tried = reached + np.asarray(rows[RISING_NOT_REACHED], dtype=float)

@@ -11,7 +11,7 @@ from sweep.errors import reports_bad_input
 
 @reports_bad_input
 def pid(
-    controller: list[str] = typer.Option(["pid1", "pid2"], help="pid1 and/or pid2 (repeatable)"),
+    controller: list[str] = typer.Option([], help="pid1 or pid2 (repeatable; default: both)"),
     episodes: int = typer.Option(100, help="number of 20 s evaluation episodes"),
     condition: str = typer.Option("nominal", help="nominal, motor_failure or wind"),
     severity: float | None = typer.Option(None, help="condition severity (default: the model's)"),
@@ -24,7 +24,9 @@ def pid(
     """Run PIDs over seeded queries and print the paper's table columns."""
     from pipelines import schema as S
     from pipelines.evaluate import evaluate_pid
+    from pipelines.spec import BASELINES
 
+    controller = controller or list(BASELINES)
     rows = [
         evaluate_pid(c, episodes, condition, model, query_class, seed, stl_preset, severity)
         for c in controller

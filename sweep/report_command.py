@@ -1,7 +1,9 @@
-"""``sweep report`` and ``sweep dashboard``: the paper's tables, figures and HiPlot."""
+"""``sweep report``, ``sweep dashboard`` and ``sweep tensorboard``: the paper's tables and
+figures, HiPlot, and the trials' training curves."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Literal
 
@@ -46,3 +48,26 @@ def dashboard(
     shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
     typer.echo(f"open {dashboard_url(shown, port, out_dir)}")
     app.run(host=host, port=port, debug=False, use_reloader=False)
+
+
+@reports_bad_input
+def tensorboard(
+    out_dir: Path = typer.Argument(..., help="a sweep's output directory"),
+    host: str = typer.Option("127.0.0.1", help="address to bind (loopback unless told otherwise)"),
+    port: int = typer.Option(6006, help="port"),
+) -> None:
+    """TensorBoard on every trial's training curves (episode reward, losses, evaluations);
+    the same as ``tensorboard --logdir <out_dir>/trials``."""
+    trials = out_dir / "trials"
+    if not trials.is_dir():
+        raise ValueError(f"{out_dir}: no trials directory (run a sweep or `sweep train` first)")
+    from tensorboard import program
+
+    board = program.TensorBoard()
+    board.configure(argv=[None, "--logdir", str(trials), "--host", host, "--port", str(port)])
+    typer.echo(f"open {board.launch()}")
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass

@@ -8,9 +8,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import env
-from env.controllers import Controller, PolicyController
+from env.controllers import Controller
 from env.observations import OBS_SETS, build_observation, observation_bounds
 from env.pid import PIDController
+from env.policy import PolicyController
 from env.queries import n_control_steps, sample_queries
 from env.rollout import rollout, sample_disturbances
 

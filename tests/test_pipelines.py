@@ -235,3 +235,39 @@ def test_fast_batched_policy_equals_sb3_predict(algo):
     fast = np.clip(policy_of(model)(obs), -1, 1)
     plain = model.predict(obs, deterministic=True)[0]
     np.testing.assert_allclose(fast, plain, rtol=1e-6, atol=1e-7)
+
+
+def test_training_curves_hold_the_reward_losses_and_the_evaluations(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    spec = tiny_spec("td3", total_steps=300, checkpoints=2)
+    assert run_trial(spec, tmp_path).status == "completed"
+    root, _ = trial_paths(tmp_path, spec)
+    acc = EventAccumulator(str(root / "tensorboard"))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    assert {"rollout/ep_rew_mean", "train/critic_loss", "eval/stl_score/nominal"} <= tags
+    rewards = [e.value for e in acc.Scalars("rollout/ep_rew_mean")]
+    assert rewards and all(-34.0 <= r <= 0.0 for r in rewards)  # 34 steps of reward in [-1, 0]
+    curve = {e.step: e.value for e in acc.Scalars("eval/stl_score/nominal")}
+    stored = {}
+    for step in (150, 300):
+        rows = pq.read_table(tmp_path / "results" / spec.trial_id / f"evaluations_{step}.parquet").to_pylist()
+        stored[step] = next(r["stl_score"] for r in rows if r["test_condition"] == "nominal")
+    assert curve == pytest.approx(stored, abs=1e-4)  # the report's numbers, float32 in the event file
+
+
+def test_no_training_litter_in_the_system_temp_dir(tmp_path, monkeypatch):
+    temp = tmp_path / "systemp"
+    temp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(temp))
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", None)  # re-read TMPDIR
+    for curves in (True, False):
+        out = tmp_path / f"out{curves}"
+        assert (
+            run_trial(tiny_spec("sac", total_steps=100, checkpoints=1), out, curves=curves).status
+            == "completed"
+        )
+    assert list(temp.iterdir()) == []

@@ -201,6 +201,15 @@ def test_dashboard_refuses_any_other_uri(real_db, uri):
     assert "unknown experiment" in body and "root:" not in body and "datapoints" not in body
 
 
+def test_report_formats_in_help_are_the_library_formats():
+    from typing import get_args
+
+    from dashboards.report import FORMATS
+    from sweep.report_command import ReportFormat
+
+    assert get_args(ReportFormat) == FORMATS
+
+
 def test_report_bad_input(tmp_path):
     result = runner.invoke(app, ["report", str(tmp_path)])
     assert result.exit_code == 2 and "no experiment database" in result.output

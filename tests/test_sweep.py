@@ -1,11 +1,15 @@
 """The sweep on a real Ray runtime: grid validation and expansion, resume after kill -9,
-retries of a failing trial, and a sweep on an existing cluster (`--address`)."""
+one owner per out dir, `sweep status`, retries of a failing trial, and a sweep on an
+existing cluster (`--address`)."""
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -131,6 +135,17 @@ def sweep_cmd(grid: Path, out: Path, *args: str) -> list[str]:
     return [sys.executable, "-m", "sweep.cli", "run", str(grid), "--out", str(out), *args]
 
 
+def status_json_of(out: Path) -> str:
+    result = runner.invoke(app, ["status", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    return result.output
+
+
+PLAIN_LINE = re.compile(
+    r"^\[\s*\d+s\] \d+/\d+ done, \d+ running, \d+ failed, \d+ left \| \d+ steps/s \| best .+ \| ETA .+ \| .+$"
+)
+
+
 def db_rows(out: Path, sql: str):
     con = duckdb.connect(str(out / "sweep.duckdb"), read_only=True)
     try:
@@ -162,9 +177,22 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
             time.sleep(0.5)
         else:
             pytest.fail("no trial completed within 240 s")
+        # A second sweep on the live out dir is refused at once, naming the owner.
+        t0 = time.time()
+        second = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=60)
+        assert time.time() - t0 < 30 and second.returncode == 2, second.stdout + second.stderr
+        (line,) = second.stderr.strip().splitlines()
+        assert f"host {socket.gethostname()} pid " in line and "already running" in line
+        live = json.loads(status_json_of(out))
+        assert live["owner"] is not None and live["counts"]["completed"] >= 1
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its Ray processes
         proc.wait()
+    # Status after the driver's death: read from disk, the running trial is interrupted.
+    dead = json.loads(status_json_of(out))
+    assert dead["owner"] is None and dead["counts"]["running"] == 0
+    assert dead["counts"]["completed"] >= 1 and sum(dead["counts"].values()) == 3
+    assert dead["counts"]["interrupted"] + dead["counts"]["pending"] + dead["counts"]["completed"] == 3
     rerun = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=400)
     assert rerun.returncode == 0, rerun.stdout + rerun.stderr
     assert "3/3 trials completed" in rerun.stdout and "already completed" in rerun.stdout
@@ -176,6 +204,11 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
         "evaluations GROUP BY ALL HAVING count(*) > 1)",
     ) == [(0,)]
     assert db_rows(out, "SELECT count(*) FROM episodes") == [(7 * 3 * 3,)]
+    done = json.loads(status_json_of(out))
+    assert done["counts"]["completed"] == 3 and done["owner"] is None
+    assert all(t["last_step"] == t["total_steps"] for t in done["trials"])
+    text = runner.invoke(app, ["status", str(out)]).output
+    assert text.startswith("tiny: no sweep running; 3 completed")
     # running it once more does nothing and changes nothing
     third = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=120)
     assert third.returncode == 0 and "(3 already completed)" in third.stdout
@@ -263,6 +296,8 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_resumes(tmp_path):
             break
     proc.send_signal(signal.SIGINT)
     rest = proc.stdout.read()
+    progress = [ln for ln in lines if ln.startswith("[")]
+    assert progress and all(PLAIN_LINE.match(ln.rstrip("\n")) for ln in progress), lines  # no TTY
     assert proc.wait(timeout=120) == 1
     text = "".join(lines) + rest
     assert "not every trial completed: run the same command again to resume" in text
