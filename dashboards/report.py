@@ -14,6 +14,7 @@ from pathlib import Path
 from dashboards.published import PUBLISHED_PID_ROWS
 from dashboards.tables import Report, build_report, load_rows
 from pipelines import schema as S
+from pipelines.errors import InputError
 from pipelines.spec import BASELINES
 
 FORMATS = ("md", "csv", "json", "html", "hiplot")
@@ -185,12 +186,12 @@ def write_report(
     """Render a report; returns the text (also written to ``dest`` when given)."""
     out = Path(out)
     if fmt not in FORMATS:
-        raise ValueError(f"--format: unknown value {fmt!r}; expected one of {', '.join(FORMATS)}")
+        raise InputError(f"--format: unknown value {fmt!r}; expected one of {', '.join(FORMATS)}")
     if fmt == "hiplot":
         from dashboards.hiplot_app import build_experiment
 
         if dest is None:
-            raise ValueError("--format hiplot needs --out FILE.html")
+            raise InputError("--format hiplot needs --out FILE.html")
         load_rows(out)  # the same checks as the other formats
         build_experiment(out).to_html(str(dest))
         return f"wrote {dest}"

@@ -20,6 +20,7 @@ from env.conditions import Condition, default_severity
 from env.params import get_preset
 from pipelines import schema as S
 from pipelines.database import open_readonly
+from pipelines.errors import InputError
 from pipelines.evaluate import controller_for, evaluate_controller
 from pipelines.spec import BASELINES, TrialSpec
 from pipelines.trial import trial_paths
@@ -51,7 +52,7 @@ def load_rows(out: Path) -> list[dict]:
     finally:
         con.close()
     if not rows:
-        raise ValueError(f"{out}: the experiment database has no evaluations yet")
+        raise InputError(f"{out}: the experiment database has no evaluations yet")
     return rows
 
 

@@ -26,6 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from env.disturbances import episode_signals, sample_gusts, sample_initial_state
+from env.errors import InputError
 from env.params import CONTROL_DT, SIM_DT, ModelPreset, check_failure_factor
 
 
@@ -52,7 +53,7 @@ CONDITIONS: tuple[str, ...] = tuple(KINDS)
 
 def check_condition(condition: str) -> str:
     if condition not in KINDS:
-        raise ValueError(f"condition: unknown value {condition!r}; expected one of {', '.join(CONDITIONS)}")
+        raise InputError(f"condition: unknown value {condition!r}; expected one of {', '.join(CONDITIONS)}")
     return condition
 
 
@@ -62,13 +63,13 @@ def check_severity(condition: str, severity: float | None, field: str = "severit
     if severity is None:
         return None
     if condition == "nominal":
-        raise ValueError(f"{field}: nominal takes no severity, got {severity!r}")
+        raise InputError(f"{field}: nominal takes no severity, got {severity!r}")
     if isinstance(severity, bool) or not isinstance(severity, int | float) or not math.isfinite(severity):
-        raise ValueError(f"{field}: expected a number for {condition}, got {severity!r}")
+        raise InputError(f"{field}: expected a number for {condition}, got {severity!r}")
     upper_ok = severity <= kind.max_severity if kind.max_inclusive else severity < kind.max_severity
     if severity < 0 or not upper_ok:
         bracket = "]" if kind.max_inclusive else ")"
-        raise ValueError(
+        raise InputError(
             f"{field}: {severity!r} is outside [0, {kind.max_severity:g}{bracket} for {condition} "
             f"({kind.severity_unit})"
         )
@@ -114,7 +115,7 @@ def parse_conditions(value: Any, path: str) -> list[Condition]:
         try:
             severity = float(sev)
         except ValueError:
-            raise ValueError(f"{path}: severity {sev!r} of {value!r} is not a number") from None
+            raise InputError(f"{path}: severity {sev!r} of {value!r} is not a number") from None
         return [Condition(name, check_severity(name, severity, path))]
     if isinstance(value, dict) and set(value) <= {"name", "severity"} and "name" in value:
         check_named(value["name"], f"{path}.name")
@@ -126,19 +127,19 @@ def parse_conditions(value: Any, path: str) -> list[Condition]:
         check_named(name, path)
         severities = sev if isinstance(sev, list) else [sev]
         if not severities:
-            raise ValueError(f"{path}.{name}: expected a severity or a non-empty list of severities")
+            raise InputError(f"{path}.{name}: expected a severity or a non-empty list of severities")
         return [
             Condition(
                 name, check_severity(name, s, f"{path}.{name}" + (f"[{i}]" if isinstance(sev, list) else ""))
             )
             for i, s in enumerate(severities)
         ]
-    raise ValueError(f"{path}: expected a condition name or {{condition: severity}}, got {value!r}")
+    raise InputError(f"{path}: expected a condition name or {{condition: severity}}, got {value!r}")
 
 
 def check_named(name: Any, path: str) -> None:
     if name not in KINDS:
-        raise ValueError(f"{path}: unknown condition {name!r}; expected one of {', '.join(CONDITIONS)}")
+        raise InputError(f"{path}: unknown condition {name!r}; expected one of {', '.join(CONDITIONS)}")
 
 
 class EpisodeDisturbance(NamedTuple):

@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 
 from env.conditions import KINDS, Condition, episode_rng, sample_episode
+from env.errors import InputError
 from env.kernels import advance_batch
 from env.observations import (
     CHECK_HIGH,
@@ -137,7 +138,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         self.query_class = query_class
         self.episode_s = float(episode_s)
         if not self.episode_s > 0:
-            raise ValueError(f"episode_s: expected a positive duration, got {episode_s!r}")
+            raise InputError(f"episode_s: expected a positive duration, got {episode_s!r}")
         sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
         self._n_steps = n_control_steps(self.episode_s)
         self._P = pack(self.preset.params)

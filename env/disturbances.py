@@ -28,6 +28,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from env.errors import InputError
+
 
 class GustShape(NamedTuple):
     rest_s: tuple[float, float]
@@ -92,7 +94,7 @@ def sample_gusts(rng: np.random.Generator, sampler: str, horizon: float, peak_ma
     next gust is announced in the observation), so a shorter episode's gusts are a prefix of
     a longer one's drawn from the same generator state."""
     if sampler not in GUST_SHAPES:
-        raise ValueError(f"gust sampler: unknown value {sampler!r}; expected one of {', '.join(GUST_SHAPES)}")
+        raise InputError(f"gust sampler: unknown value {sampler!r}; expected one of {', '.join(GUST_SHAPES)}")
     shape = GUST_SHAPES[sampler]
     fixed = rng.standard_normal(3) if shape.fixed_direction else np.zeros(3)
     bounds = _BOUNDS[sampler]

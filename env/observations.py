@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from env.conditions import KINDS, check_condition
+from env.errors import InputError
 
 OBS_SETS: dict[str, tuple[int, ...]] = {
     "err3": (3, 4, 5),
@@ -55,7 +56,7 @@ _WIND_HIGH = np.array([1.0, 1.0, 1.0, 20.0, VEL_MAX, VEL_MAX, VEL_MAX])
 
 def check_obs_set(obs_set: str) -> str:
     if obs_set not in OBS_SETS:
-        raise ValueError(f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}")
+        raise InputError(f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}")
     return obs_set
 
 
@@ -117,7 +118,7 @@ def build_observation(
     low, high = observation_bounds(obs_set, condition)
     kind = KINDS[condition]
     if condition_obs.shape[1:] != (kind.obs_features,):
-        raise ValueError(
+        raise InputError(
             f"condition_obs: expected [N, {kind.obs_features}] features for {condition}, "
             f"got shape {condition_obs.shape}"
         )

@@ -17,6 +17,8 @@ from typing import Literal
 
 import numpy as np
 
+from env.errors import InputError
+
 MODEL_VERSION = 2  # 2: calibrated wind and failure, severities, the original's aero moments
 
 # Timing, defined once: RK4 steps of SIM_DT, each command held for SUBSTEPS of them.
@@ -74,10 +76,10 @@ class CrazyflieParams:
         for name in ("Ix", "Iy", "Iz", "m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+                raise InputError(f"{name} must be a positive finite number, got {value!r}")
         for f in dataclasses.fields(self):
             if not math.isfinite(getattr(self, f.name)):
-                raise ValueError(f"{f.name} must be finite, got {getattr(self, f.name)!r}")
+                raise InputError(f"{f.name} must be finite, got {getattr(self, f.name)!r}")
 
     def hover_omega(self) -> float:
         """Rotor speed (rad/s) at which four rotors carry the weight."""
@@ -147,7 +149,7 @@ def get_preset(name: str) -> ModelPreset:
     try:
         return PRESETS[name]
     except KeyError:
-        raise ValueError(
+        raise InputError(
             f"model preset: unknown value {name!r}; expected one of {', '.join(PRESETS)}"
         ) from None
 
@@ -155,5 +157,5 @@ def get_preset(name: str) -> ModelPreset:
 def check_failure_factor(factor: float) -> float:
     """Validate a motor-1 PWM ceiling factor, which must lie in (0, 1]."""
     if not (math.isfinite(factor) and 0.0 < factor <= 1.0):
-        raise ValueError(f"failure factor must be in (0, 1], got {factor!r}")
+        raise InputError(f"failure factor must be in (0, 1], got {factor!r}")
     return float(factor)

@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from env.controllers import ControlInput
+from env.errors import InputError
 from env.params import CMD_LIMITS, CONTROL_DT, THRUST_MAX
 
 
@@ -39,7 +40,7 @@ ALTITUDE_FORMS = {"pid1": 1, "pid2": 2}
 
 def _check_name(name: str) -> str:
     if name not in RATE_GAINS:
-        raise ValueError(f"controller: unknown PID {name!r}; expected one of {', '.join(RATE_GAINS)}")
+        raise InputError(f"controller: unknown PID {name!r}; expected one of {', '.join(RATE_GAINS)}")
     return name
 
 

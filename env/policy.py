@@ -8,6 +8,7 @@ import numpy as np
 
 from env.conditions import check_condition
 from env.controllers import ControlInput, Controller
+from env.errors import InputError
 from env.observations import build_observation, check_obs_set, condition_features
 from env.params import CMD_LIMITS
 from env.pid import AltitudePID
@@ -51,7 +52,7 @@ class PolicyController:
         )
         action = np.asarray(self.policy(obs), dtype=np.float64)
         if action.shape != (obs.shape[0], 3):
-            raise ValueError(f"policy output: expected shape {(obs.shape[0], 3)}, got {action.shape}")
+            raise InputError(f"policy output: expected shape {(obs.shape[0], 3)}, got {action.shape}")
         out = self.altitude(inp)
         out[:, 1:] = np.clip(action, -1.0, 1.0) * np.asarray(CMD_LIMITS)
         return out

@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from env.errors import InputError
 from env.params import CONTROL_DT
 
 INTEGRAL_LIMIT = math.pi / 4
@@ -47,7 +48,7 @@ def get_query_class(name: str) -> QueryClass:
     try:
         return QUERY_CLASSES[name]
     except KeyError:
-        raise ValueError(
+        raise InputError(
             f"query_class: unknown value {name!r}; expected one of {', '.join(QUERY_CLASSES)}"
         ) from None
 
@@ -96,7 +97,7 @@ def on_control_grid(bp: Breakpoints, horizon: float) -> np.ndarray:
 def sample_queries(seed: int, n: int, query_class: str = "easy", horizon: float = 20.0) -> np.ndarray:
     """``n`` evaluation queries on all three axes: array [n, control steps, 3] (rad/s)."""
     if n <= 0:
-        raise ValueError(f"n: expected a positive number of queries, got {n}")
+        raise InputError(f"n: expected a positive number of queries, got {n}")
     cls = get_query_class(query_class)
     rng = np.random.default_rng(seed)
     out = np.empty((n, n_control_steps(horizon), 3))
@@ -130,7 +131,7 @@ def sample_training_query(
             duration = rng.uniform(*TRAIN_PLATEAU)
             out[:, axis] = np.where(CONTROL_DT * np.arange(k) < duration, amplitude, 0.0)
     else:
-        raise ValueError(
+        raise InputError(
             f"query_mode: unknown value {mode!r}; expected one of {', '.join(TRAIN_QUERY_MODES)}"
         )
     return out

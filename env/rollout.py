@@ -16,6 +16,7 @@ import numpy as np
 
 from env.conditions import KINDS, Condition, check_condition, episode_rng, sample_episode
 from env.controllers import ControlInput, Controller
+from env.errors import InputError
 from env.kernels import advance_batch
 from env.observations import CHECK_HIGH, CHECK_LOW
 from env.params import CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
@@ -84,7 +85,7 @@ def rollout(
     queries = np.asarray(queries, dtype=np.float64)
     k_steps = n_control_steps(horizon)
     if queries.ndim != 3 or queries.shape[1:] != (k_steps, 3):
-        raise ValueError(
+        raise InputError(
             f"queries: expected shape [N, {k_steps}, 3] for a {horizon} s episode, got {queries.shape}"
         )
     n = queries.shape[0]

@@ -17,6 +17,7 @@ from typing import NamedTuple
 import duckdb
 
 from pipelines import schema as S
+from pipelines.errors import InputError
 from pipelines.results import checkpoint_files
 
 DB_NAME = "sweep.duckdb"
@@ -54,7 +55,7 @@ def _create(con: duckdb.DuckDBPyConnection) -> None:
     if not rows:
         con.execute("INSERT INTO meta VALUES ('schema_version', ?)", [str(S.SCHEMA_VERSION)])
     elif rows[0][0] != str(S.SCHEMA_VERSION):
-        raise ValueError(
+        raise InputError(
             f"database: schema version {rows[0][0]}, this quadsweep writes version "
             f"{S.SCHEMA_VERSION}; re-ingest into a new out dir"
         )
@@ -122,7 +123,7 @@ def open_readonly(out: str | Path, retries: int = 20) -> duckdb.DuckDBPyConnecti
     """A read-only connection, checking the schema version; waits out a writer briefly."""
     path = db_path(Path(out))
     if not path.exists():
-        raise ValueError(f"{out}: no experiment database ({DB_NAME}); run a sweep or `sweep ingest` first")
+        raise InputError(f"{out}: no experiment database ({DB_NAME}); run a sweep or `sweep ingest` first")
     for attempt in range(retries):
         try:
             con = duckdb.connect(str(path), read_only=True)
@@ -135,5 +136,5 @@ def open_readonly(out: str | Path, retries: int = 20) -> duckdb.DuckDBPyConnecti
     if not rows or rows[0][0] != str(S.SCHEMA_VERSION):
         found = rows[0][0] if rows else "none"
         con.close()
-        raise ValueError(f"{path}: schema version {found}, expected {S.SCHEMA_VERSION}")
+        raise InputError(f"{path}: schema version {found}, expected {S.SCHEMA_VERSION}")
     return con

@@ -27,6 +27,7 @@ from env.queries import sample_queries
 from env.reward import tracking_reward
 from env.rollout import Trace, rollout, sample_disturbances
 from pipelines import schema as S
+from pipelines.errors import InputError
 from pipelines.spec import BASELINES, EvalSpec
 from stl.observers import AXES, N_STABLE_PLATEAUS, observe, table_columns
 
@@ -72,10 +73,10 @@ def algo_of_zip(path: Path) -> str:
             data = json.loads(z.read("data"))
         module = data["policy_class"]["__module__"]
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as exc:
-        raise ValueError(f"controller {path}: not a Stable-Baselines3 zip ({exc})") from None
+        raise InputError(f"controller {path}: not a Stable-Baselines3 zip ({exc})") from None
     parts = module.split(".")
     if len(parts) < 2 or parts[1] not in _MODULE_ALGOS:
-        raise ValueError(f"controller {path}: unsupported policy class from {module}")
+        raise InputError(f"controller {path}: unsupported policy class from {module}")
     return _MODULE_ALGOS[parts[1]]
 
 
@@ -85,11 +86,11 @@ def load_policy(path: str | Path, obs_set: str, obs_condition: str = "nominal") 
 
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"controller {path}: no such file")
+        raise InputError(f"controller {path}: no such file")
     model = ALGO_CLASSES[algo_of_zip(path)].load(path, device="cpu")
     expected = observation_bounds(obs_set, obs_condition)[0].shape
     if model.observation_space.shape != expected:
-        raise ValueError(
+        raise InputError(
             f"controller {path}: observation space {model.observation_space.shape} does not match "
             f"obs set {obs_set!r} under {obs_condition} (expected {expected})"
         )

@@ -14,6 +14,7 @@ from env.observations import OBS_SETS
 from env.params import MODEL_VERSION
 from env.params import PRESETS as MODEL_PRESETS
 from env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
+from pipelines.errors import InputError
 from stl.observers import PRESETS as STL_PRESETS
 
 ALGORITHMS = ("sac", "td3", "ddpg", "ppo")
@@ -33,7 +34,7 @@ def package_version() -> str:
 
 def _one_of(name: str, value: Any, allowed) -> Any:
     if value not in allowed:
-        raise ValueError(f"{name}: unknown value {value!r}; expected one of {', '.join(allowed)}")
+        raise InputError(f"{name}: unknown value {value!r}; expected one of {', '.join(allowed)}")
     return value
 
 
@@ -43,15 +44,15 @@ def from_mapping(cls, data: Any, where: str = ""):
         return data
     prefix = f"{where}." if where else ""
     if not isinstance(data, dict):
-        raise ValueError(f"{where or cls.__name__}: expected a mapping, got {data!r}")
+        raise InputError(f"{where or cls.__name__}: expected a mapping, got {data!r}")
     known = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in known:
-            raise ValueError(f"{prefix}{key}: unknown field; expected one of {', '.join(sorted(known))}")
+            raise InputError(f"{prefix}{key}: unknown field; expected one of {', '.join(sorted(known))}")
     try:
         return cls(**data)
     except TypeError as exc:
-        raise ValueError(f"{where or cls.__name__}: {exc}") from None
+        raise InputError(f"{where or cls.__name__}: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -70,21 +71,21 @@ class EvalSpec:
 
     def __post_init__(self) -> None:
         if isinstance(self.test_conditions, str | dict | Condition):
-            raise ValueError(f"eval.test_conditions: expected a list, got {self.test_conditions!r}")
+            raise InputError(f"eval.test_conditions: expected a list, got {self.test_conditions!r}")
         conditions = []
         for i, c in enumerate(self.test_conditions):
             conditions += parse_conditions(c, f"eval.test_conditions[{i}]")
         object.__setattr__(self, "test_conditions", tuple(conditions))
         if len(set(conditions)) != len(conditions):
-            raise ValueError("eval.test_conditions: a condition and severity is listed twice")
+            raise InputError("eval.test_conditions: a condition and severity is listed twice")
         if not (isinstance(self.queries, int) and self.queries > 0):
-            raise ValueError(f"eval.queries: expected a positive integer, got {self.queries!r}")
+            raise InputError(f"eval.queries: expected a positive integer, got {self.queries!r}")
         _one_of("eval.query_class", self.query_class, QUERY_CLASSES)
         _one_of("eval.stl_preset", self.stl_preset, STL_PRESETS)
         if not self.test_conditions:
-            raise ValueError("eval.test_conditions: expected at least one condition")
+            raise InputError("eval.test_conditions: expected at least one condition")
         if not self.horizon_s > 0:
-            raise ValueError(f"eval.horizon_s: expected a positive duration, got {self.horizon_s!r}")
+            raise InputError(f"eval.horizon_s: expected a positive duration, got {self.horizon_s!r}")
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ class NoiseSpec:
     def __post_init__(self) -> None:
         _one_of("action_noise.kind", self.kind, NOISE_KINDS)
         if not self.sigma >= 0:
-            raise ValueError(f"action_noise.sigma: expected >= 0, got {self.sigma!r}")
+            raise InputError(f"action_noise.sigma: expected >= 0, got {self.sigma!r}")
 
 
 @dataclass(frozen=True)
@@ -132,17 +133,17 @@ class TrialSpec:
         if self.is_baseline:
             return
         if not self.layers or not all(isinstance(w, int) and w > 0 for w in self.layers):
-            raise ValueError(f"layers: expected a non-empty list of positive widths, got {list(self.layers)}")
+            raise InputError(f"layers: expected a non-empty list of positive widths, got {list(self.layers)}")
         if not (isinstance(self.total_steps, int) and self.total_steps > 0):
-            raise ValueError(f"total_steps: expected a positive integer, got {self.total_steps!r}")
+            raise InputError(f"total_steps: expected a positive integer, got {self.total_steps!r}")
         if not (isinstance(self.checkpoints, int) and self.checkpoints > 0):
-            raise ValueError(f"checkpoints: expected a positive integer, got {self.checkpoints!r}")
+            raise InputError(f"checkpoints: expected a positive integer, got {self.checkpoints!r}")
         if self.total_steps % self.checkpoints:
-            raise ValueError(
+            raise InputError(
                 f"total_steps: {self.total_steps} is not divisible into {self.checkpoints} checkpoints"
             )
         if not isinstance(self.hyperparams, dict):
-            raise ValueError(f"hyperparams: expected a mapping, got {self.hyperparams!r}")
+            raise InputError(f"hyperparams: expected a mapping, got {self.hyperparams!r}")
 
     @property
     def is_baseline(self) -> bool:

@@ -20,6 +20,7 @@ from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
 from env.crazyflie_attitude import CrazyflieAttitudeEnv
+from pipelines.errors import InputError
 from pipelines.spec import TrialSpec
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
@@ -45,7 +46,7 @@ def check_hyperparams(spec: TrialSpec) -> None:
     managed = {"policy_kwargs", "seed", "device", "action_noise", "verbose"}
     for key in spec.hyperparams:
         if key not in accepted or key in managed:
-            raise ValueError(
+            raise InputError(
                 f"hyperparams.{spec.algo}.{key}: unknown or managed by quadsweep; "
                 f"expected one of {', '.join(sorted(accepted - managed))}"
             )

@@ -17,6 +17,7 @@ import numpy as np
 
 from stl import ast as A
 from stl import machine as M
+from stl.errors import InputError
 from stl.fold import fold
 from stl.signals import TIME_TOL, TraceBatch
 
@@ -269,7 +270,7 @@ class CompiledSpec:
         names = set(self.exports) if robust is True else set(robust or ())
         unknown = names - set(self.exports)
         if unknown:
-            raise ValueError(f"robust: unknown export(s) {', '.join(sorted(unknown))}")
+            raise InputError(f"robust: unknown export(s) {', '.join(sorted(unknown))}")
         self.robust_names = frozenset(names)
         prog = _Program()
         self.out_regs = np.array(

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from stl.errors import InputError
 from stl.fast import CompiledSpec
 from stl.parser import load_spec
 from stl.signals import TIME_TOL, TraceBatch
@@ -70,11 +71,11 @@ _PROPERTIES = ("overshoot_ok", "offset_ok", "rising_ok")
 def observer_params(preset: str = "published", overrides: dict[str, float] | None = None) -> dict:
     """Parameter values of a preset, with overrides (each must be a known parameter)."""
     if preset not in PRESETS:
-        raise ValueError(f"stl preset: unknown value {preset!r}; expected one of {', '.join(PRESETS)}")
+        raise InputError(f"stl preset: unknown value {preset!r}; expected one of {', '.join(PRESETS)}")
     params = dict(PRESETS[preset])
     for key, value in (overrides or {}).items():
         if key not in params:
-            raise ValueError(f"param {key!r}: unknown; expected one of {', '.join(params)}")
+            raise InputError(f"param {key!r}: unknown; expected one of {', '.join(params)}")
         params[key] = float(value)
     return params
 
@@ -103,7 +104,7 @@ def observe(
     """
     rates, queries = np.asarray(rates, dtype=np.float64), np.asarray(queries, dtype=np.float64)
     if rates.ndim != 3 or rates.shape[2] != 3 or rates.shape != queries.shape:
-        raise ValueError(
+        raise InputError(
             f"rates and queries: expected equal shapes [n_episodes, n_samples, 3], "
             f"got {rates.shape} and {queries.shape}"
         )

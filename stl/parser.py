@@ -1,6 +1,6 @@
 """Parse spec files and formulas into the AST: Lark grammar, definitions, type checks.
 
-Errors are :class:`SpecError` (a ``ValueError``) naming the line and column, showing the
+Errors are :class:`SpecError` (bad input: a ``stl.errors.InputError``) naming the line and column, showing the
 line with a caret, and saying what was expected. Everything is checked before any
 evaluation: syntax, types (a formula where a term is needed and vice versa), unknown
 names, arity, window bounds (constant, ``a <= b``).
@@ -17,6 +17,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from stl import ast as A
+from stl.errors import InputError
 from stl.fold import fold
 
 
@@ -67,7 +68,7 @@ _TOKEN_NAMES = {
 }
 
 
-class SpecError(ValueError):
+class SpecError(InputError):
     """A malformed spec or formula, located in its source text."""
 
 

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stl.errors import InputError
+
 TIME_TOL = 1e-9
 
 
@@ -29,15 +31,15 @@ class TraceBatch:
         t = np.asarray(self.t, dtype=np.float64)
         object.__setattr__(self, "t", t)
         if t.ndim != 1 or t.size == 0:
-            raise ValueError(f"column t: expected a non-empty 1-D array of times, got shape {t.shape}")
+            raise InputError(f"column t: expected a non-empty 1-D array of times, got shape {t.shape}")
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
-            raise ValueError(f"column t, row {bad[0]}: time is not finite ({t[bad[0]]})")
+            raise InputError(f"column t, row {bad[0]}: time is not finite ({t[bad[0]]})")
         steps = np.diff(t)
         bad = np.flatnonzero(steps <= 0)
         if bad.size:
             kind = "duplicate" if steps[bad[0]] == 0 else "unsorted"
-            raise ValueError(
+            raise InputError(
                 f"column t, row {bad[0] + 1}: {kind} time {t[bad[0] + 1]!r} after {t[bad[0]]!r}; "
                 "times must be strictly increasing"
             )
@@ -48,17 +50,17 @@ class TraceBatch:
             if v.ndim == 1:
                 v = v[None, :]
             if v.ndim != 2 or v.shape[1] != t.size:
-                raise ValueError(
+                raise InputError(
                     f"column {name}: expected {t.size} samples to match column t, got shape {v.shape}"
                 )
             if n_traces is not None and v.shape[0] != n_traces:
-                raise ValueError(f"column {name}: {v.shape[0]} traces, other columns have {n_traces}")
+                raise InputError(f"column {name}: {v.shape[0]} traces, other columns have {n_traces}")
             n_traces = v.shape[0]
             nan = np.argwhere(np.isnan(v))
             if nan.size:
                 trace, row = nan[0]
                 where = f"trace {trace}, row {row}" if v.shape[0] > 1 else f"row {row}"
-                raise ValueError(f"column {name}, {where}: value is NaN")
+                raise InputError(f"column {name}, {where}: value is NaN")
             fixed[name] = v
         object.__setattr__(self, "signals", fixed)
 
@@ -73,7 +75,7 @@ class TraceBatch:
         """Fail, naming the missing columns, unless every signal in names is present."""
         missing = sorted(names - set(self.signals) - {"t"})
         if missing:
-            raise ValueError(
+            raise InputError(
                 f"trace: missing signal column(s) {', '.join(missing)}; "
                 f"the trace has {', '.join(['t', *self.signals]) or 'none'}"
             )

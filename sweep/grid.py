@@ -35,6 +35,7 @@ import yaml
 
 from env.conditions import parse_conditions
 from env.observations import OBS_SETS
+from pipelines.errors import InputError, input_errors
 from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
 
 AXES = ("algo", "layers", "depths", "widths", "obs", "train_condition", "seed")
@@ -53,7 +54,7 @@ TOP = (
 )
 
 
-class GridError(ValueError):
+class GridError(InputError):
     """A malformed grid; the message starts with the YAML path of the offending key."""
 
 
@@ -129,7 +130,7 @@ def _expand_block(axes: Any, path: str) -> list[dict]:
     for i, entry in enumerate(_list(axes.get("train_condition", ["nominal"]), f"{path}.train_condition")):
         try:
             conds += parse_conditions(entry, f"{path}.train_condition[{i}]")
-        except ValueError as exc:
+        except input_errors() as exc:
             raise GridError(str(exc)) from None
     seeds = axes.get("seed", [0])
     for i, s in enumerate(_list(seeds, f"{path}.seed")):
@@ -160,7 +161,7 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
 
     try:
         ev = from_mapping(EvalSpec, data.get("eval") or {}, "eval")
-    except ValueError as exc:
+    except input_errors() as exc:
         raise GridError(str(exc)) from None
     hyper = data.get("hyperparams") or {}
     noise = data.get("action_noise") or {}
@@ -206,7 +207,7 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
 def _noise(value: Any, path: str) -> NoiseSpec:
     try:
         return from_mapping(NoiseSpec, value, path)
-    except ValueError as exc:
+    except input_errors() as exc:
         raise GridError(str(exc)) from None
 
 
@@ -218,7 +219,7 @@ def _trial(kw: dict) -> TrialSpec:
 
             check_hyperparams(spec)
         return spec
-    except ValueError as exc:
+    except input_errors() as exc:
         raise GridError(str(exc)) from None
 
 

@@ -16,10 +16,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from pipelines.errors import InputError
+
 LOCK_NAME = ".sweep.lock"
 
 
-class OutDirBusy(ValueError):
+class OutDirBusy(InputError):
     """Another live sweep owns the out dir (bad input: one line, no traceback)."""
 
 

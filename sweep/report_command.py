@@ -9,6 +9,7 @@ from typing import Literal
 
 import typer
 
+from pipelines.errors import InputError
 from sweep.errors import reports_bad_input
 
 # The formats of dashboards.report.FORMATS, spelled here so that --help imports no library.
@@ -60,7 +61,7 @@ def tensorboard(
     the same as ``tensorboard --logdir <out_dir>/trials``."""
     trials = out_dir / "trials"
     if not trials.is_dir():
-        raise ValueError(f"{out_dir}: no trials directory (run a sweep or `sweep train` first)")
+        raise InputError(f"{out_dir}: no trials directory (run a sweep or `sweep train` first)")
     from tensorboard import program
 
     board = program.TensorBoard()

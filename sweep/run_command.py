@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from pipelines.errors import InputError
 from sweep.errors import reports_bad_input
 
 
@@ -25,7 +26,7 @@ def run(
     grid = load_grid(grid_file)
     out = out or Path("runs") / grid.name
     if workers is not None and workers <= 0:
-        raise ValueError(f"--workers: expected a positive number, got {workers}")
+        raise InputError(f"--workers: expected a positive number, got {workers}")
     if sys.stdout.isatty():  # a person watching: a live table; otherwise plain lines
         from sweep.live import LiveView
 

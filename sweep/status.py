@@ -16,6 +16,8 @@ from datetime import UTC
 from pathlib import Path
 from typing import NamedTuple
 
+from pipelines.errors import InputError
+
 PLAN_NAME = "sweep.json"
 STATES = ("completed", "running", "interrupted", "failed", "pending")
 
@@ -82,12 +84,12 @@ def read_status(out: str | Path) -> SweepStatus:
 
     out = Path(out)
     if not out.is_dir():
-        raise ValueError(f"{out}: no such directory")
+        raise InputError(f"{out}: no such directory")
     plan_file = out / PLAN_NAME
     plan = json.loads(plan_file.read_text()) if plan_file.exists() else {}
     results = out / "results"
     if not plan and not results.is_dir():
-        raise ValueError(f"{out}: not a sweep or trial output directory (no {PLAN_NAME}, no results/)")
+        raise InputError(f"{out}: not a sweep or trial output directory (no {PLAN_NAME}, no results/)")
     owner = live_owner(out)
     planned = {t["trial_id"]: t for t in plan.get("trials", [])}
     rows = {}

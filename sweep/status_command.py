@@ -8,6 +8,7 @@ from pathlib import Path
 
 import typer
 
+from pipelines.errors import InputError
 from sweep.errors import reports_bad_input
 
 
@@ -22,7 +23,7 @@ def status(
     from sweep.status import read_status, status_json, status_lines
 
     if every <= 0:
-        raise ValueError(f"--every: expected a positive period, got {every}")
+        raise InputError(f"--every: expected a positive period, got {every}")
     if as_json:
         typer.echo(json.dumps(status_json(read_status(out_dir))))
         return

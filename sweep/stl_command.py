@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from pipelines.errors import InputError
 from sweep.errors import reports_bad_input
 
 if TYPE_CHECKING:
@@ -27,7 +28,7 @@ def parse_params(items: list[str]) -> dict[str, float]:
                 raise ValueError
             out[key.strip()] = float(value)
         except ValueError:
-            raise ValueError(f"--param {item!r}: expected NAME=NUMBER") from None
+            raise InputError(f"--param {item!r}: expected NAME=NUMBER") from None
     return out
 
 
@@ -91,7 +92,7 @@ def observe_command(
     needed = [*AXES, *(f"query_{a}" for a in AXES)]
     missing = [c for c in needed if c not in columns]
     if missing:
-        raise ValueError(f"trace {trace}: missing column(s) {', '.join(missing)}")
+        raise InputError(f"trace {trace}: missing column(s) {', '.join(missing)}")
     rates = np.stack([columns[a] for a in AXES], axis=-1)[None]
     query = np.stack([columns[f"query_{a}"] for a in AXES], axis=-1)[None]
     rows = observe(t, rates, query, preset, parse_params(param))

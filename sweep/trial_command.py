@@ -8,6 +8,7 @@ from pathlib import Path
 
 import typer
 
+from pipelines.errors import InputError
 from sweep.errors import reports_bad_input
 
 
@@ -17,9 +18,9 @@ def _read_yaml(path: Path) -> dict:
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML ({exc})") from None
+        raise InputError(f"{path}: not valid YAML ({exc})") from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping of trial fields")
+        raise InputError(f"{path}: expected a mapping of trial fields")
     return data
 
 
@@ -27,7 +28,7 @@ def _layers(text: str) -> list[int]:
     try:
         return [int(w) for w in text.replace("x", ",").split(",") if w.strip()]
     except ValueError:
-        raise ValueError(f"--layers {text!r}: expected widths like 32,32 or 32x32") from None
+        raise InputError(f"--layers {text!r}: expected widths like 32,32 or 32x32") from None
 
 
 @reports_bad_input
@@ -77,7 +78,7 @@ def train_command(
     if test_condition:
         ev["test_conditions"] = test_condition
     if "algo" not in data:
-        raise ValueError("algo: missing; give --algo or an algo field in --config")
+        raise InputError("algo: missing; give --algo or an algo field in --config")
     spec = TrialSpec.from_dict({**data, "eval": ev})
     typer.echo(f"trial {spec.trial_id}: {spec.algo} {spec.layers_text() or '-'} -> {out}")
     result = run_trial(spec, out, threads=threads, save_traces="all" if save_traces else ())
@@ -162,7 +163,7 @@ def ingest_command(out: Path = typer.Argument(..., help="a sweep or trial output
     from pipelines.database import ingest
 
     if not (out / "results").is_dir():
-        raise ValueError(f"{out}: no results directory to ingest")
+        raise InputError(f"{out}: no results directory to ingest")
     s = ingest(out)
     typer.echo(
         f"{out / 'sweep.duckdb'}: {s.trials} trials ({s.changed} updated), "

@@ -59,3 +59,17 @@ def test_trial_bad_input(tmp_path):
         result = runner.invoke(app, args)
         assert result.exit_code == 2, (args, result.output)
         assert message in result.output and "Traceback" not in result.output
+
+
+def test_a_bug_keeps_its_traceback_while_bad_input_is_one_line(monkeypatch):
+    import pipelines.evaluate
+
+    def broken(*args, **kwargs):
+        raise ValueError("operands could not be broadcast together")  # numpy's kind of error
+
+    monkeypatch.setattr(pipelines.evaluate, "evaluate_controller", broken)
+    result = runner.invoke(app, ["evaluate", "--controller", "pid2", "--queries", "2"])
+    assert result.exit_code == 1 and isinstance(result.exception, ValueError)
+    assert "broadcast" in str(result.exception)
+    bad = runner.invoke(app, ["evaluate", "--controller", "pid2", "--queries", "0"])
+    assert bad.exit_code == 2 and bad.output.count("\n") == 1 and "eval.queries" in bad.output
