@@ -29,6 +29,7 @@ PARAMETERS = (
     "train_severity",
     "model",
     "seed",
+    "status",  # of the trial: a running trial's checkpoints are live
     "checkpoint_step",
     "test_condition",
     S.SEVERITY,

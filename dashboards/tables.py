@@ -39,12 +39,13 @@ class Report:
 
 
 def load_rows(out: Path) -> list[dict]:
-    """Every evaluation of a completed trial, with the trial's parameters."""
+    """Every evaluation of a completed or running trial, with the trial's parameters (a
+    running trial's rows carry ``status = 'running'``)."""
     con = open_readonly(out)
     try:
         rel = con.execute(
-            "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, e.* "
-            "FROM evaluations e JOIN trials t USING (trial_id) WHERE t.status = 'completed' "
+            "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, t.status, e.* "
+            "FROM evaluations e JOIN trials t USING (trial_id) WHERE t.status IN ('completed', 'running') "
             "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition, e.severity"
         )
         names = [d[0] for d in rel.description]
@@ -64,7 +65,10 @@ def at_default_severity(row: dict) -> bool:
 def controller_name(row: dict) -> str:
     if row["algo"] in BASELINES:
         return row["algo"]
-    return f"{row['algo']} {row['layers']} {row['obs']} seed {row['seed']} @ {row['checkpoint_step']}"
+    running = " (running)" if row.get("status") == "running" else ""
+    return (
+        f"{row['algo']} {row['layers']} {row['obs']} seed {row['seed']} @ {row['checkpoint_step']}{running}"
+    )
 
 
 def _meets(row: dict, ref: dict | None) -> bool:

@@ -2,7 +2,13 @@
 
 Ingestion takes an exclusive lock (one writer, even across processes), replaces each
 changed trial's rows inside one transaction (idempotent: ingesting again never duplicates
-a row), and loads metric rows only for completed trials. Readers open the file read-only.
+a row), and loads the metric rows of running and completed trials (a running trial's
+checkpoints are live; a failed trial has none). Readers open the file read-only.
+
+DuckDB lets no writer in while any reader holds the file open (a notebook, a report, the
+dashboard's request), so the writer waits with backoff, and when the wait runs out raises
+:class:`DatabaseBusy`, which callers treat as "later": the Parquet files stay the truth,
+and the next ingestion catches up.
 """
 
 from __future__ import annotations
@@ -21,6 +27,11 @@ from pipelines.errors import InputError
 from pipelines.results import checkpoint_files
 
 DB_NAME = "sweep.duckdb"
+WITH_METRICS = ("running", "completed")  # trial states whose evaluations are loaded
+
+
+class DatabaseBusy(RuntimeError):
+    """A reader held the database for the whole wait; ingest again later."""
 
 
 class IngestSummary(NamedTuple):
@@ -69,13 +80,29 @@ def _fingerprint(files: list[Path]) -> str:
     return h.hexdigest()
 
 
-def ingest(out: str | Path) -> IngestSummary:
-    """Bring the database up to date with ``<out>/results``."""
+def _connect_for_writing(path: Path, wait_s: float) -> duckdb.DuckDBPyConnection:
+    # A short, fixed poll: readers that hold the file for seconds leave gaps of a fraction of
+    # a second between their connections, and a backoff would sleep through them.
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            return duckdb.connect(str(path))
+        except duckdb.IOException as exc:
+            if "lock" not in str(exc).lower():
+                raise
+            if time.monotonic() > deadline:
+                raise DatabaseBusy(f"{path}: held by a reader for {wait_s:.0f} s ({exc})") from None
+            time.sleep(0.05)
+
+
+def ingest(out: str | Path, wait_s: float = 60.0) -> IngestSummary:
+    """Bring the database up to date with ``<out>/results``, waiting up to ``wait_s`` for
+    readers to let go (:class:`DatabaseBusy` after that)."""
     out = Path(out)
     trial_files = sorted((out / "results").glob("*/trial.parquet"))
     changed = 0
     with _writer_lock(out):
-        con = duckdb.connect(str(db_path(out)))
+        con = _connect_for_writing(db_path(out), wait_s)
         try:
             _create(con)
             known = dict(con.execute("SELECT trial_id, fingerprint FROM ingested").fetchall())
@@ -105,7 +132,7 @@ def _replace_trial(con, trial_id: str, trial_file: Path, metric_files: list[Path
             f"INSERT INTO trials SELECT {', '.join(S.TRIALS)} FROM read_parquet(?)", [str(trial_file)]
         )
         status = con.execute("SELECT status FROM trials WHERE trial_id = ?", [trial_id]).fetchall()[0][0]
-        if status == "completed":
+        if status in WITH_METRICS:
             for table, columns in (("evaluations", S.EVALUATIONS), ("episodes", S.EPISODES)):
                 files = [str(f) for f in metric_files if f.name.startswith(table)]
                 if files:

@@ -19,7 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
 
-from pipelines.database import db_path, ingest
+from pipelines.database import DatabaseBusy, db_path, ingest
 from pipelines.spec import TrialSpec
 from pipelines.trial import previous_status, run_trial, trial_paths
 from sweep.grid import Grid
@@ -205,8 +205,18 @@ def _progress_callback(
             self.steps[trial.trial_id] = int(result.get("checkpoint_step", 0))
             if score is not None and score == score:
                 self.scores[trial.trial_id] = float(score)
+            self.refresh_database()
             if self.total_steps.get(trial.trial_id):
                 self.line(f"{name}: checkpoint {self.steps[trial.trial_id]}, stl_score {score:.1f}")
+
+        def refresh_database(self) -> None:
+            """Live results: ingest each evaluated checkpoint at once. A reader holding the
+            database only delays this (the Parquet files are the truth, and the next event or
+            the end of the sweep catches up): it never fails a trial."""
+            try:
+                ingest(out, wait_s=2.0)
+            except DatabaseBusy:
+                pass
 
         def on_trial_complete(self, iteration, trials, trial, **info):
             self._finished(trial, "completed")
@@ -221,7 +231,7 @@ def _progress_callback(
                 self.done += 1
             else:
                 self.failed += 1
-            ingest(out)
+            self.refresh_database()
             self.line(f"{how} {trial.config['trial']['algo']}")
 
     return Progress()
@@ -294,6 +304,9 @@ def _run_owned(
                 ),
             )
             tuner.fit()
-    ingest(out)
+    try:
+        ingest(out, wait_s=120.0)
+    except DatabaseBusy as exc:
+        echo(f"warning: {exc}; the results are safe in {out / 'results'}: run `sweep ingest {out}`")
     states = [trial_state(out, s) for s in specs]
     return SweepSummary(len(specs), states.count("completed"), states.count("failed"), skipped, db_path(out))

@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -307,4 +308,45 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_resumes(tmp_path):
     assert db_rows(out, "SELECT count(*), sum(CASE WHEN status = 'completed' THEN 1 END) FROM trials") == [
         (2, 2)
     ]
+    assert db_rows(out, "SELECT count(*) FROM evaluations") == [(2 * 3,)]
+
+
+def test_a_reader_never_breaks_the_writer_and_running_trials_are_live(tmp_path):
+    grid = tiny_grid(tmp_path, total_steps=3000, checkpoints=3, baselines=[])
+    out, db = tmp_path / "out", tmp_path / "out" / "sweep.duckdb"
+    proc = subprocess.Popen(sweep_cmd(grid, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    stop, live_rows, held = threading.Event(), [], []
+
+    def notebook():  # holds a read-only connection 1.5 s at a time, as a user's notebook does
+        while not stop.is_set():
+            try:
+                con = duckdb.connect(str(db), read_only=True)
+            except duckdb.Error:  # not created yet, or the writer is in: try again
+                time.sleep(0.1)
+                continue
+            try:
+                held.append(1)
+                live_rows.append(
+                    con.execute(
+                        "SELECT count(*) FROM evaluations e JOIN trials t USING (trial_id) "
+                        "WHERE t.status = 'running'"
+                    ).fetchall()[0][0]
+                )
+            except duckdb.Error:  # the tables are not there yet
+                pass
+            time.sleep(1.5)
+            con.close()
+            time.sleep(0.1)
+
+    reader = threading.Thread(target=notebook)
+    reader.start()
+    try:
+        text, _ = proc.communicate(timeout=400)
+    finally:
+        stop.set()
+        reader.join()
+    assert proc.returncode == 0, text
+    assert len(held) >= 5  # the reader really held the file during the sweep
+    assert max(live_rows, default=0) >= 1, live_rows  # a running trial's checkpoints, before it ended
+    assert db_rows(out, "SELECT status, count(*) FROM trials GROUP BY 1") == [("completed", 2)]
     assert db_rows(out, "SELECT count(*) FROM evaluations") == [(2 * 3,)]
