@@ -106,8 +106,9 @@ def _temp_dir(out: Path) -> Path:
 
 
 @contextmanager
-def ray_runtime(out: Path, workers: int, address: str | None):
-    """Ray for the sweep: embedded (``num_cpus = workers``) or an existing cluster."""
+def ray_runtime(out: Path, num_cpus: int, address: str | None):
+    """Ray for the sweep, embedded (``num_cpus``) or an existing cluster; yields the CPUs the
+    runtime has (a cluster's: all its nodes')."""
     import ray
 
     os.environ.update(QUIET_ENV)
@@ -118,7 +119,7 @@ def ray_runtime(out: Path, workers: int, address: str | None):
         if not (os.environ.get("RAY_AUTH_TOKEN") or (configured and Path(configured).is_file())):
             os.environ["RAY_AUTH_TOKEN_PATH"] = str(_auth_token(out))
         ray.init(
-            num_cpus=workers,
+            num_cpus=num_cpus,
             include_dashboard=False,
             _temp_dir=str(_temp_dir(out)),
             log_to_driver=False,
@@ -127,7 +128,7 @@ def ray_runtime(out: Path, workers: int, address: str | None):
     else:
         ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
     try:
-        yield
+        yield int(ray.cluster_resources().get("CPU", num_cpus))
     finally:
         ray.shutdown()
 
@@ -264,29 +265,33 @@ def _run_owned(
 ) -> SweepSummary:
     from ray import tune
 
-    workers = workers or grid.resources.workers or os.cpu_count() or 1
+    asked = workers or grid.resources.workers  # None: as many as the runtime's CPUs allow
     cpus = grid.resources.cpus_per_trial
     specs = grid.all_trials
     pending = [s for s in specs if trial_state(out, s) != "completed"]
     skipped = len(specs) - len(pending)
-    echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed), {workers} workers -> {out}")
-    write_plan(
-        out,
-        grid.name,
-        [
-            {
-                "trial_id": s.trial_id,
-                "algo": s.algo,
-                "layers": s.layers_text(),
-                "total_steps": 0 if s.is_baseline else s.total_steps,
-            }
-            for s in specs
-        ],
-        workers,
-    )
+    echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed) -> {out}")
+    plan = [
+        {
+            "trial_id": s.trial_id,
+            "algo": s.algo,
+            "layers": s.layers_text(),
+            "total_steps": 0 if s.is_baseline else s.total_steps,
+        }
+        for s in specs
+    ]
+    write_plan(out, grid.name, plan, asked)
     mean_steps = sum(0 if s.is_baseline else s.total_steps for s in pending) / max(len(pending), 1)
     if pending:
-        with ray_runtime(out, workers, address):
+        # Embedded: this machine's CPUs (or workers x cpus_per_trial); a cluster: all of its CPUs.
+        local_cpus = asked * cpus if asked else (os.cpu_count() or 1)
+        with ray_runtime(out, local_cpus, address) as runtime_cpus:
+            concurrency = asked or max(1, runtime_cpus // cpus)
+            echo(
+                f"{concurrency} concurrent trials of {cpus} CPU(s) on a runtime of {runtime_cpus} CPUs"
+                + (f" ({address})" if address else "")
+            )
+            write_plan(out, grid.name, plan, concurrency)
             tuner = tune.Tuner(
                 tune.with_resources(_trainable, {"cpu": cpus}),
                 param_space={
@@ -294,7 +299,7 @@ def _run_owned(
                     "out": str(out),
                     "cpus": cpus,
                 },
-                tune_config=tune.TuneConfig(max_concurrent_trials=workers, reuse_actors=True),
+                tune_config=tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=True),
                 run_config=tune.RunConfig(
                     name=f"{grid.name}-{time.strftime('%Y%m%d-%H%M%S')}",
                     storage_path=str(out / "ray_results"),

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import duckdb
@@ -241,49 +242,108 @@ def test_failing_trial_is_retried_then_recorded_while_the_rest_complete(tmp_path
     ) == [(0,)]
 
 
-@pytest.mark.skipif(
-    shutil.which("ray") is None and not (Path(sys.executable).parent / "ray").exists(), reason="no ray CLI"
-)
-def test_sweep_on_an_existing_cluster(tmp_path):
+def free_port() -> int:
+    """A port the OS says is free now (not one derived from our pid, which can collide)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@contextmanager
+def local_cluster(tmp_path: Path, cpus: int):
+    """A Ray head on 127.0.0.1 started by this test in a session of its own (``ray start
+    --block``), and stopped by signalling that session only: never ``ray stop``, which would
+    kill every Ray process on the machine, a user's cluster included."""
     ray_cli = str(Path(sys.executable).parent / "ray")
     token = tmp_path / "token"
     token.write_text("quadsweep-test-token-" + os.urandom(8).hex())
     env = {**os.environ, "RAY_AUTH_TOKEN_PATH": str(token), "RAY_USAGE_STATS_ENABLED": "0"}
-    temp = Path(f"/tmp/qs-cluster-{os.getpid()}")
-    port = 26379 + os.getpid() % 1000
-    start = subprocess.run(
+    port = free_port()
+    temp = Path(f"/tmp/qs-cluster-{port}")  # Ray's sockets need a short path
+    head = subprocess.Popen(
         [
             ray_cli,
             "start",
             "--head",
+            "--block",
             "--node-ip-address=127.0.0.1",
             f"--port={port}",
-            "--num-cpus=2",
+            f"--num-cpus={cpus}",
             "--include-dashboard=false",
             f"--temp-dir={temp}",
             "--disable-usage-stats",
         ],
         env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
-    assert start.returncode == 0, start.stdout + start.stderr
     try:
-        grid, out = tiny_grid(tmp_path, resources={"workers": 2}), tmp_path / "out"
-        result = subprocess.run(
-            sweep_cmd(grid, out, "--address", f"127.0.0.1:{port}"),
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=400,
-        )
-        assert result.returncode == 0, result.stdout + result.stderr
-        assert db_rows(out, "SELECT count(*) FROM trials WHERE status = 'completed'") == [(3,)]
-        assert not (out / ".ray").exists()  # the cluster's temp dir, not ours
+        deadline = time.time() + 120
+        while True:  # ready once the GCS accepts connections
+            assert head.poll() is None, "ray start --head exited"
+            with socket.socket() as sock:
+                if sock.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert time.time() < deadline, "the Ray head did not come up within 120 s"
+            time.sleep(0.5)
+        yield f"127.0.0.1:{port}", env
     finally:
-        subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True, timeout=120)
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(head.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                head.wait(timeout=30)
+                break
+            except subprocess.TimeoutExpired:
+                pass
+        # Ray's daemons may outlive the head a moment, or leave its process group: the ones
+        # naming this cluster's own temp dir are ours, and only those are waited for (or ended).
+        deadline = time.time() + 30
+        while processes_naming(temp) and time.time() < deadline:
+            time.sleep(0.5)
+        for pid in processes_naming(temp):
+            os.kill(pid, signal.SIGKILL)
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def processes_naming(path: Path) -> list[int]:
+    """Pids of the processes whose command line mentions ``path``."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                if str(path) in proc.joinpath("cmdline").read_bytes().replace(b"\0", b" ").decode():
+                    found.append(int(proc.name))
+            except OSError:
+                pass
+    return found
+
+
+def max_overlap(out: Path) -> int:
+    """The most trials that ran at the same time, from their start and finish times."""
+    spans = db_rows(out, "SELECT started_at, finished_at FROM trials")
+    return max(sum(1 for s, f in spans if s <= start < f) for start, _ in spans)
+
+
+@pytest.mark.skipif(not (Path(sys.executable).parent / "ray").exists(), reason="no ray CLI")
+def test_sweep_on_an_existing_cluster_uses_the_clusters_cpus(tmp_path):
+    # No workers in the grid: concurrency follows the cluster (4 CPUs), not this machine (2).
+    grid = tiny_grid(
+        tmp_path, axes={"algo": ["td3"], "layers": [[8]], "seed": [0, 1, 2, 3]}, baselines=[], resources={}
+    )
+    out = tmp_path / "out"
+    with local_cluster(tmp_path, cpus=4) as (address, env):
+        result = subprocess.run(
+            sweep_cmd(grid, out, "--address", address), env=env, capture_output=True, text=True, timeout=600
+        )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "4 concurrent trials of 1 CPU(s) on a runtime of 4 CPUs" in result.stdout
+    assert db_rows(out, "SELECT count(*) FROM trials WHERE status = 'completed'") == [(4,)]
+    assert max_overlap(out) >= 3  # more than this 2-core machine's count would allow
+    assert not (out / ".ray").exists()  # the cluster's temp dir, not ours
 
 
 def test_ctrl_c_stops_cleanly_and_the_rerun_resumes(tmp_path):
