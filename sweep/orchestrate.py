@@ -8,11 +8,13 @@ and at the end. Trials already completed in the out dir (by trial_id) are skippe
 
 from __future__ import annotations
 
+import _thread
 import hashlib
 import logging
 import os
 import secrets
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from contextlib import contextmanager
@@ -105,8 +107,72 @@ def _temp_dir(out: Path) -> Path:
     return short
 
 
+EXIT_RUNTIME_DIED = 3
+_ESSENTIAL = ("gcs_server", "raylet")  # the embedded runtime cannot go on without these
+
+
+class RuntimeWatchdog(threading.Thread):
+    """Notices a dead Ray runtime, which would otherwise leave Tune waiting forever.
+
+    Embedded runtime: the GCS or raylet process that ``ray.init`` started has exited. A
+    cluster: the GCS no longer answers, or no node is alive. Then it says so in one line and
+    interrupts the driver (which saves what it can and exits non-zero, so that a re-run
+    resumes); if the driver has not finished ``grace_s`` later, it ends the embedded
+    runtime's processes (ours) and exits with :data:`EXIT_RUNTIME_DIED`."""
+
+    def __init__(self, echo: Callable[[str], None], out: Path, embedded: bool, period_s=2.0, grace_s=20.0):
+        super().__init__(name="quadsweep-runtime-watchdog", daemon=True)
+        self.echo, self.out, self.embedded = echo, out, embedded
+        self.period_s, self.grace_s = period_s, grace_s
+        self.finished = threading.Event()
+
+    def stop(self) -> None:
+        self.finished.set()
+
+    def _processes(self):
+        import ray
+
+        node = ray._private.worker._global_node
+        return {} if node is None else node.all_processes
+
+    def dead(self) -> str | None:
+        import ray
+
+        if self.embedded:
+            for kind in _ESSENTIAL:
+                for info in self._processes().get(kind, []):
+                    if info.process.poll() is not None:
+                        return f"its {kind} process exited"
+            return None
+        try:
+            if not any(n.get("Alive") for n in ray.nodes()):
+                return "no node of the cluster is alive"
+        except Exception as exc:  # the GCS is gone: any error of the client says so
+            return f"the cluster's GCS does not answer ({type(exc).__name__})"
+        return None
+
+    def run(self) -> None:
+        while not self.finished.wait(self.period_s):
+            why = self.dead()
+            if why is None:
+                continue
+            self.echo(
+                f"error: the Ray runtime died ({why}); the results so far are safe in {self.out}: "
+                "run the same command again to resume"
+            )
+            _thread.interrupt_main()
+            if self.finished.wait(self.grace_s):
+                return
+            if self.embedded:
+                for infos in self._processes().values():
+                    for info in infos:
+                        if info.process.poll() is None:
+                            info.process.kill()
+            os._exit(EXIT_RUNTIME_DIED)
+
+
 @contextmanager
-def ray_runtime(out: Path, num_cpus: int, address: str | None):
+def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[str], None] = print):
     """Ray for the sweep, embedded (``num_cpus``) or an existing cluster; yields the CPUs the
     runtime has (a cluster's: all its nodes')."""
     import ray
@@ -127,10 +193,13 @@ def ray_runtime(out: Path, num_cpus: int, address: str | None):
         )
     else:
         ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+    watchdog = RuntimeWatchdog(echo, out, embedded=address is None)
+    watchdog.start()
     try:
         yield int(ray.cluster_resources().get("CPU", num_cpus))
     finally:
         ray.shutdown()
+        watchdog.stop()  # only now: a shutdown that hangs on a dead runtime is the watchdog's too
 
 
 def _progress_callback(
@@ -285,7 +354,7 @@ def _run_owned(
     if pending:
         # Embedded: this machine's CPUs (or workers x cpus_per_trial); a cluster: all of its CPUs.
         local_cpus = asked * cpus if asked else (os.cpu_count() or 1)
-        with ray_runtime(out, local_cpus, address) as runtime_cpus:
+        with ray_runtime(out, local_cpus, address, echo) as runtime_cpus:
             concurrency = asked or max(1, runtime_cpus // cpus)
             echo(
                 f"{concurrency} concurrent trials of {cpus} CPU(s) on a runtime of {runtime_cpus} CPUs"

@@ -410,3 +410,90 @@ def test_a_reader_never_breaks_the_writer_and_running_trials_are_live(tmp_path):
     assert max(live_rows, default=0) >= 1, live_rows  # a running trial's checkpoints, before it ended
     assert db_rows(out, "SELECT status, count(*) FROM trials GROUP BY 1") == [("completed", 2)]
     assert db_rows(out, "SELECT count(*) FROM evaluations") == [(2 * 3,)]
+
+
+def children_of(pid: int) -> list[int]:
+    """Direct children of a process, from /proc."""
+    kids = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                stat = proc.joinpath("stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(proc.name))
+    return kids
+
+
+def start_and_wait_for_checkpoint(grid: Path, out: Path, step: str) -> tuple[subprocess.Popen, list[str]]:
+    proc = subprocess.Popen(
+        sweep_cmd(grid, out),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    lines = []
+    for line in proc.stdout:
+        lines.append(line)
+        if f"checkpoint {step}," in line:
+            return proc, lines
+    pytest.fail("the sweep ended before its first checkpoint:\n" + "".join(lines))
+
+
+def embedded_raylet(out: Path) -> int:
+    temp = Path(os.path.realpath(out / ".ray"))  # the embedded runtime's temp dir (or its short link)
+    (raylet,) = [p for p in processes_naming(temp) if b"raylet" in Path(f"/proc/{p}/cmdline").read_bytes()]
+    return raylet
+
+
+def test_kill_9_of_the_trials_worker_is_retried_from_its_checkpoint(tmp_path):
+    grid = tiny_grid(
+        tmp_path, total_steps=6000, checkpoints=3, baselines=[], axes={"algo": ["td3"], "seed": [0]}
+    )
+    out = tmp_path / "out"
+    proc, lines = start_and_wait_for_checkpoint(grid, out, "2000")
+    try:
+        (worker,) = [
+            p
+            for p in children_of(embedded_raylet(out))
+            if Path(f"/proc/{p}/cmdline").read_bytes().startswith(b"ray::ImplicitFunc")
+        ]
+        os.kill(worker, signal.SIGKILL)
+        rest, _ = proc.communicate(timeout=400)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, "".join(lines) + rest
+    assert db_rows(out, "SELECT status, attempts FROM trials") == [("completed", 2)]
+    assert db_rows(out, "SELECT count(*) FROM evaluations") == [(3,)]  # each checkpoint once
+
+
+def test_a_dead_runtime_ends_the_sweep_with_a_message_and_the_rerun_completes(tmp_path):
+    grid = tiny_grid(
+        tmp_path, total_steps=6000, checkpoints=3, baselines=[], axes={"algo": ["td3"], "seed": [0]}
+    )
+    out = tmp_path / "out"
+    proc, lines = start_and_wait_for_checkpoint(grid, out, "2000")
+    temp = Path(os.path.realpath(out / ".ray"))
+    try:
+        os.kill(embedded_raylet(out), signal.SIGKILL)
+        t0 = time.time()
+        rest, _ = proc.communicate(timeout=90)
+        took = time.time() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = "".join(lines) + rest
+    assert proc.returncode != 0 and took < 60, text
+    assert "error: the Ray runtime died (its raylet process exited)" in text
+    assert "run the same command again to resume" in text
+    deadline = time.time() + 30
+    while processes_naming(temp) and time.time() < deadline:  # the runtime's other processes go too
+        time.sleep(0.5)
+    assert processes_naming(temp) == []
+    rerun = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=400)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert db_rows(out, "SELECT status FROM trials") == [("completed",)]
+    assert db_rows(out, "SELECT count(*) FROM evaluations") == [(3,)]
