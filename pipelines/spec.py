@@ -116,6 +116,10 @@ class TrialSpec:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     action_noise: NoiseSpec | None = None  # None: the algorithm's default
     eval: EvalSpec = field(default_factory=EvalSpec)
+    # The trial_id as computed where the sweep was planned, carried to the workers so that a
+    # node with another install (package or model version) never files the trial elsewhere.
+    # Not part of the identity itself.
+    identity: str | None = None
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
@@ -168,6 +172,7 @@ class TrialSpec:
     def canonical(self) -> str:
         """Canonical JSON: sorted keys, tuples as lists; baselines ignore training fields."""
         d = self.to_dict()
+        d.pop("identity")
         if self.is_baseline:
             for key in (
                 "layers",
@@ -187,7 +192,10 @@ class TrialSpec:
     @property
     def trial_id(self) -> str:
         """Short content hash of the canonical spec, the package version and the model version
-        (so that results of older physics are never taken for this trial's)."""
+        (so that results of older physics are never taken for this trial's); ``identity``
+        when the planner set it."""
+        if self.identity is not None:
+            return self.identity
         text = f"{package_version()}\nmodel {MODEL_VERSION}\n{self.canonical()}"
         digest = hashlib.sha256(text.encode()).hexdigest()
         return digest[:12]

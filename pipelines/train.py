@@ -26,7 +26,19 @@ from pipelines.spec import TrialSpec
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
 OFF_POLICY = ("sac", "td3", "ddpg")
 _CHECKPOINT = re.compile(r"step_(\d+)\.zip$")
-REPLAY_BUFFER = "replay_buffer.pkl"
+_BUFFER = re.compile(r"replay_buffer_(\d+)\.pkl$")
+
+
+def buffer_path(directory: Path, step: int) -> Path:
+    """The replay buffer that goes with checkpoint ``step`` (off-policy algorithms)."""
+    return directory / f"replay_buffer_{step}.pkl"
+
+
+def resume_seed(seed: int, step: int) -> int:
+    """The seed a trial resumed at ``step`` continues with: the same for every resume from
+    that checkpoint (resuming is deterministic), though not the stream an uninterrupted run
+    would have drawn from there (SB3 saves no generator state)."""
+    return int(np.random.SeedSequence([seed, step]).generate_state(1)[0])
 
 
 def make_env(spec: TrialSpec) -> CrazyflieAttitudeEnv:
@@ -89,17 +101,30 @@ def checkpoints_in(directory: Path) -> dict[int, Path]:
 
 
 def save_checkpoint(model: BaseAlgorithm, directory: Path, step: int, algo: str) -> Path:
-    """The model (and the replay buffer, to resume) under temporary names, then renamed."""
+    """The model and (off-policy) its replay buffer, as one atomic pair.
+
+    Both are written under temporary names; the buffer is renamed first, the zip last: the
+    zip's rename is the commit, so a zip on disk always has its own step's buffer beside it.
+    Then the older buffers go (only the latest is kept; older zips stay, for evaluation)."""
     directory.mkdir(parents=True, exist_ok=True)
     final = directory / f"step_{step}.zip"
     tmp = directory / f".step_{step}.tmp.zip"
     model.save(tmp)
     if algo in OFF_POLICY:
-        buf_tmp = directory / ".replay_buffer.tmp.pkl"
+        buf_tmp = directory / f".replay_buffer_{step}.tmp.pkl"
         model.save_replay_buffer(buf_tmp)
-        os.replace(buf_tmp, directory / REPLAY_BUFFER)
+        os.replace(buf_tmp, buffer_path(directory, step))
     os.replace(tmp, final)
+    _keep_only_buffer(directory, step)
     return final
+
+
+def _keep_only_buffer(directory: Path, step: int) -> None:
+    """Remove every replay buffer but ``step``'s (a crash can leave one of an uncommitted step)."""
+    for path in directory.iterdir():
+        m = _BUFFER.search(path.name)
+        if m and int(m.group(1)) != step:
+            path.unlink(missing_ok=True)
 
 
 # on_checkpoint(step, model) -> {condition label: evaluation metrics}, logged as eval/...
@@ -146,10 +171,14 @@ def train(
     if done:
         last = max(done)
         model = ALGO_CLASSES[spec.algo].load(done[last], env=env, device="cpu")
-        buffer = directory / REPLAY_BUFFER
-        if spec.algo in OFF_POLICY and buffer.exists():
+        if spec.algo in OFF_POLICY:
+            buffer = buffer_path(directory, last)
+            if not buffer.exists():
+                raise RuntimeError(f"{done[last]}: its replay buffer {buffer.name} is missing; cannot resume")
             model.load_replay_buffer(buffer)
+            _keep_only_buffer(directory, last)
         model.action_noise = action_noise(spec)
+        model.set_random_seed(resume_seed(spec.seed, last))
     else:
         last = 0
         model = build_model(spec, env)

@@ -4,6 +4,7 @@ condition, write the rows. PID baselines are trials with a single checkpoint (st
 from __future__ import annotations
 
 import json
+import os
 import traceback
 from collections.abc import Callable, Collection
 from datetime import UTC, datetime
@@ -30,6 +31,13 @@ Reporter = Callable[[int, dict[str, dict[str, float]]], None]
 
 
 CURVES = "tensorboard"  # the training curves' directory in a trial's directory
+ERROR_LOG = "error.log"  # a failed run's full traceback, in the trial's directory
+
+
+def _write_atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 class TrialResult(NamedTuple):
@@ -149,6 +157,9 @@ def run_trial(
         check_hyperparams(spec)  # bad input fails before anything is written
     # The trial's CPU budget binds the STL kernels' threads as well as torch's.
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    # torch's optimizers create an (empty) inductor cache dir, in the system temp dir unless
+    # told otherwise: keep it under the out dir.
+    os.environ.setdefault("TORCHINDUCTOR_CACHE_DIR", str(out.resolve() / ".cache" / "torchinductor"))
 
     def wants_trace(step: int) -> bool:
         return save_traces == "all" or step in save_traces
@@ -184,6 +195,7 @@ def run_trial(
             n_ckpt = len(checkpoints_in(ckpt_dir))
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
         R.remove_checkpoint_rows(out, spec.trial_id)
+        _write_atomic_text(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
         detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
         R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), wall, sps, attempts))
         if raise_errors:

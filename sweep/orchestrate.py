@@ -13,6 +13,7 @@ import hashlib
 import logging
 import os
 import secrets
+import shutil
 import tempfile
 import threading
 import time
@@ -23,7 +24,7 @@ from typing import NamedTuple
 
 from pipelines.database import DatabaseBusy, db_path, ingest
 from pipelines.spec import TrialSpec
-from pipelines.trial import previous_status, run_trial, trial_paths
+from pipelines.trial import previous_status, run_trial
 from sweep.grid import Grid
 from sweep.ownership import own_out_dir
 from sweep.status import eta_minutes, write_plan
@@ -55,7 +56,6 @@ def _trainable(config: dict) -> None:
 
     spec = TrialSpec.from_dict(config["trial"])
     out = Path(config["out"])
-    _, ckpt_dir = trial_paths(out, spec)
     t0 = time.perf_counter()
 
     def report(step: int, by_condition: dict) -> None:
@@ -68,13 +68,9 @@ def _trainable(config: dict) -> None:
             quadsweep_trial=spec.trial_id,
             steps_per_s=step / max(time.perf_counter() - t0, 1e-9),
         )
-        zip_path = ckpt_dir / f"step_{step}.zip"
-        if not zip_path.exists():  # a PID baseline has no checkpoint
-            tune.report(metrics)
-            return
-        with tempfile.TemporaryDirectory(dir=ckpt_dir) as tmp:
-            os.link(zip_path, Path(tmp) / zip_path.name)  # Tune persists a copy of the dir
-            tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(tmp))
+        # Metrics only: the trial resumes from its own checkpoints, so a copy kept by Tune
+        # would be read by nothing.
+        tune.report(metrics)
 
     run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
 
@@ -96,15 +92,31 @@ def _auth_token(out: Path) -> Path:
 
 def _temp_dir(out: Path) -> Path:
     """Ray's temp dir (sessions, logs) at ``<out>/.ray``; when that path is too long for
-    Ray's Unix sockets, a short dir under the system temp dir, linked from there."""
+    Ray's Unix sockets, a short dir under the system temp dir (named after the out dir),
+    linked from there for the run and folded back by :func:`_fold_temp_dir` after it."""
     temp = out / ".ray"
     if len(str(temp)) <= _SOCKET_ROOM:
         return temp
     short = Path(tempfile.gettempdir()) / f"qs-{hashlib.sha1(str(out).encode()).hexdigest()[:8]}"
     short.mkdir(exist_ok=True)
+    if temp.is_dir() and not temp.is_symlink():  # sessions folded back by an earlier run
+        temp.rename(out / f".ray-{time.strftime('%Y%m%d-%H%M%S')}")
     if not temp.is_symlink():
         temp.symlink_to(short, target_is_directory=True)
     return short
+
+
+def _fold_temp_dir(out: Path) -> None:
+    """After the runtime stopped: move a short temp dir's sessions (Ray's logs) under
+    ``<out>/.ray`` and remove the short dir, so nothing stays in the system temp dir. A run
+    that died without this leaves it for the next run on the same out dir to fold."""
+    link = out / ".ray"
+    if not link.is_symlink():
+        return
+    short = link.resolve()
+    link.unlink()
+    if short.is_dir():
+        shutil.move(str(short), str(link))
 
 
 EXIT_RUNTIME_DIED = 3
@@ -200,6 +212,8 @@ def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[s
     finally:
         ray.shutdown()
         watchdog.stop()  # only now: a shutdown that hangs on a dead runtime is the watchdog's too
+        if address is None:
+            _fold_temp_dir(out)
 
 
 def _progress_callback(
@@ -364,7 +378,8 @@ def _run_owned(
             tuner = tune.Tuner(
                 tune.with_resources(_trainable, {"cpu": cpus}),
                 param_space={
-                    "trial": tune.grid_search([s.to_dict() for s in pending]),
+                    # The driver's trial_id travels with the spec: workers never recompute it.
+                    "trial": tune.grid_search([{**s.to_dict(), "identity": s.trial_id} for s in pending]),
                     "out": str(out),
                     "cpus": cpus,
                 },

@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from contextlib import contextmanager
@@ -227,10 +228,28 @@ def test_failing_trial_is_retried_then_recorded_while_the_rest_complete(tmp_path
         },
     )
     out = tmp_path / "out"
-    result = subprocess.run(
-        sweep_cmd(grid, out, "--max-failures", "1"), capture_output=True, text=True, timeout=400
-    )
+    home = tmp_path / "home"  # where litter would go: a home, and a system temp dir short
+    home.mkdir()  # enough for Ray's sockets, as /tmp is
+    systemp = Path(tempfile.mkdtemp(prefix="qs-test-", dir="/tmp"))
+    try:
+        result = subprocess.run(
+            sweep_cmd(grid, out, "--max-failures", "1"),
+            capture_output=True,
+            text=True,
+            timeout=400,
+            env={**os.environ, "HOME": str(home), "TMPDIR": str(systemp)},
+        )
+        left_in_temp = list(systemp.iterdir())
+    finally:
+        shutil.rmtree(systemp, ignore_errors=True)
     assert result.returncode == 1, result.stdout + result.stderr
+    # Nothing left in ~ or the system temp dir (a deep out dir like this one needs a short dir
+    # there for Ray's sockets during the run: its sessions are folded back under out/.ray).
+    assert list(home.iterdir()) == [] and left_in_temp == []
+    assert not (out / ".ray").is_symlink() and list((out / ".ray").glob("session_*/logs"))
+    assert not list((out / "ray_results").rglob("*.zip"))  # no checkpoint copies kept by Tune
+    (log,) = out.glob("trials/*/error.log")  # the failed trial's whole traceback
+    assert "Traceback (most recent call last)" in log.read_text() and "bogus" in log.read_text()
     assert "2/3 trials completed, 1 failed" in result.stdout
     rows = db_rows(out, "SELECT algo, status, attempts, error FROM trials ORDER BY algo")
     by_algo = {r[0]: r[1:] for r in rows}
