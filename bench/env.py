@@ -53,8 +53,15 @@ def main() -> None:
     queries = sample_queries(0, 100)
     rollout(PIDController("pid2"), queries[:2])  # compile
     rollout(PIDController("pid2"), queries[:2], condition="wind")
-    t_rollout = best_of(lambda: rollout(PIDController("pid2"), queries), 5)
-    t_wind = best_of(lambda: rollout(PIDController("pid2"), queries, condition="wind"), 5)
+    # Interleaved, so that the machine's drift from one minute to the next hits both alike.
+    pairs = [
+        (
+            best_of(lambda: rollout(PIDController("pid2"), queries), 1),
+            best_of(lambda: rollout(PIDController("pid2"), queries, condition="wind"), 1),
+        )
+        for _ in range(9)
+    ]
+    t_rollout, t_wind = min(p[0] for p in pairs), min(p[1] for p in pairs)
 
     n_ref = args.reference_episodes
     dist = sample_disturbances(0, n_ref, "nominal")
@@ -66,7 +73,8 @@ def main() -> None:
         1,
     )
     t_fast = best_of(lambda: rollout(PIDController("pid2"), queries[:n_ref], disturbances=dist), 5)
-    step_nominal, step_wind = step_us(), step_us(condition="wind")
+    steps = [(step_us(10000), step_us(10000, "wind")) for _ in range(3)]
+    step_nominal, step_wind = min(s[0] for s in steps), min(s[1] for s in steps)
     result = {
         "step_us": round(step_nominal, 2),
         "step_wind_us": round(step_wind, 2),

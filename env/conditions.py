@@ -171,14 +171,18 @@ def sample_episode(
     preset: ModelPreset,
     n_control: int,
     n_sim: int,
+    wind_out: np.ndarray | None = None,
+    wind_features_out: np.ndarray | None = None,
 ) -> EpisodeDisturbance:
     """Initial state, then the condition's disturbances, for ``n_control`` control steps and
     ``n_sim`` integration steps. Draws happen in this order whatever the lengths, so a
-    shorter episode sees a prefix of a longer one's wind."""
+    shorter episode sees a prefix of a longer one's wind. Under wind, the wind [n_sim, 3] and
+    its features [n_control, 4] are written into the ``*_out`` arrays when given (a batch's
+    rows: no copies)."""
     kind = KINDS[check_condition(condition)]
     x0 = sample_initial_state(rng)
     factor = 1.0
-    wind = np.zeros((n_sim, 3))
+    wind = np.zeros((n_sim, 3)) if wind_out is None else wind_out
     features = np.zeros((n_control, kind.obs_features))
     if condition == "motor_failure":
         factor = check_failure_factor(1.0 - severity)
@@ -186,5 +190,7 @@ def sample_episode(
     elif condition == "wind":
         horizon = max(n_sim * SIM_DT, n_control * CONTROL_DT)
         gusts = sample_gusts(rng, preset.gust_sampler, horizon, severity)
-        wind, features = episode_signals(gusts, _times(SIM_DT, n_sim), _times(CONTROL_DT, n_control))
+        wind, features = episode_signals(
+            gusts, _times(SIM_DT, n_sim), _times(CONTROL_DT, n_control), wind, wind_features_out
+        )
     return EpisodeDisturbance(x0, factor, wind, features)

@@ -172,11 +172,17 @@ def _episode_signals(starts, lengths, peaks, dirs, sim_times, ctl_times, mode, w
 
 
 def episode_signals(
-    schedule: GustSchedule, sim_times: np.ndarray, ctl_times: np.ndarray
+    schedule: GustSchedule,
+    sim_times: np.ndarray,
+    ctl_times: np.ndarray,
+    wind: np.ndarray | None = None,
+    features: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(:func:`wind_velocity` at sim_times, :func:`wind_features` at ctl_times), in one pass."""
+    """(:func:`wind_velocity` at sim_times, :func:`wind_features` at ctl_times), in one pass;
+    written into ``wind`` [T, 3] and ``features`` [K, 4] when given (a batch's rows)."""
     s = schedule
-    wind, features = np.empty((sim_times.size, 3)), np.empty((ctl_times.size, 4))
+    wind = np.empty((sim_times.size, 3)) if wind is None else wind
+    features = np.empty((ctl_times.size, 4)) if features is None else features
     mode = _INSTANTANEOUS if s.sampler == "original" else _ANNOUNCED
     _episode_signals(s.starts, s.lengths, s.peaks, s.directions, sim_times, ctl_times, mode, wind, features)
     return wind, features

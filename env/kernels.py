@@ -46,33 +46,47 @@ def rotor_omegas(thrust, c_phi, c_theta, c_psi, factor, P, out):
         out[i] = P[C1] * out[i] + P[C2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fa, ma):
     """Rotor induced drag and its moment (body frame), written into fa and ma; cf, sf, ct, st
     are the cosines and sines of phi and theta of x (shared with the first RK4 stage)."""
-    cp, sp = math.cos(x[6]), math.sin(x[6])
-    # R^T @ W_a, with R the body-to-inertial rotation.
-    rx = cp * ct * wx + ct * sp * wy - st * wz
-    ry = (cp * st * sf - cf * sp) * wx + (cp * cf + sp * st * sf) * wy + ct * sf * wz
-    rz = (sp * sf + cp * cf * st) * wx + (cf * sp * st - cp * sf) * wy + ct * cf * wz
-    for k in range(3):
-        fa[k] = 0.0
-        ma[k] = 0.0
+    # R^T @ W_a, with R the body-to-inertial rotation; still air between gusts (most of an
+    # episode) needs no rotation, and skipping it spares the yaw's trig.
+    rx = ry = rz = 0.0
+    if wx != 0.0 or wy != 0.0 or wz != 0.0:
+        cp, sp = math.cos(x[6]), math.sin(x[6])
+        rx = cp * ct * wx + ct * sp * wy - st * wz
+        ry = (cp * st * sf - cf * sp) * wx + (cp * cf + sp * st * sf) * wy + ct * sf * wz
+        rz = (sp * sf + cp * cf * st) * wx + (cf * sp * st - cp * sf) * wy + ct * cf * wz
+    # f_i = omega_i K (v_i - R^T W) with v_i = (p,q,r) x pos_i + gv (u,v,w) at rotor
+    # pos_i = (px_i, py_i, h). Summed over the rotors in closed form:
+    # | symbol | sum over rotors |
+    # |---|---|
+    # | S, X, Y | omega, omega px, omega py |
+    # | XX, YY, XY | omega px^2, omega py^2, omega px py |
+    # and a = the part of v_i - R^T W common to all rotors.
     d, h = P[ROTOR_D], P[H]
     pr, qr, rr = x[7], x[8], x[9]
     gv = P[DRAG_GROUND_V]  # 1: u, v, w enter the rotor airspeed; 0: ground speed held near 0
+    S = X = Y = XX = YY = XY = 0.0
     for i in range(4):
-        px, py = d * ROTOR_SIN[i], d * ROTOR_COS[i]
-        vx = qr * h - rr * py + gv * x[1] - rx
-        vy = rr * px - pr * h + gv * x[2] - ry
-        vz = pr * py - qr * px + gv * x[3] - rz
-        fx, fy, fz = omega[i] * P[KX] * vx, omega[i] * P[KY] * vy, omega[i] * P[KZ] * vz
-        fa[0] += fx
-        fa[1] += fy
-        fa[2] += fz
-        ma[0] += py * fz - h * fy
-        ma[1] += h * fx - px * fz
-        ma[2] += px * fy - py * fx
+        px, py, w = d * ROTOR_SIN[i], d * ROTOR_COS[i], omega[i]
+        S += w
+        X += w * px
+        Y += w * py
+        XX += w * px * px
+        YY += w * py * py
+        XY += w * px * py
+    ax = qr * h + gv * x[1] - rx
+    ay = -pr * h + gv * x[2] - ry
+    az = gv * x[3] - rz
+    kx, ky, kz = P[KX], P[KY], P[KZ]
+    fa[0] = kx * (ax * S - rr * Y)
+    fa[1] = ky * (ay * S + rr * X)
+    fa[2] = kz * (az * S + pr * Y - qr * X)
+    ma[0] = kz * (az * Y + pr * YY - qr * XY) - h * fa[1]
+    ma[1] = h * fa[0] - kz * (az * X + pr * XY - qr * XX)
+    ma[2] = ky * (ay * X + rr * XX) - kx * (ax * Y - rr * YY)
 
 
 @njit(cache=True, error_model="numpy")

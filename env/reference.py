@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from env.params import CrazyflieParams
+from env.params import CMD_LIMITS, CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, CrazyflieParams
 
 MIXER = np.array(
     [
@@ -131,7 +131,7 @@ def integration_step(
     failure_factor: float,
     wind: np.ndarray | None,
     p: CrazyflieParams,
-    dt: float = 0.01,
+    dt: float = SIM_DT,
 ) -> np.ndarray:
     """One RK4 step of length dt. With ``wind`` given, drag and wind act, computed once from
     the pre-step state; ``wind=None`` is the nominal model without aerodynamic effects."""
@@ -149,7 +149,7 @@ def integration_step(
 
 
 def rate_pid_step(
-    err: np.ndarray, integ: np.ndarray, e_prev: np.ndarray, kp, ki, kd, limit, dt: float = 0.03
+    err: np.ndarray, integ: np.ndarray, e_prev: np.ndarray, kp, ki, kd, limit, dt: float = CONTROL_DT
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One rate-loop step for one quadcopter: (commands, new integral, new previous error)."""
     integ = np.where(err * e_prev <= 0, 0.0, integ) + err * dt
@@ -158,7 +158,7 @@ def rate_pid_step(
 
 
 def altitude_pid_step(
-    z: float, integ: float, e_prev: float, form: int, dt: float = 0.03, thrust_max: float = 52428.0
+    z: float, integ: float, e_prev: float, form: int, dt: float = CONTROL_DT, thrust_max: float = THRUST_MAX
 ) -> tuple[float, float, float]:
     """One altitude-loop step (form 1: PID1's code, 2: PID2): (thrust, integral, error)."""
     e = -z
@@ -191,7 +191,7 @@ def pid_rollout(
 
     g = RATE_GAINS[name]
     form = 1 if name == "pid1" else 2
-    limit = (400.0, 400.0, 1000.0)
+    limit = CMD_LIMITS
     n, k_steps, _ = queries.shape
     out = np.empty((n, n_samples, 10))
     for i in range(n):
@@ -204,8 +204,8 @@ def pid_rollout(
             )
             thrust, a_integ, a_prev = altitude_pid_step(x[0], a_integ, a_prev, form)
             commands = np.concatenate([[thrust], rates])
-            for s in range(3):
-                j = 3 * k + s
+            for s in range(SUBSTEPS):
+                j = SUBSTEPS * k + s
                 if j < n_samples:
                     out[i, j] = x
                 x = integration_step(x, commands, failure_factor[i], None if wind is None else wind[i, j], p)

@@ -61,13 +61,15 @@ def sample_disturbances(
     sev = Condition(condition, severity).resolved(model)
     k = n_control_steps(horizon)
     j = k * SUBSTEPS
-    episodes = [sample_episode(episode_rng(seed, i), condition, sev, model, k, j) for i in range(n)]
-    x0 = np.stack([e.initial_state for e in episodes])
-    factor = np.array([e.failure_factor for e in episodes])
-    wind = np.stack([e.wind for e in episodes])
+    x0, factor = np.empty((n, 10)), np.empty(n)
+    wind = np.zeros((n, j, 3))
     feats = np.zeros((n, k, 4))  # what ControlInput carries: zeros unless there is wind
-    if KINDS[condition].aero:
-        feats = np.stack([e.features for e in episodes])
+    aero = KINDS[condition].aero
+    for i in range(n):
+        episode = sample_episode(
+            episode_rng(seed, i), condition, sev, model, k, j, wind[i], feats[i] if aero else None
+        )
+        x0[i], factor[i] = episode.initial_state, episode.failure_factor
     return Disturbances(x0, factor, wind, feats)
 
 
