@@ -150,6 +150,28 @@ def evaluate_controller(
     return Evaluation(metrics, episodes, trace)
 
 
+def evaluate_once(
+    controller: Controller,
+    episodes: int,
+    condition: str,
+    model: str,
+    query_class: str = "easy",
+    seed: int = 0,
+    stl_preset: str = "published",
+    severity: float | None = None,
+) -> Evaluation:
+    """One controller on ``episodes`` seeded queries under one condition and severity."""
+    cond = Condition(check_condition(condition), check_severity(condition, severity))
+    spec = EvalSpec(
+        queries=episodes,
+        query_class=query_class,
+        test_conditions=(cond,),
+        stl_preset=stl_preset,
+        eval_seed=seed,
+    )
+    return evaluate_controller(controller, spec, cond, model)
+
+
 def evaluate_pid(
     name: str,
     episodes: int,
@@ -161,13 +183,7 @@ def evaluate_pid(
     severity: float | None = None,
 ) -> dict:
     """The paper's nine columns (and the evaluation's other figures) for one PID."""
-    cond = Condition(check_condition(condition), check_severity(condition, severity))
-    spec = EvalSpec(
-        queries=episodes,
-        query_class=query_class,
-        test_conditions=(cond,),
-        stl_preset=stl_preset,
-        eval_seed=seed,
-    )
-    metrics = evaluate_controller(make_controller(name), spec, cond, model).metrics
+    metrics = evaluate_once(
+        make_controller(name), episodes, condition, model, query_class, seed, stl_preset, severity
+    ).metrics
     return {"controller": name, "condition": condition, "model": model, **metrics}

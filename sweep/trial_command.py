@@ -110,24 +110,24 @@ def evaluate_command(
 ) -> None:
     """Evaluate one controller on seeded queries and print the paper's columns."""
     t0 = time.perf_counter()
-    from env.conditions import Condition, check_condition, check_severity
     from pipelines import schema as S
-    from pipelines.evaluate import controller_for, evaluate_controller
-    from pipelines.spec import BASELINES, EvalSpec
+    from pipelines.evaluate import controller_for, evaluate_once
+    from pipelines.spec import BASELINES
     from pipelines.trial import spec_of_checkpoint
 
     trained = None if controller in BASELINES else spec_of_checkpoint(Path(controller))
     obs_set = obs or (trained.obs if trained else "err3")
     obs_condition = train_condition or (trained.train_condition if trained else "nominal")
-    cond = Condition(check_condition(condition), check_severity(condition, severity, "--severity"))
-    spec = EvalSpec(
-        queries=queries,
-        query_class=query_class,
-        test_conditions=(cond,),
-        stl_preset=stl_preset,
-        eval_seed=seed,
+    ev = evaluate_once(
+        controller_for(controller, obs_set, obs_condition),
+        queries,
+        condition,
+        model,
+        query_class,
+        seed,
+        stl_preset,
+        severity,
     )
-    ev = evaluate_controller(controller_for(controller, obs_set, obs_condition), spec, cond, model)
     timing = {
         "simulate_s": ev.metrics["simulate_s"],
         "stl_s": ev.metrics["stl_s"],

@@ -78,24 +78,31 @@ def test_trial_trains_checkpoints_evaluates_and_writes_rows(tmp_path, algo):
     np.testing.assert_allclose([again["ok_overshoot"], again["chatter"]], stored, equal_nan=True)
 
 
-def test_resume_continues_from_the_last_checkpoint(tmp_path, monkeypatch):
-    spec = tiny_spec("td3", total_steps=300, checkpoints=3)
+def killed_after_checkpoint(monkeypatch, at: int):
+    """Make a trial stop as a kill would, right after checkpoint ``at`` is saved; returns the
+    function that undoes it."""
     import pipelines.trial as trial_module
 
     real = trial_module.evaluate_checkpoint
 
-    def crash_at_200(spec_, out, step, *args, **kwargs):
-        if step == 200:
-            raise KeyboardInterrupt("simulated kill after the checkpoint at 200 was saved")
-        return real(spec_, out, step, *args, **kwargs)
+    def crash(spec_, out_, step, *args, **kwargs):
+        if step == at:
+            raise KeyboardInterrupt(f"killed after the checkpoint at {at} was saved")
+        return real(spec_, out_, step, *args, **kwargs)
 
-    monkeypatch.setattr(trial_module, "evaluate_checkpoint", crash_at_200)
+    monkeypatch.setattr(trial_module, "evaluate_checkpoint", crash)
+    return lambda: monkeypatch.setattr(trial_module, "evaluate_checkpoint", real)
+
+
+def test_resume_continues_from_the_last_checkpoint(tmp_path, monkeypatch):
+    spec = tiny_spec("td3", total_steps=300, checkpoints=3)
+    undo = killed_after_checkpoint(monkeypatch, 200)
     with pytest.raises(KeyboardInterrupt):
         run_trial(spec, tmp_path)
     _, ckpt = trial_paths(tmp_path, spec)
     assert sorted(checkpoints_in(ckpt)) == [100, 200]
     first = (ckpt / "step_100.zip").stat().st_mtime_ns
-    monkeypatch.setattr(trial_module, "evaluate_checkpoint", real)
+    undo()
     result = run_trial(spec, tmp_path, raise_errors=True)
     assert result.status == "completed" and result.trained_steps == 100  # only 200 -> 300
     assert sorted(checkpoints_in(ckpt)) == [100, 200, 300]
@@ -105,21 +112,12 @@ def test_resume_continues_from_the_last_checkpoint(tmp_path, monkeypatch):
 
 
 def interrupted_then_resumed(out, monkeypatch, spec):
-    import pipelines.trial as trial_module
-
-    real = trial_module.evaluate_checkpoint
-
-    def crash_at_200(spec_, out_, step, *args, **kwargs):
-        if step == 200:
-            raise KeyboardInterrupt("killed after the checkpoint at 200 was saved")
-        return real(spec_, out_, step, *args, **kwargs)
-
-    monkeypatch.setattr(trial_module, "evaluate_checkpoint", crash_at_200)
+    undo = killed_after_checkpoint(monkeypatch, 200)
     with pytest.raises(KeyboardInterrupt):
         run_trial(spec, out)
     _, ckpt = trial_paths(out, spec)
     assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_200.pkl"]  # zip 200's pair
-    monkeypatch.setattr(trial_module, "evaluate_checkpoint", real)
+    undo()
     assert run_trial(spec, out, raise_errors=True).status == "completed"
     from stable_baselines3 import TD3
 
