@@ -45,7 +45,8 @@ def load_rows(out: Path) -> list[dict]:
     try:
         rel = con.execute(
             "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, t.status, e.* "
-            "FROM evaluations e JOIN trials t USING (trial_id) WHERE t.status IN ('completed', 'running') "
+            "FROM evaluations e JOIN trials t USING (trial_id) "
+            "WHERE t.status IN ('completed', 'stopped', 'running') "
             "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition, e.severity"
         )
         names = [d[0] for d in rel.description]

@@ -27,7 +27,7 @@ from pipelines.errors import InputError
 from pipelines.results import checkpoint_files
 
 DB_NAME = "sweep.duckdb"
-WITH_METRICS = ("running", "completed")  # trial states whose evaluations are loaded
+WITH_METRICS = ("running", "completed", "stopped")  # trial states whose evaluations are loaded
 
 
 class DatabaseBusy(RuntimeError):

@@ -48,7 +48,7 @@ TRIALS: dict[str, str] = {
     "seed": "BIGINT",
     "total_steps": "BIGINT",
     "checkpoints": "INTEGER",
-    "status": "VARCHAR",  # running, completed, failed
+    "status": "VARCHAR",  # running, completed, stopped (early, by the sweep's scheduler), failed
     "error": "VARCHAR",
     "attempts": "INTEGER",  # runs of this trial so far (retries and resumes included)
     "started_at": "TIMESTAMP",

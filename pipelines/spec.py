@@ -120,6 +120,10 @@ class TrialSpec:
     # node with another install (package or model version) never files the trial elsewhere.
     # Not part of the identity itself.
     identity: str | None = None
+    # The study a trial belongs to: a hash of the sweep's early-stopping choices ("" for none).
+    # A trial stopped early by one scheduler is not the same result as one trained to the end,
+    # so the same grid with another `tune:` block is another study, with trials of its own.
+    study: str = ""
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
@@ -173,6 +177,8 @@ class TrialSpec:
         """Canonical JSON: sorted keys, tuples as lists; baselines ignore training fields."""
         d = self.to_dict()
         d.pop("identity")
+        if not self.study:  # grids without early stopping keep the ids they always had
+            d.pop("study")
         if self.is_baseline:
             for key in (
                 "layers",
@@ -185,8 +191,9 @@ class TrialSpec:
                 "query_mode",
                 "hyperparams",
                 "action_noise",
+                "study",
             ):
-                d.pop(key)
+                d.pop(key, None)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)
 
     @property

@@ -56,6 +56,18 @@ def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
     return root, root / "checkpoints"
 
 
+DONE = ("completed", "stopped")  # states a sweep does not run again
+
+
+def mark_stopped(out: Path, trial_id: str) -> None:
+    """Record that the sweep's scheduler stopped a running trial early: its evaluated
+    checkpoints stay (they are candidates like any other), and a re-run does not train it on."""
+    path = R.trial_dir(out, trial_id) / "trial.parquet"
+    row = pq.read_table(path).to_pylist()[0]
+    if row["status"] == "running":  # not if it completed (or failed) meanwhile
+        R.write_trial(out, {**row, "status": "stopped", "finished_at": _now()})
+
+
 def spec_of_checkpoint(path: Path) -> TrialSpec | None:
     """The spec of the trial a checkpoint zip of :func:`trial_paths` belongs to; None for a
     zip outside a trial directory."""

@@ -18,6 +18,7 @@ eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
 resources: {workers: 2, cpus_per_trial: 1}
+tune: {scheduler: asha, grace_period: 1, reduction_factor: 2}   # early stopping (TuneSpec)
 ```
 
 Errors name the YAML path of the offending key, e.g.
@@ -26,6 +27,7 @@ Errors name the YAML path of the offending key, e.g.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,7 +53,9 @@ TOP = (
     "eval",
     "baselines",
     "resources",
+    "tune",
 )
+SCHEDULERS = ("none", "asha", "median")
 
 
 class GridError(InputError):
@@ -65,11 +69,36 @@ class Resources:
 
 
 @dataclass(frozen=True)
+class TuneSpec:
+    """Early stopping with Ray Tune's own schedulers (grid.yaml's ``tune:`` block).
+
+    ``grace_period`` counts checkpoints a trial runs before it may be stopped (Tune's clock is
+    ``checkpoint_step``, so a resumed trial keeps its place); ``reduction_factor``: ASHA keeps
+    the best 1/reduction_factor at each rung; ``metric`` is any ``stl_score/<test condition>``
+    the trials report, ``mode`` max or min."""
+
+    scheduler: str = "none"
+    grace_period: int = 1
+    reduction_factor: int = 2
+    metric: str = "stl_score/nominal"
+    mode: str = "max"
+
+    @property
+    def study(self) -> str:
+        """The trials' study key: "" without a scheduler, else a short hash of this block."""
+        if self.scheduler == "none":
+            return ""
+        text = f"{self.scheduler}:{self.grace_period}:{self.reduction_factor}:{self.metric}:{self.mode}"
+        return hashlib.sha256(text.encode()).hexdigest()[:8]
+
+
+@dataclass(frozen=True)
 class Grid:
     name: str
     trials: tuple[TrialSpec, ...]
     baselines: tuple[TrialSpec, ...]
     resources: Resources = field(default_factory=Resources)
+    tune: TuneSpec = field(default_factory=TuneSpec)
 
     @property
     def all_trials(self) -> tuple[TrialSpec, ...]:
@@ -174,10 +203,17 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
             if not isinstance(mapping[algo], dict):
                 raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
     common = {k: data[k] for k in ("total_steps", "checkpoints", "model", "query_mode") if k in data}
+    tune_spec = _tune(data.get("tune"), data, ev)
     trials = []
     for point in points:
         algo = point["algo"]
-        kw = {**point, **common, "eval": ev, "hyperparams": dict(hyper.get(algo, {}))}
+        kw = {
+            **point,
+            **common,
+            "eval": ev,
+            "hyperparams": dict(hyper.get(algo, {})),
+            "study": tune_spec.study,
+        }
         if algo in noise:
             kw["action_noise"] = _noise(noise[algo], f"action_noise.{algo}")
         trials.append(_trial(kw))
@@ -200,8 +236,52 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
     if len(set(ids)) != len(ids):
         raise GridError("axes: the grid repeats a point (two trials with the same trial_id)")
     return Grid(
-        name, tuple(trials), tuple(baselines), Resources(res.get("workers"), res.get("cpus_per_trial", 1))
+        name,
+        tuple(trials),
+        tuple(baselines),
+        Resources(res.get("workers"), res.get("cpus_per_trial", 1)),
+        tune_spec,
     )
+
+
+def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
+    """The ``tune:`` block, checked against the grid's checkpoints and reported metrics."""
+    if block is None:
+        return TuneSpec()
+    if not isinstance(block, dict):
+        raise GridError(f"tune: expected a mapping, got {block!r}")
+    known = ("scheduler", "grace_period", "reduction_factor", "metric", "mode")
+    for key in block:
+        if key not in known:
+            raise GridError(f"tune.{key}: unknown; expected one of {', '.join(known)}")
+    spec = TuneSpec(**block)
+    if spec.scheduler not in SCHEDULERS:
+        raise GridError(
+            f"tune.scheduler: unknown value {spec.scheduler!r}; expected one of {', '.join(SCHEDULERS)}"
+        )
+    for key in ("grace_period", "reduction_factor"):
+        value = getattr(spec, key)
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int)
+            or value < (2 if key == "reduction_factor" else 1)
+        ):
+            low = "an integer >= 2" if key == "reduction_factor" else "a positive integer"
+            raise GridError(f"tune.{key}: expected {low}, got {value!r}")
+    checkpoints = data.get("checkpoints", TrialSpec.checkpoints)
+    if spec.grace_period > checkpoints:
+        raise GridError(
+            f"tune.grace_period: {spec.grace_period} checkpoints is longer than the trials' {checkpoints}"
+        )
+    from env.params import get_preset
+
+    preset = get_preset(data.get("model", "paper"))
+    metrics = [f"stl_score/{c.label(preset)}" for c in ev.test_conditions]
+    if spec.metric not in metrics:
+        raise GridError(f"tune.metric: {spec.metric!r} is not reported; expected one of {', '.join(metrics)}")
+    if spec.mode not in ("max", "min"):
+        raise GridError(f"tune.mode: unknown value {spec.mode!r}; expected max or min")
+    return spec
 
 
 def _noise(value: Any, path: str) -> NoiseSpec:

@@ -1,9 +1,11 @@
 """Run a grid on Ray Tune: an embedded local Ray by default, or an existing cluster.
 
 Each Tune trial runs one pipelines trial (which resumes from its own checkpoints), reports
-every evaluated checkpoint with ``tune.report(..., checkpoint=...)``, and is retried by
-``FailureConfig``. The driver is the database's only writer: it ingests as trials finish
-and at the end. Trials already completed in the out dir (by trial_id) are skipped.
+every evaluated checkpoint's metrics with ``tune.report``, and is retried by
+``FailureConfig``. The driver owns the out dir for the run, is the database's only writer
+(it ingests after every evaluated checkpoint and at the end), and watches the runtime
+(:class:`RuntimeWatchdog`). Trials already completed in the out dir (by trial_id) are
+skipped.
 """
 
 from __future__ import annotations
@@ -20,14 +22,17 @@ import time
 from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from pipelines.database import DatabaseBusy, db_path, ingest
 from pipelines.spec import TrialSpec
-from pipelines.trial import previous_status, run_trial
-from sweep.grid import Grid
+from pipelines.trial import DONE, mark_stopped, previous_status, run_trial
+from sweep.grid import Grid, TuneSpec
 from sweep.ownership import own_out_dir
 from sweep.status import eta_minutes, write_plan
+
+if TYPE_CHECKING:
+    from sweep.live import LiveView
 
 QUIET_ENV = {
     "RAY_USAGE_STATS_ENABLED": "0",
@@ -41,13 +46,14 @@ _SOCKET_ROOM = 50  # Ray's session sockets must fit in 107 bytes below its temp 
 class SweepSummary(NamedTuple):
     total: int
     completed: int
+    stopped: int  # early, by the scheduler
     failed: int
     skipped: int
     database: Path
 
     @property
     def ok(self) -> bool:
-        return self.completed == self.total
+        return self.completed + self.stopped == self.total
 
 
 def _trainable(config: dict) -> None:
@@ -68,11 +74,19 @@ def _trainable(config: dict) -> None:
             quadsweep_trial=spec.trial_id,
             steps_per_s=step / max(time.perf_counter() - t0, 1e-9),
         )
+        if not spec.is_baseline and step >= spec.total_steps:
+            last.append(metrics)  # reported once the trial's row is written (see below)
+            return
         # Metrics only: the trial resumes from its own checkpoints, so a copy kept by Tune
         # would be read by nothing.
         tune.report(metrics)
 
+    # A scheduler stops a trial at the report of its last step (max_t): that report comes
+    # after run_trial has recorded the trial as completed, never before.
+    last: list[dict] = []
     run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
+    if last:
+        tune.report(last[-1])
 
 
 def trial_state(out: Path, spec: TrialSpec) -> str:
@@ -217,17 +231,24 @@ def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[s
 
 
 def _progress_callback(
-    out: Path, total: int, skipped: int, mean_steps: float, echo: Callable[[str], None], live=None
+    out: Path,
+    total: int,
+    skipped: int,
+    mean_steps: float,
+    echo: Callable[[str], None],
+    live: LiveView | None = None,
 ):
     from ray.tune import Callback
 
     class Progress(Callback):
-        """Live progress on the terminal; ingests as trials finish (the driver is the writer)."""
+        """Progress (a live table, or plain lines) and live results: the driver ingests after
+        every evaluated checkpoint (it is the database's one writer)."""
 
         def __init__(self):
             self.start = time.time()
             self.done = skipped
             self.failed = 0
+            self.stopped = 0
             self.running: set[str] = set()
             self.best: tuple[float, str] | None = None
             self.rates: dict[str, float] = {}
@@ -248,9 +269,9 @@ def _progress_callback(
             left = total - self.done - self.failed - len(self.running)
             best = f"best stl_score {self.best[0]:.1f} ({self.best[1]})" if self.best else "best -"
             return (
-                f"[{time.time() - self.start:5.0f}s] {self.done}/{total} done, {len(self.running)} running, "
-                f"{self.failed} failed, {left} left | {sum(self.rates.values()):.0f} steps/s | {best} "
-                f"| ETA {self.eta(left)}"
+                f"[{time.time() - self.start:5.0f}s] {self.done}/{total} done ({self.stopped} stopped), "
+                f"{len(self.running)} running, {self.failed} failed, {left} left | "
+                f"{sum(self.rates.values()):.0f} steps/s | {best} | ETA {self.eta(left)}"
             )
 
         def running_rows(self) -> list[tuple[str, str, str, str]]:
@@ -303,7 +324,14 @@ def _progress_callback(
                 pass
 
         def on_trial_complete(self, iteration, trials, trial, **info):
-            self._finished(trial, "completed")
+            # Ended before its last step: the scheduler stopped it.
+            steps = int((trial.last_result or {}).get("checkpoint_step", 0))
+            if self.total_steps.get(trial.trial_id, 0) > steps:
+                mark_stopped(out, trial.config["trial"]["identity"])
+                self.stopped += 1
+                self._finished(trial, "stopped")
+            else:
+                self._finished(trial, "completed")
 
         def on_trial_error(self, iteration, trials, trial, **info):
             self._finished(trial, "failed")
@@ -311,7 +339,7 @@ def _progress_callback(
         def _finished(self, trial, how: str) -> None:
             self.running.discard(trial.trial_id)
             self.rates.pop(trial.trial_id, None)
-            if how == "completed":
+            if how in DONE:
                 self.done += 1
             else:
                 self.failed += 1
@@ -328,7 +356,7 @@ def run_sweep(
     address: str | None = None,
     max_failures: int = 2,
     echo: Callable[[str], None] = print,
-    live=None,
+    live: LiveView | None = None,
 ) -> SweepSummary:
     """Run every trial of the grid not yet completed in ``out``; ingest; summarise. The out dir
     is owned for the whole run: a second sweep on it is refused (:mod:`sweep.ownership`)."""
@@ -344,14 +372,14 @@ def _run_owned(
     address: str | None,
     max_failures: int,
     echo: Callable[[str], None],
-    live,
+    live: LiveView | None,
 ) -> SweepSummary:
     from ray import tune
 
     asked = workers or grid.resources.workers  # None: as many as the runtime's CPUs allow
     cpus = grid.resources.cpus_per_trial
     specs = grid.all_trials
-    pending = [s for s in specs if trial_state(out, s) != "completed"]
+    pending = [s for s in specs if trial_state(out, s) not in DONE]
     skipped = len(specs) - len(pending)
     echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed) -> {out}")
     plan = [
@@ -383,7 +411,7 @@ def _run_owned(
                     "out": str(out),
                     "cpus": cpus,
                 },
-                tune_config=tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=True),
+                tune_config=_tune_config(grid.tune, grid, concurrency),
                 run_config=tune.RunConfig(
                     name=f"{grid.name}-{time.strftime('%Y%m%d-%H%M%S')}",
                     storage_path=str(out / "ray_results"),
@@ -398,4 +426,40 @@ def _run_owned(
     except DatabaseBusy as exc:
         echo(f"warning: {exc}; the results are safe in {out / 'results'}: run `sweep ingest {out}`")
     states = [trial_state(out, s) for s in specs]
-    return SweepSummary(len(specs), states.count("completed"), states.count("failed"), skipped, db_path(out))
+    return SweepSummary(
+        len(specs),
+        states.count("completed"),
+        states.count("stopped"),
+        states.count("failed"),
+        skipped,
+        db_path(out),
+    )
+
+
+def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int):
+    """Tune's config: the grid's concurrency, and its scheduler (Ray Tune's own ASHA or median
+    stopping rule, on the clock ``checkpoint_step``, with the grace period in checkpoints)."""
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler, MedianStoppingRule
+
+    if spec.scheduler == "none":
+        return tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=True)
+    learned = grid.trials[0] if grid.trials else None
+    every = learned.checkpoint_every if learned else 1
+    if spec.scheduler == "asha":
+        scheduler = ASHAScheduler(
+            time_attr="checkpoint_step",
+            max_t=learned.total_steps if learned else 1,
+            grace_period=spec.grace_period * every,
+            reduction_factor=spec.reduction_factor,
+        )
+    else:
+        scheduler = MedianStoppingRule(time_attr="checkpoint_step", grace_period=spec.grace_period * every)
+    # A stopped trial's actor must go with it (a reused one would keep training it).
+    return tune.TuneConfig(
+        metric=spec.metric,
+        mode=spec.mode,
+        scheduler=scheduler,
+        max_concurrent_trials=concurrency,
+        reuse_actors=False,
+    )

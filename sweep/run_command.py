@@ -34,8 +34,9 @@ def run(
             summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo, live=live)
     else:
         summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo)
+    stopped = f", {summary.stopped} stopped early" if summary.stopped else ""
     typer.echo(
-        f"{summary.completed}/{summary.total} trials completed, {summary.failed} failed "
+        f"{summary.completed}/{summary.total} trials completed{stopped}, {summary.failed} failed "
         f"({summary.skipped} were already done)"
     )
     typer.echo(f"database: {summary.database}")

@@ -19,7 +19,7 @@ from typing import NamedTuple
 from pipelines.errors import InputError
 
 PLAN_NAME = "sweep.json"
-STATES = ("completed", "running", "interrupted", "failed", "pending")
+STATES = ("completed", "stopped", "running", "interrupted", "failed", "pending")
 
 
 class TrialStatus(NamedTuple):

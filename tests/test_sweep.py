@@ -145,7 +145,8 @@ def status_json_of(out: Path) -> str:
 
 
 PLAIN_LINE = re.compile(
-    r"^\[\s*\d+s\] \d+/\d+ done, \d+ running, \d+ failed, \d+ left \| \d+ steps/s \| best .+ \| ETA .+ \| .+$"
+    r"^\[\s*\d+s\] \d+/\d+ done \(\d+ stopped\), \d+ running, \d+ failed, \d+ left "
+    r"\| \d+ steps/s \| best .+ \| ETA .+ \| .+$"
 )
 
 
@@ -516,3 +517,66 @@ def test_a_dead_runtime_ends_the_sweep_with_a_message_and_the_rerun_completes(tm
     assert rerun.returncode == 0, rerun.stdout + rerun.stderr
     assert db_rows(out, "SELECT status FROM trials") == [("completed",)]
     assert db_rows(out, "SELECT count(*) FROM evaluations") == [(3,)]
+
+
+def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
+    grid = tiny_grid(
+        tmp_path,
+        axes={"algo": ["td3"], "layers": [[8]], "seed": [0, 1, 2, 3]},
+        total_steps=900,
+        checkpoints=3,
+        query_mode="multi_axis",
+        tune={"scheduler": "asha", "grace_period": 1, "reduction_factor": 2},
+    )
+    out = tmp_path / "out"
+    result = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    states = dict(db_rows(out, "SELECT status, count(*) FROM trials GROUP BY 1"))
+    assert states.get("stopped", 0) >= 1 and states.get("stopped", 0) + states.get("completed", 0) == 5
+    assert f"{states['stopped']} stopped early" in result.stdout
+    # A stopped trial keeps its evaluated checkpoints, and stopped before its last step.
+    assert db_rows(
+        out,
+        "SELECT bool_and(s < 900) FROM (SELECT max(checkpoint_step) s FROM evaluations e "
+        "JOIN trials t USING (trial_id) WHERE t.status = 'stopped' GROUP BY trial_id)",
+    ) == [(True,)]
+    report = runner.invoke(app, ["report", str(out), "--format", "json"])
+    assert report.exit_code == 0 and "pids_and_best_networks" in report.output
+    before = sorted(p.name for p in out.rglob("*.zip"))
+    rerun = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0 and "(5 already completed)" in rerun.stdout
+    assert sorted(p.name for p in out.rglob("*.zip")) == before  # trained nothing
+
+
+@pytest.mark.parametrize(
+    "tune, message",
+    [
+        ({"scheduler": "hyperband"}, "tune.scheduler: unknown value 'hyperband'; expected one of none, asha"),
+        (
+            {"scheduler": "asha", "grace_period": 5},
+            "tune.grace_period: 5 checkpoints is longer than the trials' 3",
+        ),
+        ({"scheduler": "asha", "metric": "stl_score/wind"}, "tune.metric: 'stl_score/wind' is not reported"),
+        ({"scheduler": "asha", "reduction_factor": 1}, "tune.reduction_factor: expected an integer >= 2"),
+        ({"scheduler": "asha", "search": "optuna"}, "tune.search: unknown"),
+    ],
+)
+def test_bad_tune_blocks_name_the_field(tune, message):
+    base = {"name": "g", "axes": {"algo": ["td3"]}, "total_steps": 300, "checkpoints": 3}
+    with pytest.raises(GridError, match=re.escape(message)):
+        parse_grid({**base, "tune": tune})
+
+
+def test_a_tune_block_is_another_study_with_trials_of_its_own():
+    base = {
+        "name": "g",
+        "axes": {"algo": ["td3"]},
+        "total_steps": 300,
+        "checkpoints": 3,
+        "baselines": ["pid2"],
+    }
+    plain, asha = parse_grid(base), parse_grid({**base, "tune": {"scheduler": "asha"}})
+    median = parse_grid({**base, "tune": {"scheduler": "median"}})
+    assert plain.trials[0].trial_id == parse_grid({**base, "tune": {"scheduler": "none"}}).trials[0].trial_id
+    assert len({plain.trials[0].trial_id, asha.trials[0].trial_id, median.trials[0].trial_id}) == 3
+    assert plain.baselines[0].trial_id == asha.baselines[0].trial_id  # a PID is not stopped early
