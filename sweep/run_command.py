@@ -18,15 +18,24 @@ def run(
     address: str | None = typer.Option(None, help="an existing Ray cluster: auto or HOST:PORT"),
     out: Path | None = typer.Option(None, help="output directory (default: runs/<grid name>)"),
     max_failures: int = typer.Option(2, help="retries of a failing trial"),
+    dry_run: bool = typer.Option(
+        False, "--dry-run", help="print the trials, steps, CPU-hours and wall time; start nothing"
+    ),
 ) -> None:
     """Train and evaluate every point of a grid; resume where a previous run stopped."""
     from sweep.grid import load_grid
-    from sweep.orchestrate import run_sweep
 
     grid = load_grid(grid_file)
     out = out or Path("runs") / grid.name
     if workers is not None and workers <= 0:
         raise InputError(f"--workers: expected a positive number, got {workers}")
+    if dry_run:
+        from sweep.estimate import estimate, estimate_lines
+
+        typer.echo("\n".join(estimate_lines(grid, estimate(grid, out, workers))))
+        return
+    from sweep.orchestrate import run_sweep
+
     if sys.stdout.isatty():  # a person watching: a live table; otherwise plain lines
         from sweep.live import LiveView
 

@@ -546,6 +546,23 @@ def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
     rerun = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0 and "(5 already completed)" in rerun.stdout
     assert sorted(p.name for p in out.rglob("*.zip")) == before  # trained nothing
+    dry = runner.invoke(app, ["run", str(grid), "--out", str(out), "--dry-run"])
+    assert dry.exit_code == 0, dry.output
+    assert f"completed {states['completed']}, stopped {states['stopped']}" in dry.output
+    assert "training steps left: 0\n" in dry.output
+
+
+def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path):
+    grid, out = tiny_grid(tmp_path), tmp_path / "out"
+    result = runner.invoke(app, ["run", str(grid), "--out", str(out), "--dry-run", "--workers", "2"])
+    assert result.exit_code == 0, result.output
+    assert "trials: 3 (new 3, completed 0, stopped 0, to resume 0, failed 0)" in result.output
+    assert "training steps left: 600" in result.output  # two TD3 seeds of 300 steps
+    assert re.search(r"td3: \d+ steps/s per trial \(measured here on 8\)", result.output)
+    assert re.search(
+        r"estimate: [\d.,]+ CPU-hours; [\d.,]+ h of wall time on 2 concurrent trials", result.output
+    )
+    assert not out.exists()  # no .ray, no plan, nothing
 
 
 @pytest.mark.parametrize(

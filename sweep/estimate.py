@@ -1,0 +1,163 @@
+"""What a sweep will cost before it runs (``sweep run --dry-run``): its trials by state, the
+training steps left, the CPU-hours and the wall time. Starts no Ray and trains no trial.
+
+Rates, in training steps per second of one trial, come per algorithm from the out dir's own
+history (the median ``steps_per_s`` of its finished trials of that algorithm), else from a
+short training run measured here (:func:`measure_rate`) on the algorithm's largest network
+in the grid (an upper bound of the cost of its smaller ones). The evaluation of a checkpoint
+under one test condition costs the median ``simulate_s + stl_s`` of the history, else one
+PID2 evaluation timed here (a network's inference makes it somewhat dearer). The wall time
+assumes the trials pack perfectly onto the concurrent slots: a lower bound. With a
+scheduler, the figures are an upper bound: it stops some trials early.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+from pipelines.spec import TrialSpec
+from sweep.grid import Grid
+
+
+class Estimate(NamedTuple):
+    counts: dict[str, int]  # new, completed, stopped, to_resume, failed
+    steps_left: int
+    rates: dict[str, tuple[float, str]]  # algo -> (steps/s, where the figure comes from)
+    eval_s: tuple[float, str]  # one checkpoint under one test condition
+    cpu_hours: float
+    wall_hours: float
+    concurrency: int
+    cpus_per_trial: int
+
+
+def _history(out: Path) -> tuple[dict[str, list[float]], list[float], dict[str, dict]]:
+    """Per-algorithm steps/s of finished trials, evaluation seconds, and every trial's row."""
+    import pyarrow.parquet as pq
+
+    rates: dict[str, list[float]] = {}
+    evals: list[float] = []
+    rows: dict[str, dict] = {}
+    for path in sorted((out / "results").glob("*/trial.parquet")):
+        row = pq.read_table(path).to_pylist()[0]
+        rows[row["trial_id"]] = row
+        if row["status"] == "completed" and row["steps_per_s"]:
+            rates.setdefault(row["algo"], []).append(row["steps_per_s"])
+        for ev in path.parent.glob("evaluations_*.parquet"):
+            table = pq.read_table(ev, columns=["simulate_s", "stl_s"]).to_pylist()
+            evals += [r["simulate_s"] + r["stl_s"] for r in table]
+    return rates, evals, rows
+
+
+def measure_rate(spec: TrialSpec, steps: int = 500) -> float:
+    """Training steps per second of ``spec``'s algorithm and hyperparameters on this machine:
+    ``steps`` steps timed once learning has started (one torch thread)."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
+
+    from pipelines.train import build_model, make_env
+
+    torch.set_num_threads(1)
+    model = build_model(spec, make_env(spec))
+    model.set_logger(Logger(None, []))
+    start = int(getattr(model, "learning_starts", 0))
+    marks: dict[str, float] = {}
+
+    class Clock(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == start + 1:
+                marks["t0"] = time.perf_counter()
+            return True
+
+    model.learn(total_timesteps=start + 1 + steps, callback=Clock(), progress_bar=False)
+    return steps / (time.perf_counter() - marks["t0"])
+
+
+def _pid_eval_seconds(grid: Grid) -> float:
+    from pipelines.evaluate import controller_for, evaluate_controller
+
+    spec = (grid.trials or grid.baselines)[0]
+    ctl = controller_for("pid2")
+    evaluate_controller(ctl, spec.eval, spec.eval.test_conditions[0], spec.model)  # compile
+    t0 = time.perf_counter()
+    evaluate_controller(ctl, spec.eval, spec.eval.test_conditions[0], spec.model)
+    return time.perf_counter() - t0
+
+
+def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
+    """The cost of running ``grid`` into ``out`` from where it stands."""
+    from pipelines.results import evaluated_steps
+    from pipelines.trial import DONE
+
+    history_rates, history_evals, rows = _history(Path(out))
+    counts = {"new": 0, "completed": 0, "stopped": 0, "to_resume": 0, "failed": 0}
+    left: list[tuple[TrialSpec, int, int]] = []  # (spec, steps left, evaluations left)
+    for spec in grid.all_trials:
+        row = rows.get(spec.trial_id)
+        status = row["status"] if row else None
+        if status in DONE:
+            counts[status] += 1
+            continue
+        counts["new" if row is None else "failed" if status == "failed" else "to_resume"] += 1
+        conditions = len(spec.eval.test_conditions)
+        if spec.is_baseline:
+            left.append((spec, 0, conditions))
+            continue
+        done = evaluated_steps(out, spec.trial_id) if row is not None and status != "failed" else set()
+        last = max(done, default=0)
+        left.append((spec, spec.total_steps - last, (spec.checkpoints - len(done)) * conditions))
+    rates: dict[str, tuple[float, str]] = {}
+    for algo in sorted({spec.algo for spec, _, _ in left if not spec.is_baseline}):
+        if algo in history_rates:
+            rates[algo] = (statistics.median(history_rates[algo]), "this out dir's history")
+            continue
+        largest = max((s for s, _, _ in left if s.algo == algo), key=lambda s: (sum(s.layers), len(s.layers)))
+        rates[algo] = (measure_rate(largest), f"measured here on {largest.layers_text()}")
+    if history_evals:
+        eval_s = (statistics.median(history_evals), "this out dir's history")
+    elif left:
+        eval_s = (_pid_eval_seconds(grid), "a PID2 evaluation timed here")
+    else:
+        eval_s = (0.0, "nothing left")
+    cpus = grid.resources.cpus_per_trial
+    concurrency = workers or grid.resources.workers or max(1, (os.cpu_count() or 1) // cpus)
+    trial_seconds = [
+        (0.0 if spec.is_baseline else steps / rates[spec.algo][0]) + n_evals * eval_s[0]
+        for spec, steps, n_evals in left
+    ]
+    total_s = sum(trial_seconds)
+    return Estimate(
+        counts,
+        sum(steps for _, steps, _ in left),
+        rates,
+        eval_s,
+        cpu_hours=total_s * cpus / 3600.0,
+        wall_hours=total_s / concurrency / 3600.0,
+        concurrency=concurrency,
+        cpus_per_trial=cpus,
+    )
+
+
+def estimate_lines(grid: Grid, est: Estimate) -> list[str]:
+    c = est.counts
+    lines = [
+        f"sweep {grid.name} (dry run: no Ray started, nothing trained)",
+        f"trials: {sum(c.values())} (new {c['new']}, completed {c['completed']}, stopped {c['stopped']}, "
+        f"to resume {c['to_resume']}, failed {c['failed']})",
+        f"training steps left: {est.steps_left:,}",
+    ]
+    for algo, (rate, source) in sorted(est.rates.items()):
+        lines.append(f"  {algo}: {rate:.0f} steps/s per trial ({source})")
+    lines.append(f"  evaluation: {est.eval_s[0]:.2f} s per checkpoint and test condition ({est.eval_s[1]})")
+    bound = (
+        " (an upper bound: the scheduler stops some trials early)" if grid.tune.scheduler != "none" else ""
+    )
+    lines.append(
+        f"estimate: {est.cpu_hours:,.2f} CPU-hours{bound}; {est.wall_hours:,.2f} h of wall time on "
+        f"{est.concurrency} concurrent trials of {est.cpus_per_trial} CPU(s) (perfect packing: a lower bound)"
+    )
+    return lines
