@@ -49,11 +49,14 @@ def _queries(seed: int, n: int, query_class: str, horizon: float) -> np.ndarray:
 
 
 def policy_of(model):
-    """A batched, deterministic, gradient-free policy function of a Stable-Baselines3 model.
+    """A batched, deterministic, gradient-free policy function of a Stable-Baselines3 (or
+    SBX) model.
 
     One forward pass per call for the whole batch. It skips ``predict``'s per-call checks:
     our action space is Box(-1, 1), where SB3's (un)scaling is the identity and the
-    controller clips to it anyway."""
+    controller clips to it anyway. An SBX policy is a jitted JAX function: its ``predict``."""
+    if type(model).__module__.startswith("sbx."):
+        return lambda obs: model.policy.predict(obs, deterministic=True)[0]
     import torch
 
     policy = model.policy
@@ -66,8 +69,8 @@ def policy_of(model):
     return act
 
 
-def algo_of_zip(path: Path) -> str:
-    """The SB3 algorithm that saved a zip (DDPG zips read as TD3: same policy class)."""
+def algo_of_zip(path: Path) -> tuple[str, str]:
+    """(backend, algorithm) that saved a zip (DDPG zips read as TD3: same policy class)."""
     try:
         with zipfile.ZipFile(path) as z:
             data = json.loads(z.read("data"))
@@ -75,19 +78,20 @@ def algo_of_zip(path: Path) -> str:
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as exc:
         raise InputError(f"controller {path}: not a Stable-Baselines3 zip ({exc})") from None
     parts = module.split(".")
-    if len(parts) < 2 or parts[1] not in _MODULE_ALGOS:
+    if len(parts) < 2 or parts[0] not in ("stable_baselines3", "sbx") or parts[1] not in _MODULE_ALGOS:
         raise InputError(f"controller {path}: unsupported policy class from {module}")
-    return _MODULE_ALGOS[parts[1]]
+    return ("sbx" if parts[0] == "sbx" else "sb3"), _MODULE_ALGOS[parts[1]]
 
 
 def load_policy(path: str | Path, obs_set: str, obs_condition: str = "nominal") -> PolicyController:
     """A saved SB3 model as a controller, checking that its observation space matches."""
-    from pipelines.train import ALGO_CLASSES
+    from pipelines.train import algo_classes
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"controller {path}: no such file")
-    model = ALGO_CLASSES[algo_of_zip(path)].load(path, device="cpu")
+    backend, algo = algo_of_zip(path)
+    model = algo_classes(backend)[algo].load(path, device="cpu")
     expected = observation_bounds(obs_set, obs_condition)[0].shape
     if model.observation_space.shape != expected:
         raise InputError(

@@ -18,6 +18,7 @@ from pipelines.errors import InputError
 from stl.observers import PRESETS as STL_PRESETS
 
 ALGORITHMS = ("sac", "td3", "ddpg", "ppo")
+BACKENDS = ("sb3", "sbx")  # Stable-Baselines3 on torch (default), or SBX, its JAX twin
 BASELINES = ("pid1", "pid2")
 NOISE_KINDS = ("normal", "ou", "none")
 # Action noise by default for the deterministic-policy algorithms: TD3 does not explore
@@ -124,9 +125,11 @@ class TrialSpec:
     # A trial stopped early by one scheduler is not the same result as one trained to the end,
     # so the same grid with another `tune:` block is another study, with trials of its own.
     study: str = ""
+    backend: str = "sb3"
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
+        _one_of("backend", self.backend, BACKENDS)
         object.__setattr__(self, "layers", tuple(self.layers))
         _one_of("obs", self.obs, OBS_SETS)
         _one_of("train_condition", self.train_condition, CONDITIONS)
@@ -179,6 +182,8 @@ class TrialSpec:
         d.pop("identity")
         if not self.study:  # grids without early stopping keep the ids they always had
             d.pop("study")
+        if self.backend == "sb3":  # likewise SB3 trials; an SBX trial is another trial
+            d.pop("backend")
         if self.is_baseline:
             for key in (
                 "layers",
@@ -192,6 +197,7 @@ class TrialSpec:
                 "hyperparams",
                 "action_noise",
                 "study",
+                "backend",
             ):
                 d.pop(key, None)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)

@@ -24,6 +24,31 @@ from pipelines.errors import InputError
 from pipelines.spec import TrialSpec
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
+SBX_MISSING = (
+    "backend: 'sbx' needs the optional sbx extra (SBX and JAX): pip install -e '.[sbx]' "
+    "(make install installs it)"
+)
+
+
+def algo_classes(backend: str = "sb3") -> dict[str, type[BaseAlgorithm]]:
+    """The algorithm classes of a backend: SB3 on torch, or SBX (same API, on JAX)."""
+    if backend == "sb3":
+        return ALGO_CLASSES
+    try:
+        import sbx
+    except ImportError:
+        raise InputError(SBX_MISSING) from None
+    return {"sac": sbx.SAC, "td3": sbx.TD3, "ddpg": sbx.DDPG, "ppo": sbx.PPO}
+
+
+def _relu(backend: str):
+    if backend == "sb3":
+        return torch.nn.ReLU
+    import flax.linen
+
+    return flax.linen.relu
+
+
 OFF_POLICY = ("sac", "td3", "ddpg")
 _CHECKPOINT = re.compile(r"step_(\d+)\.zip$")
 _BUFFER = re.compile(r"replay_buffer_(\d+)\.pkl$")
@@ -53,7 +78,7 @@ def make_env(spec: TrialSpec) -> CrazyflieAttitudeEnv:
 
 def check_hyperparams(spec: TrialSpec) -> None:
     """Unknown hyperparameters are reported before any training starts."""
-    cls = ALGO_CLASSES[spec.algo]
+    cls = algo_classes(spec.backend)[spec.algo]
     accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
     managed = {"policy_kwargs", "seed", "device", "action_noise", "verbose"}
     for key in spec.hyperparams:
@@ -68,12 +93,12 @@ def build_model(spec: TrialSpec, env) -> BaseAlgorithm:
     """A fresh SB3 model: ReLU MLP of spec.layers, gamma 0.99, SB3 defaults otherwise."""
     check_hyperparams(spec)
     # A fresh dict each time: SB3's off-policy algorithms mutate the policy_kwargs they get.
-    policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": torch.nn.ReLU}
+    policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": _relu(spec.backend)}
     kwargs = {"gamma": 0.99, **spec.hyperparams}
     noise = action_noise(spec)
     if noise is not None:
         kwargs["action_noise"] = noise
-    return ALGO_CLASSES[spec.algo](
+    return algo_classes(spec.backend)[spec.algo](
         "MlpPolicy", env, policy_kwargs=policy_kwargs, seed=spec.seed, device="cpu", verbose=0, **kwargs
     )
 
@@ -170,7 +195,7 @@ def train(
     done = checkpoints_in(directory)
     if done:
         last = max(done)
-        model = ALGO_CLASSES[spec.algo].load(done[last], env=env, device="cpu")
+        model = algo_classes(spec.backend)[spec.algo].load(done[last], env=env, device="cpu")
         if spec.algo in OFF_POLICY:
             buffer = buffer_path(directory, last)
             if not buffer.exists():

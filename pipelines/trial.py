@@ -164,7 +164,7 @@ def run_trial(
     ``curves``: training curves as TensorBoard event files under ``trials/<id>/tensorboard``."""
     out = Path(out)
     if not spec.is_baseline:
-        from pipelines.train import ALGO_CLASSES, check_hyperparams, checkpoints_in, train
+        from pipelines.train import algo_classes, check_hyperparams, checkpoints_in, train
 
         check_hyperparams(spec)  # bad input fails before anything is written
     # The trial's CPU budget binds the STL kernels' threads as well as torch's.
@@ -172,6 +172,12 @@ def run_trial(
     # torch's optimizers create an (empty) inductor cache dir, in the system temp dir unless
     # told otherwise: keep it under the out dir.
     os.environ.setdefault("TORCHINDUCTOR_CACHE_DIR", str(out.resolve() / ".cache" / "torchinductor"))
+    if spec.backend == "sbx":  # JAX sizes its thread pools when it starts: bind them first
+        os.environ.setdefault(
+            "XLA_FLAGS",
+            f"--xla_cpu_multi_thread_eigen={'false' if threads == 1 else 'true'} "
+            f"intra_op_parallelism_threads={max(1, threads)}",
+        )
 
     def wants_trace(step: int) -> bool:
         return save_traces == "all" or step in save_traces
@@ -189,7 +195,7 @@ def run_trial(
             n_ckpt = 1
         else:
             done = R.evaluated_steps(out, spec.trial_id)
-            cls = ALGO_CLASSES[spec.algo]
+            cls = algo_classes(spec.backend)[spec.algo]
             for step, path in checkpoints_in(ckpt_dir).items():  # saved, not yet evaluated
                 if step not in done:
                     model = cls.load(path, device="cpu")

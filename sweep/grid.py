@@ -13,6 +13,7 @@ checkpoints: 2
 hyperparams: {sac: {learning_starts: 100}}
 action_noise: {td3: {kind: normal, sigma: 0.1}}
 model: paper
+backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
 query_mode: null           # the model preset's training queries
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
@@ -54,6 +55,7 @@ TOP = (
     "baselines",
     "resources",
     "tune",
+    "backend",
 )
 SCHEDULERS = ("none", "asha", "median")
 
@@ -202,7 +204,9 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
                 raise GridError(f"{key}.{algo}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
             if not isinstance(mapping[algo], dict):
                 raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
-    common = {k: data[k] for k in ("total_steps", "checkpoints", "model", "query_mode") if k in data}
+    common = {
+        k: data[k] for k in ("total_steps", "checkpoints", "model", "query_mode", "backend") if k in data
+    }
     tune_spec = _tune(data.get("tune"), data, ev)
     trials = []
     for point in points:

@@ -42,6 +42,7 @@ def train_command(
         None, help="severity of the training condition (default: the model's)"
     ),
     model: str | None = typer.Option(None, help="model preset: paper or original"),
+    backend: str | None = typer.Option(None, help="sb3 (torch, default) or sbx (JAX; the sbx extra)"),
     total_steps: int | None = typer.Option(None, help="training steps"),
     checkpoints: int | None = typer.Option(None, help="number of checkpoints"),
     seed: int | None = typer.Option(None, help="training seed"),
@@ -65,6 +66,7 @@ def train_command(
         "train_condition": train_condition,
         "train_severity": train_severity,
         "model": model,
+        "backend": backend,
         "total_steps": total_steps,
         "checkpoints": checkpoints,
         "seed": seed,

@@ -3,6 +3,7 @@ resume, evaluation rows, Parquet, DuckDB ingestion, failures and bad input."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -152,3 +153,41 @@ def test_a_crash_between_the_pairs_renames_resumes_from_the_previous_pair(tmp_pa
     result = run_trial(spec, tmp_path, raise_errors=True)
     assert result.status == "completed" and result.trained_steps == 100  # from zip 100 and buffer 100
     assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_200.pkl"]
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo"])
+def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeypatch, algo):
+    from typer.testing import CliRunner
+
+    from sweep.cli import app
+
+    spec = tiny_spec(algo, total_steps=300, checkpoints=3, backend="sbx")
+    assert spec.trial_id != tiny_spec(algo, total_steps=300, checkpoints=3).trial_id  # another trial
+    undo = killed_after_checkpoint(monkeypatch, 200)
+    with pytest.raises(KeyboardInterrupt):
+        run_trial(spec, tmp_path)
+    undo()
+    result = run_trial(spec, tmp_path, raise_errors=True)
+    assert result.status == "completed" and result.trained_steps == 100
+    assert ingest(tmp_path).evaluations == 3 * 2
+    _, ckpt = trial_paths(tmp_path, spec)
+    out = CliRunner().invoke(
+        app, ["evaluate", "--controller", str(ckpt / "step_300.zip"), "--queries", "3", "--json"]
+    )
+    assert out.exit_code == 0, out.output
+    assert 0.0 <= json.loads(out.output)["metrics"]["ok_overshoot"] <= 100.0
+
+
+def test_the_sbx_backend_without_its_extra_is_one_clear_error(monkeypatch):
+    import sys
+
+    from sweep.grid import GridError, parse_grid
+
+    monkeypatch.setitem(sys.modules, "sbx", None)  # as if the extra were not installed
+    grid = {"name": "g", "axes": {"algo": ["td3"]}, "total_steps": 300, "checkpoints": 3, "backend": "sbx"}
+    with pytest.raises(
+        GridError, match=r"backend: 'sbx' needs the optional sbx extra .*pip install -e '\.\[sbx\]'"
+    ):
+        parse_grid(grid)
+    with pytest.raises(ValueError, match="backend: unknown value 'jax'; expected one of sb3, sbx"):
+        TrialSpec(algo="td3", backend="jax")
