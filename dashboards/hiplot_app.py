@@ -48,7 +48,9 @@ def dashboard_url(host: str, port: int, out: Path) -> str:
     return f"http://{host}:{port}/?hip.load_uri={quote(json.dumps(experiment_uri(out)))}"
 
 
-def dashboard_rows(out: Path) -> list[dict]:
+def dashboard_rows(out: Path) -> tuple[list[dict], list[str]]:
+    """One row per evaluation with its trial's parameters, and the ``hp.<name>`` columns of
+    the trials' hyperparameters (given or searched), pivoted from the hyperparams table."""
     con = open_readonly(out)
     try:
         cols = ", ".join(f"t.{c}" if c in S.TRIALS and c not in S.EVALUATIONS else f"e.{c}" for c in COLUMNS)
@@ -57,22 +59,33 @@ def dashboard_rows(out: Path) -> list[dict]:
             "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition"
         )
         names = ["trial_id", *COLUMNS]
-        return [dict(zip(names, r, strict=True)) for r in rel.fetchall()]
+        rows = [dict(zip(names, r, strict=True)) for r in rel.fetchall()]
+        hyper: dict[str, dict[str, object]] = {}
+        for trial_id, name, value, text in con.execute(
+            "SELECT trial_id, name, value, text FROM hyperparams"
+        ).fetchall():
+            hyper.setdefault(trial_id, {})[f"hp.{name}"] = text if value is None else value
     finally:
         con.close()
+    hp_columns = sorted({k for h in hyper.values() for k in h})
+    for row in rows:
+        row.update({k: hyper.get(row["trial_id"], {}).get(k) for k in hp_columns})
+    return rows, hp_columns
 
 
 def build_experiment(out: Path) -> hip.Experiment:
     exp = hip.Experiment()
-    for row in dashboard_rows(out):
+    rows, hp_columns = dashboard_rows(out)
+    columns = (*PARAMETERS, *hp_columns, *MEASURES)
+    for row in rows:
         uid = f"{row['trial_id']}/{row['checkpoint_step']}/{row['test_condition']}@{row[S.SEVERITY]:g}"
-        values = {k: ("" if row[k] is None else row[k]) for k in COLUMNS}
+        values = {k: ("" if row[k] is None else row[k]) for k in columns}
         values["layers"] = values["layers"] or "-"
         exp.datapoints.append(hip.Datapoint(uid=uid, values=values))
     exp.colorby = S.STL_SCORE
     # HiPlot draws the parallel plot's order right to left: parameters end up on the left.
-    exp.display_data(hip.Displays.PARALLEL_PLOT).update({"order": list(reversed(COLUMNS)), "hide": ["uid"]})
-    exp.display_data(hip.Displays.TABLE).update({"order": ["uid", *COLUMNS]})
+    exp.display_data(hip.Displays.PARALLEL_PLOT).update({"order": list(reversed(columns)), "hide": ["uid"]})
+    exp.display_data(hip.Displays.TABLE).update({"order": ["uid", *columns]})
     return exp
 
 

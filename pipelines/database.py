@@ -109,7 +109,8 @@ def ingest(out: str | Path, wait_s: float = 60.0) -> IngestSummary:
             for trial_file in trial_files:
                 trial_id = trial_file.parent.name
                 metric_files = checkpoint_files(out, trial_id)
-                fp = _fingerprint([trial_file, *metric_files])
+                extra = [p for p in [trial_file.with_name("hyperparams.parquet")] if p.exists()]
+                fp = _fingerprint([trial_file, *extra, *metric_files])
                 if known.get(trial_id) == fp:
                     continue
                 _replace_trial(con, trial_id, trial_file, metric_files, fp)
@@ -126,11 +127,17 @@ def ingest(out: str | Path, wait_s: float = 60.0) -> IngestSummary:
 def _replace_trial(con, trial_id: str, trial_file: Path, metric_files: list[Path], fp: str) -> None:
     con.execute("BEGIN TRANSACTION")
     try:
-        for table in ("episodes", "evaluations", "trials"):
+        for table in ("episodes", "evaluations", "hyperparams", "trials"):
             con.execute(f"DELETE FROM {table} WHERE trial_id = ?", [trial_id])
         con.execute(
             f"INSERT INTO trials SELECT {', '.join(S.TRIALS)} FROM read_parquet(?)", [str(trial_file)]
         )
+        hyper_file = trial_file.with_name("hyperparams.parquet")
+        if hyper_file.exists():
+            con.execute(
+                f"INSERT INTO hyperparams SELECT {', '.join(S.HYPERPARAMS)} FROM read_parquet(?)",
+                [str(hyper_file)],
+            )
         status = con.execute("SELECT status FROM trials WHERE trial_id = ?", [trial_id]).fetchall()[0][0]
         if status in WITH_METRICS:
             for table, columns in (("evaluations", S.EVALUATIONS), ("episodes", S.EPISODES)):

@@ -101,6 +101,19 @@ def evaluated_steps(out: Path, trial_id: str) -> set[int]:
     return {int(p.stem.split("_")[1]) for p in trial_dir(out, trial_id).glob("evaluations_*.parquet")}
 
 
+def write_hyperparams(out: Path, trial_id: str, hyperparams: dict) -> None:
+    """The trial's hyperparameters, one row each (``hyperparams.parquet``)."""
+    names = sorted(hyperparams)
+    values = [float(v) if isinstance(v, int | float) else None for v in (hyperparams[n] for n in names)]
+    data = {
+        "trial_id": trial_id,
+        "name": names,
+        "value": values,
+        "text": [str(hyperparams[n]) for n in names],
+    }
+    write_atomic(to_table(S.HYPERPARAMS, data, len(names)), trial_dir(out, trial_id) / "hyperparams.parquet")
+
+
 def write_trial(out: Path, row: dict) -> None:
     write_atomic(to_table(S.TRIALS, row, 1), trial_dir(out, row["trial_id"]) / "trial.parquet")
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
 
-SCHEMA_VERSION = 2  # 2: severity in the evaluation and episode keys
+SCHEMA_VERSION = 3  # 2: severity in the evaluation and episode keys; 3: the hyperparams table
 
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
@@ -92,8 +92,18 @@ EPISODES: dict[str, str] = {
     },
     **{r: "DOUBLE" for r in ROBUSTNESS_NAMES},
 }
+# A trial's SB3 hyperparameters (given or sampled by a search), one row each, so that a user
+# filters on them in SQL and the dashboard shows them as columns.
+HYPERPARAMS: dict[str, str] = {
+    "trial_id": "VARCHAR",
+    "name": "VARCHAR",
+    "value": "DOUBLE",  # numbers (booleans as 0/1)
+    "text": "VARCHAR",  # the value as written, for every type
+}
+HYPERPARAM_KEY = ("trial_id", "name")
 TABLES = {
     "trials": (TRIALS, TRIAL_KEY),
+    "hyperparams": (HYPERPARAMS, HYPERPARAM_KEY),
     "evaluations": (EVALUATIONS, EVALUATION_KEY),
     "episodes": (EPISODES, EPISODE_KEY),
 }

@@ -68,6 +68,22 @@ def mark_stopped(out: Path, trial_id: str) -> None:
         R.write_trial(out, {**row, "status": "stopped", "finished_at": _now()})
 
 
+def stored_reports(out: Path, spec: TrialSpec) -> list[tuple[int, dict[str, dict]]]:
+    """The (step, {condition label: metrics}) a finished trial reported, from its files, in
+    step order: what the sweep replays to a search or scheduler instead of training again."""
+    preset = get_preset(spec.model)
+    reports = []
+    for step in sorted(R.evaluated_steps(out, spec.trial_id)):
+        rows = pq.read_table(R.trial_dir(out, spec.trial_id) / f"evaluations_{step}.parquet").to_pylist()
+        by_label = {}
+        for row in rows:
+            name = row["test_condition"]
+            label = Condition(name, None if name == "nominal" else row[S.SEVERITY]).label(preset)
+            by_label[label] = row
+        reports.append((step, by_label))
+    return reports
+
+
 def spec_of_checkpoint(path: Path) -> TrialSpec | None:
     """The spec of the trial a checkpoint zip of :func:`trial_paths` belongs to; None for a
     zip outside a trial directory."""
@@ -188,6 +204,7 @@ def run_trial(
     started = _now()
     attempts = previous_status(out, spec.trial_id)[1] + 1
     R.write_trial(out, _trial_row(spec, "running", "", started, None, 0.0, 0.0, attempts))
+    R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
     wall, sps, n_ckpt, trained = 0.0, 0.0, 0, 0
     try:
         if spec.is_baseline:

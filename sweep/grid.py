@@ -58,6 +58,8 @@ TOP = (
     "backend",
 )
 SCHEDULERS = ("none", "asha", "median")
+SEARCHES = ("none", "optuna")
+DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")  # a hyperparameter's {kind: args}
 
 
 class GridError(InputError):
@@ -84,13 +86,18 @@ class TuneSpec:
     reduction_factor: int = 2
     metric: str = "stl_score/nominal"
     mode: str = "max"
+    search: str = "none"  # optuna: sample the hyperparameter distributions, num_samples per point
+    num_samples: int = 1
+    seed: int = 0  # of the search's sampler: the same seed proposes the same values
 
     @property
     def study(self) -> str:
-        """The trials' study key: "" without a scheduler, else a short hash of this block."""
-        if self.scheduler == "none":
+        """The trials' study key: "" without a scheduler or search, else a hash of this block."""
+        if self.scheduler == "none" and self.search == "none":
             return ""
         text = f"{self.scheduler}:{self.grace_period}:{self.reduction_factor}:{self.metric}:{self.mode}"
+        if self.search != "none":
+            text += f":{self.search}:{self.num_samples}:{self.seed}"
         return hashlib.sha256(text.encode()).hexdigest()[:8]
 
 
@@ -101,6 +108,8 @@ class Grid:
     baselines: tuple[TrialSpec, ...]
     resources: Resources = field(default_factory=Resources)
     tune: TuneSpec = field(default_factory=TuneSpec)
+    # algo -> hyperparameter -> (distribution, its arguments): what tune.search samples
+    search_space: dict[str, dict[str, tuple[str, list]]] = field(default_factory=dict)
 
     @property
     def all_trials(self) -> tuple[TrialSpec, ...]:
@@ -204,13 +213,25 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
                 raise GridError(f"{key}.{algo}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
             if not isinstance(mapping[algo], dict):
                 raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
+    hyper, space = _split_distributions(hyper)
     common = {
         k: data[k] for k in ("total_steps", "checkpoints", "model", "query_mode", "backend") if k in data
     }
     tune_spec = _tune(data.get("tune"), data, ev)
+    if any(space.values()) and tune_spec.search == "none":
+        algo, name = next((a, n) for a, d in space.items() for n in d)
+        raise GridError(
+            f"hyperparams.{algo}.{name}: a distribution needs a search (tune: {{search: optuna}})"
+        )
+    if tune_spec.search != "none" and not any(space.values()):
+        raise GridError(f"tune.search: {tune_spec.search} needs at least one hyperparameter distribution")
     trials = []
     for point in points:
         algo = point["algo"]
+        # A searched hyperparameter's name and type are checked like the others' (with a value
+        # from its range), before anything runs.
+        probe = {**hyper.get(algo, {}), **{k: d[1][0] for k, d in space.get(algo, {}).items()}}
+        _trial({**point, **common, "eval": ev, "hyperparams": probe})
         kw = {
             **point,
             **common,
@@ -245,7 +266,50 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
         tuple(baselines),
         Resources(res.get("workers"), res.get("cpus_per_trial", 1)),
         tune_spec,
+        space,
     )
+
+
+def _split_distributions(hyper: dict) -> tuple[dict, dict]:
+    """Hyperparameters into fixed values and the distributions ``{kind: args}`` to search."""
+    fixed: dict[str, dict] = {}
+    space: dict[str, dict[str, tuple[str, list]]] = {}
+    for algo, params in hyper.items():
+        for name, value in params.items():
+            path = f"hyperparams.{algo}.{name}"
+            kind = next(iter(value)) if isinstance(value, dict) and len(value) == 1 else None
+            if kind is None:
+                fixed.setdefault(algo, {})[name] = value
+                continue
+            if kind not in DISTRIBUTIONS:
+                raise GridError(
+                    f"{path}: unknown distribution {kind!r}; expected one of {', '.join(DISTRIBUTIONS)}"
+                )
+            args = value[kind]
+            if kind == "choice":
+                if not isinstance(args, list) or not args:
+                    raise GridError(f"{path}.choice: expected a non-empty list of values, got {args!r}")
+            else:
+                numbers = isinstance(args, list) and all(
+                    isinstance(a, int | float) and not isinstance(a, bool) for a in args
+                )
+                if not (
+                    numbers and len(args) == 2 and args[0] < args[1] and (kind != "loguniform" or args[0] > 0)
+                ):
+                    low = " and low > 0" if kind == "loguniform" else ""
+                    raise GridError(f"{path}.{kind}: expected [low, high] with low < high{low}, got {args!r}")
+            space.setdefault(algo, {})[name] = (kind, list(args))
+    return fixed, space
+
+
+def search_domain(distribution: tuple[str, list]):
+    """The Ray Tune domain of a grid distribution."""
+    from ray import tune
+
+    kind, args = distribution
+    if kind == "choice":
+        return tune.choice(args)
+    return {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint}[kind](*args)
 
 
 def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
@@ -254,11 +318,26 @@ def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
         return TuneSpec()
     if not isinstance(block, dict):
         raise GridError(f"tune: expected a mapping, got {block!r}")
-    known = ("scheduler", "grace_period", "reduction_factor", "metric", "mode")
+    known = (
+        "scheduler",
+        "grace_period",
+        "reduction_factor",
+        "metric",
+        "mode",
+        "search",
+        "num_samples",
+        "seed",
+    )
     for key in block:
         if key not in known:
             raise GridError(f"tune.{key}: unknown; expected one of {', '.join(known)}")
     spec = TuneSpec(**block)
+    if spec.search not in SEARCHES:
+        raise GridError(f"tune.search: unknown value {spec.search!r}; expected one of {', '.join(SEARCHES)}")
+    for key, low in (("num_samples", 1), ("seed", 0)):
+        value = getattr(spec, key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise GridError(f"tune.{key}: expected an integer >= {low}, got {value!r}")
     if spec.scheduler not in SCHEDULERS:
         raise GridError(
             f"tune.scheduler: unknown value {spec.scheduler!r}; expected one of {', '.join(SCHEDULERS)}"

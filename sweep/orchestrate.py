@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from pipelines.database import DatabaseBusy, db_path, ingest
 from pipelines.spec import TrialSpec
-from pipelines.trial import DONE, mark_stopped, previous_status, run_trial
+from pipelines.trial import DONE, mark_stopped, previous_status, run_trial, stored_reports
 from sweep.grid import Grid, TuneSpec
 from sweep.ownership import own_out_dir
 from sweep.status import eta_minutes, write_plan
@@ -56,24 +56,39 @@ class SweepSummary(NamedTuple):
         return self.completed + self.stopped == self.total
 
 
+def spec_of_config(config: dict) -> TrialSpec:
+    """A Tune trial's spec: the grid point, with the values a search sampled (if any) among
+    its hyperparameters. A searched trial's id is its content hash, like any other."""
+    data = dict(config["trial"])
+    if config.get("search"):
+        data["hyperparams"] = {**data.get("hyperparams", {}), **config["search"]}
+    return TrialSpec.from_dict(data)
+
+
+def _tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float) -> dict:
+    first = next(iter(by_condition.values()))
+    metrics = {k: v for k, v in first.items() if isinstance(v, int | float)}
+    for condition, m in by_condition.items():
+        metrics[f"stl_score/{condition}"] = m["stl_score"]
+    metrics.update(checkpoint_step=step, quadsweep_trial=spec.trial_id, steps_per_s=rate)
+    return metrics
+
+
 def _trainable(config: dict) -> None:
-    """One Tune trial: a pipelines trial, reporting each evaluated checkpoint."""
+    """One Tune trial: a pipelines trial, reporting each evaluated checkpoint. A trial done
+    already (a re-run, a search replaying its study) reports its stored checkpoints instead."""
     from ray import tune
 
-    spec = TrialSpec.from_dict(config["trial"])
+    spec = spec_of_config(config)
     out = Path(config["out"])
+    if previous_status(out, spec.trial_id)[0] in DONE:
+        for step, by_condition in stored_reports(out, spec):
+            tune.report(_tune_metrics(spec, step, by_condition, 0.0))
+        return
     t0 = time.perf_counter()
 
     def report(step: int, by_condition: dict) -> None:
-        first = next(iter(by_condition.values()))
-        metrics = {k: v for k, v in first.items() if isinstance(v, int | float)}
-        for condition, m in by_condition.items():
-            metrics[f"stl_score/{condition}"] = m["stl_score"]
-        metrics.update(
-            checkpoint_step=step,
-            quadsweep_trial=spec.trial_id,
-            steps_per_s=step / max(time.perf_counter() - t0, 1e-9),
-        )
+        metrics = _tune_metrics(spec, step, by_condition, step / max(time.perf_counter() - t0, 1e-9))
         if not spec.is_baseline and step >= spec.total_steps:
             last.append(metrics)  # reported once the trial's row is written (see below)
             return
@@ -255,6 +270,7 @@ def _progress_callback(
             self.steps: dict[str, int] = {}
             self.total_steps: dict[str, int] = {}
             self.names: dict[str, str] = {}
+            self.searched: list[str] = []  # trial_ids a search proposed
             self.scores: dict[str, float] = {}
             self.mean_steps = mean_steps
 
@@ -296,6 +312,8 @@ def _progress_callback(
 
         def on_trial_start(self, iteration, trials, trial, **info):
             self.running.add(trial.trial_id)
+            if trial.config.get("search"):
+                self.searched.append(spec_of_config(trial.config).trial_id)
             spec = trial.config["trial"]
             self.names[trial.trial_id] = f"{spec['algo']} {'x'.join(map(str, spec.get('layers', [])))}"
             self.total_steps[trial.trial_id] = 0 if spec["algo"].startswith("pid") else spec["total_steps"]
@@ -327,7 +345,7 @@ def _progress_callback(
             # Ended before its last step: the scheduler stopped it.
             steps = int((trial.last_result or {}).get("checkpoint_step", 0))
             if self.total_steps.get(trial.trial_id, 0) > steps:
-                mark_stopped(out, trial.config["trial"]["identity"])
+                mark_stopped(out, spec_of_config(trial.config).trial_id)
                 self.stopped += 1
                 self._finished(trial, "stopped")
             else:
@@ -390,9 +408,14 @@ def _run_owned(
             "total_steps": 0 if s.is_baseline else s.total_steps,
         }
         for s in specs
+        if s.is_baseline or grid.tune.search == "none"  # a searched point is a template, not a trial
     ]
     write_plan(out, grid.name, plan, asked)
     mean_steps = sum(0 if s.is_baseline else s.total_steps for s in pending) / max(len(pending), 1)
+    total = len(specs)
+    if grid.tune.search != "none":  # each point is a seeded study of num_samples trials
+        total = len(grid.baselines) + len(grid.trials) * grid.tune.num_samples
+    searched: list[str] = []
     if pending:
         # Embedded: this machine's CPUs (or workers x cpus_per_trial); a cluster: all of its CPUs.
         local_cpus = asked * cpus if asked else (os.cpu_count() or 1)
@@ -403,31 +426,33 @@ def _run_owned(
                 + (f" ({address})" if address else "")
             )
             write_plan(out, grid.name, plan, concurrency)
-            tuner = tune.Tuner(
-                tune.with_resources(_trainable, {"cpu": cpus}),
-                param_space={
-                    # The driver's trial_id travels with the spec: workers never recompute it.
-                    "trial": tune.grid_search([{**s.to_dict(), "identity": s.trial_id} for s in pending]),
-                    "out": str(out),
-                    "cpus": cpus,
-                },
-                tune_config=_tune_config(grid.tune, grid, concurrency),
-                run_config=tune.RunConfig(
-                    name=f"{grid.name}-{time.strftime('%Y%m%d-%H%M%S')}",
-                    storage_path=str(out / "ray_results"),
-                    failure_config=tune.FailureConfig(max_failures=max_failures),
-                    verbose=0,
-                    callbacks=[_progress_callback(out, len(specs), skipped, mean_steps, echo, live)],
-                ),
-            )
-            tuner.fit()
+            progress = _progress_callback(out, total, skipped, mean_steps, echo, live)
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            for i, (trials, space, samples) in enumerate(_tune_runs(grid, pending)):
+                tuner = tune.Tuner(
+                    tune.with_resources(_trainable, {"cpu": cpus}),
+                    param_space={"trial": trials, "search": space, "out": str(out), "cpus": cpus},
+                    tune_config=_tune_config(
+                        grid.tune, grid, concurrency, searched=bool(space), samples=samples
+                    ),
+                    run_config=tune.RunConfig(
+                        name=f"{grid.name}-{stamp}-{i}",
+                        storage_path=str(out / "ray_results"),
+                        failure_config=tune.FailureConfig(max_failures=max_failures),
+                        verbose=0,
+                        callbacks=[progress],
+                    ),
+                )
+                tuner.fit()
+            searched = progress.searched
     try:
         ingest(out, wait_s=120.0)
     except DatabaseBusy as exc:
         echo(f"warning: {exc}; the results are safe in {out / 'results'}: run `sweep ingest {out}`")
-    states = [trial_state(out, s) for s in specs]
+    states = [trial_state(out, s) for s in specs if not (grid.tune.search != "none" and not s.is_baseline)]
+    states += [previous_status(out, trial_id)[0] for trial_id in searched]
     return SweepSummary(
-        len(specs),
+        total,
         states.count("completed"),
         states.count("stopped"),
         states.count("failed"),
@@ -436,12 +461,54 @@ def _run_owned(
     )
 
 
-def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int):
-    """Tune's config: the grid's concurrency, and its scheduler (Ray Tune's own ASHA or median
-    stopping rule, on the clock ``checkpoint_step``, with the grace period in checkpoints)."""
+def _tune_runs(grid: Grid, pending: list[TrialSpec]) -> list[tuple[object, dict, int]]:
+    """The Tune runs of a sweep, as (trial or grid_search of trials, search space, samples).
+
+    Without a search: one run over the pending points (the driver's trial_id travels with each
+    spec: workers never recompute it). With one: the pending baselines, then one seeded search
+    per grid point (Ray Tune's searchers do not mix with grid_search); every point runs, and
+    its done trials replay their results, so the same seed proposes the same values."""
+    from ray import tune
+
+    from sweep.grid import search_domain
+
+    def grid_search(specs):
+        return tune.grid_search([{**s.to_dict(), "identity": s.trial_id} for s in specs])
+
+    if grid.tune.search == "none":
+        return [(grid_search(pending), {}, 1)]
+    runs = []
+    baselines = [s for s in pending if s.is_baseline]
+    if baselines:
+        runs.append((grid_search(baselines), {}, 1))
+    for point in grid.trials:
+        space = {k: search_domain(d) for k, d in grid.search_space.get(point.algo, {}).items()}
+        runs.append((point.to_dict(), space, grid.tune.num_samples))
+    return runs
+
+
+def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int, searched: bool = False, samples: int = 1):
+    """Tune's config: the grid's concurrency, its scheduler (Ray Tune's own ASHA or median
+    stopping rule, on the clock ``checkpoint_step``, with the grace period in checkpoints), and
+    for a searched point Ray Tune's Optuna search, seeded, for ``samples`` trials."""
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler, MedianStoppingRule
 
+    if searched:
+        from ray.tune.search.optuna import OptunaSearch
+
+        # Tune hands the metric and mode to the search and the scheduler alike.
+        search = {"search_alg": OptunaSearch(seed=spec.seed), "num_samples": samples}
+        if spec.scheduler == "none":
+            return tune.TuneConfig(
+                metric=spec.metric,
+                mode=spec.mode,
+                max_concurrent_trials=concurrency,
+                reuse_actors=False,
+                **search,
+            )
+    else:
+        search = {}
     if spec.scheduler == "none":
         return tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=True)
     learned = grid.trials[0] if grid.trials else None
@@ -462,4 +529,5 @@ def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int):
         scheduler=scheduler,
         max_concurrent_trials=concurrency,
         reuse_actors=False,
+        **search,
     )

@@ -575,7 +575,7 @@ def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path):
         ),
         ({"scheduler": "asha", "metric": "stl_score/wind"}, "tune.metric: 'stl_score/wind' is not reported"),
         ({"scheduler": "asha", "reduction_factor": 1}, "tune.reduction_factor: expected an integer >= 2"),
-        ({"scheduler": "asha", "search": "optuna"}, "tune.search: unknown"),
+        ({"scheduler": "asha", "mode": "best"}, "tune.mode: unknown value 'best'; expected max or min"),
     ],
 )
 def test_bad_tune_blocks_name_the_field(tune, message):
@@ -597,3 +597,87 @@ def test_a_tune_block_is_another_study_with_trials_of_its_own():
     assert plain.trials[0].trial_id == parse_grid({**base, "tune": {"scheduler": "none"}}).trials[0].trial_id
     assert len({plain.trials[0].trial_id, asha.trials[0].trial_id, median.trials[0].trial_id}) == 3
     assert plain.baselines[0].trial_id == asha.baselines[0].trial_id  # a PID is not stopped early
+
+
+def searched_values(out: Path) -> list[float]:
+    return [
+        r[0]
+        for r in db_rows(
+            out,
+            "SELECT h.value FROM hyperparams h JOIN trials t USING (trial_id) "
+            "WHERE h.name = 'learning_rate' ORDER BY t.started_at",
+        )
+    ]
+
+
+def test_an_optuna_search_is_seeded_filterable_and_resumable(tmp_path):
+    grid = tiny_grid(
+        tmp_path,
+        axes={"algo": ["td3"], "layers": [[8]], "seed": [0]},
+        checkpoints=1,
+        baselines=[],
+        hyperparams={
+            "td3": {"learning_starts": 50, "batch_size": 32, "learning_rate": {"loguniform": [1e-4, 1e-3]}}
+        },
+        tune={"search": "optuna", "num_samples": 3, "seed": 7},
+    )
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out in (a, b):
+        result = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, result.stdout + result.stderr
+        assert "3/3 trials completed" in result.stdout
+    first = searched_values(a)
+    assert len(first) == 3 and len(set(first)) == 3 and all(1e-4 <= v <= 1e-3 for v in first)
+    assert searched_values(b) == first  # the same seed proposes the same values
+    # The values are columns to filter on, in SQL and in the dashboard.
+    assert db_rows(a, "SELECT count(*) FROM hyperparams WHERE name = 'learning_rate' AND value < 1e-3") == [
+        (3,)
+    ]
+    from dashboards.hiplot_app import dashboard_rows
+
+    rows, hp_columns = dashboard_rows(a)
+    assert "hp.learning_rate" in hp_columns and {r["hp.learning_rate"] for r in rows} == set(first)
+    # A re-run replays the study: the same proposals find their results, nothing trains.
+    zips = sorted(p.name for p in a.rglob("*.zip"))
+    rerun = subprocess.run(sweep_cmd(grid, a), capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert sorted(p.name for p in a.rglob("*.zip")) == zips and searched_values(a) == first
+
+
+@pytest.mark.parametrize(
+    "hyper, tune, message",
+    [
+        (
+            {"learning_rate": {"loguniform": [1e-4, 1e-3]}},
+            None,
+            "hyperparams.td3.learning_rate: a distribution needs a search",
+        ),
+        (
+            {"learnign_rate": {"uniform": [0.1, 0.2]}},
+            {"search": "optuna"},
+            "hyperparams.td3.learnign_rate: unknown",
+        ),
+        (
+            {"learning_rate": {"normal": [0, 1]}},
+            {"search": "optuna"},
+            "hyperparams.td3.learning_rate: unknown distribution 'normal'",
+        ),
+        (
+            {"learning_rate": {"loguniform": [0, 1]}},
+            {"search": "optuna"},
+            "learning_rate.loguniform: expected [low, high] with low < high and low > 0",
+        ),
+        ({}, {"search": "hyperopt"}, "tune.search: unknown value 'hyperopt'; expected one of none, optuna"),
+        ({}, {"search": "optuna"}, "tune.search: optuna needs at least one hyperparameter distribution"),
+    ],
+)
+def test_bad_searches_name_the_field(hyper, tune, message):
+    base = {
+        "name": "g",
+        "axes": {"algo": ["td3"]},
+        "total_steps": 300,
+        "checkpoints": 3,
+        "hyperparams": {"td3": hyper},
+    }
+    with pytest.raises(GridError, match=re.escape(message)):
+        parse_grid({**base, **({"tune": tune} if tune else {})})
