@@ -28,6 +28,7 @@ bench: $(STAMP)
 	$(PY) bench/train.py
 	$(PY) bench/sweep.py
 	$(PY) bench/cli.py
+	$(PY) bench/pruning.py --quick
 
 run: $(STAMP)
 	$(VENV)/bin/sweep run grids/quickstart.yaml --out runs/quickstart
