@@ -1,6 +1,8 @@
 """Benchmark of early stopping: one grid of 8 learned trials (TD3, multi-axis queries, 32x32,
-8 seeds) run three ways in one benchmark run: every trial to the end with SB3, ASHA with
-SB3, and ASHA with SBX at the same number of gradient updates (8 every 8 steps). For each:
+8 seeds) run five ways in one benchmark run: every trial to the end with SB3; ASHA with SB3
+and with SBX at the same number of gradient updates (8 every 8 steps), each ranking trials on
+the latest checkpoint's ``stl_score/nominal`` (the default) and on the best so far
+(``stl_score_best/nominal``, what the report selects on). For each:
 the training CPU-seconds (the trials' ``train_wall_s``, one CPU each) and the best
 ``stl_score``, selected on the stored evaluations (the validation queries) and then measured
 on fresh test queries (``--test-seed``), with the CPU-hours of ``grids/paper.yaml``
@@ -34,7 +36,7 @@ PAPER_CPU_HOURS = 1244.0  # `sweep run grids/paper.yaml --dry-run`, full trainin
 TEST_SEED = 1000
 
 
-def grid(name: str, steps: int, checkpoints: int, backend: str, scheduler: str) -> dict:
+def grid(name: str, steps: int, checkpoints: int, backend: str, scheduler: str, metric: str) -> dict:
     hyper = {"learning_starts": 1000, "batch_size": 256}
     if backend == "sbx":  # the same updates, in batches: what makes SBX fast
         hyper.update(train_freq=8, gradient_steps=8)
@@ -51,7 +53,7 @@ def grid(name: str, steps: int, checkpoints: int, backend: str, scheduler: str) 
         "resources": {"workers": 2},
     }
     if scheduler != "none":
-        out["tune"] = {"scheduler": scheduler, "grace_period": 1, "reduction_factor": 3}
+        out["tune"] = {"scheduler": scheduler, "grace_period": 1, "reduction_factor": 3, "metric": metric}
     return out
 
 
@@ -91,11 +93,20 @@ def main() -> None:
     steps, checkpoints = (9_000, 3) if args.quick else (27_000, 9)
     result: dict = {"trials": 8, "steps_per_trial": steps, "checkpoints": checkpoints}
     with tempfile.TemporaryDirectory(prefix="qs-prune-", dir="/tmp") as tmp:
-        runs = {"full_sb3": ("sb3", "none"), "asha_sb3": ("sb3", "asha"), "asha_sbx": ("sbx", "asha")}
-        for name, (backend, scheduler) in runs.items():
+        latest, best = "stl_score/nominal", "stl_score_best/nominal"
+        runs = {
+            "full_sb3": ("sb3", "none", latest),
+            "asha_sb3": ("sb3", "asha", latest),
+            "asha_sbx": ("sbx", "asha", latest),
+            "asha_best_sb3": ("sb3", "asha", best),
+            "asha_best_sbx": ("sbx", "asha", best),
+        }
+        for name, (backend, scheduler, metric) in runs.items():
             out = Path(tmp) / name
             summary = run_sweep(
-                parse_grid(grid(name, steps, checkpoints, backend, scheduler)), out, echo=lambda _: None
+                parse_grid(grid(name, steps, checkpoints, backend, scheduler, metric)),
+                out,
+                echo=lambda _: None,
             )
             validation, test, where = best_on_test_queries(out)
             result[f"{name}_train_cpu_s"] = round(train_cpu_seconds(out), 1)
@@ -104,7 +115,7 @@ def main() -> None:
             result[f"{name}_best_test"] = round(test, 2)
             result[f"{name}_best"] = where
     full = result["full_sb3_train_cpu_s"]
-    for name in ("asha_sb3", "asha_sbx"):
+    for name in ("asha_sb3", "asha_sbx", "asha_best_sb3", "asha_best_sbx"):
         fraction = result[f"{name}_train_cpu_s"] / full
         result[f"{name}_cpu_fraction"] = round(fraction, 3)
         result[f"{name}_test_gap_points"] = round(

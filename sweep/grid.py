@@ -79,7 +79,8 @@ class TuneSpec:
     ``grace_period`` counts checkpoints a trial runs before it may be stopped (Tune's clock is
     ``checkpoint_step``, so a resumed trial keeps its place); ``reduction_factor``: ASHA keeps
     the best 1/reduction_factor at each rung; ``metric`` is any ``stl_score/<test condition>``
-    the trials report, ``mode`` max or min."""
+    the trials report (the latest checkpoint's) or ``stl_score_best/<test condition>`` (the
+    trial's best so far, what the report selects on), ``mode`` max or min."""
 
     scheduler: str = "none"
     grace_period: int = 1
@@ -359,7 +360,8 @@ def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
     from env.params import get_preset
 
     preset = get_preset(data.get("model", "paper"))
-    metrics = [f"stl_score/{c.label(preset)}" for c in ev.test_conditions]
+    labels = [c.label(preset) for c in ev.test_conditions]
+    metrics = [f"{kind}/{label}" for kind in ("stl_score", "stl_score_best") for label in labels]
     if spec.metric not in metrics:
         raise GridError(f"tune.metric: {spec.metric!r} is not reported; expected one of {', '.join(metrics)}")
     if spec.mode not in ("max", "min"):

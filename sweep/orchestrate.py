@@ -65,11 +65,17 @@ def spec_of_config(config: dict) -> TrialSpec:
     return TrialSpec.from_dict(data)
 
 
-def _tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float) -> dict:
+def _tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float, best: dict) -> dict:
+    """What a checkpoint reports to Tune: the first condition's numbers, ``stl_score/<label>``
+    per test condition, and ``stl_score_best/<label>``, the trial's best so far (``best`` is
+    updated): the report selects a trial's best checkpoint, so a scheduler may rank on it."""
     first = next(iter(by_condition.values()))
     metrics = {k: v for k, v in first.items() if isinstance(v, int | float)}
     for condition, m in by_condition.items():
         metrics[f"stl_score/{condition}"] = m["stl_score"]
+        score = m["stl_score"] if m["stl_score"] == m["stl_score"] else float("-inf")
+        best[condition] = max(best.get(condition, float("-inf")), score)
+        metrics[f"stl_score_best/{condition}"] = best[condition]
     metrics.update(checkpoint_step=step, quadsweep_trial=spec.trial_id, steps_per_s=rate)
     return metrics
 
@@ -81,14 +87,18 @@ def _trainable(config: dict) -> None:
 
     spec = spec_of_config(config)
     out = Path(config["out"])
+    best: dict[str, float] = {}
+    stored = stored_reports(out, spec)
     if previous_status(out, spec.trial_id)[0] in DONE:
-        for step, by_condition in stored_reports(out, spec):
-            tune.report(_tune_metrics(spec, step, by_condition, 0.0))
+        for step, by_condition in stored:
+            tune.report(_tune_metrics(spec, step, by_condition, 0.0, best))
         return
+    for _, by_condition in stored:  # a resumed trial's best so far includes its earlier checkpoints
+        _tune_metrics(spec, 0, by_condition, 0.0, best)
     t0 = time.perf_counter()
 
     def report(step: int, by_condition: dict) -> None:
-        metrics = _tune_metrics(spec, step, by_condition, step / max(time.perf_counter() - t0, 1e-9))
+        metrics = _tune_metrics(spec, step, by_condition, step / max(time.perf_counter() - t0, 1e-9), best)
         if not spec.is_baseline and step >= spec.total_steps:
             last.append(metrics)  # reported once the trial's row is written (see below)
             return

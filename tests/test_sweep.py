@@ -681,3 +681,20 @@ def test_bad_searches_name_the_field(hyper, tune, message):
     }
     with pytest.raises(GridError, match=re.escape(message)):
         parse_grid({**base, **({"tune": tune} if tune else {})})
+
+
+def test_the_best_so_far_metric_is_a_running_maximum():
+    from pipelines.spec import TrialSpec
+    from sweep.orchestrate import _tune_metrics
+
+    spec, best = TrialSpec(algo="td3", total_steps=300, checkpoints=3), {}
+    reports = [
+        _tune_metrics(spec, step, {"nominal": {"stl_score": v}}, 0.0, best)
+        for step, v in ((100, 50.0), (200, float("nan")), (300, 60.0))
+    ]
+    assert [r["stl_score_best/nominal"] for r in reports] == [50.0, 50.0, 60.0]
+    assert reports[1]["stl_score/nominal"] != reports[1]["stl_score/nominal"]  # the latest stays NaN
+    base = {"name": "g", "axes": {"algo": ["td3"]}, "total_steps": 300, "checkpoints": 3}
+    assert parse_grid(
+        {**base, "tune": {"scheduler": "asha", "metric": "stl_score_best/nominal"}}
+    ).tune.metric == ("stl_score_best/nominal")
