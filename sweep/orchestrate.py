@@ -280,7 +280,7 @@ def _progress_callback(
             self.steps: dict[str, int] = {}
             self.total_steps: dict[str, int] = {}
             self.names: dict[str, str] = {}
-            self.searched: list[str] = []  # trial_ids a search proposed
+            self.searched: dict[str, None] = {}  # trial_ids a search proposed (an ordered set)
             self.scores: dict[str, float] = {}
             self.mean_steps = mean_steps
 
@@ -323,7 +323,7 @@ def _progress_callback(
         def on_trial_start(self, iteration, trials, trial, **info):
             self.running.add(trial.trial_id)
             if trial.config.get("search"):
-                self.searched.append(spec_of_config(trial.config).trial_id)
+                self.searched[spec_of_config(trial.config).trial_id] = None
             spec = trial.config["trial"]
             self.names[trial.trial_id] = f"{spec['algo']} {'x'.join(map(str, spec.get('layers', [])))}"
             self.total_steps[trial.trial_id] = 0 if spec["algo"].startswith("pid") else spec["total_steps"]
@@ -410,6 +410,9 @@ def _run_owned(
     pending = [s for s in specs if trial_state(out, s) not in DONE]
     skipped = len(specs) - len(pending)
     echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed) -> {out}")
+    # The trials known before Tune runs: with a search, a learned point is a template whose
+    # trials the search proposes (they are counted as they start).
+    known = [s for s in specs if s.is_baseline or grid.tune.search == "none"]
     plan = [
         {
             "trial_id": s.trial_id,
@@ -417,15 +420,14 @@ def _run_owned(
             "layers": s.layers_text(),
             "total_steps": 0 if s.is_baseline else s.total_steps,
         }
-        for s in specs
-        if s.is_baseline or grid.tune.search == "none"  # a searched point is a template, not a trial
+        for s in known
     ]
     write_plan(out, grid.name, plan, asked)
     mean_steps = sum(0 if s.is_baseline else s.total_steps for s in pending) / max(len(pending), 1)
     total = len(specs)
     if grid.tune.search != "none":  # each point is a seeded study of num_samples trials
         total = len(grid.baselines) + len(grid.trials) * grid.tune.num_samples
-    searched: list[str] = []
+    searched: dict[str, None] = {}
     if pending:
         # Embedded: this machine's CPUs (or workers x cpus_per_trial); a cluster: all of its CPUs.
         local_cpus = asked * cpus if asked else (os.cpu_count() or 1)
@@ -459,8 +461,7 @@ def _run_owned(
         ingest(out, wait_s=120.0)
     except DatabaseBusy as exc:
         echo(f"warning: {exc}; the results are safe in {out / 'results'}: run `sweep ingest {out}`")
-    states = [trial_state(out, s) for s in specs if not (grid.tune.search != "none" and not s.is_baseline)]
-    states += [previous_status(out, trial_id)[0] for trial_id in searched]
+    states = [trial_state(out, s) for s in known] + [previous_status(out, i)[0] for i in searched]
     return SweepSummary(
         total,
         states.count("completed"),

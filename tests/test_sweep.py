@@ -158,15 +158,20 @@ def db_rows(out: Path, sql: str):
         con.close()
 
 
-def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
-    grid, out = tiny_grid(tmp_path), tmp_path / "out"
-    proc = subprocess.Popen(
+def start_sweep(grid: Path, out: Path) -> subprocess.Popen:
+    """A sweep in a session of its own (so that killpg reaches it and its Ray), output piped."""
+    return subprocess.Popen(
         sweep_cmd(grid, out),
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
-        start_new_session=True,
         text=True,
+        start_new_session=True,
     )
+
+
+def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
+    grid, out = tiny_grid(tmp_path), tmp_path / "out"
+    proc = start_sweep(grid, out)
     deadline = time.time() + 240
     try:
         while time.time() < deadline:  # wait for the first trial to complete
@@ -447,13 +452,7 @@ def children_of(pid: int) -> list[int]:
 
 
 def start_and_wait_for_checkpoint(grid: Path, out: Path, step: str) -> tuple[subprocess.Popen, list[str]]:
-    proc = subprocess.Popen(
-        sweep_cmd(grid, out),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
+    proc = start_sweep(grid, out)
     lines = []
     for line in proc.stdout:
         lines.append(line)
