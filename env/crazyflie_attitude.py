@@ -7,7 +7,8 @@
 ### Observation space
 ``Box(float32)`` of raw features ``[p, q, r, e_p, e_q, e_r, thrust]`` filtered by the
 observation set (``err3``: e; ``rates_err6``: rates and e; ``rates_err_thrust7``: plus the
-previous normalised thrust), with ``e = query - rate``; the ``motor_failure`` condition
+previous normalised thrust; ``err_int6``: e and its integral over the episode, clipped,
+:mod:`env.observations`), with ``e = query - rate``; the ``motor_failure`` condition
 appends the failure factor, the ``wind`` condition the wind direction (3), magnitude (1)
 and u, v, w (3). Bounds are those of the paper's table params1; observations are clipped
 to them. ``severity`` (None: the model preset's default) sets how harsh the condition is
@@ -46,6 +47,7 @@ from env.observations import (
     CHECK_LOW,
     OBS_SETS,
     check_obs_set,
+    integrate_error,
     observation_bounds,
     observation_kernel,
 )
@@ -68,6 +70,7 @@ def _train_step(
     velocity,
     alt,
     thrust,
+    integral,
     factor,
     aero,
     wind,
@@ -112,7 +115,10 @@ def _train_step(
     err = 0.0
     for a in range(3):
         err += abs(query[a] - state[0, 7 + a])
-    observation_kernel(state, next_query, thrust, next_cond, features, velocity, obs_low, obs_high, obs)
+    integrate_error(state, next_query, integral)
+    observation_kernel(
+        state, next_query, thrust, integral, next_cond, features, velocity, obs_low, obs_high, obs
+    )
     return tracking_reward(err)
 
 
@@ -151,6 +157,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._cmd = np.zeros((1, 4))
         self._alt = np.zeros(2)  # altitude loop: integral, previous error
         self._thrust = np.zeros(1)
+        self._integral = np.zeros((1, 3))  # the integrated error, reset every episode
         self._flags = np.ones(2, dtype=np.bool_)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -172,11 +179,14 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._flags[:] = (True, False)
         self._alt[:] = 0.0
         self._thrust[0] = 0.0
+        self._integral[:] = 0.0
+        integrate_error(self._state, self._query[0:1], self._integral)
         low, high = self.observation_space.low, self.observation_space.high
         observation_kernel(
             self._state,
             self._query[0:1],
             self._thrust,
+            self._integral,
             self._cond[0:1],
             self._features,
             self._kind.observes_velocity,
@@ -198,6 +208,7 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._kind.observes_velocity,
             self._alt,
             self._thrust,
+            self._integral,
             self._factor,
             self._kind.aero,
             self._wind,

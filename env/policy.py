@@ -9,7 +9,7 @@ import numpy as np
 from env.conditions import check_condition
 from env.controllers import ControlInput, Controller
 from env.errors import InputError
-from env.observations import build_observation, check_obs_set, condition_features
+from env.observations import build_observation, check_obs_set, condition_features, integrate_error
 from env.params import CMD_LIMITS
 from env.pid import AltitudePID
 
@@ -37,11 +37,14 @@ class PolicyController:
         self.obs_set = check_obs_set(obs_set)
         self.obs_condition = check_condition(obs_condition)
         self.altitude = altitude if altitude is not None else AltitudePID("pid2")
+        self.reset(1)
 
     def reset(self, n: int) -> None:
         self.altitude.reset(n)
+        self._integral = np.zeros((n, 3))  # the integrated error of err_int6, per episode
 
     def __call__(self, inp: ControlInput) -> np.ndarray:
+        integrate_error(np.ascontiguousarray(inp.state), np.ascontiguousarray(inp.query), self._integral)
         obs = build_observation(
             self.obs_set,
             self.obs_condition,
@@ -49,6 +52,7 @@ class PolicyController:
             inp.query,
             inp.prev_thrust,
             condition_features(self.obs_condition, inp.failure_factor, inp.wind_features),
+            self._integral,
         )
         action = np.asarray(self.policy(obs), dtype=np.float64)
         if action.shape != (obs.shape[0], 3):

@@ -9,7 +9,14 @@ from gymnasium.utils.env_checker import check_env
 
 import env
 from env.controllers import Controller
-from env.observations import OBS_SETS, build_observation, observation_bounds
+from env.observations import (
+    INTEGRAL_GAIN,
+    INTEGRAL_MAX,
+    OBS_SETS,
+    build_observation,
+    integrate_error_reference,
+    observation_bounds,
+)
 from env.pid import PIDController
 from env.policy import PolicyController
 from env.queries import n_control_steps, sample_queries
@@ -210,3 +217,59 @@ def test_policy_observation_layout_follows_its_training_condition(layout, test_c
         np.testing.assert_allclose(seen[0][:, 3], tr.failure_factor)
     else:
         np.testing.assert_allclose(seen[0][0, 3 : 3 + len(expected_tail)], expected_tail)
+
+
+def _env_episode_errors_and_obs(e, seed: int, action):
+    """Roll one episode of the env with a constant action: (errors [T, 3], observations [T, dim])."""
+    obs, _ = e.reset(seed=seed)
+    errors, seen = [], [obs]
+    k = 0
+    while True:
+        errors.append(e._query[k] - e._state[0, 7:10])
+        obs, _, terminated, truncated, _ = e.step(action)
+        k += 1
+        seen.append(obs)
+        if terminated or truncated:
+            break
+    errors.append(e._query[k] - e._state[0, 7:10])
+    return np.array(errors), np.array(seen)
+
+
+@pytest.mark.parametrize("action", [(0.0, 0.0, 0.0), (1.0, -1.0, 1.0)])
+def test_integrated_error_observation_matches_the_plain_reference(action):
+    e = gym.make(env.ENV_ID, obs_set="err_int6").unwrapped
+    act = np.array(action, dtype=np.float32)
+    for seed in (3, 4):  # the second episode starts from zero again
+        errors, seen = _env_episode_errors_and_obs(e, seed, act)
+        low, high = e.observation_space.low, e.observation_space.high
+        want = np.clip(
+            np.concatenate([errors, INTEGRAL_GAIN * integrate_error_reference(errors)], axis=1), low, high
+        )
+        np.testing.assert_allclose(seen, want, rtol=1e-5, atol=1e-6)
+    assert np.all(np.abs(seen[:, 3:]) <= INTEGRAL_GAIN * INTEGRAL_MAX + 1e-6)
+
+
+def test_integrated_error_is_bounded_and_reset_per_episode():
+    errors = np.full((400, 3), 0.7)
+    errors[:, 1] *= -1
+    ref = integrate_error_reference(errors)
+    assert ref[-1, 0] == INTEGRAL_MAX and ref[-1, 1] == -INTEGRAL_MAX
+    # the policy adapter integrates the rollout's errors, from zero in every rollout
+    seen = []
+
+    def record(obs):
+        seen.append(obs.copy())
+        return np.zeros((obs.shape[0], 3))
+
+    ctl = PolicyController(record, "err_int6")
+    query = sample_queries(0, 2, horizon=2.0)
+    tr1 = rollout(ctl, query, horizon=2.0, seed=0)
+    first = np.array(seen)
+    seen.clear()
+    rollout(ctl, query, horizon=2.0, seed=0)
+    np.testing.assert_array_equal(np.array(seen), first)  # reset, not carried over
+    # against the reference on the rollout's own errors (state before each control step)
+    err = tr1.query[:, ::3] - tr1.state[:, ::3, 7:10]
+    for n in range(2):
+        want = INTEGRAL_GAIN * integrate_error_reference(err[n])
+        np.testing.assert_allclose(first[: want.shape[0], n, 3:], want, rtol=1e-5, atol=1e-6)

@@ -19,7 +19,7 @@ from env.disturbances import (
     wind_velocity,
     wind_velocity_reference,
 )
-from env.observations import OBS_SETS, build_observation, observation_bounds
+from env.observations import INTEGRAL_GAIN, OBS_SETS, build_observation, observation_bounds
 from stl.observers import _statistics
 
 finite = st.floats(-20, 20, allow_nan=False)
@@ -33,15 +33,18 @@ finite = st.floats(-20, 20, allow_nan=False)
     query=arrays(np.float64, (4, 3), elements=finite),
     thrust=arrays(np.float64, (4,), elements=st.floats(-1, 2)),
     extra=arrays(np.float64, (4, 4), elements=finite),
+    integral=arrays(np.float64, (4, 3), elements=st.floats(-1, 1)),
 )
-def test_observation_kernel_matches_plain_numpy(obs_set, condition, state, query, thrust, extra):
+def test_observation_kernel_matches_plain_numpy(obs_set, condition, state, query, thrust, extra, integral):
     k = {"nominal": 0, "motor_failure": 1, "wind": 4}[condition]
     cond = extra[:, :k]
-    base = np.concatenate([state[:, 7:10], query - state[:, 7:10], thrust[:, None]], axis=1)
+    base = np.concatenate(
+        [state[:, 7:10], query - state[:, 7:10], thrust[:, None], INTEGRAL_GAIN * integral], axis=1
+    )
     parts = [base[:, list(OBS_SETS[obs_set])], cond] + ([state[:, 1:4]] if k == 4 else [])
     low, high = observation_bounds(obs_set, condition)
     want = np.clip(np.concatenate(parts, axis=1), low, high).astype(np.float32)
-    got = build_observation(obs_set, condition, state, query, thrust, cond)
+    got = build_observation(obs_set, condition, state, query, thrust, cond, integral)
     np.testing.assert_array_equal(got, want)
 
 
