@@ -123,7 +123,7 @@ def observation_kernel(
 
     | columns | content |
     |---|---|
-    | ``[0, nf)`` | the base vector [p, q, r, e_p, e_q, e_r, thrust, 10 I_p, 10 I_q, 10 I_r] indexed by ``features`` |
+    | ``[0, nf)`` | the base vector [p, q, r, e, thrust, 10 I] (10) indexed by ``features`` |
     | ``[nf, nf + k)`` | condition_obs [N, k]: failure factor (k = 1) or wind direction and magnitude (4) |
     | ``[nf + k, nf + k + 3)`` | u, v, w, when ``velocity`` is set (the wind condition) |
     """
@@ -167,11 +167,12 @@ def build_observation(
             f"got shape {condition_obs.shape}"
         )
     out = np.empty((state.shape[0], low.shape[0]), dtype=np.float32)
+    integral = np.zeros((state.shape[0], 3)) if integral is None else integral
     observation_kernel(
         np.ascontiguousarray(state, dtype=np.float64),
         np.ascontiguousarray(query, dtype=np.float64),
         np.ascontiguousarray(prev_thrust, dtype=np.float64),
-        np.zeros((state.shape[0], 3)) if integral is None else np.ascontiguousarray(integral, dtype=np.float64),
+        np.ascontiguousarray(integral, dtype=np.float64),
         np.ascontiguousarray(condition_obs, dtype=np.float64),
         np.array(OBS_SETS[obs_set], dtype=np.int64),
         kind.observes_velocity,
