@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 
 from dashboards.published import PUBLISHED_PID_ROWS
-from dashboards.tables import Report, build_report, load_rows
+from dashboards.tables import RULE, Report, build_report, load_rows
 from pipelines import schema as S
 from pipelines.errors import InputError
 from pipelines.spec import BASELINES
@@ -25,6 +25,8 @@ TITLES = {
     "trained_under_motor_failure": "Networks trained under motor failure",
     "trained_under_wind": "Networks trained under wind",
     "severity_curves": "PIDs and nominal best networks against the condition's severity",
+    "selected_per_seed": "Each seed's selected checkpoint, per recipe, under its training condition",
+    "seed_spread": "Spread over seeds of the selected checkpoint (median, min, max per column)",
 }
 
 
@@ -73,13 +75,13 @@ def render_md(report: Report, images: dict[str, str]) -> str:
         lines += [
             f"## {TITLES.get(name, name)}",
             "",
-            "| controller | condition | " + " | ".join(S.METRIC_HEADERS) + " |",
-            "|---|---|" + "---|" * len(S.METRIC_HEADERS),
+            "| controller | condition | " + " | ".join(S.TABLE_HEADERS) + " |",
+            "|---|---|" + "---|" * len(S.TABLE_HEADERS),
         ]
         for r in rows:
             lines.append(
                 f"| {r['controller']} | {_condition(r)} | "
-                + " | ".join(_cell(r[m]) for m in S.METRICS)
+                + " | ".join(_cell(r.get(m)) for m in S.TABLE_METRICS)
                 + " |"
             )
         lines.append("")
@@ -92,11 +94,17 @@ def render_md(report: Report, images: dict[str, str]) -> str:
 def render_csv(report: Report) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf)
-    writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.METRICS])
+    writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.TABLE_METRICS])
     for name, rows in report.tables.items():
         for r in rows:
             writer.writerow(
-                [name, r["controller"], r["condition"], r.get(S.SEVERITY), *(r[m] for m in S.METRICS)]
+                [
+                    name,
+                    r["controller"],
+                    r["condition"],
+                    r.get(S.SEVERITY),
+                    *(r.get(m) for m in S.TABLE_METRICS),
+                ]
             )
     return buf.getvalue()
 
@@ -121,12 +129,12 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
     for name, rows in report.tables.items():
         parts.append(
             f"<h2>{html.escape(TITLES.get(name, name))}</h2><table><tr><th>controller</th>"
-            "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in S.METRIC_HEADERS) + "</tr>"
+            "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in S.TABLE_HEADERS) + "</tr>"
         )
         for r in rows:
             parts.append(
                 f"<tr><td>{html.escape(r['controller'])}</td><td>{html.escape(_condition(r))}</td>"
-                + "".join(f"<td>{_cell(r[m])}</td>" for m in S.METRICS)
+                + "".join(f"<td>{_cell(r.get(m))}</td>" for m in S.TABLE_METRICS)
                 + "</tr>"
             )
         parts.append("</table>")
@@ -153,7 +161,7 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
     ]
     pid2 = [r for r in table if r["controller"] == "pid2"]
     nets = [r for r in table if r["controller"] not in BASELINES]
-    best = sorted(nets, key=lambda r: -(r["ok_rise"] if r["ok_rise"] == r["ok_rise"] else -1))[:1]
+    best = sorted(nets, key=RULE.score, reverse=True)[:1]
     tracked = [
         (r["controller"], by_key[(r["trial_id"], r["checkpoint_step"], r["condition"], r[S.SEVERITY])])
         for r in pid2 + best

@@ -1,18 +1,26 @@
 """The paper's tables, from the experiment database.
 
-"Best" follows the paper: among the (trial, checkpoint) evaluations of a group, the
-networks that meet or exceed PID2 on the three OK columns (under the same test condition),
-then the highest OK rise; when none does, the highest OK rise overall (said in the notes).
+"Best" is :data:`RULE` (:class:`SelectionRule`): among the (trial, checkpoint) evaluations
+of a group, those that meet or exceed PID2 on OK rise and OK offset, come within a margin
+of its OK overshoot and chatter at most twice as much, under the same test condition; then
+the highest STL score (the mean of the three OK columns). When none is admitted, the highest
+STL score overall (said in the notes). The paper's own rule (all three OK columns at least
+PID2's) admits none of its published best rows, since PID2's OK overshoot is 100.
+
 The paper selected on its test queries; ``test_seed`` re-evaluates the selected checkpoints
 (and the PIDs) on fresh queries, so the stored evaluations serve as the validation set and
-the reported numbers are not optimistic.
+the reported numbers are not optimistic. Beside the single best checkpoint, the
+``seed_spread`` table gives the median, minimum and maximum over seeds of each seed's
+selected checkpoint, so that a result that is a seed lottery shows as one.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
+import statistics
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,10 +34,44 @@ from pipelines.spec import BASELINES, TrialSpec
 from pipelines.trial import trial_paths
 
 OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
-SELECTION_RULE = (
-    "best network: the checkpoints that meet or exceed PID2 on OK rise, OK offset and OK "
-    "overshoot under the same test condition, then the highest OK rise (the paper's rule)"
-)
+
+
+@dataclass(frozen=True)
+class SelectionRule:
+    """Which checkpoints count as meeting PID2, and how the admitted ones are ranked."""
+
+    overshoot_margin: float = 5.0  # OK points an admitted network may be below PID2's OK overshoot
+    chatter_ratio: float = 2.0  # at most this many times PID2's chatter (when both are known)
+
+    def admits(self, row: dict, pid2: dict | None) -> bool:
+        if pid2 is None:
+            return False
+        chatter, ref = _num(row.get(S.CHATTER)), _num(pid2.get(S.CHATTER))
+        smooth = chatter == -math.inf or ref == -math.inf or chatter <= self.chatter_ratio * ref
+        return (
+            _num(row[S.OK_RISE]) >= _num(pid2[S.OK_RISE])
+            and _num(row[S.OK_OFFSET]) >= _num(pid2[S.OK_OFFSET])
+            and _num(row[S.OK_OVERSHOOT]) >= _num(pid2[S.OK_OVERSHOOT]) - self.overshoot_margin
+            and smooth
+        )
+
+    @staticmethod
+    def score(row: dict) -> tuple[float, float]:
+        """The ranking: the STL score (mean of the three OK columns), then OK rise."""
+        ok = [_num(row[k]) for k in OK]
+        return (sum(ok) / 3, ok[0])
+
+    def describe(self) -> str:
+        return (
+            "best network: the checkpoints that meet or exceed PID2 on OK rise and OK offset, "
+            f"are at most {self.overshoot_margin:g} points below its OK overshoot and chatter at "
+            f"most {self.chatter_ratio:g}x as much, under the same test condition; ranked by STL "
+            "score (the mean of the three OK columns), then OK rise"
+        )
+
+
+RULE = SelectionRule()
+SELECTION_RULE = RULE.describe()
 
 
 @dataclass
@@ -72,19 +114,14 @@ def controller_name(row: dict) -> str:
     )
 
 
-def _meets(row: dict, ref: dict | None) -> bool:
-    return ref is not None and all(_num(row[k]) >= _num(ref[k]) for k in OK)
-
-
 def _num(v) -> float:
     return -math.inf if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
 
 
-def select_best(candidates: list[dict], pid2: dict | None) -> tuple[dict, bool]:
-    """(best row, whether it meets PID2 on the three OK columns)."""
-    meeting = [r for r in candidates if _meets(r, pid2)]
-    pool = meeting or candidates
-    best = max(pool, key=lambda r: (_num(r[S.OK_RISE]), _num(r[S.STL_SCORE])))
+def select_best(candidates: list[dict], pid2: dict | None, rule: SelectionRule = RULE) -> tuple[dict, bool]:
+    """(best row, whether the rule admits it as meeting PID2)."""
+    meeting = [r for r in candidates if rule.admits(r, pid2)]
+    best = max(meeting or candidates, key=rule.score)
     return best, bool(meeting)
 
 
@@ -94,7 +131,7 @@ def _table_row(row: dict, **extra) -> dict:
         "condition": row["test_condition"],
         S.SEVERITY: row[S.SEVERITY],
     }
-    out.update({m: row[m] for m in S.METRICS})
+    out.update({m: row[m] for m in S.TABLE_METRICS})
     out.update(trial_id=row["trial_id"], checkpoint_step=row["checkpoint_step"], **extra)
     return out
 
@@ -134,8 +171,8 @@ def build_report(out: str | Path, test_seed: int | None = None) -> Report:
         best, meets = select_best(candidates, idx.pid("pid2", condition))
         if not meets:
             report.notes.append(
-                f"{label}: no checkpoint meets PID2 on all three OK columns "
-                f"under {condition}; the best by OK rise is shown"
+                f"{label}: no checkpoint is admitted by the rule under {condition}; "
+                "the best by STL score is shown"
             )
         return best
 
@@ -210,9 +247,62 @@ def build_report(out: str | Path, test_seed: int | None = None) -> Report:
             table += [_table_row(e) for c in curves for e in c]
     _add(report, "severity_curves", table, "no condition was tested at more than one severity")
 
+    # Each seed's selected checkpoint, per recipe (a trial's spec but its seed), under the
+    # condition it was trained for; the spread over seeds follows from these rows.
+    table = []
+    for condition in ("nominal", "motor_failure", "wind"):
+        trained = [
+            r for r in networks if r["train_condition"] == condition and r["test_condition"] == condition
+        ]
+        recipes: dict[str, dict[int, list[dict]]] = {}
+        for r in trained:
+            recipes.setdefault(recipe_key(r), {}).setdefault(r["seed"], []).append(r)
+        for seeds in recipes.values():
+            if len(seeds) < 2:
+                continue
+            for seed in sorted(seeds):
+                best, _ = select_best(seeds[seed], idx.pid("pid2", condition))
+                table.append(_table_row(best, recipe=recipe_label(best)))
+    _add(report, "selected_per_seed", table, "no recipe was trained on more than one seed")
+
     if test_seed is not None:
         _reevaluate(out, report, everything, test_seed)
+    if table:
+        report.tables["seed_spread"] = seed_spread(report.tables["selected_per_seed"])
     return report
+
+
+def recipe_key(row: dict) -> str:
+    """A trial's spec without its seed: the trials that differ only by seed share it."""
+    spec = json.loads(row["spec_json"])
+    for key in ("seed", "identity"):
+        spec.pop(key, None)
+    return json.dumps(spec, sort_keys=True)
+
+
+def recipe_label(row: dict) -> str:
+    label = f"{row['algo']} {row['layers']} {row['obs']}"
+    if row["train_condition"] != "nominal":
+        label += f" trained {row['train_condition']}"
+    return f"{label} [{hashlib.sha256(recipe_key(row).encode()).hexdigest()[:6]}]"
+
+
+def seed_spread(selected: list[dict]) -> list[dict]:
+    """Median, min and max over seeds, column by column, of each recipe's selected checkpoints."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in selected:
+        groups.setdefault((r["recipe"], r["condition"]), []).append(r)
+    rows = []
+    for (recipe, condition), members in groups.items():
+        for stat, fn in (("median", statistics.median), ("min", min), ("max", max)):
+            row = {"controller": f"{recipe}: {stat} of {len(members)} seeds", "condition": condition}
+            row[S.SEVERITY] = members[0][S.SEVERITY]
+            for m in S.TABLE_METRICS:
+                values = [_num(r[m]) for r in members]
+                row[m] = float(fn(values)) if all(math.isfinite(v) for v in values) else math.nan
+            row.update(recipe=recipe, statistic=stat, seeds=len(members))
+            rows.append(row)
+    return rows
 
 
 def _add(report: Report, name: str, rows: list[dict], why: str) -> None:
@@ -241,5 +331,5 @@ def _reevaluate(out: Path, report: Report, idx: _Index, seed: int) -> None:
                     )
                 cond = Condition(row["condition"], None if row["condition"] == "nominal" else row[S.SEVERITY])
                 cache[key] = evaluate_controller(ctl, ev, cond, spec.model).metrics
-            row.update({m: cache[key][m] for m in S.METRICS})
+            row.update({m: cache[key][m] for m in S.TABLE_METRICS})
     report.notes.append(f"selected on the stored evaluations; numbers re-evaluated on test seed {seed}")

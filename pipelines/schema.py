@@ -27,6 +27,9 @@ METRIC_HEADERS = (  # the paper's column titles, in METRICS order
 STL_SCORE = "stl_score"  # mean of the three OK columns: one number to rank and schedule on
 MEAN_REWARD = "mean_reward"
 CHATTER = "chatter"  # mean |change| of the normalised commands per control step
+# The report's columns: the paper's nine, then the smoothness a controller paid for them.
+TABLE_METRICS = (*METRICS, CHATTER)
+TABLE_HEADERS = (*METRIC_HEADERS, "chatter")
 TOTAL_PLATEAUS = "n_plateaus"  # a checkpoint's stable plateaus: the sum of n_stable_plateaus
 
 TRIAL_KEY = ("trial_id",)

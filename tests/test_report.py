@@ -12,8 +12,8 @@ import pytest
 from typer.testing import CliRunner
 
 from dashboards.hiplot_app import create_app, experiment_uri
-from dashboards.report import write_report
-from dashboards.tables import build_report
+from dashboards.report import render_md, write_report
+from dashboards.tables import OK, RULE, SELECTION_RULE, build_report, select_best
 from env.conditions import default_severity
 from env.params import get_preset
 from pipelines import results as R
@@ -108,10 +108,12 @@ def test_tables_follow_the_papers_selection(known_db):
         "pid2",
         "pid1",
         "sac 32x32 err3 seed 0 @ 100",
-        "td3 16 err3 seed 0 @ 200",
+        "td3 16 err3 seed 0 @ 100",
     ]
-    assert [r["ok_rise"] for r in main] == [70, 8, 80, 65]  # sac: the checkpoint meeting PID2
-    assert any("td3: no checkpoint meets PID2" in n for n in report.notes)
+    # sac: the checkpoint the rule admits; td3: none admitted, the higher STL score
+    assert [r["ok_rise"] for r in main] == [70, 8, 80, 60]
+    assert any("td3: no checkpoint is admitted by the rule" in n for n in report.notes)
+    assert all(r[S.CHATTER] == 0.1 for r in main)
     robust = report.tables["robustness"]
     assert [(r["controller"], r["condition"], r["ok_rise"]) for r in robust] == [
         ("sac 32x32 err3 seed 0 @ 100", "motor_failure", 60),
@@ -130,7 +132,7 @@ def test_json_csv_md_formats(known_db):
     assert {"controller", "condition", *S.METRICS} <= set(row)
     assert row["controller"] == "pid2" and row["ok_offset"] == 50
     csv_text = write_report(known_db, "csv", None)
-    assert csv_text.splitlines()[0] == "table,controller,condition,severity," + ",".join(S.METRICS)
+    assert csv_text.splitlines()[0] == "table,controller,condition,severity," + ",".join(S.TABLE_METRICS)
     assert len(csv_text.splitlines()) == 1 + 4 + 2 + 2
     published = write_report(known_db, "csv", None, compare_published=True)
     assert "pid2 (published),nominal,0.0,70.52,0.52,100.0" in published
@@ -145,6 +147,79 @@ def test_published_rows_are_the_papers(golden_dir):
         line = next(x for x in text.splitlines() if x.startswith(f"| {label} |"))
         cells = [float(c) for c in line.strip("|").split("|")[1:]]
         assert cells == list(values), (pid, cond)
+
+
+def _published_nominal_rows(golden_dir) -> dict[str, dict]:
+    text = (golden_dir.parents[1] / "reference" / "published-tables.md").read_text()
+    table = text.split("## PIDs and best networks, nominal")[1].split("##")[0]
+    rows = {}
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 10 and cells[0] not in ("controller", "---"):
+            rows[cells[0]] = dict(zip(S.METRICS, map(float, cells[1:]), strict=True))
+    return rows
+
+
+def test_selection_rule_admits_the_papers_sac_and_ddpg(golden_dir):
+    rows = _published_nominal_rows(golden_dir)
+    assert set(rows) == {"pid2", "pid1", "sac", "ddpg", "ppo", "td3"}
+    pid2 = rows["pid2"]
+    admitted = {name for name, r in rows.items() if name not in ("pid1", "pid2") and RULE.admits(r, pid2)}
+    assert admitted == {"sac", "ddpg"}  # ppo and td3 overshoot 8 and 12 points more than PID2
+    # the paper's rule (all three OK columns at least PID2's) admits none of its own rows
+    assert not any(all(r[k] >= pid2[k] for k in OK) for n, r in rows.items() if n != "pid2")
+    candidates = [dict(r, name=n) for n, r in rows.items() if n not in ("pid1", "pid2")]
+    best, meets = select_best(candidates, pid2)
+    assert meets and best["name"] == "ddpg"  # STL score 98.62 against sac's 97.81
+
+
+def test_selection_rule_on_constructed_rows():
+    pid2 = {S.OK_RISE: 70.0, S.OK_OFFSET: 50.0, S.OK_OVERSHOOT: 100.0, S.CHATTER: 0.1}
+
+    def row(rise, off, ovs, chatter=0.1):
+        return {S.OK_RISE: rise, S.OK_OFFSET: off, S.OK_OVERSHOOT: ovs, S.CHATTER: chatter}
+
+    assert RULE.admits(row(70, 50, 95), pid2)  # exactly at PID2 and the margin
+    assert not RULE.admits(row(70, 50, 94.99), pid2)
+    assert not RULE.admits(row(69.9, 99, 100), pid2)
+    assert not RULE.admits(row(99, 49.9, 100), pid2)
+    assert RULE.admits(row(99, 99, 99, chatter=0.2), pid2)
+    assert not RULE.admits(row(99, 99, 99, chatter=0.21), pid2)  # buys OK points by chattering
+    assert RULE.admits(row(99, 99, 99, chatter=None), pid2)  # no chatter known: not judged on it
+    assert not RULE.admits(row(99, 99, 99), None)
+    # ranked by STL score, not OK rise: (80, 90, 99) beats (99, 60, 96)
+    best, meets = select_best([row(99, 60, 96), row(80, 90, 99)], pid2)
+    assert meets and best[S.OK_RISE] == 80
+    # nothing admitted: the highest STL score, said so
+    best, meets = select_best([row(60, 90, 90), row(65, 10, 85)], pid2)
+    assert not meets and best[S.OK_RISE] == 60
+    assert "at most 5 points below" in SELECTION_RULE
+
+
+def test_seed_spread_of_each_seeds_selected_checkpoint(tmp_path):
+    fake_trial(tmp_path, TrialSpec(algo="pid2"), {(0, "nominal"): (70, 50, 90)})
+    ok = {0: [(80, 60, 95), (90, 70, 99)], 1: [(75, 55, 92), (60, 40, 99)], 2: [(99, 99, 99), (95, 90, 91)]}
+    for seed, (first, second) in ok.items():
+        spec = TrialSpec(algo="td3", layers=(16,), total_steps=200, checkpoints=2, seed=seed)
+        fake_trial(tmp_path, spec, {(100, "nominal"): first, (200, "nominal"): second})
+    # another recipe with one seed only: no spread
+    fake_trial(
+        tmp_path, TrialSpec(algo="sac", total_steps=100, checkpoints=1), {(100, "nominal"): (71, 51, 91)}
+    )
+    ingest(tmp_path)
+    report = build_report(tmp_path)
+    per_seed = report.tables["selected_per_seed"]
+    assert [(r["controller"], r[S.OK_RISE]) for r in per_seed] == [
+        ("td3 16 err3 seed 0 @ 200", 90),
+        ("td3 16 err3 seed 1 @ 100", 75),
+        ("td3 16 err3 seed 2 @ 100", 99),
+    ]
+    spread = {r["statistic"]: r for r in report.tables["seed_spread"]}
+    assert [spread[s][S.OK_RISE] for s in ("median", "min", "max")] == [90, 75, 99]
+    assert [spread[s][S.OK_OFFSET] for s in ("median", "min", "max")] == [70, 55, 99]
+    assert spread["median"]["controller"].endswith("median of 3 seeds")
+    md = render_md(report, {})
+    assert "Spread over seeds" in md and "chatter" in md
 
 
 @pytest.fixture()
