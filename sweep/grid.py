@@ -8,7 +8,7 @@ axes:                      # a mapping, or a list of mappings (their union)
   obs: [err3]
   train_condition: [nominal]   # or wind, wind@2.0, {wind: [1.5, 3.0]}: severities (env.conditions)
   seed: [0]
-total_steps: 2000
+total_steps: 2000          # or by algorithm, {sac: 2000, td3: 4000}: one wall budget, two speeds
 checkpoints: 2
 hyperparams: {sac: {learning_starts: 100}}
 action_noise: {td3: {kind: normal, sigma: 0.1}}
@@ -215,10 +215,13 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
             if not isinstance(mapping[algo], dict):
                 raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
     hyper, space = _split_distributions(hyper)
-    common = {
-        k: data[k] for k in ("total_steps", "checkpoints", "model", "query_mode", "backend") if k in data
-    }
+    common = {k: data[k] for k in ("checkpoints", "model", "query_mode", "backend") if k in data}
+    steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p["algo"] for p in points})
     tune_spec = _tune(data.get("tune"), data, ev)
+    if len(set(steps.values())) > 1 and tune_spec.scheduler != "none":
+        raise GridError(
+            "total_steps: steps by algorithm need tune.scheduler none (a scheduler's rungs are in steps)"
+        )
     if any(space.values()) and tune_spec.search == "none":
         algo, name = next((a, n) for a, d in space.items() for n in d)
         raise GridError(
@@ -232,10 +235,11 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
         # A searched hyperparameter's name and type are checked like the others' (with a value
         # from its range), before anything runs.
         probe = {**hyper.get(algo, {}), **{k: d[1][0] for k, d in space.get(algo, {}).items()}}
-        _trial({**point, **common, "eval": ev, "hyperparams": probe})
+        _trial({**point, **common, "total_steps": steps[algo], "eval": ev, "hyperparams": probe})
         kw = {
             **point,
             **common,
+            "total_steps": steps[algo],
             "eval": ev,
             "hyperparams": dict(hyper.get(algo, {})),
             "study": tune_spec.study,
@@ -269,6 +273,19 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
         tune_spec,
         space,
     )
+
+
+def _steps_by_algo(value: Any, algos: set[str]) -> dict[str, Any]:
+    """``total_steps``: one number for every algorithm, or a mapping by algorithm."""
+    if not isinstance(value, dict):
+        return {a: value for a in algos}
+    for algo in value:
+        if algo not in ALGORITHMS:
+            raise GridError(f"total_steps.{algo}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
+    missing = sorted(algos - set(value))
+    if missing:
+        raise GridError(f"total_steps.{missing[0]}: missing; the axes train {missing[0]}")
+    return dict(value)
 
 
 def _split_distributions(hyper: dict) -> tuple[dict, dict]:

@@ -52,6 +52,11 @@ def test_grid_expansion_counts_and_stable_ids():
         }
     )
     assert one.trials[0].trial_id == smoke.trials[0].trial_id
+    # steps by algorithm: one wall budget for algorithms of different speeds
+    both = parse_grid(
+        {**{"name": "b", "axes": {"algo": ["sac", "td3"]}}, "total_steps": {"sac": 1000, "td3": 3000}}
+    )
+    assert [(t.algo, t.total_steps) for t in both.trials] == [("sac", 1000), ("td3", 3000)]
 
 
 @pytest.mark.parametrize(
@@ -93,6 +98,23 @@ def test_grid_expansion_counts_and_stable_ids():
         ),
         ({"axes": {"algo": ["sac"]}}, "name: expected a non-empty name"),
         ({"name": "g", "axes": {"algo": ["sac"]}, "speed": 3}, "speed: unknown key"),
+        (
+            {"name": "g", "axes": {"algo": ["sac", "td3"]}, "total_steps": {"sac": 1000}},
+            "total_steps.td3: missing; the axes train td3",
+        ),
+        (
+            {"name": "g", "axes": {"algo": ["sac"]}, "total_steps": {"sac": 1000, "sax": 10}},
+            "total_steps.sax: unknown algorithm",
+        ),
+        (
+            {
+                "name": "g",
+                "axes": {"algo": ["sac", "td3"]},
+                "total_steps": {"sac": 1000, "td3": 2000},
+                "tune": {"scheduler": "asha"},
+            },
+            "total_steps: steps by algorithm need tune.scheduler none",
+        ),
     ],
 )
 def test_malformed_grids_name_the_yaml_path(grid, message):
