@@ -16,7 +16,8 @@ to them. ``severity`` (None: the model preset's default) sets how harsh the cond
 
 ### Reward
 ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
-(:func:`env.reward.tracking_reward`).
+(:func:`env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
+target on the current plateau's step costs 1 + w times as much (:mod:`env.reward`).
 
 ### Starting state
 z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0, then the
@@ -54,7 +55,7 @@ from env.observations import (
 from env.params import CMD_LIMITS, CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
 from env.pid import altitude_pid_kernel
 from env.queries import n_control_steps, sample_training_query
-from env.reward import tracking_reward
+from env.reward import overshoot_error, plateau_directions, tracking_reward
 
 _NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
 
@@ -65,6 +66,8 @@ def _train_step(
     action,
     scale,
     query,
+    direction,
+    penalty,
     next_query,
     next_cond,
     velocity,
@@ -115,6 +118,8 @@ def _train_step(
     err = 0.0
     for a in range(3):
         err += abs(query[a] - state[0, 7 + a])
+    if penalty > 0.0:
+        err += penalty * overshoot_error(state[0, 7:10], query, direction)
     integrate_error(state, next_query, integral)
     observation_kernel(
         state, next_query, thrust, integral, next_cond, features, velocity, obs_low, obs_high, obs
@@ -134,6 +139,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         query_mode: str | None = None,
         query_class: str = "easy",
         episode_s: float = 1.0,
+        overshoot_penalty: float = 0.0,
     ):
         self.obs_set = check_obs_set(obs_set)
         self.preset = get_preset(model)
@@ -143,6 +149,9 @@ class CrazyflieAttitudeEnv(gym.Env):
         self.query_mode = query_mode or self.preset.train_query_mode
         self.query_class = query_class
         self.episode_s = float(episode_s)
+        self.overshoot_penalty = float(overshoot_penalty)
+        if not self.overshoot_penalty >= 0:
+            raise InputError(f"overshoot_penalty: expected a weight >= 0, got {overshoot_penalty!r}")
         if not self.episode_s > 0:
             raise InputError(f"episode_s: expected a positive duration, got {episode_s!r}")
         sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
@@ -174,6 +183,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         if self.condition == "motor_failure" and self.preset.failure_zero_yaw_query:
             query[:, 2] = 0.0
         self._query = np.concatenate([query, query[-1:]])
+        self._direction = plateau_directions(self._query, self._state[0, 7:10])
         self._cond = np.ascontiguousarray(dist.features)
         self._k = 0
         self._flags[:] = (True, False)
@@ -203,6 +213,8 @@ class CrazyflieAttitudeEnv(gym.Env):
             np.asarray(action, dtype=np.float64),
             self._scale,
             self._query[k],
+            self._direction[k],
+            self.overshoot_penalty,
             self._query[k + 1 : k + 2],
             self._cond[k + 1 : k + 2],
             self._kind.observes_velocity,

@@ -1,6 +1,11 @@
 """The training reward, defined once: ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each
 control step (Omega_max = pi per axis). One compiled function serves the env's compiled step
-(a scalar) and the evaluation's numpy arrays; numba compiles each on its first call."""
+(a scalar) and the evaluation's numpy arrays; numba compiles each on its first call.
+
+An optional shaping term (``overshoot_penalty`` w, 0 by default: the paper's reward) adds
+``w * sum_axes max(0, (rate - query) * d)`` to the error, with d the sign of the step that
+started the current plateau (:func:`plateau_directions`): going past the target costs 1 + w
+times as much as falling short of it, which is what the STL overshoot bound asks."""
 
 from __future__ import annotations
 
@@ -16,3 +21,27 @@ REWARD_SCALE = 3.0 * math.pi
 def tracking_reward(l1_error):
     """The reward of an L1 rate-tracking error (rad/s), a float or an array of them."""
     return np.maximum(-1.0, -l1_error / REWARD_SCALE)
+
+
+def plateau_directions(query: np.ndarray, initial_rates: np.ndarray) -> np.ndarray:
+    """The sign of the step that started each control step's plateau, [K, 3] from a query
+    [K, 3]: the first plateau steps from the initial rates; a plateau that repeats the last
+    value keeps its sign (0 for a step of zero)."""
+    out = np.zeros_like(query, dtype=np.float64)
+    previous = np.asarray(initial_rates, dtype=np.float64)
+    current = np.sign(query[0] - previous)
+    for k in range(query.shape[0]):
+        if k and np.any(query[k] != query[k - 1]):
+            changed = query[k] != query[k - 1]
+            current = np.where(changed, np.sign(query[k] - query[k - 1]), current)
+        out[k] = current
+    return out
+
+
+@njit(cache=True)
+def overshoot_error(rates, query, direction):
+    """sum_axes max(0, (rate - query) * direction): how far the rates went past the target."""
+    total = 0.0
+    for a in range(3):
+        total += max(0.0, (rates[a] - query[a]) * direction[a])
+    return total

@@ -126,6 +126,8 @@ class TrialSpec:
     # so the same grid with another `tune:` block is another study, with trials of its own.
     study: str = ""
     backend: str = "sb3"
+    # The reward's overshoot shaping weight (env.reward; 0: the paper's reward).
+    overshoot_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
@@ -153,6 +155,9 @@ class TrialSpec:
             raise InputError(
                 f"total_steps: {self.total_steps} is not divisible into {self.checkpoints} checkpoints"
             )
+        penalty = self.overshoot_penalty
+        if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
+            raise InputError(f"overshoot_penalty: expected a weight >= 0, got {penalty!r}")
         if not isinstance(self.hyperparams, dict):
             raise InputError(f"hyperparams: expected a mapping, got {self.hyperparams!r}")
 
@@ -184,6 +189,8 @@ class TrialSpec:
             d.pop("study")
         if self.backend == "sb3":  # likewise SB3 trials; an SBX trial is another trial
             d.pop("backend")
+        if not self.overshoot_penalty:  # and trials on the paper's reward
+            d.pop("overshoot_penalty")
         if self.is_baseline:
             for key in (
                 "layers",
@@ -198,6 +205,7 @@ class TrialSpec:
                 "action_noise",
                 "study",
                 "backend",
+                "overshoot_penalty",
             ):
                 d.pop(key, None)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)

@@ -73,6 +73,7 @@ def make_env(spec: TrialSpec) -> CrazyflieAttitudeEnv:
         model=spec.model,
         severity=spec.train_severity,
         query_mode=spec.query_mode,
+        overshoot_penalty=spec.overshoot_penalty,
     )
 
 

@@ -15,6 +15,7 @@ action_noise: {td3: {kind: normal, sigma: 0.1}}
 model: paper
 backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
 query_mode: null           # the model preset's training queries
+overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (env.reward)
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
@@ -56,6 +57,7 @@ TOP = (
     "resources",
     "tune",
     "backend",
+    "overshoot_penalty",
 )
 SCHEDULERS = ("none", "asha", "median")
 SEARCHES = ("none", "optuna")
@@ -215,7 +217,11 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
             if not isinstance(mapping[algo], dict):
                 raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
     hyper, space = _split_distributions(hyper)
-    common = {k: data[k] for k in ("checkpoints", "model", "query_mode", "backend") if k in data}
+    common = {
+        k: data[k]
+        for k in ("checkpoints", "model", "query_mode", "backend", "overshoot_penalty")
+        if k in data
+    }
     steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p["algo"] for p in points})
     tune_spec = _tune(data.get("tune"), data, ev)
     if len(set(steps.values())) > 1 and tune_spec.scheduler != "none":

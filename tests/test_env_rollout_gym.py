@@ -20,6 +20,7 @@ from env.observations import (
 from env.pid import PIDController
 from env.policy import PolicyController
 from env.queries import n_control_steps, sample_queries
+from env.reward import plateau_directions
 from env.rollout import rollout, sample_disturbances
 
 
@@ -165,6 +166,31 @@ def test_reward_truncation_and_termination():
     e._state[0, 8] = 16.0  # q beyond 5 pi: terminates at once
     _, r, terminated, truncated, info = e.step(np.zeros(3, dtype=np.float32))
     assert terminated and not truncated and info["out_of_bounds"] and r == -1.0
+
+
+def test_plateau_directions_follow_the_last_step():
+    query = np.array([[0.2, 0.0, -0.1], [0.2, 0.0, -0.1], [0.1, 0.0, 0.3], [0.1, 0.0, 0.3]])
+    d = plateau_directions(query, np.array([0.0, 0.0, 0.0]))
+    np.testing.assert_array_equal(d, [[1, 0, -1], [1, 0, -1], [-1, 0, 1], [-1, 0, 1]])
+
+
+@pytest.mark.parametrize("penalty", [0.0, 2.0])
+def test_overshoot_penalty_is_the_shaped_l1_error(penalty):
+    e = gym.make(env.ENV_ID, query_mode="multi_axis", overshoot_penalty=penalty).unwrapped
+    e.reset(seed=5)
+    direction = plateau_directions(e._query, e._state[0, 7:10])
+    past = []
+    for k in range(20):  # full commands: the rates go past their targets
+        q = e._query[k].copy()
+        _, r, terminated, truncated, _ = e.step(np.ones(3, dtype=np.float32))
+        rates = e._state[0, 7:10]
+        over = np.maximum(0.0, (rates - q) * direction[k]).sum()
+        past.append(over)
+        want = max(-1.0, -(np.abs(q - rates).sum() + penalty * over) / (3 * np.pi))
+        assert r == pytest.approx(want, rel=1e-12, abs=1e-12)
+        if terminated or truncated:
+            break
+    assert max(past) > 0  # the case was exercised
 
 
 def test_reward_is_the_scaled_l1_error():

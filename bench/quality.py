@@ -1,0 +1,161 @@
+"""Benchmark of training quality: a grid's recipes on several seeds, judged as a user should
+judge them. For every recipe (a trial's spec but its seed), each seed's checkpoint is
+selected by the report's rule (:data:`dashboards.tables.RULE`) on the stored evaluations
+(the validation queries, eval seed 0) under the condition it was trained for, then measured
+on fresh test queries (``--test-seed``, default 1000) under that condition and, for the
+robustness comparison, under the others the grid tests. Printed per recipe: the median,
+minimum and maximum over seeds of the three OK columns and chatter, the median
+``train_wall_s`` (one core per trial), and whether the median reaches the target.
+
+Usage: ``python bench/quality.py [--json] [--quick] [--grid grids/paper-level.yaml]
+[--model paper|original] [--algo td3 ...] [--seeds 5] [--out DIR]``; the last line is one
+JSON object. ``--out`` keeps (and resumes) the sweep; without it a temporary directory is
+used. ``--quick``: TD3 only, 2 seeds, a quarter of the steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+
+from dashboards.tables import build_report  # noqa: E402
+from env.conditions import Condition  # noqa: E402
+from pipelines import schema as S  # noqa: E402
+from pipelines.database import open_readonly  # noqa: E402
+from pipelines.evaluate import controller_for, evaluate_controller  # noqa: E402
+from pipelines.spec import TrialSpec  # noqa: E402
+from pipelines.trial import trial_paths  # noqa: E402
+from sweep.grid import parse_grid  # noqa: E402
+from sweep.orchestrate import run_sweep  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the issue's level, nominal
+COLUMNS = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT, S.CHATTER)
+SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", S.CHATTER: "chatter"}
+
+
+def load(path: Path, model: str | None, algos: list[str] | None, seeds: int | None, quick: bool) -> dict:
+    """The grid as data, narrowed by the command line."""
+    data = yaml.safe_load(path.read_text())
+    if model:
+        data["model"] = model
+    blocks = data["axes"] if isinstance(data["axes"], list) else [data["axes"]]
+    if quick:
+        algos, seeds = algos or ["td3"], seeds or 2
+    kept = []
+    for block in blocks:
+        block = dict(block)
+        if algos:
+            block["algo"] = [a for a in block["algo"] if a in algos]
+        if seeds:
+            block["seed"] = list(range(seeds))
+        if block["algo"]:
+            kept.append(block)
+    data["axes"] = kept
+    if quick:
+        steps = data["total_steps"]
+        quarter = {a: s // 4 for a, s in steps.items()} if isinstance(steps, dict) else steps // 4
+        data["total_steps"] = quarter
+    data["name"] = f"{data['name']}-{data.get('model', 'paper')}" + ("-quick" if quick else "")
+    return data
+
+
+def test_metrics(out: Path, row: dict, condition: Condition, seed: int) -> dict:
+    """One stored checkpoint evaluated on the test queries under a condition."""
+    spec = TrialSpec.from_dict({**json.loads(row["spec_json"]), "identity": row["trial_id"]})
+    _, ckpt = trial_paths(out, spec)
+    ctl = controller_for(str(ckpt / f"step_{row['checkpoint_step']}.zip"), spec.obs, spec.train_condition)
+    ev = dataclasses.replace(spec.eval, eval_seed=seed)
+    return evaluate_controller(ctl, ev, condition, spec.model).metrics
+
+
+def spread(values: list[float]) -> dict:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--quick", action="store_true", help="TD3 only, 2 seeds, a quarter of the steps")
+    parser.add_argument("--grid", type=Path, default=ROOT / "grids" / "paper-level.yaml")
+    parser.add_argument("--model", choices=("paper", "original"), default=None)
+    parser.add_argument("--algo", action="append", default=None, help="only these algorithms")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 (default: the grid's)")
+    parser.add_argument("--test-seed", type=int, default=1000)
+    parser.add_argument("--out", type=Path, default=None, help="keep the sweep here (resumable)")
+    args = parser.parse_args()
+    data = load(args.grid, args.model, args.algo, args.seeds, args.quick)
+    grid = parse_grid(data)
+    with tempfile.TemporaryDirectory(prefix="qs-quality-", dir="/tmp") as tmp:
+        out = (args.out or Path(tmp) / "sweep").resolve()
+        run_sweep(grid, out, echo=lambda _: None)
+        # Selection on the validation queries; the numbers below never come from them.
+        selected = build_report(out).tables.get("selected_per_seed", [])
+        con = open_readonly(out)
+        try:
+            rel = con.execute("SELECT t.trial_id, t.spec_json, t.train_wall_s FROM trials t")
+            trials = {r[0]: (r[1], r[2]) for r in rel.fetchall()}
+        finally:
+            con.close()
+        conditions = grid.trials[0].eval.test_conditions if grid.trials else ()
+        recipes: dict[str, dict] = {}
+        for row in selected:
+            spec_json, wall = trials[row["trial_id"]]
+            full = {**row, "spec_json": spec_json}
+            entry = recipes.setdefault(
+                row["recipe"], {"walls": [], "by_condition": {}, "trained": row["condition"]}
+            )
+            entry["walls"].append(wall)
+            for cond in conditions:
+                metrics = test_metrics(out, full, cond, args.test_seed)
+                entry["by_condition"].setdefault(cond.name, []).append(metrics)
+    result: dict = {
+        "grid": data["name"],
+        "model": data.get("model", "paper"),
+        "seeds": len({t.seed for t in grid.trials}),
+        "test_seed": args.test_seed,
+        "recipes": {},
+    }
+    for label, entry in recipes.items():
+        summary: dict = {
+            "seeds": len(entry["walls"]),
+            "train_wall_s_median": statistics.median(entry["walls"]),
+        }
+        for cond, rows in entry["by_condition"].items():
+            summary[cond] = {SHORT[c]: _rounded(spread([r[c] for r in rows])) for c in COLUMNS}
+        if entry["trained"] == "nominal" and "nominal" in summary:
+            med = summary["nominal"]
+            summary["reaches_target"] = all(med[SHORT[c]]["median"] >= t for c, t in TARGET.items())
+        result["recipes"][label] = summary
+    if not args.json:
+        _print_table(result)
+    print(json.dumps(result))
+
+
+def _rounded(d: dict) -> dict:
+    return {k: round(v, 3 if v < 1 else 2) for k, v in d.items()}
+
+
+def _print_table(result: dict) -> None:
+    print(f"{result['grid']}: test queries, eval seed {result['test_seed']}; median [min, max] over seeds")
+    for label, s in result["recipes"].items():
+        print(f"{label}  ({s['seeds']} seeds, median train_wall_s {s['train_wall_s_median']:.0f})")
+        for cond, cols in s.items():
+            if isinstance(cols, dict):
+                cells = "  ".join(
+                    f"{k} {v['median']:.2f} [{v['min']:.2f}, {v['max']:.2f}]" for k, v in cols.items()
+                )
+                print(f"  {cond:>14}: {cells}")
+
+
+if __name__ == "__main__":
+    main()
