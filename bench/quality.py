@@ -8,7 +8,7 @@ minimum and maximum over seeds of the three OK columns and chatter, the median
 ``train_wall_s`` (one core per trial), and whether the median reaches the target.
 
 Usage: ``python bench/quality.py [--json] [--quick] [--grid grids/paper-level.yaml]
-[--model paper|original] [--algo td3 ...] [--seeds 5] [--out DIR]``; the last line is one
+[--model paper|original] [--algo td3 ...] [--seeds 5] [--workers W] [--out DIR]``; the last line is one
 JSON object. ``--out`` keeps (and resumes) the sweep; without it a temporary directory is
 used. ``--quick``: TD3 only, 2 seeds, a quarter of the steps.
 """
@@ -92,8 +92,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 (default: the grid's)")
     parser.add_argument("--test-seed", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=None, help="keep the sweep here (resumable)")
+    parser.add_argument("--workers", type=int, default=None, help="trials at once (default: the grid's)")
     args = parser.parse_args()
     data = load(args.grid, args.model, args.algo, args.seeds, args.quick)
+    if args.workers:
+        data.setdefault("resources", {})["workers"] = args.workers
     grid = parse_grid(data)
     with tempfile.TemporaryDirectory(prefix="qs-quality-", dir="/tmp") as tmp:
         out = (args.out or Path(tmp) / "sweep").resolve()

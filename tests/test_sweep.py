@@ -59,6 +59,23 @@ def test_grid_expansion_counts_and_stable_ids():
     assert [(t.algo, t.total_steps) for t in both.trials] == [("sac", 1000), ("td3", 3000)]
 
 
+def test_quality_grids_parse_and_expand():
+    level = load_grid(ROOT / "grids" / "paper-level.yaml")
+    nominal = [t for t in level.trials if t.train_condition == "nominal"]
+    assert sorted({t.algo for t in nominal}) == ["ddpg", "ppo", "sac", "td3"]
+    assert {t.seed for t in nominal} == set(range(5)) and len(nominal) == 20
+    assert {t.train_condition for t in level.trials} == {"nominal", "motor_failure", "wind"}
+    assert all(t.backend == "sbx" and t.overshoot_penalty == 2.0 for t in level.trials)
+    assert all(t.query_mode == "multi_axis" and t.obs == "err3" for t in level.trials)
+    protocol = load_grid(ROOT / "grids" / "paper-protocol.yaml")
+    assert len(protocol.trials) == 4 * 3 * 5
+    assert {t.obs for t in protocol.trials} == {"err3", "rates_err6", "rates_err_thrust7"}
+    assert all(t.backend == "sb3" and not t.hyperparams and t.query_mode is None for t in protocol.trials)
+    assert all(not t.overshoot_penalty for t in protocol.trials)
+    # the same seeds, so that the two can be set side by side
+    assert {t.seed for t in protocol.trials} == {t.seed for t in nominal}
+
+
 @pytest.mark.parametrize(
     "grid, message",
     [
@@ -114,6 +131,10 @@ def test_grid_expansion_counts_and_stable_ids():
                 "tune": {"scheduler": "asha"},
             },
             "total_steps: steps by algorithm need tune.scheduler none",
+        ),
+        (
+            {"name": "g", "axes": {"algo": ["sac"]}, "overshoot_penalty": -1},
+            "overshoot_penalty: expected a weight >= 0, got -1",
         ),
     ],
 )
