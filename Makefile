@@ -29,6 +29,7 @@ bench: $(STAMP)
 	$(PY) bench/sweep.py
 	$(PY) bench/cli.py
 	$(PY) bench/pruning.py --quick
+	$(PY) bench/quality.py --quick
 
 run: $(STAMP)
 	$(VENV)/bin/sweep run grids/quickstart.yaml --out runs/quickstart
