@@ -8,7 +8,8 @@ minimum and maximum over seeds of the three OK columns and chatter, the median
 ``train_wall_s`` (one core per trial), and whether the median reaches the target.
 
 Usage: ``python bench/quality.py [--json] [--quick] [--grid grids/paper-level.yaml]
-[--model paper|original] [--algo td3 ...] [--seeds 5] [--workers W] [--out DIR]``; the last line is one
+[--model paper|original] [--algo td3 ...] [--obs err3 ...] [--train-condition nominal ...]
+[--seeds 5] [--workers W] [--out DIR]``; the last line is one
 JSON object. ``--out`` keeps (and resumes) the sweep; without it a temporary directory is
 used. ``--quick``: TD3 only, 2 seeds, a quarter of the steps.
 """
@@ -43,7 +44,15 @@ COLUMNS = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT, S.CHATTER)
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", S.CHATTER: "chatter"}
 
 
-def load(path: Path, model: str | None, algos: list[str] | None, seeds: int | None, quick: bool) -> dict:
+def load(
+    path: Path,
+    model: str | None,
+    algos: list[str] | None,
+    obs: list[str] | None,
+    trained: list[str] | None,
+    seeds: int | None,
+    quick: bool,
+) -> dict:
     """The grid as data, narrowed by the command line."""
     data = yaml.safe_load(path.read_text())
     if model:
@@ -56,9 +65,13 @@ def load(path: Path, model: str | None, algos: list[str] | None, seeds: int | No
         block = dict(block)
         if algos:
             block["algo"] = [a for a in block["algo"] if a in algos]
+        if obs:
+            block["obs"] = [o for o in block.get("obs", ["err3"]) if o in obs]
+        if trained:
+            block["train_condition"] = [c for c in block.get("train_condition", ["nominal"]) if c in trained]
         if seeds:
             block["seed"] = list(range(seeds))
-        if block["algo"]:
+        if block["algo"] and block.get("obs", True) and block.get("train_condition", True):
             kept.append(block)
     data["axes"] = kept
     if quick:
@@ -89,12 +102,16 @@ def main() -> None:
     parser.add_argument("--grid", type=Path, default=ROOT / "grids" / "paper-level.yaml")
     parser.add_argument("--model", choices=("paper", "original"), default=None)
     parser.add_argument("--algo", action="append", default=None, help="only these algorithms")
+    parser.add_argument("--obs", action="append", default=None, help="only these observation sets")
+    parser.add_argument(
+        "--train-condition", action="append", default=None, help="only these training conditions"
+    )
     parser.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 (default: the grid's)")
     parser.add_argument("--test-seed", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=None, help="keep the sweep here (resumable)")
     parser.add_argument("--workers", type=int, default=None, help="trials at once (default: the grid's)")
     args = parser.parse_args()
-    data = load(args.grid, args.model, args.algo, args.seeds, args.quick)
+    data = load(args.grid, args.model, args.algo, args.obs, args.train_condition, args.seeds, args.quick)
     if args.workers:
         data.setdefault("resources", {})["workers"] = args.workers
     grid = parse_grid(data)
