@@ -119,7 +119,9 @@ def main() -> None:
         out = (args.out or Path(tmp) / "sweep").resolve()
         run_sweep(grid, out, echo=lambda _: None)
         # Selection on the validation queries; the numbers below never come from them.
-        selected = build_report(out).tables.get("selected_per_seed", [])
+        # Only this grid's trials: an out dir may hold more (other seeds, other runs).
+        ours = {t.trial_id for t in grid.trials}
+        selected = [r for r in build_report(out).tables.get("selected_per_seed", []) if r["trial_id"] in ours]
         con = open_readonly(out)
         try:
             rel = con.execute("SELECT t.trial_id, t.spec_json, t.train_wall_s FROM trials t")
