@@ -135,7 +135,7 @@ def evaluate_command(
         "stl_s": ev.metrics["stl_s"],
         "total_s": time.perf_counter() - t0,
     }
-    metrics = {m: ev.metrics[m] for m in S.METRICS}
+    metrics = {m: ev.metrics[m] for m in S.TABLE_METRICS}
     if as_json:
         typer.echo(
             json.dumps(
@@ -154,8 +154,8 @@ def evaluate_command(
         f"seed {seed}, model {model})"
     )
     for name, value in metrics.items():
-        typer.echo(f"  {name:<14}{value:10.2f}")
-    typer.echo(f"  stl_score     {ev.metrics[S.STL_SCORE]:10.2f}   chatter {ev.metrics[S.CHATTER]:.4f}")
+        typer.echo(f"  {name:<14}{value:10.4f}" if name == S.CHATTER else f"  {name:<14}{value:10.2f}")
+    typer.echo(f"  stl_score     {ev.metrics[S.STL_SCORE]:10.2f}")
     typer.echo("  " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
 
 

@@ -7,7 +7,7 @@ import json
 import duckdb
 from typer.testing import CliRunner
 
-from pipelines.schema import METRICS
+from pipelines.schema import TABLE_METRICS
 from sweep.cli import app
 
 runner = CliRunner()
@@ -33,7 +33,7 @@ def test_train_evaluate_ingest(tmp_path):
     data = json.loads(result.output)
     assert set(data) == {"controller", "condition", "severity", "metrics", "timing"}
     assert data["severity"] == 0.0  # nominal
-    assert list(data["metrics"]) == list(METRICS)
+    assert list(data["metrics"]) == list(TABLE_METRICS)  # the nine columns, then chatter
     assert set(data["timing"]) == {"simulate_s", "stl_s", "total_s"}
     result = runner.invoke(app, ["ingest", str(out)])
     assert result.exit_code == 0 and "1 trials (0 updated), 2 evaluations" in result.output
