@@ -1,5 +1,6 @@
 """Benchmark of early stopping: one grid of 8 learned trials (TD3, multi-axis queries, 32x32,
-8 seeds) run five ways in one benchmark run: every trial to the end with SB3; ASHA with SB3
+8 seeds, the reward of grids/paper-level.yaml unless ``--overshoot-penalty 0``) run five ways
+in one benchmark run: every trial to the end with SB3; ASHA with SB3
 and with SBX at the same number of gradient updates (8 every 8 steps), each ranking trials on
 the latest checkpoint's ``stl_score/nominal`` (the default) and on the best so far
 (``stl_score_best/nominal``, what the report selects on). For each:
@@ -36,7 +37,9 @@ PAPER_CPU_HOURS = 1244.0  # `sweep run grids/paper.yaml --dry-run`, full trainin
 TEST_SEED = 1000
 
 
-def grid(name: str, steps: int, checkpoints: int, backend: str, scheduler: str, metric: str) -> dict:
+def grid(
+    name: str, steps: int, checkpoints: int, backend: str, scheduler: str, metric: str, penalty: float
+) -> dict:
     hyper = {"learning_starts": 1000, "batch_size": 256}
     if backend == "sbx":  # the same updates, in batches: what makes SBX fast
         hyper.update(train_freq=8, gradient_steps=8)
@@ -46,6 +49,7 @@ def grid(name: str, steps: int, checkpoints: int, backend: str, scheduler: str, 
         "total_steps": steps,
         "checkpoints": checkpoints,
         "query_mode": "multi_axis",
+        "overshoot_penalty": penalty,
         "hyperparams": {"td3": hyper},
         "action_noise": {"td3": {"kind": "normal", "sigma": 0.1}},
         "eval": {"queries": 100},
@@ -89,9 +93,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
     parser.add_argument("--quick", action="store_true", help="9,000 steps per trial instead of 27,000")
+    parser.add_argument(
+        "--overshoot-penalty",
+        type=float,
+        default=2.0,
+        help="the reward's overshoot shaping (grids/paper-level.yaml's 2; 0: the paper's reward)",
+    )
     args = parser.parse_args()
     steps, checkpoints = (9_000, 3) if args.quick else (27_000, 9)
-    result: dict = {"trials": 8, "steps_per_trial": steps, "checkpoints": checkpoints}
+    result: dict = {
+        "trials": 8,
+        "steps_per_trial": steps,
+        "checkpoints": checkpoints,
+        "overshoot_penalty": args.overshoot_penalty,
+    }
     with tempfile.TemporaryDirectory(prefix="qs-prune-", dir="/tmp") as tmp:
         latest, best = "stl_score/nominal", "stl_score_best/nominal"
         runs = {
@@ -104,7 +119,9 @@ def main() -> None:
         for name, (backend, scheduler, metric) in runs.items():
             out = Path(tmp) / name
             summary = run_sweep(
-                parse_grid(grid(name, steps, checkpoints, backend, scheduler, metric)),
+                parse_grid(
+                    grid(name, steps, checkpoints, backend, scheduler, metric, args.overshoot_penalty)
+                ),
                 out,
                 echo=lambda _: None,
             )
