@@ -152,11 +152,15 @@ def main() -> None:
             "seeds": len(entry["walls"]),
             "train_wall_s_median": statistics.median(entry["walls"]),
         }
-        for cond, rows in entry["by_condition"].items():
-            summary[cond] = {SHORT[c]: _rounded(spread([r[c] for r in rows])) for c in COLUMNS}
-        if entry["trained"] == "nominal" and "nominal" in summary:
-            med = summary["nominal"]
-            summary["reaches_target"] = all(med[SHORT[c]]["median"] >= t for c, t in TARGET.items())
+        raw = {
+            cond: {c: spread([r[c] for r in rows]) for c in COLUMNS}
+            for cond, rows in entry["by_condition"].items()
+        }
+        for cond, cols in raw.items():
+            summary[cond] = {SHORT[c]: _rounded(v) for c, v in cols.items()}
+        if entry["trained"] == "nominal" and "nominal" in raw:
+            med = raw["nominal"]  # judged before rounding
+            summary["reaches_target"] = all(med[c]["median"] >= t for c, t in TARGET.items())
         result["recipes"][label] = summary
     if not args.json:
         _print_table(result)
