@@ -1,6 +1,6 @@
 """Benchmark of early stopping: one grid of 8 learned trials (TD3, multi-axis queries, 32x32,
-8 seeds, the reward of grids/paper-level.yaml unless ``--overshoot-penalty 0``) run five ways
-in one benchmark run: every trial to the end with SB3; ASHA with SB3
+8 seeds, the paper's reward unless ``--overshoot-penalty W``) run five ways in one
+benchmark run: every trial to the end with SB3; ASHA with SB3
 and with SBX at the same number of gradient updates (8 every 8 steps), each ranking trials on
 the latest checkpoint's ``stl_score/nominal`` (the default) and on the best so far
 (``stl_score_best/nominal``, what the report selects on). For each:
@@ -96,8 +96,8 @@ def main() -> None:
     parser.add_argument(
         "--overshoot-penalty",
         type=float,
-        default=2.0,
-        help="the reward's overshoot shaping (grids/paper-level.yaml's 2; 0: the paper's reward)",
+        default=0.0,
+        help="the reward's overshoot shaping (0: the paper's reward; grids/paper-level.yaml uses 2)",
     )
     args = parser.parse_args()
     steps, checkpoints = (9_000, 3) if args.quick else (27_000, 9)
