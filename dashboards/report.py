@@ -63,10 +63,11 @@ def _condition(row: dict) -> str:
     return name if name == "nominal" or sev is None else f"{name} ({sev:g})"
 
 
-def _cell(value) -> str:
+def _cell(value, metric: str = "") -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
-    return f"{value:.2f}"
+    # chatter is about 0.08: two decimals would hide the differences that matter
+    return f"{value:.3f}" if metric == S.CHATTER else f"{value:.2f}"
 
 
 def render_md(report: Report, images: dict[str, str]) -> str:
@@ -81,7 +82,7 @@ def render_md(report: Report, images: dict[str, str]) -> str:
         for r in rows:
             lines.append(
                 f"| {r['controller']} | {_condition(r)} | "
-                + " | ".join(_cell(r.get(m)) for m in S.TABLE_METRICS)
+                + " | ".join(_cell(r.get(m), m) for m in S.TABLE_METRICS)
                 + " |"
             )
         lines.append("")
@@ -134,7 +135,7 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
         for r in rows:
             parts.append(
                 f"<tr><td>{html.escape(r['controller'])}</td><td>{html.escape(_condition(r))}</td>"
-                + "".join(f"<td>{_cell(r.get(m))}</td>" for m in S.TABLE_METRICS)
+                + "".join(f"<td>{_cell(r.get(m), m)}</td>" for m in S.TABLE_METRICS)
                 + "</tr>"
             )
         parts.append("</table>")
