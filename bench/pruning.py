@@ -27,9 +27,9 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 from pipelines import schema as S  # noqa: E402
 from pipelines.database import open_readonly  # noqa: E402
-from pipelines.evaluate import controller_for, evaluate_controller  # noqa: E402
+from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import trial_paths  # noqa: E402
+from pipelines.trial import checkpoint_controller  # noqa: E402
 from sweep.grid import parse_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
 
@@ -74,8 +74,7 @@ def best_on_test_queries(out: Path) -> tuple[float, float, str]:
         con.close()
     trial_id, step, validation, spec_json = row
     spec = TrialSpec.from_dict({**json.loads(spec_json), "identity": trial_id})
-    _, ckpt = trial_paths(out, spec)
-    ctl = controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition)
+    ctl = checkpoint_controller(out, spec, step)
     test_eval = dataclasses.replace(spec.eval, eval_seed=TEST_SEED)
     test = evaluate_controller(ctl, test_eval, "nominal", spec.model).metrics[S.STL_SCORE]
     return validation, test, f"seed {spec.seed} @ {step}"

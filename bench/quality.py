@@ -32,9 +32,9 @@ from dashboards.tables import build_report  # noqa: E402
 from env.conditions import Condition  # noqa: E402
 from pipelines import schema as S  # noqa: E402
 from pipelines.database import open_readonly  # noqa: E402
-from pipelines.evaluate import controller_for, evaluate_controller  # noqa: E402
+from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import trial_paths  # noqa: E402
+from pipelines.trial import checkpoint_controller  # noqa: E402
 from sweep.grid import parse_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
 
@@ -82,11 +82,10 @@ def load(
     return data
 
 
-def test_metrics(out: Path, row: dict, condition: Condition, seed: int) -> dict:
+def on_test_queries(out: Path, row: dict, condition: Condition, seed: int) -> dict:
     """One stored checkpoint evaluated on the test queries under a condition."""
     spec = TrialSpec.from_dict({**json.loads(row["spec_json"]), "identity": row["trial_id"]})
-    _, ckpt = trial_paths(out, spec)
-    ctl = controller_for(str(ckpt / f"step_{row['checkpoint_step']}.zip"), spec.obs, spec.train_condition)
+    ctl = checkpoint_controller(out, spec, row["checkpoint_step"])
     ev = dataclasses.replace(spec.eval, eval_seed=seed)
     return evaluate_controller(ctl, ev, condition, spec.model).metrics
 
@@ -138,7 +137,7 @@ def main() -> None:
             )
             entry["walls"].append(wall)
             for cond in conditions:
-                metrics = test_metrics(out, full, cond, args.test_seed)
+                metrics = on_test_queries(out, full, cond, args.test_seed)
                 entry["by_condition"].setdefault(cond.name, []).append(metrics)
     result: dict = {
         "grid": data["name"],

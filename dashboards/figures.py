@@ -16,21 +16,16 @@ from matplotlib.figure import Figure
 
 from env.conditions import KINDS, Condition
 from pipelines import schema as S
-from pipelines.evaluate import controller_for, regenerate_trace
+from pipelines.evaluate import regenerate_trace
 from pipelines.spec import BASELINES, TrialSpec
-from pipelines.trial import trial_paths
+from pipelines.trial import checkpoint_controller
 
 OK_LABELS = {S.OK_RISE: "OK rise", S.OK_OFFSET: "OK offset", S.OK_OVERSHOOT: "OK overshoot"}
 
 
 def _controller(out: Path, row: dict):
     spec = TrialSpec.from_dict(json.loads(row["spec_json"]))
-    if spec.is_baseline:
-        return spec, controller_for(spec.algo)
-    _, ckpt = trial_paths(out, spec)
-    return spec, controller_for(
-        str(ckpt / f"step_{row['checkpoint_step']}.zip"), spec.obs, spec.train_condition
-    )
+    return spec, checkpoint_controller(out, spec, row["checkpoint_step"])
 
 
 def tracking_figure(out: Path, rows: list[tuple[str, dict]], path: Path, seconds: float = 8.0) -> Path:

@@ -29,9 +29,9 @@ from env.params import get_preset
 from pipelines import schema as S
 from pipelines.database import open_readonly
 from pipelines.errors import InputError
-from pipelines.evaluate import controller_for, evaluate_controller
+from pipelines.evaluate import evaluate_controller
 from pipelines.spec import BASELINES, TrialSpec
-from pipelines.trial import trial_paths
+from pipelines.trial import checkpoint_controller
 
 OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
 
@@ -322,13 +322,7 @@ def _reevaluate(out: Path, report: Report, idx: _Index, seed: int) -> None:
                 source = next(r for r in idx.rows if r["trial_id"] == row["trial_id"])
                 spec = TrialSpec.from_dict(json.loads(source["spec_json"]))
                 ev = dataclasses.replace(spec.eval, eval_seed=seed)
-                if spec.is_baseline:
-                    ctl = controller_for(spec.algo)
-                else:
-                    _, ckpt = trial_paths(out, spec)
-                    ctl = controller_for(
-                        str(ckpt / f"step_{row['checkpoint_step']}.zip"), spec.obs, spec.train_condition
-                    )
+                ctl = checkpoint_controller(out, spec, row["checkpoint_step"])
                 cond = Condition(row["condition"], None if row["condition"] == "nominal" else row[S.SEVERITY])
                 cache[key] = evaluate_controller(ctl, ev, cond, spec.model).metrics
             row.update({m: cache[key][m] for m in S.TABLE_METRICS})

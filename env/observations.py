@@ -29,8 +29,6 @@ OBS_SETS: dict[str, tuple[int, ...]] = {
     "rates_err_thrust7": (0, 1, 2, 3, 4, 5, 6),
     "err_int6": (3, 4, 5, 7, 8, 9),
 }
-# Observation sets that need the integrated error (its indices in the base vector).
-INTEGRAL_FEATURES = (7, 8, 9)
 INTEGRAL_MAX = 0.5  # rad: the anti-windup bound of the integrated rate error
 INTEGRAL_GAIN = 10.0  # 1/s: the observation is 10 I, so a 0.1 s old error weighs as the error
 
@@ -72,11 +70,6 @@ def check_obs_set(obs_set: str) -> str:
     if obs_set not in OBS_SETS:
         raise InputError(f"obs_set: unknown value {obs_set!r}; expected one of {', '.join(OBS_SETS)}")
     return obs_set
-
-
-def uses_integral(obs_set: str) -> bool:
-    """Whether an observation set observes the integrated error (a per-episode memory)."""
-    return any(i in INTEGRAL_FEATURES for i in OBS_SETS[check_obs_set(obs_set)])
 
 
 @njit(cache=True)

@@ -27,14 +27,11 @@ def plateau_directions(query: np.ndarray, initial_rates: np.ndarray) -> np.ndarr
     """The sign of the step that started each control step's plateau, [K, 3] from a query
     [K, 3]: the first plateau steps from the initial rates; a plateau that repeats the last
     value keeps its sign (0 for a step of zero)."""
-    out = np.zeros_like(query, dtype=np.float64)
-    previous = np.asarray(initial_rates, dtype=np.float64)
-    current = np.sign(query[0] - previous)
-    for k in range(query.shape[0]):
-        if k and np.any(query[k] != query[k - 1]):
-            changed = query[k] != query[k - 1]
-            current = np.where(changed, np.sign(query[k] - query[k - 1]), current)
-        out[k] = current
+    out = np.empty_like(query, dtype=np.float64)
+    out[0] = np.sign(query[0] - np.asarray(initial_rates, dtype=np.float64))
+    for k in range(1, query.shape[0]):
+        step = query[k] - query[k - 1]
+        out[k] = np.where(step != 0, np.sign(step), out[k - 1])
     return out
 
 

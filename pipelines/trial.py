@@ -21,7 +21,7 @@ from env.pid import make_controller
 from env.policy import PolicyController
 from pipelines import results as R
 from pipelines import schema as S
-from pipelines.evaluate import evaluate_controller, policy_of
+from pipelines.evaluate import controller_for, evaluate_controller, policy_of
 from pipelines.spec import TrialSpec, package_version
 
 # Called after each evaluated checkpoint with (step, {condition label: metrics}), where the
@@ -54,6 +54,14 @@ def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
     """(trial directory, checkpoint directory) under ``<out>/trials/<trial_id>``."""
     root = Path(out) / "trials" / spec.trial_id
     return root, root / "checkpoints"
+
+
+def checkpoint_controller(out: Path, spec: TrialSpec, step: int) -> Controller:
+    """The controller of a stored trial's checkpoint (a PID baseline has only itself)."""
+    if spec.is_baseline:
+        return controller_for(spec.algo)
+    _, ckpt = trial_paths(out, spec)
+    return controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition)
 
 
 DONE = ("completed", "stopped")  # states a sweep does not run again
