@@ -1,15 +1,22 @@
-"""Benchmark of early stopping: one grid of 8 learned trials (TD3, multi-axis queries, 32x32,
-8 seeds, the paper's reward unless ``--overshoot-penalty W``) run five ways in one
-benchmark run: every trial to the end with SB3; ASHA with SB3
-and with SBX at the same number of gradient updates (8 every 8 steps), each ranking trials on
-the latest checkpoint's ``stl_score/nominal`` (the default) and on the best so far
-(``stl_score_best/nominal``, what the report selects on). For each:
-the training CPU-seconds (the trials' ``train_wall_s``, one CPU each) and the best
-``stl_score``, selected on the stored evaluations (the validation queries) and then measured
-on fresh test queries (``--test-seed``), with the CPU-hours of ``grids/paper.yaml``
-projected from the measured fractions.
+"""Benchmark of early stopping: one grid of 8 learned TD3 trials on multi-axis queries, the
+paper's reward unless ``--overshoot-penalty W``, run in one benchmark run: every trial to the
+end with SB3, then for each ASHA setting (``--asha``) ASHA with SB3 and ASHA with SBX at the
+same number of gradient updates (8 every 8 steps). For each: the training CPU-seconds (the
+trials' ``train_wall_s``, one CPU each) and the best ``stl_score``, selected on the stored
+evaluations (the validation queries) and then measured on fresh test queries (eval seed
+1000), with the CPU-hours of ``grids/paper.yaml`` projected from the measured fractions.
 
-Usage: ``python bench/pruning.py [--json] [--quick]``; the last line is one JSON object.
+Two grids (``--grid``):
+
+- ``architectures`` (the default): a corner of ``grids/paper.yaml``, depths 1-2 x widths
+  16, 64 x observation sets err3, rates_err6, one training seed (``--seed``): grid points
+  that differ, as in the study;
+- ``seeds``: one recipe (32x32, err3) over 8 training seeds: only seed noise to rank on, the
+  hard case for any early stopping.
+
+Choose the ASHA setting on one ``--seed`` and quote it on another: never on the numbers
+reported. Usage: ``python bench/pruning.py [--json] [--quick] [--grid G] [--seed N]
+[--asha GRACE:REDUCTION:latest|best,...]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import json
 import sys
 import tempfile
 from pathlib import Path
+from typing import NamedTuple
 
 from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
 
@@ -37,15 +45,60 @@ PAPER_CPU_HOURS = 1244.0  # `sweep run grids/paper.yaml --dry-run`, full trainin
 TEST_SEED = 1000
 
 
+METRICS = {"latest": "stl_score/nominal", "best": "stl_score_best/nominal"}
+
+
+class AshaSetting(NamedTuple):
+    grace_period: int
+    reduction_factor: int
+    ranks_on: str  # a key of METRICS
+
+    @property
+    def tag(self) -> str:
+        return f"g{self.grace_period}_r{self.reduction_factor}_{self.ranks_on}"
+
+
+def parse_asha(text: str) -> list[AshaSetting]:
+    settings = []
+    for item in text.split(","):
+        try:
+            grace, reduction, ranks_on = item.split(":")
+            setting = AshaSetting(int(grace), int(reduction), ranks_on)
+        except ValueError:
+            raise SystemExit(f"--asha: {item!r} is not GRACE:REDUCTION:latest|best") from None
+        if ranks_on not in METRICS:
+            raise SystemExit(f"--asha: {ranks_on!r} in {item!r}; expected latest or best")
+        settings.append(setting)
+    return settings
+
+
+def axes(kind: str, seed: int) -> dict:
+    if kind == "seeds":
+        return {"algo": ["td3"], "layers": [[32, 32]], "seed": list(range(8))}
+    return {
+        "algo": ["td3"],
+        "depths": [1, 2],
+        "widths": [16, 64],
+        "obs": ["err3", "rates_err6"],
+        "seed": [seed],
+    }
+
+
 def grid(
-    name: str, steps: int, checkpoints: int, backend: str, scheduler: str, metric: str, penalty: float
+    name: str,
+    grid_axes: dict,
+    steps: int,
+    checkpoints: int,
+    backend: str,
+    asha: AshaSetting | None,
+    penalty: float,
 ) -> dict:
     hyper = {"learning_starts": 1000, "batch_size": 256}
     if backend == "sbx":  # the same updates, in batches: what makes SBX fast
         hyper.update(train_freq=8, gradient_steps=8)
     out = {
         "name": name,
-        "axes": {"algo": ["td3"], "layers": [[32, 32]], "seed": list(range(8))},
+        "axes": grid_axes,
         "total_steps": steps,
         "checkpoints": checkpoints,
         "query_mode": "multi_axis",
@@ -56,8 +109,13 @@ def grid(
         "backend": backend,
         "resources": {"workers": 2},
     }
-    if scheduler != "none":
-        out["tune"] = {"scheduler": scheduler, "grace_period": 1, "reduction_factor": 3, "metric": metric}
+    if asha is not None:
+        out["tune"] = {
+            "scheduler": "asha",
+            "grace_period": asha.grace_period,
+            "reduction_factor": asha.reduction_factor,
+            "metric": METRICS[asha.ranks_on],
+        }
     return out
 
 
@@ -77,7 +135,8 @@ def best_on_test_queries(out: Path) -> tuple[float, float, str]:
     ctl = checkpoint_controller(out, spec, step)
     test_eval = dataclasses.replace(spec.eval, eval_seed=TEST_SEED)
     test = evaluate_controller(ctl, test_eval, "nominal", spec.model).metrics[S.STL_SCORE]
-    return validation, test, f"seed {spec.seed} @ {step}"
+    layers = "x".join(map(str, spec.layers))
+    return validation, test, f"{spec.obs} {layers} seed {spec.seed} @ {step}"
 
 
 def train_cpu_seconds(out: Path) -> float:
@@ -91,7 +150,14 @@ def train_cpu_seconds(out: Path) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
-    parser.add_argument("--quick", action="store_true", help="9,000 steps per trial instead of 27,000")
+    parser.add_argument("--quick", action="store_true", help="a third of the steps and checkpoints")
+    parser.add_argument("--grid", choices=("architectures", "seeds"), default="architectures")
+    parser.add_argument("--seed", type=int, default=1, help="the training seed of the architectures grid")
+    parser.add_argument("--steps", type=int, default=60_000, help="per trial")
+    parser.add_argument("--checkpoints", type=int, default=10, help="per trial")
+    parser.add_argument(
+        "--asha", type=parse_asha, default="1:3:latest", help="settings GRACE:REDUCTION:latest|best,..."
+    )
     parser.add_argument(
         "--overshoot-penalty",
         type=float,
@@ -99,31 +165,27 @@ def main() -> None:
         help="the reward's overshoot shaping (0: the paper's reward; grids/paper-level.yaml uses 2)",
     )
     args = parser.parse_args()
-    steps, checkpoints = (9_000, 3) if args.quick else (27_000, 9)
+    steps, checkpoints = args.steps, args.checkpoints
+    if args.quick:
+        steps, checkpoints = steps // 3, max(1, checkpoints // 3)
+    grid_axes = axes(args.grid, args.seed)
     result: dict = {
+        "grid": args.grid,
+        "seed": args.seed if args.grid == "architectures" else None,
         "trials": 8,
         "steps_per_trial": steps,
         "checkpoints": checkpoints,
         "overshoot_penalty": args.overshoot_penalty,
     }
+    runs: dict[str, tuple[str, AshaSetting | None]] = {"full_sb3": ("sb3", None)}
+    for setting in args.asha:
+        runs[f"asha_sb3_{setting.tag}"] = ("sb3", setting)
+        runs[f"asha_sbx_{setting.tag}"] = ("sbx", setting)
     with tempfile.TemporaryDirectory(prefix="qs-prune-", dir="/tmp") as tmp:
-        latest, best = "stl_score/nominal", "stl_score_best/nominal"
-        runs = {
-            "full_sb3": ("sb3", "none", latest),
-            "asha_sb3": ("sb3", "asha", latest),
-            "asha_sbx": ("sbx", "asha", latest),
-            "asha_best_sb3": ("sb3", "asha", best),
-            "asha_best_sbx": ("sbx", "asha", best),
-        }
-        for name, (backend, scheduler, metric) in runs.items():
+        for name, (backend, setting) in runs.items():
             out = Path(tmp) / name
-            summary = run_sweep(
-                parse_grid(
-                    grid(name, steps, checkpoints, backend, scheduler, metric, args.overshoot_penalty)
-                ),
-                out,
-                echo=lambda _: None,
-            )
+            spec = grid(name, grid_axes, steps, checkpoints, backend, setting, args.overshoot_penalty)
+            summary = run_sweep(parse_grid(spec), out, echo=lambda _: None)
             validation, test, where = best_on_test_queries(out)
             result[f"{name}_train_cpu_s"] = round(train_cpu_seconds(out), 1)
             result[f"{name}_stopped"] = summary.stopped
@@ -131,7 +193,7 @@ def main() -> None:
             result[f"{name}_best_test"] = round(test, 2)
             result[f"{name}_best"] = where
     full = result["full_sb3_train_cpu_s"]
-    for name in ("asha_sb3", "asha_sbx", "asha_best_sb3", "asha_best_sbx"):
+    for name in list(runs)[1:]:
         fraction = result[f"{name}_train_cpu_s"] / full
         result[f"{name}_cpu_fraction"] = round(fraction, 3)
         result[f"{name}_test_gap_points"] = round(

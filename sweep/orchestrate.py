@@ -40,7 +40,10 @@ QUIET_ENV = {
     "RAY_CHDIR_TO_TRIAL_DIR": "0",
     "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
 }
-_SOCKET_ROOM = 50  # Ray's session sockets must fit in 107 bytes below its temp dir
+# Ray's Unix sockets live at <temp dir>/session_<date>_<time>_<usec>_<pid>/sockets/<name> and
+# must fit in 107 bytes; the longest name is plasma_store, the longest pid has 7 digits.
+_SOCKET_SUFFIX = len("/session_2026-12-14_10-45-48_796820_4194304/sockets/plasma_store")
+_SOCKET_ROOM = 107 - _SOCKET_SUFFIX
 
 
 class SweepSummary(NamedTuple):

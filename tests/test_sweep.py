@@ -594,6 +594,24 @@ def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
     assert "training steps left: 0\n" in dry.output
 
 
+def test_ray_sockets_fit_below_the_temp_dir_for_out_dirs_of_any_length():
+    """A run's out dir of any length gives Ray a temp dir whose longest socket path (a 7-digit
+    pid, today's session name) fits Unix's 107 bytes."""
+    from sweep.orchestrate import _fold_temp_dir, _temp_dir
+
+    session = time.strftime("session_%Y-%m-%d_%H-%M-%S_") + "123456_4194304"
+    root = Path(tempfile.mkdtemp(prefix="qs-", dir="/tmp"))
+    try:
+        for length in range(len(str(root)) + 2, 80):
+            out = root / ("o" * (length - len(str(root)) - 1))
+            out.mkdir()
+            temp = _temp_dir(out)
+            assert len(f"{temp}/{session}/sockets/plasma_store") <= 107, out
+            _fold_temp_dir(out)
+    finally:
+        shutil.rmtree(root)
+
+
 def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path):
     grid, out = tiny_grid(tmp_path), tmp_path / "out"
     result = runner.invoke(app, ["run", str(grid), "--out", str(out), "--dry-run", "--workers", "2"])
