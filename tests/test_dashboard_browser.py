@@ -9,7 +9,6 @@ import shutil
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -65,7 +64,7 @@ def test_parallel_plot_shows_every_row(tiny_sweep_db, tmp_path):
             time.sleep(0.2)
         with sync_playwright() as p:
             ctx = p.chromium.launch_persistent_context(
-                tempfile.mkdtemp(prefix="qs-chromium-"),
+                str(tmp_path / "chromium-profile"),
                 executable_path=CHROMIUM,
                 headless=True,
                 args=FLAGS,
