@@ -153,8 +153,10 @@ def _keep_only_buffer(directory: Path, step: int) -> None:
             path.unlink(missing_ok=True)
 
 
-# on_checkpoint(step, model) -> {condition label: evaluation metrics}, logged as eval/...
-OnCheckpoint = Callable[[int, BaseAlgorithm], dict[str, dict[str, float]] | None]
+# on_checkpoint(step, model, train_s) -> {condition label: evaluation metrics}, logged as
+# eval/...; train_s: this call's training wall time up to the checkpoint (saving and
+# evaluating excluded).
+OnCheckpoint = Callable[[int, BaseAlgorithm, float], dict[str, dict[str, float]] | None]
 CURVE_METRICS = ("stl_score", "ok_rise", "ok_offset", "ok_overshoot", "chatter")
 
 
@@ -165,14 +167,16 @@ class _Checkpointing(BaseCallback):
     def __init__(self, spec: TrialSpec, directory: Path, on_checkpoint: OnCheckpoint):
         super().__init__()
         self.spec, self.directory, self.on_checkpoint = spec, directory, on_checkpoint
+        self.started = time.perf_counter()
         self.outside_s = 0.0  # time spent saving and evaluating, not training
 
     def _on_step(self) -> bool:
         step = self.num_timesteps
         if step % self.spec.checkpoint_every == 0 and step <= self.spec.total_steps:
             t0 = time.perf_counter()
+            train_s = t0 - self.started - self.outside_s
             save_checkpoint(self.model, self.directory, step, self.spec.algo)
-            for label, metrics in (self.on_checkpoint(step, self.model) or {}).items():
+            for label, metrics in (self.on_checkpoint(step, self.model, train_s) or {}).items():
                 for name in CURVE_METRICS:
                     self.logger.record(f"eval/{name}/{label}", metrics[name])
             self.logger.dump(step)
@@ -215,8 +219,7 @@ def train(
     # the system temp dir at every learn().
     model.set_logger(configure(str(curves), ["tensorboard"]) if curves is not None else Logger(None, []))
     callback = _Checkpointing(spec, directory, on_checkpoint)
-    t0 = time.perf_counter()
     model.learn(
         total_timesteps=remaining, callback=callback, reset_num_timesteps=not done, progress_bar=False
     )
-    return time.perf_counter() - t0 - callback.outside_s, remaining
+    return time.perf_counter() - callback.started - callback.outside_s, remaining

@@ -114,6 +114,14 @@ def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
     return row["status"], int(row["attempts"] or 0)
 
 
+def previous_train_seconds(out: Path, trial_id: str) -> float:
+    """The training seconds earlier runs of a trial recorded (up to their last checkpoint)."""
+    path = R.trial_dir(out, trial_id) / "trial.parquet"
+    if not path.exists():
+        return 0.0
+    return float(pq.read_table(path, columns=["train_wall_s"]).to_pylist()[0]["train_wall_s"] or 0.0)
+
+
 def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall, sps, attempts: int) -> dict:
     return {
         "trial_id": spec.trial_id,
@@ -211,9 +219,13 @@ def run_trial(
     (root / "spec.json").write_text(json.dumps(json.loads(spec.canonical()), indent=2))
     started = _now()
     attempts = previous_status(out, spec.trial_id)[1] + 1
-    R.write_trial(out, _trial_row(spec, "running", "", started, None, 0.0, 0.0, attempts))
+    # Training time behind the stored checkpoints, over every call: a resumed trial adds to
+    # what the earlier calls recorded at their last checkpoint.
+    resumes = not spec.is_baseline and bool(checkpoints_in(ckpt_dir))
+    earlier_s = previous_train_seconds(out, spec.trial_id) if resumes else 0.0
+    R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier_s, 0.0, attempts))
     R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
-    wall, sps, n_ckpt, trained = 0.0, 0.0, 0, 0
+    wall, sps, n_ckpt, trained = earlier_s, 0.0, 0, 0
     try:
         if spec.is_baseline:
             evaluate_checkpoint(spec, out, 0, make_controller(spec.algo), report, wants_trace(0))
@@ -228,13 +240,23 @@ def run_trial(
                         spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                     )
 
-            def on_checkpoint(step, model):
+            first_step = max(checkpoints_in(ckpt_dir), default=0)
+
+            def on_checkpoint(step, model, train_s):
+                # Recorded before the evaluation reports it: a scheduler may stop the trial at
+                # the report, and a stopped (or failing) trial keeps what it cost.
+                nonlocal wall, sps
+                wall = earlier_s + train_s
+                sps = (step - first_step) / train_s if train_s > 0 else 0.0
+                R.write_trial(out, _trial_row(spec, "running", "", started, None, wall, sps, attempts))
                 return evaluate_checkpoint(
                     spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                 )
 
-            wall, trained = train(spec, ckpt_dir, on_checkpoint, threads, root / CURVES if curves else None)
-            sps = trained / wall if wall > 0 else 0.0
+            curves_dir = root / CURVES if curves else None
+            train_s, trained = train(spec, ckpt_dir, on_checkpoint, threads, curves_dir)
+            sps = trained / train_s if train_s > 0 else 0.0
+            wall = earlier_s + train_s
             n_ckpt = len(checkpoints_in(ckpt_dir))
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
         R.remove_checkpoint_rows(out, spec.trial_id)

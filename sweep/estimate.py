@@ -1,10 +1,11 @@
 """What a sweep will cost before it runs (``sweep run --dry-run``): its trials by state, the
 training steps left, the CPU-hours and the wall time. Starts no Ray and trains no trial.
 
-Rates, in training steps per second of one trial, come per algorithm from the out dir's own
-history (the median ``steps_per_s`` of its finished trials of that algorithm), else from a
-short training run measured here (:func:`measure_rate`) on the algorithm's largest network
-in the grid (an upper bound of the cost of its smaller ones). The evaluation of a checkpoint
+Rates, in training steps per second of one trial, come per algorithm and backend from the
+out dir's own history (the median ``steps_per_s`` of its completed and stopped trials of
+that algorithm and backend), else from a short training run measured here
+(:func:`measure_rate`) on the largest network of that algorithm and backend in the grid (an
+upper bound of the cost of its smaller ones). The evaluation of a checkpoint
 under one test condition costs the median ``simulate_s + stl_s`` of the history, else one
 PID2 evaluation timed here (a network's inference makes it somewhat dearer). The wall time
 assumes the trials pack perfectly onto the concurrent slots: a lower bound. With a
@@ -26,7 +27,7 @@ from sweep.grid import Grid
 class Estimate(NamedTuple):
     counts: dict[str, int]  # new, completed, stopped, to_resume, failed
     steps_left: int
-    rates: dict[str, tuple[float, str]]  # algo -> (steps/s, where the figure comes from)
+    rates: dict[tuple[str, str], tuple[float, str]]  # (algo, backend) -> (steps/s, its source)
     eval_s: tuple[float, str]  # one checkpoint under one test condition
     cpu_hours: float
     wall_hours: float
@@ -34,27 +35,31 @@ class Estimate(NamedTuple):
     cpus_per_trial: int
 
 
-def _history(out: Path) -> tuple[dict[str, list[float]], list[float], dict[str, dict]]:
-    """Per-algorithm steps/s of finished trials, evaluation seconds, and every trial's row."""
+def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float], dict[str, dict]]:
+    """Steps/s of finished trials per (algo, backend), evaluation seconds, every trial's row."""
+    import json
+
     import pyarrow.parquet as pq
 
-    rates: dict[str, list[float]] = {}
+    rates: dict[tuple[str, str], list[float]] = {}
     evals: list[float] = []
     rows: dict[str, dict] = {}
     for path in sorted((out / "results").glob("*/trial.parquet")):
         row = pq.read_table(path).to_pylist()[0]
         rows[row["trial_id"]] = row
-        if row["status"] == "completed" and row["steps_per_s"]:
-            rates.setdefault(row["algo"], []).append(row["steps_per_s"])
+        if row["status"] in ("completed", "stopped") and row["steps_per_s"]:
+            backend = json.loads(row["spec_json"]).get("backend", "sb3")
+            rates.setdefault((row["algo"], backend), []).append(row["steps_per_s"])
         for ev in path.parent.glob("evaluations_*.parquet"):
             table = pq.read_table(ev, columns=["simulate_s", "stl_s"]).to_pylist()
             evals += [r["simulate_s"] + r["stl_s"] for r in table]
     return rates, evals, rows
 
 
-def measure_rate(spec: TrialSpec, steps: int = 500) -> float:
-    """Training steps per second of ``spec``'s algorithm and hyperparameters on this machine:
-    ``steps`` steps timed once learning has started (one torch thread)."""
+def measure_rate(spec: TrialSpec, steps: int = 500, warmup: int = 100) -> float:
+    """Training steps per second of ``spec``'s algorithm, backend and hyperparameters on this
+    machine: ``steps`` steps timed once learning has started and ``warmup`` steps more (the
+    first updates compile SBX's JAX functions: not the rate of a long run)."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import Logger
@@ -69,11 +74,11 @@ def measure_rate(spec: TrialSpec, steps: int = 500) -> float:
 
     class Clock(BaseCallback):
         def _on_step(self) -> bool:
-            if self.num_timesteps == start + 1:
+            if self.num_timesteps == start + warmup:
                 marks["t0"] = time.perf_counter()
             return True
 
-    model.learn(total_timesteps=start + 1 + steps, callback=Clock(), progress_bar=False)
+    model.learn(total_timesteps=start + warmup + steps, callback=Clock(), progress_bar=False)
     return steps / (time.perf_counter() - marks["t0"])
 
 
@@ -110,13 +115,16 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
         done = evaluated_steps(out, spec.trial_id) if row is not None and status != "failed" else set()
         last = max(done, default=0)
         left.append((spec, spec.total_steps - last, (spec.checkpoints - len(done)) * conditions))
-    rates: dict[str, tuple[float, str]] = {}
-    for algo in sorted({spec.algo for spec, _, _ in left if not spec.is_baseline}):
-        if algo in history_rates:
-            rates[algo] = (statistics.median(history_rates[algo]), "this out dir's history")
+    rates: dict[tuple[str, str], tuple[float, str]] = {}
+    for key in sorted({(spec.algo, spec.backend) for spec, _, _ in left if not spec.is_baseline}):
+        if key in history_rates:
+            rates[key] = (statistics.median(history_rates[key]), "this out dir's history")
             continue
-        largest = max((s for s, _, _ in left if s.algo == algo), key=lambda s: (sum(s.layers), len(s.layers)))
-        rates[algo] = (measure_rate(largest), f"measured here on {largest.layers_text()}")
+        largest = max(
+            (s for s, _, _ in left if (s.algo, s.backend) == key),
+            key=lambda s: (sum(s.layers), len(s.layers)),
+        )
+        rates[key] = (measure_rate(largest), f"measured here on {largest.layers_text()}")
     if history_evals:
         eval_s = (statistics.median(history_evals), "this out dir's history")
     elif left:
@@ -126,7 +134,7 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
     cpus = grid.resources.cpus_per_trial
     concurrency = workers or grid.resources.workers or max(1, (os.cpu_count() or 1) // cpus)
     trial_seconds = [
-        (0.0 if spec.is_baseline else steps / rates[spec.algo][0]) + n_evals * eval_s[0]
+        (0.0 if spec.is_baseline else steps / rates[spec.algo, spec.backend][0]) + n_evals * eval_s[0]
         for spec, steps, n_evals in left
     ]
     total_s = sum(trial_seconds)
@@ -150,8 +158,8 @@ def estimate_lines(grid: Grid, est: Estimate) -> list[str]:
         f"to resume {c['to_resume']}, failed {c['failed']})",
         f"training steps left: {est.steps_left:,}",
     ]
-    for algo, (rate, source) in sorted(est.rates.items()):
-        lines.append(f"  {algo}: {rate:.0f} steps/s per trial ({source})")
+    for (algo, backend), (rate, source) in sorted(est.rates.items()):
+        lines.append(f"  {algo} ({backend}): {rate:.0f} steps/s per trial ({source})")
     lines.append(f"  evaluation: {est.eval_s[0]:.2f} s per checkpoint and test condition ({est.eval_s[1]})")
     bound = (
         " (an upper bound: the scheduler stops some trials early)" if grid.tune.scheduler != "none" else ""

@@ -582,6 +582,14 @@ def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
         "SELECT bool_and(s < 900) FROM (SELECT max(checkpoint_step) s FROM evaluations e "
         "JOIN trials t USING (trial_id) WHERE t.status = 'stopped' GROUP BY trial_id)",
     ) == [(True,)]
+    # Every trial, stopped ones too, keeps what its training cost: the bill adds up, and the
+    # dry run's history takes their rates (per algorithm and backend).
+    assert db_rows(
+        out, "SELECT bool_and(train_wall_s > 0 AND steps_per_s > 0) FROM trials WHERE algo = 'td3'"
+    ) == [(True,)]
+    from sweep.estimate import _history
+
+    assert set(_history(out)[0]) == {("td3", "sb3")}
     report = runner.invoke(app, ["report", str(out), "--format", "json"])
     assert report.exit_code == 0 and "pids_and_best_networks" in report.output
     before = sorted(p.name for p in out.rglob("*.zip"))
@@ -618,7 +626,7 @@ def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path):
     assert result.exit_code == 0, result.output
     assert "trials: 3 (new 3, completed 0, stopped 0, to resume 0, failed 0)" in result.output
     assert "training steps left: 600" in result.output  # two TD3 seeds of 300 steps
-    assert re.search(r"td3: \d+ steps/s per trial \(measured here on 8\)", result.output)
+    assert re.search(r"td3 \(sb3\): \d+ steps/s per trial \(measured here on 8\)", result.output)
     assert re.search(
         r"estimate: [\d.,]+ CPU-hours; [\d.,]+ h of wall time on 2 concurrent trials", result.output
     )
