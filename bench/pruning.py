@@ -1,4 +1,4 @@
-"""Benchmark of early stopping: one grid of 8 learned TD3 trials on multi-axis queries, the
+"""Benchmark of early stopping: one grid of learned TD3 trials on multi-axis queries, the
 paper's reward unless ``--overshoot-penalty W``, run in one benchmark run: every trial to the
 end with SB3, then for each ASHA setting (``--asha``) ASHA with SB3 and ASHA with SBX at the
 same number of gradient updates (8 every 8 steps). For each: the training CPU-seconds (the
@@ -8,9 +8,9 @@ evaluations (the validation queries) and then measured on fresh test queries (ev
 
 Two grids (``--grid``):
 
-- ``architectures`` (the default): a corner of ``grids/paper.yaml``, depths 1-2 x widths
-  16, 64 x observation sets err3, rates_err6, one training seed (``--seed``): grid points
-  that differ, as in the study;
+- ``architectures`` (the default): a corner of ``grids/paper.yaml``, 16 trials: depths 1-2
+  x widths 8-64 x observation sets err3, rates_err6, one training seed (``--seed``): grid
+  points that differ, as in the study;
 - ``seeds``: one recipe (32x32, err3) over 8 training seeds: only seed noise to rank on, the
   hard case for any early stopping.
 
@@ -78,7 +78,7 @@ def axes(kind: str, seed: int) -> dict:
     return {
         "algo": ["td3"],
         "depths": [1, 2],
-        "widths": [16, 64],
+        "widths": [8, 16, 32, 64],
         "obs": ["err3", "rates_err6"],
         "seed": [seed],
     }
@@ -153,8 +153,8 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a third of the steps and checkpoints")
     parser.add_argument("--grid", choices=("architectures", "seeds"), default="architectures")
     parser.add_argument("--seed", type=int, default=1, help="the training seed of the architectures grid")
-    parser.add_argument("--steps", type=int, default=60_000, help="per trial")
-    parser.add_argument("--checkpoints", type=int, default=10, help="per trial")
+    parser.add_argument("--steps", type=int, default=45_000, help="per trial")
+    parser.add_argument("--checkpoints", type=int, default=9, help="per trial")
     parser.add_argument(
         "--asha", type=parse_asha, default="1:3:latest", help="settings GRACE:REDUCTION:latest|best,..."
     )
@@ -172,7 +172,7 @@ def main() -> None:
     result: dict = {
         "grid": args.grid,
         "seed": args.seed if args.grid == "architectures" else None,
-        "trials": 8,
+        "trials": 16 if args.grid == "architectures" else 8,
         "steps_per_trial": steps,
         "checkpoints": checkpoints,
         "overshoot_penalty": args.overshoot_penalty,

@@ -56,8 +56,10 @@ TRIALS: dict[str, str] = {
     "attempts": "INTEGER",  # runs of this trial so far (retries and resumes included)
     "started_at": "TIMESTAMP",
     "finished_at": "TIMESTAMP",
+    # Training seconds behind the stored checkpoints (every run of the trial, evaluation
+    # excluded), updated at each checkpoint: a stopped or interrupted trial keeps its cost.
     "train_wall_s": "DOUBLE",
-    "steps_per_s": "DOUBLE",
+    "steps_per_s": "DOUBLE",  # of the latest run
     "spec_json": "VARCHAR",
     "package_version": "VARCHAR",
 }
