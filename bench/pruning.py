@@ -4,7 +4,8 @@ end with SB3, then for each ASHA setting (``--asha``) ASHA with SB3 and ASHA wit
 same number of gradient updates (8 every 8 steps). For each: the training CPU-seconds (the
 trials' ``train_wall_s``, one CPU each) and the best ``stl_score``, selected on the stored
 evaluations (the validation queries) and then measured on fresh test queries (eval seed
-1000), with the CPU-hours of ``grids/paper.yaml`` projected from the measured fractions.
+1000), with the CPU-hours of ``grids/paper.yaml`` (its dry-run estimate, made at the start
+of the run) projected from the measured fractions.
 
 Two grids (``--grid``):
 
@@ -38,11 +39,12 @@ from pipelines.database import open_readonly  # noqa: E402
 from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
 from pipelines.trial import checkpoint_controller  # noqa: E402
-from sweep.grid import parse_grid  # noqa: E402
+from sweep.estimate import estimate  # noqa: E402
+from sweep.grid import load_grid, parse_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
 
-PAPER_CPU_HOURS = 1244.0  # `sweep run grids/paper.yaml --dry-run`, full training, this machine
 TEST_SEED = 1000
+PAPER_GRID = Path(__file__).resolve().parent.parent / "grids" / "paper.yaml"
 
 
 METRICS = {"latest": "stl_score/nominal", "best": "stl_score_best/nominal"}
@@ -177,6 +179,8 @@ def main() -> None:
         "checkpoints": checkpoints,
         "overshoot_penalty": args.overshoot_penalty,
     }
+    # What `sweep run grids/paper.yaml --dry-run` says the full study costs here, now.
+    paper_cpu_hours = estimate(load_grid(PAPER_GRID), Path(tempfile.gettempdir()) / "no-such-out").cpu_hours
     runs: dict[str, tuple[str, AshaSetting | None]] = {"full_sb3": ("sb3", None)}
     for setting in args.asha:
         runs[f"asha_sb3_{setting.tag}"] = ("sb3", setting)
@@ -199,8 +203,8 @@ def main() -> None:
         result[f"{name}_test_gap_points"] = round(
             result["full_sb3_best_test"] - result[f"{name}_best_test"], 2
         )
-        result[f"paper_cpu_hours_{name}"] = round(PAPER_CPU_HOURS * fraction, 1)
-    result["paper_cpu_hours_full_sb3"] = PAPER_CPU_HOURS
+        result[f"paper_cpu_hours_{name}"] = round(paper_cpu_hours * fraction, 1)
+    result["paper_cpu_hours_full_sb3"] = round(paper_cpu_hours, 1)
     report(result, args.json)
 
 
