@@ -1,6 +1,6 @@
 """Benchmark of early stopping: one grid of learned TD3 trials on multi-axis queries, the
 paper's reward unless ``--overshoot-penalty W``, run in one benchmark run: every trial to the
-end with SB3, then for each ASHA setting (``--asha``) ASHA with SB3 and ASHA with SBX at the
+end with SB3 and with SBX, then for each ASHA setting (``--asha``) ASHA with SB3 and ASHA with SBX at the
 same number of gradient updates (8 every 8 steps). For each: the training CPU-seconds (the
 trials' ``train_wall_s``, one CPU each) and the best ``stl_score``, selected on the stored
 evaluations (the validation queries) and then measured on fresh test queries (eval seed
@@ -181,7 +181,8 @@ def main() -> None:
     }
     # What `sweep run grids/paper.yaml --dry-run` says the full study costs here, now.
     paper_cpu_hours = estimate(load_grid(PAPER_GRID), Path(tempfile.gettempdir()) / "no-such-out").cpu_hours
-    runs: dict[str, tuple[str, AshaSetting | None]] = {"full_sb3": ("sb3", None)}
+    # Every trial to the end with SBX too: what the backend alone learns, apart from ASHA.
+    runs: dict[str, tuple[str, AshaSetting | None]] = {"full_sb3": ("sb3", None), "full_sbx": ("sbx", None)}
     for setting in args.asha:
         runs[f"asha_sb3_{setting.tag}"] = ("sb3", setting)
         runs[f"asha_sbx_{setting.tag}"] = ("sbx", setting)
