@@ -1,7 +1,8 @@
 """Benchmark of early stopping: one grid of learned TD3 trials on multi-axis queries, the
 paper's reward unless ``--overshoot-penalty W``, run in one benchmark run: every trial to the
-end with SB3 and with SBX, then for each ASHA setting (``--asha``) ASHA with SB3 and ASHA with SBX at the
-same number of gradient updates (8 every 8 steps). For each: the training CPU-seconds (the
+end with SB3 and with SBX (at the same number of gradient updates, 8 every 8 steps), then for
+each ASHA setting (``--asha``; the default was chosen on seed 0) ASHA with SB3 and with SBX.
+For each: the training CPU-seconds (the
 trials' ``train_wall_s``, one CPU each) and the best ``stl_score``, selected on the stored
 evaluations (the validation queries) and then measured on fresh test queries (eval seed
 1000), with the CPU-hours of ``grids/paper.yaml`` (its dry-run estimate, made at the start
@@ -158,7 +159,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=45_000, help="per trial")
     parser.add_argument("--checkpoints", type=int, default=9, help="per trial")
     parser.add_argument(
-        "--asha", type=parse_asha, default="1:3:latest", help="settings GRACE:REDUCTION:latest|best,..."
+        "--asha", type=parse_asha, default="1:4:latest", help="settings GRACE:REDUCTION:latest|best,..."
     )
     parser.add_argument(
         "--overshoot-penalty",

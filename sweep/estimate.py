@@ -58,8 +58,8 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
 
 def measure_rate(spec: TrialSpec, steps: int = 500, warmup: int = 100) -> float:
     """Training steps per second of ``spec``'s algorithm, backend and hyperparameters on this
-    machine: ``steps`` steps timed once learning has started and ``warmup`` steps more (the
-    first updates compile SBX's JAX functions: not the rate of a long run)."""
+    machine: ``steps`` steps timed from ``warmup`` steps after learning starts (the first
+    updates compile SBX's JAX functions: not the rate of a long run)."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import Logger
