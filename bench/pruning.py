@@ -48,13 +48,13 @@ TEST_SEED = 1000
 PAPER_GRID = Path(__file__).resolve().parent.parent / "grids" / "paper.yaml"
 
 
-METRICS = {"latest": "stl_score/nominal", "best": "stl_score_best/nominal"}
+RANKS_ON = {"latest": "stl_score/nominal", "best": "stl_score_best/nominal"}
 
 
 class AshaSetting(NamedTuple):
     grace_period: int
     reduction_factor: int
-    ranks_on: str  # a key of METRICS
+    ranks_on: str  # a key of RANKS_ON
 
     @property
     def tag(self) -> str:
@@ -69,7 +69,7 @@ def parse_asha(text: str) -> list[AshaSetting]:
             setting = AshaSetting(int(grace), int(reduction), ranks_on)
         except ValueError:
             raise SystemExit(f"--asha: {item!r} is not GRACE:REDUCTION:latest|best") from None
-        if ranks_on not in METRICS:
+        if ranks_on not in RANKS_ON:
             raise SystemExit(f"--asha: {ranks_on!r} in {item!r}; expected latest or best")
         settings.append(setting)
     return settings
@@ -117,7 +117,7 @@ def grid(
             "scheduler": "asha",
             "grace_period": asha.grace_period,
             "reduction_factor": asha.reduction_factor,
-            "metric": METRICS[asha.ranks_on],
+            "metric": RANKS_ON[asha.ranks_on],
         }
     return out
 

@@ -70,8 +70,7 @@ DONE = ("completed", "stopped")  # states a sweep does not run again
 def mark_stopped(out: Path, trial_id: str) -> None:
     """Record that the sweep's scheduler stopped a running trial early: its evaluated
     checkpoints stay (they are candidates like any other), and a re-run does not train it on."""
-    path = R.trial_dir(out, trial_id) / "trial.parquet"
-    row = pq.read_table(path).to_pylist()[0]
+    row = _stored_row(out, trial_id)
     if row["status"] == "running":  # not if it completed (or failed) meanwhile
         R.write_trial(out, {**row, "status": "stopped", "finished_at": _now()})
 
@@ -105,21 +104,21 @@ def _now() -> datetime:
     return datetime.now(UTC).replace(tzinfo=None)
 
 
+def _stored_row(out: Path, trial_id: str) -> dict:
+    """The trial's row as its last run wrote it; {} if it never ran."""
+    path = R.trial_dir(out, trial_id) / "trial.parquet"
+    return pq.read_table(path).to_pylist()[0] if path.exists() else {}
+
+
 def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
     """(status, attempts) recorded by earlier runs of a trial; ("", 0) if none."""
-    path = R.trial_dir(out, trial_id) / "trial.parquet"
-    if not path.exists():
-        return "", 0
-    row = pq.read_table(path, columns=["status", "attempts"]).to_pylist()[0]
-    return row["status"], int(row["attempts"] or 0)
+    row = _stored_row(out, trial_id)
+    return row.get("status", ""), int(row.get("attempts") or 0)
 
 
 def previous_train_seconds(out: Path, trial_id: str) -> float:
     """The training seconds earlier runs of a trial recorded (up to their last checkpoint)."""
-    path = R.trial_dir(out, trial_id) / "trial.parquet"
-    if not path.exists():
-        return 0.0
-    return float(pq.read_table(path, columns=["train_wall_s"]).to_pylist()[0]["train_wall_s"] or 0.0)
+    return float(_stored_row(out, trial_id).get("train_wall_s") or 0.0)
 
 
 def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall, sps, attempts: int) -> dict:
@@ -221,8 +220,8 @@ def run_trial(
     attempts = previous_status(out, spec.trial_id)[1] + 1
     # Training time behind the stored checkpoints, over every call: a resumed trial adds to
     # what the earlier calls recorded at their last checkpoint.
-    resumes = not spec.is_baseline and bool(checkpoints_in(ckpt_dir))
-    earlier_s = previous_train_seconds(out, spec.trial_id) if resumes else 0.0
+    first_step = 0 if spec.is_baseline else max(checkpoints_in(ckpt_dir), default=0)
+    earlier_s = previous_train_seconds(out, spec.trial_id) if first_step else 0.0
     R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier_s, 0.0, attempts))
     R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
     wall, sps, n_ckpt, trained = earlier_s, 0.0, 0, 0
@@ -239,8 +238,6 @@ def run_trial(
                     evaluate_checkpoint(
                         spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                     )
-
-            first_step = max(checkpoints_in(ckpt_dir), default=0)
 
             def on_checkpoint(step, model, train_s):
                 # Recorded before the evaluation reports it: a scheduler may stop the trial at
