@@ -10,15 +10,15 @@ of the run) projected from the measured fractions.
 
 Two grids (``--grid``):
 
-- ``architectures`` (the default): a corner of ``grids/paper.yaml``, 16 trials: depths 1-2
-  x widths 8-64 x observation sets err3, rates_err6, one training seed (``--seed``): grid
-  points that differ, as in the study;
+- ``architectures`` (the default): TD3's depths 1-2 in ``grids/paper.yaml``, 30 trials:
+  depths 1-2 x widths 4-64 x the three observation sets, one training seed (``--seed``):
+  grid points that differ, as in the study;
 - ``seeds``: one recipe (32x32, err3) over 8 training seeds: only seed noise to rank on, the
   hard case for any early stopping.
 
 Choose the ASHA setting on one ``--seed`` and quote it on another: never on the numbers
 reported. Usage: ``python bench/pruning.py [--json] [--quick] [--grid G] [--seed N]
-[--asha GRACE:REDUCTION:latest|best,...]``; the last line is one JSON object.
+[--asha GRACE:REDUCTION:latest|best,...] [--keep DIR]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -81,8 +81,8 @@ def axes(kind: str, seed: int) -> dict:
     return {
         "algo": ["td3"],
         "depths": [1, 2],
-        "widths": [8, 16, 32, 64],
-        "obs": ["err3", "rates_err6"],
+        "widths": [4, 8, 16, 32, 64],
+        "obs": ["err3", "rates_err6", "rates_err_thrust7"],
         "seed": [seed],
     }
 
@@ -167,6 +167,7 @@ def main() -> None:
         default=0.0,
         help="the reward's overshoot shaping (0: the paper's reward; grids/paper-level.yaml uses 2)",
     )
+    parser.add_argument("--keep", type=Path, help="write the runs' out dirs under DIR and keep them")
     args = parser.parse_args()
     steps, checkpoints = args.steps, args.checkpoints
     if args.quick:
@@ -175,7 +176,7 @@ def main() -> None:
     result: dict = {
         "grid": args.grid,
         "seed": args.seed if args.grid == "architectures" else None,
-        "trials": 16 if args.grid == "architectures" else 8,
+        "trials": len(parse_grid(grid("n", grid_axes, steps, checkpoints, "sb3", None, 0.0)).trials),
         "steps_per_trial": steps,
         "checkpoints": checkpoints,
         "overshoot_penalty": args.overshoot_penalty,
@@ -188,6 +189,8 @@ def main() -> None:
         runs[f"asha_sb3_{setting.tag}"] = ("sb3", setting)
         runs[f"asha_sbx_{setting.tag}"] = ("sbx", setting)
     with tempfile.TemporaryDirectory(prefix="qs-prune-", dir="/tmp") as tmp:
+        if args.keep:  # the runs' out dirs, for `sweep report` and the dashboard afterwards
+            tmp = str(args.keep.resolve())
         for name, (backend, setting) in runs.items():
             out = Path(tmp) / name
             spec = grid(name, grid_axes, steps, checkpoints, backend, setting, args.overshoot_penalty)

@@ -91,7 +91,9 @@ class TuneSpec:
     mode: str = "max"
     search: str = "none"  # optuna: sample the hyperparameter distributions, num_samples per point
     num_samples: int = 1
-    seed: int = 0  # of the search's sampler: the same seed proposes the same values
+    # Of the search's sampler (the same seed proposes the same values) and, under a scheduler,
+    # of the order the trials start in (sweep.orchestrate.scheduling_order).
+    seed: int = 0
 
     @property
     def study(self) -> str:
@@ -99,8 +101,9 @@ class TuneSpec:
         if self.scheduler == "none" and self.search == "none":
             return ""
         text = f"{self.scheduler}:{self.grace_period}:{self.reduction_factor}:{self.metric}:{self.mode}"
+        text += f":{self.seed}"  # the order trials start in decides what a scheduler stops
         if self.search != "none":
-            text += f":{self.search}:{self.num_samples}:{self.seed}"
+            text += f":{self.search}:{self.num_samples}"
         return hashlib.sha256(text.encode()).hexdigest()[:8]
 
 

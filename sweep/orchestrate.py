@@ -14,6 +14,7 @@ import _thread
 import hashlib
 import logging
 import os
+import random
 import secrets
 import shutil
 import tempfile
@@ -490,7 +491,7 @@ def _tune_runs(grid: Grid, pending: list[TrialSpec]) -> list[tuple[object, dict,
         return tune.grid_search([{**s.to_dict(), "identity": s.trial_id} for s in specs])
 
     if grid.tune.search == "none":
-        return [(grid_search(pending), {}, 1)]
+        return [(grid_search(scheduling_order(grid.tune, pending)), {}, 1)]
     runs = []
     baselines = [s for s in pending if s.is_baseline]
     if baselines:
@@ -499,6 +500,23 @@ def _tune_runs(grid: Grid, pending: list[TrialSpec]) -> list[tuple[object, dict,
         space = {k: search_domain(d) for k, d in grid.search_space.get(point.algo, {}).items()}
         runs.append((point.to_dict(), space, grid.tune.num_samples))
     return runs
+
+
+def scheduling_order(spec: TuneSpec, pending: list[TrialSpec]) -> list[TrialSpec]:
+    """The order trials start in: the grid's, or under a scheduler the baselines and then the
+    learned trials shuffled with ``tune.seed``.
+
+    Asynchronous successive halving promotes a trial when it beats the trials that reached
+    the rung before it, so the first ones at a rung go on almost unopposed; its analysis
+    assumes they arrive in random order. A grid's order is not random (narrow networks
+    before wide ones): when the later points are the better ones, nearly every trial beats
+    the ones before it and trains to the end. A seeded shuffle restores the assumption and
+    keeps a re-run's order (of what is left) the same."""
+    if spec.scheduler == "none":
+        return pending
+    learned = [s for s in pending if not s.is_baseline]
+    random.Random(spec.seed).shuffle(learned)
+    return [s for s in pending if s.is_baseline] + learned
 
 
 def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int, searched: bool = False, samples: int = 1):

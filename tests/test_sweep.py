@@ -667,6 +667,33 @@ def test_a_tune_block_is_another_study_with_trials_of_its_own():
     assert plain.baselines[0].trial_id == asha.baselines[0].trial_id  # a PID is not stopped early
 
 
+def test_under_a_scheduler_trials_start_in_a_seeded_shuffle_of_the_grid():
+    from sweep.orchestrate import scheduling_order
+
+    base = {
+        "name": "g",
+        "axes": {"algo": ["td3"], "depths": [1, 2], "widths": [8, 16, 32, 64]},
+        "total_steps": 300,
+        "checkpoints": 3,
+        "baselines": ["pid1", "pid2"],
+    }
+
+    def order(tune):
+        grid = parse_grid({**base, "tune": tune} if tune else base)
+        specs = list(grid.baselines) + list(grid.trials)
+        return [s.trial_id for s in specs], [s.trial_id for s in scheduling_order(grid.tune, specs)]
+
+    listed, started = order(None)
+    assert started == listed  # no scheduler: the grid's order
+    listed, started = order({"scheduler": "asha", "seed": 3})
+    assert started[:2] == listed[:2]  # the baselines first
+    assert sorted(started) == sorted(listed) and started != listed
+    assert order({"scheduler": "asha", "seed": 3})[1] == started  # the same seed, the same order
+    other = order({"scheduler": "asha", "seed": 4})
+    assert other[0][:2] == listed[:2]  # the PIDs are the same trials in any study
+    assert set(other[0][2:]).isdisjoint(listed[2:])  # another seed's is another study
+
+
 def searched_values(out: Path) -> list[float]:
     return [
         r[0]
