@@ -510,8 +510,8 @@ def scheduling_order(spec: TuneSpec, pending: list[TrialSpec]) -> list[TrialSpec
     the rung before it, so the first ones at a rung go on almost unopposed; its analysis
     assumes they arrive in random order. A grid's order is not random (narrow networks
     before wide ones): when the later points are the better ones, nearly every trial beats
-    the ones before it and trains to the end. A seeded shuffle restores the assumption and
-    keeps a re-run's order (of what is left) the same."""
+    the ones before it and trains to the end. A seeded shuffle restores the assumption; the
+    same pending trials start in the same order on every run and machine."""
     if spec.scheduler == "none":
         return pending
     learned = [s for s in pending if not s.is_baseline]
