@@ -24,6 +24,7 @@ reported. Usage: ``python bench/pruning.py [--json] [--quick] [--grid G] [--seed
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import sys
@@ -176,7 +177,6 @@ def main() -> None:
     result: dict = {
         "grid": args.grid,
         "seed": args.seed if args.grid == "architectures" else None,
-        "trials": len(parse_grid(grid("n", grid_axes, steps, checkpoints, "sb3", None, 0.0)).trials),
         "steps_per_trial": steps,
         "checkpoints": checkpoints,
         "overshoot_penalty": args.overshoot_penalty,
@@ -188,13 +188,19 @@ def main() -> None:
     for setting in args.asha:
         runs[f"asha_sb3_{setting.tag}"] = ("sb3", setting)
         runs[f"asha_sbx_{setting.tag}"] = ("sbx", setting)
-    with tempfile.TemporaryDirectory(prefix="qs-prune-", dir="/tmp") as tmp:
-        if args.keep:  # the runs' out dirs, for `sweep report` and the dashboard afterwards
-            tmp = str(args.keep.resolve())
+    # --keep: the runs' out dirs stay, for `sweep report` and the dashboard afterwards.
+    where = (
+        contextlib.nullcontext(str(args.keep.resolve()))
+        if args.keep
+        else tempfile.TemporaryDirectory(prefix="qs-prune-", dir="/tmp")
+    )
+    with where as tmp:
         for name, (backend, setting) in runs.items():
             out = Path(tmp) / name
-            spec = grid(name, grid_axes, steps, checkpoints, backend, setting, args.overshoot_penalty)
-            summary = run_sweep(parse_grid(spec), out, echo=lambda _: None)
+            data = grid(name, grid_axes, steps, checkpoints, backend, setting, args.overshoot_penalty)
+            spec = parse_grid(data)
+            result["trials"] = len(spec.trials)
+            summary = run_sweep(spec, out, echo=lambda _: None)
             validation, test, where = best_on_test_queries(out)
             result[f"{name}_train_cpu_s"] = round(train_cpu_seconds(out), 1)
             result[f"{name}_stopped"] = summary.stopped
