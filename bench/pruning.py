@@ -130,7 +130,9 @@ def best_on_test_queries(out: Path) -> tuple[float, float, str]:
         row = con.execute(
             "SELECT e.trial_id, e.checkpoint_step, e.stl_score, t.spec_json FROM evaluations e "
             "JOIN trials t USING (trial_id) WHERE e.test_condition = 'nominal' "
-            "ORDER BY e.stl_score DESC, e.trial_id LIMIT 1"
+            # DuckDB orders NaN above every number: a checkpoint without a score ranks last.
+            "ORDER BY CASE WHEN isnan(e.stl_score) THEN NULL ELSE e.stl_score END DESC NULLS LAST, "
+            "e.trial_id LIMIT 1"
         ).fetchall()[0]
     finally:
         con.close()

@@ -18,6 +18,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from stable_baselines3 import SAC  # noqa: E402
+from stable_baselines3.common.logger import Logger  # noqa: E402
 
 from env.crazyflie_attitude import CrazyflieAttitudeEnv  # noqa: E402
 
@@ -50,6 +51,7 @@ def sac(env: gym.Env) -> SAC:
         device="cpu",
         verbose=0,
     )
+    model.set_logger(Logger(None, []))  # SB3's default logger leaves an SB3-<date> dir in /tmp
     model.learn(300)  # warm-up: JIT, torch, the first updates
     return model
 

@@ -72,12 +72,16 @@ def spec_of_config(config: dict) -> TrialSpec:
 def _tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float, best: dict) -> dict:
     """What a checkpoint reports to Tune: the first condition's numbers, ``stl_score/<label>``
     per test condition, and ``stl_score_best/<label>``, the trial's best so far (``best`` is
-    updated): the report selects a trial's best checkpoint, so a scheduler may rank on it."""
+    updated): the report selects a trial's best checkpoint, so a scheduler may rank on it.
+
+    A NaN score (no row saw a plateau: the worst controller) is reported as -inf. Tune's
+    schedulers compare with ``<``, so a NaN would pass every cutoff, and Optuna fails a
+    trial whose value is NaN; the database keeps the NaN."""
     first = next(iter(by_condition.values()))
     metrics = {k: v for k, v in first.items() if isinstance(v, int | float)}
     for condition, m in by_condition.items():
-        metrics[f"stl_score/{condition}"] = m["stl_score"]
         score = m["stl_score"] if m["stl_score"] == m["stl_score"] else float("-inf")
+        metrics[f"stl_score/{condition}"] = score
         best[condition] = max(best.get(condition, float("-inf")), score)
         metrics[f"stl_score_best/{condition}"] = best[condition]
     metrics.update(checkpoint_step=step, quadsweep_trial=spec.trial_id, steps_per_s=rate)

@@ -788,7 +788,7 @@ def test_the_best_so_far_metric_is_a_running_maximum():
         for step, v in ((100, 50.0), (200, float("nan")), (300, 60.0))
     ]
     assert [r["stl_score_best/nominal"] for r in reports] == [50.0, 50.0, 60.0]
-    assert reports[1]["stl_score/nominal"] != reports[1]["stl_score/nominal"]  # the latest stays NaN
+    assert reports[1]["stl_score/nominal"] == float("-inf")  # ranks last: a NaN passes every cutoff
     base = {"name": "g", "axes": {"algo": ["td3"]}, "total_steps": 300, "checkpoints": 3}
     assert parse_grid(
         {**base, "tune": {"scheduler": "asha", "metric": "stl_score_best/nominal"}}
