@@ -3,7 +3,7 @@ paper's reward unless ``--overshoot-penalty W``, run in one benchmark run: every
 end with SB3 and with SBX (at the same number of gradient updates, 8 every 8 steps), then for
 each ASHA setting (``--asha``; the default was chosen on seed 0) ASHA with SB3 and with SBX.
 For each: the training CPU-seconds (the
-trials' ``train_wall_s``, one CPU each) and the best ``stl_score``, selected on the stored
+trials' ``train_cpu_s``; ``train_wall_s`` beside it) and the best ``stl_score``, selected on the stored
 evaluations (the validation queries) and then measured on fresh test queries (eval seed
 1000), with the CPU-hours of ``grids/paper.yaml`` (its dry-run estimate, made at the start
 of the run) projected from the measured fractions.
@@ -145,12 +145,14 @@ def best_on_test_queries(out: Path) -> tuple[float, float, str]:
     return validation, test, f"{spec.obs} {layers} seed {spec.seed} @ {step}"
 
 
-def train_cpu_seconds(out: Path) -> float:
+def train_seconds(out: Path) -> tuple[float, float]:
+    """(CPU, wall) training seconds of every trial."""
     con = open_readonly(out)
     try:
-        return float(con.execute("SELECT sum(train_wall_s) FROM trials").fetchall()[0][0] or 0.0)
+        cpu, wall = con.execute("SELECT sum(train_cpu_s), sum(train_wall_s) FROM trials").fetchall()[0]
     finally:
         con.close()
+    return float(cpu or 0.0), float(wall or 0.0)
 
 
 def main() -> None:
@@ -204,7 +206,9 @@ def main() -> None:
             result["trials"] = len(spec.trials)
             summary = run_sweep(spec, out, echo=lambda _: None)
             validation, test, where = best_on_test_queries(out)
-            result[f"{name}_train_cpu_s"] = round(train_cpu_seconds(out), 1)
+            cpu, wall = train_seconds(out)
+            result[f"{name}_train_cpu_s"] = round(cpu, 1)
+            result[f"{name}_train_wall_s"] = round(wall, 1)
             result[f"{name}_stopped"] = summary.stopped
             result[f"{name}_best_validation"] = round(validation, 2)
             result[f"{name}_best_test"] = round(test, 2)

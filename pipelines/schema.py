@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
 
-SCHEMA_VERSION = 3  # 2: severity in the evaluation and episode keys; 3: the hyperparams table
+# 2: severity in the evaluation and episode keys; 3: the hyperparams table; 4: train_cpu_s
+SCHEMA_VERSION = 4
 
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
@@ -59,6 +60,7 @@ TRIALS: dict[str, str] = {
     # Training seconds behind the stored checkpoints (every run of the trial, evaluation
     # excluded), updated at each checkpoint: a stopped or interrupted trial keeps its cost.
     "train_wall_s": "DOUBLE",
+    "train_cpu_s": "DOUBLE",  # the same span on the trial process's CPU clock: the bill
     "steps_per_s": "DOUBLE",  # of the latest run
     "spec_json": "VARCHAR",
     "package_version": "VARCHAR",

@@ -7,7 +7,6 @@ from __future__ import annotations
 import inspect
 import os
 import re
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
 from env.crazyflie_attitude import CrazyflieAttitudeEnv
+from pipelines.clock import NO_TIME, TrainTime, clocks
 from pipelines.errors import InputError
 from pipelines.spec import TrialSpec
 
@@ -153,10 +153,9 @@ def _keep_only_buffer(directory: Path, step: int) -> None:
             path.unlink(missing_ok=True)
 
 
-# on_checkpoint(step, model, train_s) -> {condition label: evaluation metrics}, logged as
-# eval/...; train_s: this call's training wall time up to the checkpoint (saving and
-# evaluating excluded).
-OnCheckpoint = Callable[[int, BaseAlgorithm, float], dict[str, dict[str, float]] | None]
+# on_checkpoint(step, model, trained) -> {condition label: evaluation metrics}, logged as
+# eval/...; trained: this call's training time up to the checkpoint.
+OnCheckpoint = Callable[[int, BaseAlgorithm, TrainTime], dict[str, dict[str, float]] | None]
 CURVE_METRICS = ("stl_score", "ok_rise", "ok_offset", "ok_overshoot", "chatter")
 
 
@@ -167,20 +166,23 @@ class _Checkpointing(BaseCallback):
     def __init__(self, spec: TrialSpec, directory: Path, on_checkpoint: OnCheckpoint):
         super().__init__()
         self.spec, self.directory, self.on_checkpoint = spec, directory, on_checkpoint
-        self.started = time.perf_counter()
-        self.outside_s = 0.0  # time spent saving and evaluating, not training
+        self.started = clocks()
+        self.outside = NO_TIME  # spent saving and evaluating, not training
+
+    def trained(self) -> TrainTime:
+        return clocks().minus(self.started).minus(self.outside)
 
     def _on_step(self) -> bool:
         step = self.num_timesteps
         if step % self.spec.checkpoint_every == 0 and step <= self.spec.total_steps:
-            t0 = time.perf_counter()
-            train_s = t0 - self.started - self.outside_s
+            t0 = clocks()
+            trained = self.trained()
             save_checkpoint(self.model, self.directory, step, self.spec.algo)
-            for label, metrics in (self.on_checkpoint(step, self.model, train_s) or {}).items():
+            for label, metrics in (self.on_checkpoint(step, self.model, trained) or {}).items():
                 for name in CURVE_METRICS:
                     self.logger.record(f"eval/{name}/{label}", metrics[name])
             self.logger.dump(step)
-            self.outside_s += time.perf_counter() - t0
+            self.outside = self.outside.plus(clocks().minus(t0))
         return True
 
 
@@ -190,11 +192,11 @@ def train(
     on_checkpoint: OnCheckpoint,
     threads: int = 1,
     curves: Path | None = None,
-) -> tuple[float, int]:
+) -> tuple[TrainTime, int]:
     """Train (or resume from the last checkpoint in ``directory``) up to spec.total_steps;
     with ``curves``, write TensorBoard event files there (a resumed run adds a file).
 
-    Returns (training wall time excluding checkpoint work, steps trained in this call)."""
+    Returns (training time excluding checkpoint work, steps trained in this call)."""
     torch.set_num_threads(max(1, threads))
     env = make_env(spec)
     done = checkpoints_in(directory)
@@ -214,7 +216,7 @@ def train(
         model = build_model(spec, env)
     remaining = spec.total_steps - last
     if remaining <= 0:
-        return 0.0, 0
+        return NO_TIME, 0
     # A logger of our own either way: SB3's default one makes an empty SB3-<date> folder in
     # the system temp dir at every learn().
     model.set_logger(configure(str(curves), ["tensorboard"]) if curves is not None else Logger(None, []))
@@ -222,4 +224,4 @@ def train(
     model.learn(
         total_timesteps=remaining, callback=callback, reset_num_timesteps=not done, progress_bar=False
     )
-    return time.perf_counter() - callback.started - callback.outside_s, remaining
+    return callback.trained(), remaining

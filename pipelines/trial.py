@@ -21,6 +21,7 @@ from env.pid import make_controller
 from env.policy import PolicyController
 from pipelines import results as R
 from pipelines import schema as S
+from pipelines.clock import NO_TIME, TrainTime
 from pipelines.evaluate import controller_for, evaluate_controller, policy_of
 from pipelines.spec import TrialSpec, package_version
 
@@ -46,6 +47,7 @@ class TrialResult(NamedTuple):
     error: str
     checkpoints: int
     train_wall_s: float
+    train_cpu_s: float
     steps_per_s: float
     trained_steps: int  # in this call: less than total_steps when it resumed
 
@@ -116,12 +118,15 @@ def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
     return row.get("status", ""), int(row.get("attempts") or 0)
 
 
-def previous_train_seconds(out: Path, trial_id: str) -> float:
-    """The training seconds earlier runs of a trial recorded (up to their last checkpoint)."""
-    return float(_stored_row(out, trial_id).get("train_wall_s") or 0.0)
+def previous_train_time(out: Path, trial_id: str) -> TrainTime:
+    """The training time earlier runs of a trial recorded (up to their last checkpoint)."""
+    row = _stored_row(out, trial_id)
+    return TrainTime(float(row.get("train_wall_s") or 0.0), float(row.get("train_cpu_s") or 0.0))
 
 
-def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall, sps, attempts: int) -> dict:
+def _trial_row(
+    spec: TrialSpec, status: str, error: str, started, finished, trained: TrainTime, sps, attempts: int
+) -> dict:
     return {
         "trial_id": spec.trial_id,
         "algo": spec.algo,
@@ -142,7 +147,8 @@ def _trial_row(spec: TrialSpec, status: str, error: str, started, finished, wall
         "attempts": attempts,
         "started_at": started,
         "finished_at": finished,
-        "train_wall_s": wall,
+        "train_wall_s": trained.wall_s,
+        "train_cpu_s": trained.cpu_s,
         "steps_per_s": sps,
         "spec_json": spec.canonical(),
         "package_version": package_version(),
@@ -221,10 +227,10 @@ def run_trial(
     # Training time behind the stored checkpoints, over every call: a resumed trial adds to
     # what the earlier calls recorded at their last checkpoint.
     first_step = 0 if spec.is_baseline else max(checkpoints_in(ckpt_dir), default=0)
-    earlier_s = previous_train_seconds(out, spec.trial_id) if first_step else 0.0
-    R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier_s, 0.0, attempts))
+    earlier = previous_train_time(out, spec.trial_id) if first_step else NO_TIME
+    R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier, 0.0, attempts))
     R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
-    wall, sps, n_ckpt, trained = earlier_s, 0.0, 0, 0
+    total, sps, n_ckpt, trained = earlier, 0.0, 0, 0
     try:
         if spec.is_baseline:
             evaluate_checkpoint(spec, out, 0, make_controller(spec.algo), report, wants_trace(0))
@@ -239,29 +245,29 @@ def run_trial(
                         spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                     )
 
-            def on_checkpoint(step, model, train_s):
+            def on_checkpoint(step, model, this_call: TrainTime):
                 # Recorded before the evaluation reports it: a scheduler may stop the trial at
                 # the report, and a stopped (or failing) trial keeps what it cost.
-                nonlocal wall, sps
-                wall = earlier_s + train_s
-                sps = (step - first_step) / train_s if train_s > 0 else 0.0
-                R.write_trial(out, _trial_row(spec, "running", "", started, None, wall, sps, attempts))
+                nonlocal total, sps
+                total = earlier.plus(this_call)
+                sps = (step - first_step) / this_call.wall_s if this_call.wall_s > 0 else 0.0
+                R.write_trial(out, _trial_row(spec, "running", "", started, None, total, sps, attempts))
                 return evaluate_checkpoint(
                     spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                 )
 
             curves_dir = root / CURVES if curves else None
-            train_s, trained = train(spec, ckpt_dir, on_checkpoint, threads, curves_dir)
-            sps = trained / train_s if train_s > 0 else 0.0
-            wall = earlier_s + train_s
+            this_call, trained = train(spec, ckpt_dir, on_checkpoint, threads, curves_dir)
+            sps = trained / this_call.wall_s if this_call.wall_s > 0 else 0.0
+            total = earlier.plus(this_call)
             n_ckpt = len(checkpoints_in(ckpt_dir))
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
         R.remove_checkpoint_rows(out, spec.trial_id)
         _write_atomic_text(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
         detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-        R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), wall, sps, attempts))
+        R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
         if raise_errors:
             raise
-        return TrialResult(spec.trial_id, "failed", detail, 0, wall, sps, trained)
-    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), wall, sps, attempts))
-    return TrialResult(spec.trial_id, "completed", "", n_ckpt, wall, sps, trained)
+        return TrialResult(spec.trial_id, "failed", detail, 0, *total, sps, trained)
+    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts))
+    return TrialResult(spec.trial_id, "completed", "", n_ckpt, *total, sps, trained)

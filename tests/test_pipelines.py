@@ -16,7 +16,7 @@ from pipelines.database import ingest, open_readonly
 from pipelines.evaluate import evaluate_controller, load_policy
 from pipelines.spec import EvalSpec, TrialSpec
 from pipelines.train import checkpoints_in
-from pipelines.trial import previous_train_seconds, run_trial, trial_paths
+from pipelines.trial import previous_train_time, run_trial, trial_paths
 
 EVAL = EvalSpec(queries=4, test_conditions=("nominal", "motor_failure"), horizon_s=2.0)
 TINY = {
@@ -104,14 +104,15 @@ def test_resume_continues_from_the_last_checkpoint(tmp_path, monkeypatch):
     assert sorted(checkpoints_in(ckpt)) == [100, 200]
     first = (ckpt / "step_100.zip").stat().st_mtime_ns
     # The killed run recorded its training time up to the checkpoint it was killed at...
-    killed_s = previous_train_seconds(tmp_path, spec.trial_id)
-    assert killed_s > 0
+    killed = previous_train_time(tmp_path, spec.trial_id)
+    assert killed.wall_s > 0 and killed.cpu_s > 0
     undo()
     result = run_trial(spec, tmp_path, raise_errors=True)
     assert result.status == "completed" and result.trained_steps == 100  # only 200 -> 300
     # ...and the resumed one adds its own to it: what the stored checkpoints cost.
-    assert result.train_wall_s > killed_s
-    assert previous_train_seconds(tmp_path, spec.trial_id) == pytest.approx(result.train_wall_s)
+    assert result.train_wall_s > killed.wall_s and result.train_cpu_s > killed.cpu_s
+    stored = previous_train_time(tmp_path, spec.trial_id)
+    assert stored == pytest.approx((result.train_wall_s, result.train_cpu_s))
     assert sorted(checkpoints_in(ckpt)) == [100, 200, 300]
     assert (ckpt / "step_100.zip").stat().st_mtime_ns == first
     assert ingest(tmp_path).evaluations == 3 * 2  # the 200 checkpoint was evaluated on resume

@@ -585,7 +585,9 @@ def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
     # Every trial, stopped ones too, keeps what its training cost: the bill adds up, and the
     # dry run's history takes their rates (per algorithm and backend).
     assert db_rows(
-        out, "SELECT bool_and(train_wall_s > 0 AND steps_per_s > 0) FROM trials WHERE algo = 'td3'"
+        out,
+        "SELECT bool_and(train_wall_s > 0 AND train_cpu_s > 0 AND steps_per_s > 0) FROM trials "
+        "WHERE algo = 'td3'",
     ) == [(True,)]
     from sweep.estimate import _history
 
