@@ -17,8 +17,18 @@ Two grids (``--grid``):
   hard case for any early stopping.
 
 Choose the ASHA setting on one ``--seed`` and quote it on another: never on the numbers
-reported. Usage: ``python bench/pruning.py [--json] [--quick] [--grid G] [--seed N]
-[--asha GRACE:REDUCTION:latest|best,...] [--keep DIR]``; the last line is one JSON object.
+reported.
+
+``--replay DIR`` trains nothing: it replays each ASHA setting on the stored curves of a kept
+run's full grids (``DIR/full_sb3``, ``DIR/full_sbx``) with the sweep's own scheduler (Ray
+Tune's ASHA) and start order, two workers, each checkpoint costing its trial's
+``train_cpu_s`` / checkpoints, for ``--orders`` seeded start orders: how much of one run's
+fraction is its start order's draw, and whether the full grid's best (on the validation
+queries) survives. The order of ``tune.seed`` 0 is the one the measured run had.
+
+Usage: ``python bench/pruning.py [--json] [--quick] [--grid G] [--seed N]
+[--asha GRACE:REDUCTION:latest|best,...] [--keep DIR | --replay DIR [--orders N]]``; the last
+line is one JSON object.
 """
 
 from __future__ import annotations
@@ -26,7 +36,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import heapq
 import json
+import statistics
 import sys
 import tempfile
 from pathlib import Path
@@ -42,8 +54,8 @@ from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
 from pipelines.trial import checkpoint_controller  # noqa: E402
 from sweep.estimate import estimate  # noqa: E402
-from sweep.grid import load_grid, parse_grid  # noqa: E402
-from sweep.orchestrate import run_sweep  # noqa: E402
+from sweep.grid import Grid, load_grid, parse_grid  # noqa: E402
+from sweep.orchestrate import make_scheduler, run_sweep, scheduling_order, tune_metrics  # noqa: E402
 
 TEST_SEED = 1000
 PAPER_GRID = Path(__file__).resolve().parent.parent / "grids" / "paper.yaml"
@@ -155,6 +167,120 @@ def train_seconds(out: Path) -> tuple[float, float]:
     return float(cpu or 0.0), float(wall or 0.0)
 
 
+class StoredCurves(NamedTuple):
+    scores: dict[str, dict[int, float]]  # trial_id -> checkpoint step -> validation stl_score
+    evaluation_s: dict[str, dict[int, float]]  # trial_id -> checkpoint step -> its evaluation's s
+    checkpoint_cpu_s: dict[str, float]  # trial_id -> CPU-seconds of one checkpoint's training
+    train_cpu_s: float  # of the whole run
+
+
+def stored_curves(out: Path) -> StoredCurves:
+    con = open_readonly(out)
+    try:
+        rows = con.execute(
+            "SELECT trial_id, checkpoint_step, stl_score, simulate_s + stl_s FROM evaluations "
+            "WHERE test_condition = 'nominal'"
+        ).fetchall()
+        costs = con.execute(
+            "SELECT trial_id, train_cpu_s, checkpoints FROM trials WHERE total_steps > 0"
+        ).fetchall()
+    finally:
+        con.close()
+    scores: dict[str, dict[int, float]] = {}
+    evaluation: dict[str, dict[int, float]] = {}
+    for trial_id, step, score, seconds in rows:
+        # NaN (no plateau) as the sweep reports it to Tune: the worst score
+        scores.setdefault(trial_id, {})[int(step)] = float(score) if score == score else float("-inf")
+        evaluation.setdefault(trial_id, {})[int(step)] = float(seconds)
+    per_checkpoint = {t: cpu / n for t, cpu, n in costs}
+    return StoredCurves(scores, evaluation, per_checkpoint, sum(cpu for _, cpu, _ in costs))
+
+
+def replay_once(curves: StoredCurves, full: Grid, scheduled: Grid, workers: int) -> tuple[float, set]:
+    """(CPU-seconds, the (trial_id, step) evaluated) of the ASHA run ``scheduled`` on the
+    stored curves of the full run ``full``: the sweep's own scheduler and start order. A
+    checkpoint takes its training, then its evaluation (which costs no training CPU)."""
+    first = scheduled.trials[0]
+    scheduler = make_scheduler(scheduled.tune, first.checkpoint_every, first.total_steps)
+    scheduler.set_search_properties(scheduled.tune.metric, scheduled.tune.mode)
+    # The grids differ only in their tune block: the same position is the same grid point.
+    same_point = {s.trial_id: f.trial_id for s, f in zip(scheduled.trials, full.trials, strict=True)}
+    queue = scheduling_order(scheduled.tune, list(scheduled.trials))
+    running: list[tuple[float, int, TrialSpec, int, dict]] = []  # (done at, tie, spec, step, best)
+    spent, seen, tie = 0.0, set(), 0
+
+    def checkpoint(spec: TrialSpec, step: int, at: float, best: dict) -> None:
+        nonlocal tie
+        full_id = same_point[spec.trial_id]
+        took = curves.checkpoint_cpu_s[full_id] + curves.evaluation_s[full_id][step]
+        tie += 1
+        heapq.heappush(running, (at + took, tie, spec, step, best))
+
+    def start(at: float) -> None:
+        if queue:
+            spec = queue.pop(0)
+            scheduler.on_trial_add(None, spec)
+            checkpoint(spec, spec.checkpoint_every, at, {})
+
+    for _ in range(workers):
+        start(0.0)
+    while running:
+        clock, _, spec, step, best = heapq.heappop(running)
+        full_id = same_point[spec.trial_id]
+        spent += curves.checkpoint_cpu_s[full_id]
+        seen.add((full_id, step))
+        score = {"nominal": {"stl_score": curves.scores[full_id][step]}}
+        metrics = tune_metrics(spec, step, score, 0.0, best)
+        if scheduler.on_trial_result(None, spec, metrics) == "CONTINUE" and step < spec.total_steps:
+            checkpoint(spec, step + spec.checkpoint_every, clock, best)
+        else:
+            start(clock)
+    return spent, seen
+
+
+def replay(
+    where: Path, grid_axes: dict, steps: int, checkpoints: int, settings, penalty: float, orders: int
+) -> dict:
+    result: dict = {"replay_orders": orders}
+    for backend in ("sb3", "sbx"):
+        out = where / f"full_{backend}"
+        if not out.exists():
+            continue
+        curves = stored_curves(out)
+        full = parse_grid(grid(f"full_{backend}", grid_axes, steps, checkpoints, backend, None, penalty))
+        best_id, best_step = max(
+            ((t, st) for t, by in curves.scores.items() for st in by), key=lambda k: curves.scores[k[0]][k[1]]
+        )
+        best = curves.scores[best_id][best_step]
+        for setting in settings:
+            name = f"asha_{backend}_{setting.tag}"
+            data = grid(name, grid_axes, steps, checkpoints, backend, setting, penalty)
+            fractions, kept, gaps = [], 0, []
+            for seed in range(orders):
+                data["tune"]["seed"] = seed
+                spent, seen = replay_once(curves, full, parse_grid(data), workers=2)
+                fractions.append(spent / curves.train_cpu_s)
+                kept += (best_id, best_step) in seen
+                gaps.append(best - max(curves.scores[t][st] for t, st in seen))
+                if seed == 0:  # the order the measured run had
+                    result[f"{name}_replay_seed0_fraction_of_full_{backend}"] = round(fractions[-1], 3)
+            deciles = statistics.quantiles(fractions, n=10)
+            result[f"{name}_replay_fraction_of_full_{backend}_median"] = round(
+                statistics.median(fractions), 3
+            )
+            result[f"{name}_replay_fraction_of_full_{backend}_p10_p90"] = [
+                round(deciles[0], 3),
+                round(deciles[-1], 3),
+            ]
+            result[f"{name}_replay_keeps_best_share"] = round(kept / orders, 3)
+            result[f"{name}_replay_validation_gap_median"] = round(statistics.median(gaps), 2)
+            measured = where / name
+            if measured.exists():
+                cpu = train_seconds(measured)[0]
+                result[f"{name}_measured_fraction_of_full_{backend}"] = round(cpu / curves.train_cpu_s, 3)
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
@@ -172,12 +298,21 @@ def main() -> None:
         default=0.0,
         help="the reward's overshoot shaping (0: the paper's reward; grids/paper-level.yaml uses 2)",
     )
-    parser.add_argument("--keep", type=Path, help="write the runs' out dirs under DIR and keep them")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--keep", type=Path, help="write the runs' out dirs under DIR and keep them")
+    where.add_argument("--replay", type=Path, help="replay ASHA on the full runs kept under DIR")
+    parser.add_argument("--orders", type=int, default=200, help="start orders to replay")
     args = parser.parse_args()
     steps, checkpoints = args.steps, args.checkpoints
     if args.quick:
         steps, checkpoints = steps // 3, max(1, checkpoints // 3)
     grid_axes = axes(args.grid, args.seed)
+    if args.replay:
+        got = replay(
+            args.replay, grid_axes, steps, checkpoints, args.asha, args.overshoot_penalty, args.orders
+        )
+        report({"grid": args.grid, "seed": args.seed, **got}, args.json)
+        return
     result: dict = {
         "grid": args.grid,
         "seed": args.seed if args.grid == "architectures" else None,

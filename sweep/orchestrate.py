@@ -69,7 +69,7 @@ def spec_of_config(config: dict) -> TrialSpec:
     return TrialSpec.from_dict(data)
 
 
-def _tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float, best: dict) -> dict:
+def tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float, best: dict) -> dict:
     """What a checkpoint reports to Tune: the first condition's numbers, ``stl_score/<label>``
     per test condition, and ``stl_score_best/<label>``, the trial's best so far (``best`` is
     updated): the report selects a trial's best checkpoint, so a scheduler may rank on it.
@@ -99,14 +99,14 @@ def _trainable(config: dict) -> None:
     stored = stored_reports(out, spec)
     if previous_status(out, spec.trial_id)[0] in DONE:
         for step, by_condition in stored:
-            tune.report(_tune_metrics(spec, step, by_condition, 0.0, best))
+            tune.report(tune_metrics(spec, step, by_condition, 0.0, best))
         return
     for _, by_condition in stored:  # a resumed trial's best so far includes its earlier checkpoints
-        _tune_metrics(spec, 0, by_condition, 0.0, best)
+        tune_metrics(spec, 0, by_condition, 0.0, best)
     t0 = time.perf_counter()
 
     def report(step: int, by_condition: dict) -> None:
-        metrics = _tune_metrics(spec, step, by_condition, step / max(time.perf_counter() - t0, 1e-9), best)
+        metrics = tune_metrics(spec, step, by_condition, step / max(time.perf_counter() - t0, 1e-9), best)
         if not spec.is_baseline and step >= spec.total_steps:
             last.append(metrics)  # reported once the trial's row is written (see below)
             return
@@ -523,12 +523,27 @@ def scheduling_order(spec: TuneSpec, pending: list[TrialSpec]) -> list[TrialSpec
     return [s for s in pending if s.is_baseline] + learned
 
 
+def make_scheduler(spec: TuneSpec, checkpoint_every: int, total_steps: int):
+    """Ray Tune's own ASHA or median stopping rule on the clock ``checkpoint_step``, with the
+    grace period in checkpoints (Tune hands it the metric and mode)."""
+    from ray.tune.schedulers import ASHAScheduler, MedianStoppingRule
+
+    grace = spec.grace_period * checkpoint_every
+    if spec.scheduler == "asha":
+        return ASHAScheduler(
+            time_attr="checkpoint_step",
+            max_t=total_steps,
+            grace_period=grace,
+            reduction_factor=spec.reduction_factor,
+        )
+    return MedianStoppingRule(time_attr="checkpoint_step", grace_period=grace)
+
+
 def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int, searched: bool = False, samples: int = 1):
     """Tune's config: the grid's concurrency, its scheduler (Ray Tune's own ASHA or median
     stopping rule, on the clock ``checkpoint_step``, with the grace period in checkpoints), and
     for a searched point Ray Tune's Optuna search, seeded, for ``samples`` trials."""
     from ray import tune
-    from ray.tune.schedulers import ASHAScheduler, MedianStoppingRule
 
     if searched:
         from ray.tune.search.optuna import OptunaSearch
@@ -548,21 +563,13 @@ def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int, searched: bool = 
     if spec.scheduler == "none":
         return tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=True)
     learned = grid.trials[0] if grid.trials else None
-    every = learned.checkpoint_every if learned else 1
-    if spec.scheduler == "asha":
-        scheduler = ASHAScheduler(
-            time_attr="checkpoint_step",
-            max_t=learned.total_steps if learned else 1,
-            grace_period=spec.grace_period * every,
-            reduction_factor=spec.reduction_factor,
-        )
-    else:
-        scheduler = MedianStoppingRule(time_attr="checkpoint_step", grace_period=spec.grace_period * every)
     # A stopped trial's actor must go with it (a reused one would keep training it).
     return tune.TuneConfig(
         metric=spec.metric,
         mode=spec.mode,
-        scheduler=scheduler,
+        scheduler=make_scheduler(
+            spec, learned.checkpoint_every if learned else 1, learned.total_steps if learned else 1
+        ),
         max_concurrent_trials=concurrency,
         reuse_actors=False,
         **search,

@@ -782,11 +782,11 @@ def test_bad_searches_name_the_field(hyper, tune, message):
 
 def test_the_best_so_far_metric_is_a_running_maximum():
     from pipelines.spec import TrialSpec
-    from sweep.orchestrate import _tune_metrics
+    from sweep.orchestrate import tune_metrics
 
     spec, best = TrialSpec(algo="td3", total_steps=300, checkpoints=3), {}
     reports = [
-        _tune_metrics(spec, step, {"nominal": {"stl_score": v}}, 0.0, best)
+        tune_metrics(spec, step, {"nominal": {"stl_score": v}}, 0.0, best)
         for step, v in ((100, 50.0), (200, float("nan")), (300, 60.0))
     ]
     assert [r["stl_score_best/nominal"] for r in reports] == [50.0, 50.0, 60.0]
