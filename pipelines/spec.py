@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ NOISE_KINDS = ("normal", "ou", "none")
 DEFAULT_NOISE = {"td3": ("normal", 0.1), "ddpg": ("ou", 0.5)}
 
 
+@functools.cache  # importlib.metadata reads and parses METADATA at every call; trial_id calls this
 def package_version() -> str:
     try:
         return version("quadsweep")
