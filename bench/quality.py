@@ -9,8 +9,11 @@ minimum and maximum over seeds of the three OK columns and chatter, the median
 
 Usage: ``python bench/quality.py [--json] [--quick] [--grid grids/paper-level.yaml]
 [--model paper|original] [--algo td3 ...] [--obs err3 ...] [--train-condition nominal ...]
-[--seeds 5] [--workers W] [--out DIR]``; the last line is one
-JSON object. ``--out`` keeps (and resumes) the sweep; without it a temporary directory is
+[--seeds 5] [--workers W] [--out DIR] [--backend sb3|sbx] [--updates N]``; the last line is
+one JSON object. ``--backend`` trains with the other backend, ``--updates N`` makes the
+off-policy algorithms update N times every N steps (``train_freq``, ``gradient_steps``):
+the README's backend comparison is three runs of ``grids/pruning-best-point.yaml`` that differ
+in these only. ``--out`` keeps (and resumes) the sweep; without it a temporary directory is
 used. ``--quick``: TD3 only, 2 seeds, a quarter of the steps.
 """
 
@@ -34,6 +37,7 @@ from pipelines import schema as S  # noqa: E402
 from pipelines.database import open_readonly  # noqa: E402
 from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
+from pipelines.train import OFF_POLICY  # noqa: E402
 from pipelines.trial import checkpoint_controller  # noqa: E402
 from sweep.grid import parse_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
@@ -52,11 +56,15 @@ def load(
     trained: list[str] | None,
     seeds: int | None,
     quick: bool,
+    backend: str | None = None,
+    updates: int | None = None,
 ) -> dict:
     """The grid as data, narrowed by the command line."""
     data = yaml.safe_load(path.read_text())
     if model:
         data["model"] = model
+    if backend:
+        data["backend"] = backend
     blocks = data["axes"] if isinstance(data["axes"], list) else [data["axes"]]
     if quick:
         algos, seeds = algos or ["td3"], seeds or 2
@@ -74,6 +82,10 @@ def load(
         if block["algo"] and block.get("obs", True) and block.get("train_condition", True):
             kept.append(block)
     data["axes"] = kept
+    if updates:
+        hyper = data.setdefault("hyperparams", {})
+        for algo in sorted({a for block in kept for a in block["algo"]} & set(OFF_POLICY)):
+            hyper[algo] = {**hyper.get(algo, {}), "train_freq": updates, "gradient_steps": updates}
     if quick:
         steps = data["total_steps"]
         quarter = {a: s // 4 for a, s in steps.items()} if isinstance(steps, dict) else steps // 4
@@ -109,8 +121,20 @@ def main() -> None:
     parser.add_argument("--test-seed", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=None, help="keep the sweep here (resumable)")
     parser.add_argument("--workers", type=int, default=None, help="trials at once (default: the grid's)")
+    parser.add_argument("--backend", choices=("sb3", "sbx"), default=None, help="default: the grid's")
+    parser.add_argument("--updates", type=int, default=None, help="off-policy: N updates every N steps")
     args = parser.parse_args()
-    data = load(args.grid, args.model, args.algo, args.obs, args.train_condition, args.seeds, args.quick)
+    data = load(
+        args.grid,
+        args.model,
+        args.algo,
+        args.obs,
+        args.train_condition,
+        args.seeds,
+        args.quick,
+        args.backend,
+        args.updates,
+    )
     if args.workers:
         data.setdefault("resources", {})["workers"] = args.workers
     grid = parse_grid(data)

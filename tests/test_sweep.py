@@ -74,6 +74,11 @@ def test_quality_grids_parse_and_expand():
     assert all(not t.overshoot_penalty for t in protocol.trials)
     # the same seeds, so that the two can be set side by side
     assert {t.seed for t in protocol.trials} == {t.seed for t in nominal}
+    point = load_grid(ROOT / "grids" / "pruning-best-point.yaml")
+    assert [(t.algo, t.layers, t.obs, t.seed) for t in point.trials] == [
+        ("td3", (16, 16), "err3", s) for s in range(4)
+    ]
+    assert all(t.backend == "sb3" and (t.total_steps, t.checkpoints) == (45_000, 9) for t in point.trials)
 
 
 @pytest.mark.parametrize(
