@@ -48,6 +48,8 @@ from common import report  # noqa: I001 (this folder's helper, before it leaves 
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
+import duckdb  # noqa: E402
+
 from pipelines import schema as S  # noqa: E402
 from pipelines.database import open_readonly  # noqa: E402
 from pipelines.evaluate import evaluate_controller  # noqa: E402
@@ -174,15 +176,21 @@ class StoredCurves(NamedTuple):
     train_cpu_s: float  # of the whole run
 
 
-def stored_curves(out: Path) -> StoredCurves:
-    con = open_readonly(out)
+def stored_curves(out: Path) -> StoredCurves | None:
+    """A finished full run's curves, from its Parquet files (safe to read while another run's
+    driver writes its database); None until every learned trial completed (or was stopped)."""
+    con = duckdb.connect()
     try:
-        rows = con.execute(
-            "SELECT trial_id, checkpoint_step, stl_score, simulate_s + stl_s FROM evaluations "
-            "WHERE test_condition = 'nominal'"
+        trials = con.execute(
+            "SELECT trial_id, status, train_cpu_s, checkpoints FROM read_parquet(?) WHERE total_steps > 0",
+            [str(out / "results" / "*" / "trial.parquet")],
         ).fetchall()
-        costs = con.execute(
-            "SELECT trial_id, train_cpu_s, checkpoints FROM trials WHERE total_steps > 0"
+        if not trials or any(status not in ("completed", "stopped") for _, status, _, _ in trials):
+            return None
+        rows = con.execute(
+            "SELECT trial_id, checkpoint_step, stl_score, simulate_s + stl_s FROM read_parquet(?) "
+            "WHERE test_condition = 'nominal'",
+            [str(out / "results" / "*" / "evaluations_*.parquet")],
         ).fetchall()
     finally:
         con.close()
@@ -192,8 +200,8 @@ def stored_curves(out: Path) -> StoredCurves:
         # NaN (no plateau) as the sweep reports it to Tune: the worst score
         scores.setdefault(trial_id, {})[int(step)] = float(score) if score == score else float("-inf")
         evaluation.setdefault(trial_id, {})[int(step)] = float(seconds)
-    per_checkpoint = {t: cpu / n for t, cpu, n in costs}
-    return StoredCurves(scores, evaluation, per_checkpoint, sum(cpu for _, cpu, _ in costs))
+    per_checkpoint = {t: cpu / n for t, _, cpu, n in trials}
+    return StoredCurves(scores, evaluation, per_checkpoint, sum(cpu for _, _, cpu, _ in trials))
 
 
 def replay_once(curves: StoredCurves, full: Grid, scheduled: Grid, workers: int) -> tuple[float, set]:
@@ -247,6 +255,9 @@ def replay(
         if not out.exists():
             continue
         curves = stored_curves(out)
+        if curves is None:
+            result[f"full_{backend}_replay"] = "not finished"
+            continue
         full = parse_grid(grid(f"full_{backend}", grid_axes, steps, checkpoints, backend, None, penalty))
         best_id, best_step = max(
             ((t, st) for t, by in curves.scores.items() for st in by), key=lambda k: curves.scores[k[0]][k[1]]
@@ -274,10 +285,10 @@ def replay(
             ]
             result[f"{name}_replay_keeps_best_share"] = round(kept / orders, 3)
             result[f"{name}_replay_validation_gap_median"] = round(statistics.median(gaps), 2)
-            measured = where / name
-            if measured.exists():
-                cpu = train_seconds(measured)[0]
-                result[f"{name}_measured_fraction_of_full_{backend}"] = round(cpu / curves.train_cpu_s, 3)
+            measured = stored_curves(where / name) if (where / name).exists() else None
+            if measured is not None:
+                fraction = measured.train_cpu_s / curves.train_cpu_s
+                result[f"{name}_measured_fraction_of_full_{backend}"] = round(fraction, 3)
     return result
 
 
