@@ -18,6 +18,7 @@ from env.conditions import default_severity
 from env.params import get_preset
 from pipelines import results as R
 from pipelines import schema as S
+from pipelines.clock import TrainTime
 from pipelines.database import ingest
 from pipelines.spec import EvalSpec, TrialSpec
 from pipelines.trial import _trial_row as trial_row
@@ -30,7 +31,7 @@ EVAL = EvalSpec(queries=3, test_conditions=("nominal", "motor_failure"), horizon
 def fake_trial(out, spec: TrialSpec, evaluations: dict[tuple[int, str], tuple[float, float, float]]):
     """Rows with known OK columns, written the way a trial writes them."""
     now = datetime(2026, 1, 1)
-    R.write_trial(out, trial_row(spec, "completed", "", now, now, 1.0, 1.0, 1))
+    R.write_trial(out, trial_row(spec, "completed", "", now, now, TrainTime(1.0, 1.0), 1.0, 1))
     steps = sorted({s for s, _ in evaluations})
     for step in steps:
         evs, eps = [], []
