@@ -268,6 +268,6 @@ def run_trial(
         R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
         if raise_errors:
             raise
-        return TrialResult(spec.trial_id, "failed", detail, 0, *total, sps, trained)
+        return TrialResult(spec.trial_id, "failed", detail, 0, total.wall_s, total.cpu_s, sps, trained)
     R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts))
-    return TrialResult(spec.trial_id, "completed", "", n_ckpt, *total, sps, trained)
+    return TrialResult(spec.trial_id, "completed", "", n_ckpt, total.wall_s, total.cpu_s, sps, trained)
