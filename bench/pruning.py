@@ -13,6 +13,9 @@ Two grids (``--grid``):
 - ``architectures`` (the default): TD3's depths 1-2 in ``grids/paper.yaml``, 30 trials:
   depths 1-2 x widths 4-64 x the three observation sets, one training seed (``--seed``):
   grid points that differ, as in the study;
+- ``corner``: its 16-trial corner (widths 8-64, err3 and rates_err6), for longer runs
+  (``--steps 90000 --checkpoints 18``: three ASHA rungs, as on the paper's 30 checkpoints,
+  where the 45,000 steps in 9 checkpoints have two);
 - ``seeds``: one recipe (32x32, err3) over 8 training seeds: only seed noise to rank on, the
   hard case for any early stopping.
 
@@ -93,6 +96,14 @@ def parse_asha(text: str) -> list[AshaSetting]:
 def axes(kind: str, seed: int) -> dict:
     if kind == "seeds":
         return {"algo": ["td3"], "layers": [[32, 32]], "seed": list(range(8))}
+    if kind == "corner":
+        return {
+            "algo": ["td3"],
+            "depths": [1, 2],
+            "widths": [8, 16, 32, 64],
+            "obs": ["err3", "rates_err6"],
+            "seed": [seed],
+        }
     return {
         "algo": ["td3"],
         "depths": [1, 2],
@@ -204,6 +215,22 @@ def stored_curves(out: Path) -> StoredCurves | None:
     return StoredCurves(scores, evaluation, per_checkpoint, sum(cpu for _, _, cpu, _ in trials))
 
 
+class ReplayedTrial(NamedTuple):
+    """What a scheduler keeps of a trial: its id (the median rule keys on the trial itself,
+    which must hash; a TrialSpec holds dicts)."""
+
+    trial_id: str
+
+
+class _NoneWaiting:
+    """The controller the median rule asks for waiting trials: under the sweep's concurrency
+    limit Tune creates a trial only when a worker is free, so none ever waits."""
+
+    @staticmethod
+    def get_live_trials() -> list:
+        return []
+
+
 def replay_once(curves: StoredCurves, full: Grid, scheduled: Grid, workers: int) -> tuple[float, set]:
     """(CPU-seconds, the (trial_id, step) evaluated) of the ASHA run ``scheduled`` on the
     stored curves of the full run ``full``: the sweep's own scheduler and start order. A
@@ -227,7 +254,7 @@ def replay_once(curves: StoredCurves, full: Grid, scheduled: Grid, workers: int)
     def start(at: float) -> None:
         if queue:
             spec = queue.pop(0)
-            scheduler.on_trial_add(None, spec)
+            scheduler.on_trial_add(None, ReplayedTrial(spec.trial_id))
             checkpoint(spec, spec.checkpoint_every, at, {})
 
     for _ in range(workers):
@@ -239,7 +266,8 @@ def replay_once(curves: StoredCurves, full: Grid, scheduled: Grid, workers: int)
         seen.add((full_id, step))
         score = {"nominal": {"stl_score": curves.scores[full_id][step]}}
         metrics = tune_metrics(spec, step, score, 0.0, best)
-        if scheduler.on_trial_result(None, spec, metrics) == "CONTINUE" and step < spec.total_steps:
+        action = scheduler.on_trial_result(_NoneWaiting, ReplayedTrial(spec.trial_id), metrics)
+        if action == "CONTINUE" and step < spec.total_steps:
             checkpoint(spec, step + spec.checkpoint_every, clock, best)
         else:
             start(clock)
@@ -296,7 +324,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
     parser.add_argument("--quick", action="store_true", help="a third of the steps and checkpoints")
-    parser.add_argument("--grid", choices=("architectures", "seeds"), default="architectures")
+    parser.add_argument("--grid", choices=("architectures", "corner", "seeds"), default="architectures")
     parser.add_argument("--seed", type=int, default=1, help="the training seed of the architectures grid")
     parser.add_argument("--steps", type=int, default=45_000, help="per trial")
     parser.add_argument("--checkpoints", type=int, default=9, help="per trial")
@@ -326,7 +354,7 @@ def main() -> None:
         return
     result: dict = {
         "grid": args.grid,
-        "seed": args.seed if args.grid == "architectures" else None,
+        "seed": args.seed if args.grid != "seeds" else None,
         "steps_per_trial": steps,
         "checkpoints": checkpoints,
         "overshoot_penalty": args.overshoot_penalty,
