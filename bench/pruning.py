@@ -1,14 +1,15 @@
 """Benchmark of early stopping: one grid of learned TD3 trials on multi-axis queries, the
 paper's reward unless ``--overshoot-penalty W``, run in one benchmark run: every trial to the
 end with SB3 and with SBX (at the same number of gradient updates, 8 every 8 steps), then for
-each ASHA setting (``--asha``; the default was chosen on seed 0) ASHA with SB3 and with SBX.
-For each: the training CPU-seconds (the
-trials' ``train_cpu_s``; ``train_wall_s`` beside it) and the best ``stl_score``, selected on the stored
-evaluations (the validation queries) and then measured on fresh test queries (eval seed
-1000), with the CPU-hours of ``grids/paper.yaml`` (its dry-run estimate, made at the start
-of the run) projected from the measured fractions.
+each early-stopping setting (``--stopping``: Ray Tune's ASHA or its median stopping rule;
+the default, ASHA at grace 1 and reduction 4, was chosen on seed 0) it with SB3 and with SBX.
+For each: the training CPU-seconds (the trials' ``train_cpu_s``; ``train_wall_s`` beside it)
+and the best ``stl_score``, selected on the stored evaluations (the validation queries) and
+then measured on fresh test queries (eval seed 1000), with the CPU-hours of
+``grids/paper.yaml`` (its dry-run estimate, made at the start of the run) projected from the
+measured fractions.
 
-Two grids (``--grid``):
+Three grids (``--grid``):
 
 - ``architectures`` (the default): TD3's depths 1-2 in ``grids/paper.yaml``, 30 trials:
   depths 1-2 x widths 4-64 x the three observation sets, one training seed (``--seed``):
@@ -19,19 +20,19 @@ Two grids (``--grid``):
 - ``seeds``: one recipe (32x32, err3) over 8 training seeds: only seed noise to rank on, the
   hard case for any early stopping.
 
-Choose the ASHA setting on one ``--seed`` and quote it on another: never on the numbers
+Choose the setting on one ``--seed`` and quote it on another: never on the numbers
 reported.
 
-``--replay DIR`` trains nothing: it replays each ASHA setting on the stored curves of a kept
+``--replay DIR`` trains nothing: it replays each setting on the stored curves of a kept
 run's full grids (``DIR/full_sb3``, ``DIR/full_sbx``) with the sweep's own scheduler (Ray
-Tune's ASHA) and start order, two workers, each checkpoint costing its trial's
+Tune's) and start order, two workers, each checkpoint costing its trial's
 ``train_cpu_s`` / checkpoints, for ``--orders`` seeded start orders: how much of one run's
 fraction is its start order's draw, and whether the full grid's best (on the validation
 queries) survives. The order of ``tune.seed`` 0 is the one the measured run had.
 
 Usage: ``python bench/pruning.py [--json] [--quick] [--grid G] [--seed N]
-[--asha GRACE:REDUCTION:latest|best,...] [--keep DIR | --replay DIR [--orders N]]``; the last
-line is one JSON object.
+[--stopping GRACE:REDUCTION:RANK|median:GRACE:RANK,...] [--keep DIR | --replay DIR
+[--orders N]]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -69,26 +70,44 @@ PAPER_GRID = Path(__file__).resolve().parent.parent / "grids" / "paper.yaml"
 RANKS_ON = {"latest": "stl_score/nominal", "best": "stl_score_best/nominal"}
 
 
-class AshaSetting(NamedTuple):
-    grace_period: int
-    reduction_factor: int
+class Stopping(NamedTuple):
+    """One early-stopping setting: Ray Tune's ASHA (``GRACE:REDUCTION:RANK``) or its median
+    stopping rule (``median:GRACE:RANK``), ranking on the latest or the best checkpoint."""
+
+    scheduler: str  # asha | median
+    grace_period: int  # in checkpoints
+    reduction_factor: int  # ASHA's; 0 for the median rule
     ranks_on: str  # a key of RANKS_ON
 
-    @property
-    def tag(self) -> str:
-        return f"g{self.grace_period}_r{self.reduction_factor}_{self.ranks_on}"
+    def run_name(self, backend: str) -> str:
+        if self.scheduler == "median":
+            return f"median_{backend}_g{self.grace_period}_{self.ranks_on}"
+        return f"asha_{backend}_g{self.grace_period}_r{self.reduction_factor}_{self.ranks_on}"
+
+    def tune_block(self) -> dict:
+        block = {"scheduler": self.scheduler, "grace_period": self.grace_period}
+        if self.scheduler == "asha":
+            block["reduction_factor"] = self.reduction_factor
+        return {**block, "metric": RANKS_ON[self.ranks_on]}
 
 
-def parse_asha(text: str) -> list[AshaSetting]:
+def parse_stopping(text: str) -> list[Stopping]:
     settings = []
     for item in text.split(","):
+        parts = item.split(":")
         try:
-            grace, reduction, ranks_on = item.split(":")
-            setting = AshaSetting(int(grace), int(reduction), ranks_on)
+            if parts[0] == "median":
+                _, grace, ranks_on = parts
+                setting = Stopping("median", int(grace), 0, ranks_on)
+            else:
+                grace, reduction, ranks_on = parts
+                setting = Stopping("asha", int(grace), int(reduction), ranks_on)
         except ValueError:
-            raise SystemExit(f"--asha: {item!r} is not GRACE:REDUCTION:latest|best") from None
+            raise SystemExit(
+                f"--stopping: {item!r} is not GRACE:REDUCTION:RANK or median:GRACE:RANK"
+            ) from None
         if ranks_on not in RANKS_ON:
-            raise SystemExit(f"--asha: {ranks_on!r} in {item!r}; expected latest or best")
+            raise SystemExit(f"--stopping: {ranks_on!r} in {item!r}; expected latest or best")
         settings.append(setting)
     return settings
 
@@ -119,7 +138,7 @@ def grid(
     steps: int,
     checkpoints: int,
     backend: str,
-    asha: AshaSetting | None,
+    stopping: Stopping | None,
     penalty: float,
 ) -> dict:
     hyper = {"learning_starts": 1000, "batch_size": 256}
@@ -138,13 +157,8 @@ def grid(
         "backend": backend,
         "resources": {"workers": 2},
     }
-    if asha is not None:
-        out["tune"] = {
-            "scheduler": "asha",
-            "grace_period": asha.grace_period,
-            "reduction_factor": asha.reduction_factor,
-            "metric": RANKS_ON[asha.ranks_on],
-        }
+    if stopping is not None:
+        out["tune"] = stopping.tune_block()
     return out
 
 
@@ -232,7 +246,7 @@ class _NoneWaiting:
 
 
 def replay_once(curves: StoredCurves, full: Grid, scheduled: Grid, workers: int) -> tuple[float, set]:
-    """(CPU-seconds, the (trial_id, step) evaluated) of the ASHA run ``scheduled`` on the
+    """(CPU-seconds, the (trial_id, step) evaluated) of the scheduled run ``scheduled`` on the
     stored curves of the full run ``full``: the sweep's own scheduler and start order. A
     checkpoint takes its training, then its evaluation (which costs no training CPU)."""
     first = scheduled.trials[0]
@@ -292,7 +306,7 @@ def replay(
         )
         best = curves.scores[best_id][best_step]
         for setting in settings:
-            name = f"asha_{backend}_{setting.tag}"
+            name = setting.run_name(backend)
             data = grid(name, grid_axes, steps, checkpoints, backend, setting, penalty)
             fractions, kept, gaps = [], 0, []
             for seed in range(orders):
@@ -329,7 +343,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=45_000, help="per trial")
     parser.add_argument("--checkpoints", type=int, default=9, help="per trial")
     parser.add_argument(
-        "--asha", type=parse_asha, default="1:4:latest", help="settings GRACE:REDUCTION:latest|best,..."
+        "--stopping",
+        "--asha",
+        type=parse_stopping,
+        default="1:4:latest",
+        help="settings GRACE:REDUCTION:RANK (ASHA) or median:GRACE:RANK, RANK latest|best, comma-separated",
     )
     parser.add_argument(
         "--overshoot-penalty",
@@ -339,7 +357,7 @@ def main() -> None:
     )
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--keep", type=Path, help="write the runs' out dirs under DIR and keep them")
-    where.add_argument("--replay", type=Path, help="replay ASHA on the full runs kept under DIR")
+    where.add_argument("--replay", type=Path, help="replay the settings on the full runs kept under DIR")
     parser.add_argument("--orders", type=int, default=200, help="start orders to replay")
     args = parser.parse_args()
     steps, checkpoints = args.steps, args.checkpoints
@@ -348,7 +366,7 @@ def main() -> None:
     grid_axes = axes(args.grid, args.seed)
     if args.replay:
         got = replay(
-            args.replay, grid_axes, steps, checkpoints, args.asha, args.overshoot_penalty, args.orders
+            args.replay, grid_axes, steps, checkpoints, args.stopping, args.overshoot_penalty, args.orders
         )
         report({"grid": args.grid, "seed": args.seed, **got}, args.json)
         return
@@ -361,11 +379,11 @@ def main() -> None:
     }
     # What `sweep run grids/paper.yaml --dry-run` says the full study costs here, now.
     paper_cpu_hours = estimate(load_grid(PAPER_GRID), Path(tempfile.gettempdir()) / "no-such-out").cpu_hours
-    # Every trial to the end with SBX too: what the backend alone learns, apart from ASHA.
-    runs: dict[str, tuple[str, AshaSetting | None]] = {"full_sb3": ("sb3", None), "full_sbx": ("sbx", None)}
-    for setting in args.asha:
-        runs[f"asha_sb3_{setting.tag}"] = ("sb3", setting)
-        runs[f"asha_sbx_{setting.tag}"] = ("sbx", setting)
+    # Every trial to the end with SBX too: what the backend alone learns, apart from early stopping.
+    runs: dict[str, tuple[str, Stopping | None]] = {"full_sb3": ("sb3", None), "full_sbx": ("sbx", None)}
+    for setting in args.stopping:
+        runs[setting.run_name("sb3")] = ("sb3", setting)
+        runs[setting.run_name("sbx")] = ("sbx", setting)
     # --keep: the runs' out dirs stay, for `sweep report` and the dashboard afterwards.
     where = (
         contextlib.nullcontext(str(args.keep.resolve()))
