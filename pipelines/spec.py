@@ -20,6 +20,9 @@ from stl.observers import PRESETS as STL_PRESETS
 
 ALGORITHMS = ("sac", "td3", "ddpg", "ppo")
 BACKENDS = ("sb3", "sbx")  # Stable-Baselines3 on torch (default), or SBX, its JAX twin
+# Part of an SBX trial's identity: bump it when what an SBX trial trains with changes.
+# 2: SB3's defaults where SBX's differ (TD3's and DDPG's learning rate; pipelines.train).
+SBX_RECIPE = 2
 BASELINES = ("pid1", "pid2")
 NOISE_KINDS = ("normal", "ou", "none")
 # Action noise by default for the deterministic-policy algorithms: TD3 does not explore
@@ -214,12 +217,13 @@ class TrialSpec:
 
     @property
     def trial_id(self) -> str:
-        """Short content hash of the canonical spec, the package version and the model version
-        (so that results of older physics are never taken for this trial's); ``identity``
-        when the planner set it."""
+        """Short content hash of the canonical spec, the package version, the model version
+        (so that results of older physics are never taken for this trial's) and an SBX
+        trial's recipe version; ``identity`` when the planner set it."""
         if self.identity is not None:
             return self.identity
-        text = f"{package_version()}\nmodel {MODEL_VERSION}\n{self.canonical()}"
+        recipe = f"sbx recipe {SBX_RECIPE}\n" if self.backend == "sbx" and not self.is_baseline else ""
+        text = f"{package_version()}\nmodel {MODEL_VERSION}\n{recipe}{self.canonical()}"
         digest = hashlib.sha256(text.encode()).hexdigest()
         return digest[:12]
 

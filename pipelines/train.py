@@ -9,6 +9,7 @@ import os
 import re
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -39,6 +40,22 @@ def algo_classes(backend: str = "sb3") -> dict[str, type[BaseAlgorithm]]:
     except ImportError:
         raise InputError(SBX_MISSING) from None
     return {"sac": sbx.SAC, "td3": sbx.TD3, "ddpg": sbx.DDPG, "ppo": sbx.PPO}
+
+
+def sb3_defaults_for(backend: str, algo: str) -> dict[str, Any]:
+    """SB3's constructor defaults where the backend's class sets another: ``backend`` changes
+    the framework, not the recipe. SBX's TD3 and DDPG default to a learning rate of 3e-4
+    where SB3's use 1e-3, which alone costs several OK points at 45,000 steps; read from
+    both signatures, so a new release that moves a default is followed."""
+    if backend == "sb3":
+        return {}
+    ours = inspect.signature(ALGO_CLASSES[algo].__init__).parameters
+    theirs = inspect.signature(algo_classes(backend)[algo].__init__).parameters
+    return {
+        name: p.default
+        for name, p in ours.items()
+        if name in theirs and p.default is not p.empty and p.default != theirs[name].default
+    }
 
 
 def _relu(backend: str):
@@ -91,11 +108,12 @@ def check_hyperparams(spec: TrialSpec) -> None:
 
 
 def build_model(spec: TrialSpec, env) -> BaseAlgorithm:
-    """A fresh SB3 model: ReLU MLP of spec.layers, gamma 0.99, SB3 defaults otherwise."""
+    """A fresh model: ReLU MLP of spec.layers, gamma 0.99, SB3's defaults otherwise (on
+    either backend), the grid's hyperparameters over them."""
     check_hyperparams(spec)
     # A fresh dict each time: SB3's off-policy algorithms mutate the policy_kwargs they get.
     policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": _relu(spec.backend)}
-    kwargs = {"gamma": 0.99, **spec.hyperparams}
+    kwargs = {**sb3_defaults_for(spec.backend, spec.algo), "gamma": 0.99, **spec.hyperparams}
     noise = action_noise(spec)
     if noise is not None:
         kwargs["action_noise"] = noise

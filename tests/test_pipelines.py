@@ -185,6 +185,22 @@ def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeyp
     assert 0.0 <= json.loads(out.output)["metrics"]["ok_overshoot"] <= 100.0
 
 
+@pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo"])
+def test_sbx_trains_with_sb3s_defaults_and_the_grids_values_over_them(algo):
+    from pipelines.train import build_model, make_env
+
+    def hyperparameters(**kw):
+        spec = tiny_spec(algo, **kw)
+        model = build_model(spec, make_env(spec))
+        return model.learning_rate, model.gamma, model.batch_size
+
+    # SBX's TD3 and DDPG default to 3e-4, SB3's to 1e-3: the backend must not change the recipe
+    assert hyperparameters(backend="sbx") == hyperparameters(backend="sb3")
+    chosen = {**TINY.get(algo, {}), "learning_rate": 5e-4}
+    assert hyperparameters(backend="sbx", hyperparams=chosen)[0] == 5e-4
+    assert hyperparameters(backend="sbx", hyperparams=chosen) == hyperparameters(hyperparams=chosen)
+
+
 def test_the_sbx_backend_without_its_extra_is_one_clear_error(monkeypatch):
     import sys
 
