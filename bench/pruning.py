@@ -301,6 +301,10 @@ def replay(
             result[f"full_{backend}_replay"] = "not finished"
             continue
         full = parse_grid(grid(f"full_{backend}", grid_axes, steps, checkpoints, backend, None, penalty))
+        if any(t.trial_id not in curves.scores for t in full.trials):
+            # trained by an older recipe (its ids differ): not this grid's curves
+            result[f"full_{backend}_replay"] = "another trial identity"
+            continue
         best_id, best_step = max(
             ((t, st) for t, by in curves.scores.items() for st in by), key=lambda k: curves.scores[k[0]][k[1]]
         )

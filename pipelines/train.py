@@ -45,8 +45,8 @@ def algo_classes(backend: str = "sb3") -> dict[str, type[BaseAlgorithm]]:
 def sb3_defaults_for(backend: str, algo: str) -> dict[str, Any]:
     """SB3's constructor defaults where the backend's class sets another: ``backend`` changes
     the framework, not the recipe. SBX's TD3 and DDPG default to a learning rate of 3e-4
-    where SB3's use 1e-3, which alone costs several OK points at 45,000 steps; read from
-    both signatures, so a new release that moves a default is followed."""
+    where SB3's use 1e-3, which alone cost TD3 8 points of the mean OK at 45,000 steps
+    (bench/quality.py). Read from both signatures, so a release that moves one is followed."""
     if backend == "sb3":
         return {}
     ours = inspect.signature(ALGO_CLASSES[algo].__init__).parameters
