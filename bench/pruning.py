@@ -1,8 +1,8 @@
 """Benchmark of early stopping: one grid of learned TD3 trials on multi-axis queries, the
 paper's reward unless ``--overshoot-penalty W``, run in one benchmark run: every trial to the
-end with SB3 and with SBX (at the same number of gradient updates, 8 every 8 steps), then for
+end with SB3 and with SBX (at the same number of gradient updates, 8 every 8 steps), then
 each early-stopping setting (``--stopping``: Ray Tune's ASHA or its median stopping rule;
-the default, ASHA at grace 1 and reduction 4, was chosen on seed 0) it with SB3 and with SBX.
+the default, ASHA at grace 1 and reduction 4, was chosen on seed 0) with SB3 and with SBX.
 For each: the training CPU-seconds (the trials' ``train_cpu_s``; ``train_wall_s`` beside it)
 and the best ``stl_score``, selected on the stored evaluations (the validation queries) and
 then measured on fresh test queries (eval seed 1000), with the CPU-hours of
@@ -343,7 +343,9 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="only the JSON line")
     parser.add_argument("--quick", action="store_true", help="a third of the steps and checkpoints")
     parser.add_argument("--grid", choices=("architectures", "corner", "seeds"), default="architectures")
-    parser.add_argument("--seed", type=int, default=1, help="the training seed of the architectures grid")
+    parser.add_argument(
+        "--seed", type=int, default=1, help="the training seed of the architectures and corner grids"
+    )
     parser.add_argument("--steps", type=int, default=45_000, help="per trial")
     parser.add_argument("--checkpoints", type=int, default=9, help="per trial")
     parser.add_argument(
