@@ -1,0 +1,141 @@
+"""The small-budget training gap: the old quickstart trial (SB3 TD3 32x32, err3, multi-axis
+queries, Gaussian noise 0.1, 30,000 steps, nominal) trained with the code of a given source
+tree, on several seeds, and its final checkpoint judged on the validation queries (eval seed
+0) and on fresh test queries (``--test-seed``).
+
+``--tree DIR`` runs another checkout's code (``git worktree add DIR 306f943``): its packages
+go first on ``sys.path``, and only APIs that both trees share are used (``TrialSpec``,
+``run_trial``, ``trial_paths``, the per-checkpoint Parquet files, ``controller_for``,
+``evaluate_controller``). Each seed is
+trained once, in order, one core. Two runs (two trees) are compared with
+``--compare A.json B.json``: a Mann-Whitney rank test per OK column and on their sum, and
+the IQM with 95% stratified-bootstrap CIs (rliable).
+
+Usage: ``python bench/quickstart_gap.py [--tree DIR] [--seeds 8] [--out DIR] [--json]``, or
+``python bench/quickstart_gap.py --compare OLD.json NEW.json``; the last line is one JSON
+object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+COLUMNS = ("ok_rise", "ok_offset", "ok_overshoot")
+
+
+def trial_fields(seed: int) -> dict:
+    """The quickstart trial as ``grids/quickstart.yaml`` had it up to this change."""
+    return {
+        "algo": "td3",
+        "layers": [32, 32],
+        "obs": "err3",
+        "train_condition": "nominal",
+        "total_steps": 30000,
+        "checkpoints": 3,
+        "seed": seed,
+        "query_mode": "multi_axis",
+        "action_noise": {"kind": "normal", "sigma": 0.1},
+        "eval": {"queries": 100, "query_class": "easy", "test_conditions": ["nominal"], "eval_seed": 0},
+    }
+
+
+def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
+    if tree is not None:
+        sys.path.insert(0, str(tree.resolve()))
+    sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+    import dataclasses
+
+    import pyarrow.parquet as pq
+
+    from pipelines.evaluate import controller_for, evaluate_controller
+    from pipelines.spec import TrialSpec
+    from pipelines.trial import run_trial, trial_paths
+
+    import pipelines
+
+    source = str(Path(pipelines.__file__).resolve().parents[1])
+    rows = []
+    for seed in range(seeds):
+        spec = TrialSpec.from_dict(trial_fields(seed))
+        t0 = time.perf_counter()
+        run_trial(spec, out)
+        step = spec.total_steps
+        path = out / "results" / spec.trial_id / f"evaluations_{step}.parquet"
+        val = pq.read_table(path).to_pylist()[0]
+        test_spec = dataclasses.replace(spec.eval, eval_seed=test_seed)
+        controller = controller_for(str(trial_paths(out, spec)[1] / f"step_{step}.zip"), spec.obs)
+        test = evaluate_controller(controller, test_spec, "nominal", spec.model)
+        rows.append(
+            {
+                "seed": seed,
+                "validation": {c: val[c] for c in COLUMNS},
+                "test": {c: test.metrics[c] for c in COLUMNS},
+                "wall_s": time.perf_counter() - t0,
+            }
+        )
+        print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+    return {"source": source, "seeds": seeds, "test_seed": test_seed, "runs": rows}
+
+
+def compare(old: dict, new: dict, queries: str) -> dict:
+    """Rank test and IQM with bootstrap CIs of each OK column (and their sum), old against new."""
+    import numpy as np
+    from rliable import library as rly
+    from rliable import metrics
+    from scipy.stats import mannwhitneyu
+
+    def matrix(run: dict, col: str) -> np.ndarray:
+        if col == "ok_sum":
+            return np.array([[sum(r[queries][c] for c in COLUMNS)] for r in run["runs"]])
+        return np.array([[r[queries][col]] for r in run["runs"]])
+
+    out = {}
+    for col in (*COLUMNS, "ok_sum"):
+        a, b = matrix(old, col), matrix(new, col)
+        iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
+        points, cis = rly.get_interval_estimates({"old": a, "new": b}, iqm, reps=2000, confidence_interval_size=0.95)
+        test = mannwhitneyu(a[:, 0], b[:, 0], alternative="two-sided")
+        out[col] = {
+            "old_median": float(np.median(a)),
+            "new_median": float(np.median(b)),
+            "old_iqm": float(points["old"][0]),
+            "old_iqm_ci": [float(cis["old"][0, 0]), float(cis["old"][1, 0])],
+            "new_iqm": float(points["new"][0]),
+            "new_iqm_ci": [float(cis["new"][0, 0]), float(cis["new"][1, 0])],
+            "mannwhitney_p": float(test.pvalue),
+        }
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--tree", type=Path, default=None, help="a checkout whose code trains")
+    parser.add_argument("--seeds", type=int, default=8)
+    parser.add_argument("--test-seed", type=int, default=1000)
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--compare", nargs=2, type=Path, default=None, metavar=("OLD", "NEW"))
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    if args.compare:
+        old, new = (json.loads(p.read_text().strip().splitlines()[-1]) for p in args.compare)
+        import numpy as np
+
+        np.random.seed(0)  # rliable's bootstrap draws from numpy's global generator
+        result = {q: compare(old, new, q) for q in ("validation", "test")}
+    else:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="qs-gap-", dir="/tmp") as tmp:
+            out = (args.out or Path(tmp)).resolve()
+            result = run(args.tree, args.seeds, out, args.test_seed)
+    if not args.json:
+        print(json.dumps(result, indent=1))
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
