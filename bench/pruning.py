@@ -176,7 +176,7 @@ def best_on_test_queries(out: Path) -> tuple[float, float, str]:
     finally:
         con.close()
     trial_id, step, validation, spec_json = row
-    spec = TrialSpec.from_dict({**json.loads(spec_json), "identity": trial_id})
+    spec = TrialSpec.from_stored({**json.loads(spec_json), "identity": trial_id})
     ctl = checkpoint_controller(out, spec, step)
     test_eval = dataclasses.replace(spec.eval, eval_seed=TEST_SEED)
     test = evaluate_controller(ctl, test_eval, "nominal", spec.model).metrics[S.STL_SCORE]

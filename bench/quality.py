@@ -96,7 +96,7 @@ def load(
 
 def on_test_queries(out: Path, row: dict, condition: Condition, seed: int) -> dict:
     """One stored checkpoint evaluated on the test queries under a condition."""
-    spec = TrialSpec.from_dict({**json.loads(row["spec_json"]), "identity": row["trial_id"]})
+    spec = TrialSpec.from_stored({**json.loads(row["spec_json"]), "identity": row["trial_id"]})
     ctl = checkpoint_controller(out, spec, row["checkpoint_step"])
     ev = dataclasses.replace(spec.eval, eval_seed=seed)
     return evaluate_controller(ctl, ev, condition, spec.model).metrics

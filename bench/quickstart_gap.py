@@ -7,12 +7,13 @@ tree, on several seeds, and its final checkpoint judged on the validation querie
 go first on ``sys.path``, and only APIs that both trees share are used (``TrialSpec``,
 ``run_trial``, ``trial_paths``, the per-checkpoint Parquet files, ``controller_for``,
 ``evaluate_controller``). Each seed is
-trained once, in order, one core. Two runs (two trees) are compared with
-``--compare A.json B.json``: a Mann-Whitney rank test per OK column and on their sum, and
-the IQM with 95% stratified-bootstrap CIs (rliable).
+trained once, in order, one core. ``--rejudge RUN.json OUT`` judges a kept run's
+final checkpoints again with this tree's evaluator (the trees draw their evaluation episodes
+differently). Two runs are compared with ``--compare A.json B.json``: a Mann-Whitney rank
+test per OK column and on their sum, and the IQM with 95% stratified-bootstrap CIs (rliable).
 
 Usage: ``python bench/quickstart_gap.py [--tree DIR] [--seeds 8] [--out DIR] [--json]``, or
-``python bench/quickstart_gap.py --compare OLD.json NEW.json``; the last line is one JSON
+``--rejudge RUN.json OUT``, or ``--compare OLD.json NEW.json``; the last line is one JSON
 object.
 """
 
@@ -51,11 +52,10 @@ def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
 
     import pyarrow.parquet as pq
 
+    import pipelines
     from pipelines.evaluate import controller_for, evaluate_controller
     from pipelines.spec import TrialSpec
     from pipelines.trial import run_trial, trial_paths
-
-    import pipelines
 
     source = str(Path(pipelines.__file__).resolve().parents[1])
     rows = []
@@ -81,6 +81,29 @@ def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
     return {"source": source, "seeds": seeds, "test_seed": test_seed, "runs": rows}
 
 
+def rejudge(run: dict, out: Path, test_seed: int) -> dict:
+    """A kept run's final checkpoints judged again by this tree's evaluator on test queries
+    (``test_seed``): the two trees draw their evaluation episodes differently, so only a
+    common judge compares their training."""
+    import dataclasses
+
+    from pipelines.evaluate import controller_for, evaluate_controller
+    from pipelines.spec import TrialSpec
+
+    rows = []
+    for entry in run["runs"]:
+        spec = TrialSpec.from_dict(trial_fields(entry["seed"]))
+        zips = sorted((out / "trials").glob(f"*/checkpoints/step_{spec.total_steps}.zip"))
+        # the old tree's trial ids differ from this tree's: find the seed's by its spec file
+        path = next(
+            z for z in zips if json.loads((z.parents[1] / "spec.json").read_text())["seed"] == entry["seed"]
+        )
+        ev = dataclasses.replace(spec.eval, eval_seed=test_seed)
+        metrics = evaluate_controller(controller_for(str(path), spec.obs), ev, "nominal", spec.model).metrics
+        rows.append({**entry, "test": {c: metrics[c] for c in COLUMNS}})
+    return {**run, "test_seed": test_seed, "judge": "this tree", "runs": rows}
+
+
 def compare(old: dict, new: dict, queries: str) -> dict:
     """Rank test and IQM with bootstrap CIs of each OK column (and their sum), old against new."""
     import numpy as np
@@ -97,7 +120,9 @@ def compare(old: dict, new: dict, queries: str) -> dict:
     for col in (*COLUMNS, "ok_sum"):
         a, b = matrix(old, col), matrix(new, col)
         iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
-        points, cis = rly.get_interval_estimates({"old": a, "new": b}, iqm, reps=2000, confidence_interval_size=0.95)
+        points, cis = rly.get_interval_estimates(
+            {"old": a, "new": b}, iqm, reps=2000, confidence_interval_size=0.95
+        )
         test = mannwhitneyu(a[:, 0], b[:, 0], alternative="two-sided")
         out[col] = {
             "old_median": float(np.median(a)),
@@ -118,9 +143,13 @@ def main() -> None:
     parser.add_argument("--test-seed", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--compare", nargs=2, type=Path, default=None, metavar=("OLD", "NEW"))
+    parser.add_argument("--rejudge", nargs=2, type=Path, default=None, metavar=("RUN.json", "OUT"))
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    if args.compare:
+    if args.rejudge:
+        run_json, out = args.rejudge
+        result = rejudge(json.loads(run_json.read_text().strip().splitlines()[-1]), out, args.test_seed)
+    elif args.compare:
         old, new = (json.loads(p.read_text().strip().splitlines()[-1]) for p in args.compare)
         import numpy as np
 

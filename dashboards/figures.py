@@ -24,7 +24,7 @@ OK_LABELS = {S.OK_RISE: "OK rise", S.OK_OFFSET: "OK offset", S.OK_OVERSHOOT: "OK
 
 
 def _controller(out: Path, row: dict):
-    spec = TrialSpec.from_dict(json.loads(row["spec_json"]))
+    spec = TrialSpec.from_stored(json.loads(row["spec_json"]))
     return spec, checkpoint_controller(out, spec, row["checkpoint_step"])
 
 

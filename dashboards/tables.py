@@ -320,7 +320,7 @@ def _reevaluate(out: Path, report: Report, idx: _Index, seed: int) -> None:
             key = (row["trial_id"], row["checkpoint_step"], row["condition"], row[S.SEVERITY])
             if key not in cache:
                 source = next(r for r in idx.rows if r["trial_id"] == row["trial_id"])
-                spec = TrialSpec.from_dict(json.loads(source["spec_json"]))
+                spec = TrialSpec.from_stored(json.loads(source["spec_json"]))
                 ev = dataclasses.replace(spec.eval, eval_seed=seed)
                 ctl = checkpoint_controller(out, spec, row["checkpoint_step"])
                 cond = Condition(row["condition"], None if row["condition"] == "nominal" else row[S.SEVERITY])

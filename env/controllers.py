@@ -21,7 +21,8 @@ class ControlInput(NamedTuple):
     query: np.ndarray  # [N, 3] target rates (p, q, r)
     prev_thrust: np.ndarray  # [N] previous normalised thrust command in [0, 1]
     failure_factor: np.ndarray  # [N] motor-1 PWM ceiling factor (1.0: healthy)
-    wind_features: np.ndarray  # [N, 4] wind direction and magnitude (zeros: no wind)
+    wind_features: np.ndarray  # [N, 4] the gust sampler's wind direction and magnitude (zeros: no wind)
+    wind: np.ndarray | None = None  # [N, 3] inertial wind at this step's first integration step
 
 
 @runtime_checkable

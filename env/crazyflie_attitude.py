@@ -5,14 +5,21 @@
 (400, 400, 1000) PWM. Thrust comes from PID2's altitude loop (target z = 0).
 
 ### Observation space
-``Box(float32)`` of raw features ``[p, q, r, e_p, e_q, e_r, thrust]`` filtered by the
-observation set (``err3``: e; ``rates_err6``: rates and e; ``rates_err_thrust7``: plus the
-previous normalised thrust; ``err_int6``: e and its integral over the episode, clipped,
-:mod:`env.observations`), with ``e = query - rate``; the ``motor_failure`` condition
-appends the failure factor, the ``wind`` condition the wind direction (3), magnitude (1)
-and u, v, w (3). Bounds are those of the paper's table params1; observations are clipped
-to them. ``severity`` (None: the model preset's default) sets how harsh the condition is
-(:mod:`env.conditions`).
+``Box(float32)``: the observation set's features (:mod:`env.observations`), a base set
+(``err3``: e; ``rates_err6``: rates and e; ``rates_err_thrust7``: plus the previous
+normalised thrust; ``err_int6``: e and its integral over the episode, clipped), with
+``e = query - rate``, then any disturbance features (``+wind``: the air velocity the drag
+sees; ``+gust``: the announced gust; ``+failure``: motor 1's loss; ``+paper``: the paper's
+layout of the training condition), each with a documented scale, clipped to its bounds.
+What a policy observes does not depend on what it is trained under.
+
+### Training condition
+``condition``: a condition name (``severity`` None: the model preset's default; a number;
+or ``{uniform: [low, high]}`` drawn per episode), or a
+:class:`env.conditions.TrainingDistribution` (a mixture drawn per episode). Under wind, a
+training episode is a window at a random time of a 20 s gust schedule, so that it meets
+gusts as often as an evaluation episode does (the ``paper`` sampler rests 1-3 s before its
+first gust, longer than a 1 s training episode).
 
 ### Reward
 ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
@@ -40,17 +47,16 @@ import gymnasium as gym
 import numpy as np
 from numba import njit
 
-from env.conditions import KINDS, Condition, episode_rng, sample_episode
+from env.conditions import KINDS, TrainingDistribution, episode_rng, sample_episode, single
 from env.errors import InputError
 from env.kernels import advance_batch
 from env.observations import (
     CHECK_HIGH,
     CHECK_LOW,
-    OBS_SETS,
     check_obs_set,
     integrate_error,
-    observation_bounds,
     observation_kernel,
+    observation_layout,
 )
 from env.params import CMD_LIMITS, CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
 from env.pid import altitude_pid_kernel
@@ -58,6 +64,7 @@ from env.queries import n_control_steps, sample_training_query
 from env.reward import overshoot_error, plateau_directions, tracking_reward
 
 _NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
+WIND_SCHEDULE_S = 20.0  # a wind training episode is a window of a schedule this long
 
 
 @njit(cache=True)
@@ -69,8 +76,9 @@ def _train_step(
     direction,
     penalty,
     next_query,
-    next_cond,
-    velocity,
+    next_gust,
+    next_wind,
+    ground,
     alt,
     thrust,
     integral,
@@ -79,7 +87,7 @@ def _train_step(
     wind,
     j0,
     P,
-    features,
+    codes,
     obs_low,
     obs_high,
     obs,
@@ -122,7 +130,18 @@ def _train_step(
         err += penalty * overshoot_error(state[0, 7:10], query, direction)
     integrate_error(state, next_query, integral)
     observation_kernel(
-        state, next_query, thrust, integral, next_cond, features, velocity, obs_low, obs_high, obs
+        state,
+        next_query,
+        thrust,
+        integral,
+        factor,
+        next_gust,
+        next_wind,
+        ground,
+        codes,
+        obs_low,
+        obs_high,
+        obs,
     )
     return tracking_reward(err)
 
@@ -133,19 +152,28 @@ class CrazyflieAttitudeEnv(gym.Env):
     def __init__(
         self,
         obs_set: str = "err3",
-        condition: str = "nominal",
+        condition: str | TrainingDistribution = "nominal",
         model: str = "paper",
-        severity: float | None = None,
+        severity: float | dict | None = None,
         query_mode: str | None = None,
         query_class: str = "easy",
         episode_s: float = 1.0,
         overshoot_penalty: float = 0.0,
     ):
-        self.obs_set = check_obs_set(obs_set)
         self.preset = get_preset(model)
-        self.condition = condition
-        self.severity = Condition(condition, severity).resolved(self.preset)
-        self._kind = KINDS[condition]
+        self.obs_set = check_obs_set(obs_set, model)
+        if isinstance(condition, TrainingDistribution):
+            self.training = condition
+        else:
+            self.training = single(condition, severity, "severity")
+        self.condition = "mixture" if self.training.is_mixture else self.training.members[0].name
+        # The severity of a fixed condition (None when drawn per episode).
+        first = self.training.members[0].severity
+        self.severity = (
+            None
+            if self.training.is_mixture or isinstance(first, tuple)
+            else self.training.draw(np.random.default_rng(0), self.preset)[1]
+        )
         self.query_mode = query_mode or self.preset.train_query_mode
         self.query_class = query_class
         self.episode_s = float(episode_s)
@@ -156,58 +184,68 @@ class CrazyflieAttitudeEnv(gym.Env):
             raise InputError(f"episode_s: expected a positive duration, got {episode_s!r}")
         sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
         self._n_steps = n_control_steps(self.episode_s)
+        self._window_steps = max(n_control_steps(WIND_SCHEDULE_S) - self._n_steps, 1)
         self._P = pack(self.preset.params)
-        self._features = np.array(OBS_SETS[obs_set], dtype=np.int64)
-        low, high = observation_bounds(obs_set, condition)
-        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        self._ground = float(self.preset.params.drag_ground_velocity)
+        self.layout = observation_layout(obs_set, self.condition)
+        self.observation_space = gym.spaces.Box(self.layout.low, self.layout.high, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         self._scale = np.asarray(CMD_LIMITS)
-        self._obs = np.zeros((1, low.shape[0]), dtype=np.float32)
+        self._obs = np.zeros((1, self.layout.dim), dtype=np.float32)
         self._cmd = np.zeros((1, 4))
         self._alt = np.zeros(2)  # altitude loop: integral, previous error
         self._thrust = np.zeros(1)
         self._integral = np.zeros((1, 3))  # the integrated error, reset every episode
         self._flags = np.ones(2, dtype=np.bool_)
+        self.episode_condition, self.episode_severity = self.condition, self.severity
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         episode = (options or {}).get("episode")
         rng = self.np_random if episode is None else episode_rng(0 if seed is None else seed, episode)
-        n_sim = self._n_steps * SUBSTEPS
-        # One control row past the end, so the last step can build its (unused) next observation.
-        dist = sample_episode(rng, self.condition, self.severity, self.preset, self._n_steps + 1, n_sim)
+        name, severity = self.training.draw(rng, self.preset)
+        # Under wind, training episodes start at a random time of a longer gust schedule;
+        # an evaluation episode (options["episode"]) starts at its beginning.
+        offset = int(rng.integers(self._window_steps)) if name == "wind" and episode is None else 0
+        n_ctl = offset + self._n_steps + 1  # one control row past the end, for the last observation
+        dist = sample_episode(rng, name, severity, self.preset, n_ctl, n_ctl * SUBSTEPS)
         self._state = dist.initial_state[None, :].copy()
         self._factor = np.array([dist.failure_factor])
-        self._wind = dist.wind[None]
+        self._wind = np.ascontiguousarray(dist.wind[None, offset * SUBSTEPS :])
+        self._gust = np.ascontiguousarray(dist.features[offset:])
+        self._aero = KINDS[name].aero
+        self.episode_condition, self.episode_severity = name, severity
         query = sample_training_query(self.np_random, self.query_mode, self.episode_s, self.query_class)
-        if self.condition == "motor_failure" and self.preset.failure_zero_yaw_query:
+        if name == "motor_failure" and self.preset.failure_zero_yaw_query:
             query[:, 2] = 0.0
         self._query = np.concatenate([query, query[-1:]])
         self._direction = plateau_directions(self._query, self._state[0, 7:10])
-        self._cond = np.ascontiguousarray(dist.features)
         self._k = 0
         self._flags[:] = (True, False)
         self._alt[:] = 0.0
         self._thrust[0] = 0.0
         self._integral[:] = 0.0
         integrate_error(self._state, self._query[0:1], self._integral)
-        low, high = self.observation_space.low, self.observation_space.high
         observation_kernel(
             self._state,
             self._query[0:1],
             self._thrust,
             self._integral,
-            self._cond[0:1],
-            self._features,
-            self._kind.observes_velocity,
-            low,
-            high,
+            self._factor,
+            self._gust[0:1],
+            self._wind[:, 0],
+            self._ground,
+            self.layout.codes,
+            self.layout.low,
+            self.layout.high,
             self._obs,
         )
-        return self._obs[0].copy(), {"failure_factor": float(self._factor[0])}
+        info = {"failure_factor": float(self._factor[0]), "condition": name, "severity": severity}
+        return self._obs[0].copy(), info
 
     def step(self, action):
         k = self._k
+        j = (k + 1) * SUBSTEPS
         reward = _train_step(
             self._state,
             np.asarray(action, dtype=np.float64),
@@ -216,19 +254,20 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._direction[k],
             self.overshoot_penalty,
             self._query[k + 1 : k + 2],
-            self._cond[k + 1 : k + 2],
-            self._kind.observes_velocity,
+            self._gust[k + 1 : k + 2],
+            self._wind[:, j],
+            self._ground,
             self._alt,
             self._thrust,
             self._integral,
             self._factor,
-            self._kind.aero,
+            self._aero,
             self._wind,
             k * SUBSTEPS,
             self._P,
-            self._features,
-            self.observation_space.low,
-            self.observation_space.high,
+            self.layout.codes,
+            self.layout.low,
+            self.layout.high,
             self._obs,
             self._cmd,
             self._flags,

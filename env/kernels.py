@@ -47,17 +47,30 @@ def rotor_omegas(thrust, c_phi, c_theta, c_psi, factor, P, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def wind_in_body_at(cf, sf, ct, st, psi, wx, wy, wz):
+    """R^T @ W_a, the inertial wind in the body frame (R: body to inertial, ZYX Euler), with the
+    cosines and sines of phi and theta given. Still air between gusts (most of an episode)
+    needs no rotation, and skipping it spares the yaw's trig."""
+    if wx == 0.0 and wy == 0.0 and wz == 0.0:
+        return 0.0, 0.0, 0.0
+    cp, sp = math.cos(psi), math.sin(psi)
+    rx = cp * ct * wx + ct * sp * wy - st * wz
+    ry = (cp * st * sf - cf * sp) * wx + (cp * cf + sp * st * sf) * wy + ct * sf * wz
+    rz = (sp * sf + cp * cf * st) * wx + (cf * sp * st - cp * sf) * wy + ct * cf * wz
+    return rx, ry, rz
+
+
+@njit(cache=True, error_model="numpy")
+def wind_in_body(x, wx, wy, wz):
+    """:func:`wind_in_body_at` for a state x [10]."""
+    return wind_in_body_at(math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5]), x[6], wx, wy, wz)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fa, ma):
     """Rotor induced drag and its moment (body frame), written into fa and ma; cf, sf, ct, st
     are the cosines and sines of phi and theta of x (shared with the first RK4 stage)."""
-    # R^T @ W_a, with R the body-to-inertial rotation; still air between gusts (most of an
-    # episode) needs no rotation, and skipping it spares the yaw's trig.
-    rx = ry = rz = 0.0
-    if wx != 0.0 or wy != 0.0 or wz != 0.0:
-        cp, sp = math.cos(x[6]), math.sin(x[6])
-        rx = cp * ct * wx + ct * sp * wy - st * wz
-        ry = (cp * st * sf - cf * sp) * wx + (cp * cf + sp * st * sf) * wy + ct * sf * wz
-        rz = (sp * sf + cp * cf * st) * wx + (cf * sp * st - cp * sf) * wy + ct * cf * wz
+    rx, ry, rz = wind_in_body_at(cf, sf, ct, st, x[6], wx, wy, wz)
     # f_i = omega_i K (v_i - R^T W) with v_i = (p,q,r) x pos_i + gv (u,v,w) at rotor
     # pos_i = (px_i, py_i, h). Summed over the rotors in closed form:
     # | symbol | sum over rotors |

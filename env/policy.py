@@ -6,11 +6,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from env.conditions import check_condition
 from env.controllers import ControlInput, Controller
 from env.errors import InputError
-from env.observations import build_observation, check_obs_set, condition_features, integrate_error
-from env.params import CMD_LIMITS
+from env.observations import build_observation, check_obs_set, integrate_error, observation_layout
+from env.params import CMD_LIMITS, get_preset
 from env.pid import AltitudePID
 
 PolicyFn = Callable[[np.ndarray], np.ndarray]
@@ -20,10 +19,12 @@ class PolicyController:
     """A learned attitude policy plus an altitude loop for the thrust.
 
     ``policy`` maps observations [N, obs_dim] (float32) to actions [N, 3] in [-1, 1], which
-    are scaled by (400, 400, 1000). ``obs_condition`` is the condition the policy was trained
-    under: it fixes the observation layout, whatever condition it is tested under (a
-    failure-aware policy sees factor 1.0 when nominal, a wind-aware one zero wind). Thrust
-    comes from ``altitude`` (PID2's loop by default, as on the original platform).
+    are scaled by (400, 400, 1000). ``obs_set`` fixes what it observes whatever condition it
+    is tested under (:mod:`env.observations`: a failure-aware policy sees no loss when nominal,
+    a wind-aware one calm air); ``obs_condition``, the condition it was trained under, is read
+    only by the paper's layouts (``+paper``), and ``model`` gives the drag's dependence on
+    ground speed to the ``wind`` features. Thrust comes from ``altitude`` (PID2's loop by
+    default, as on the original platform).
     """
 
     def __init__(
@@ -32,10 +33,13 @@ class PolicyController:
         obs_set: str,
         obs_condition: str = "nominal",
         altitude: Controller | None = None,
+        model: str = "paper",
     ):
         self.policy = policy
-        self.obs_set = check_obs_set(obs_set)
-        self.obs_condition = check_condition(obs_condition)
+        self.obs_set = check_obs_set(obs_set, model)
+        self.obs_condition = obs_condition
+        self.layout = observation_layout(obs_set, obs_condition)
+        self._ground = float(get_preset(model).params.drag_ground_velocity)
         self.altitude = altitude if altitude is not None else AltitudePID("pid2")
         self.reset(1)
 
@@ -46,13 +50,15 @@ class PolicyController:
     def __call__(self, inp: ControlInput) -> np.ndarray:
         integrate_error(np.ascontiguousarray(inp.state), np.ascontiguousarray(inp.query), self._integral)
         obs = build_observation(
-            self.obs_set,
-            self.obs_condition,
+            self.layout,
             inp.state,
             inp.query,
             inp.prev_thrust,
-            condition_features(self.obs_condition, inp.failure_factor, inp.wind_features),
             self._integral,
+            inp.failure_factor,
+            inp.wind_features,
+            inp.wind,
+            self._ground,
         )
         action = np.asarray(self.policy(obs), dtype=np.float64)
         if action.shape != (obs.shape[0], 3):

@@ -64,11 +64,8 @@ def sample_disturbances(
     x0, factor = np.empty((n, 10)), np.empty(n)
     wind = np.zeros((n, j, 3))
     feats = np.zeros((n, k, 4))  # what ControlInput carries: zeros unless there is wind
-    aero = KINDS[condition].aero
     for i in range(n):
-        episode = sample_episode(
-            episode_rng(seed, i), condition, sev, model, k, j, wind[i], feats[i] if aero else None
-        )
+        episode = sample_episode(episode_rng(seed, i), condition, sev, model, k, j, wind[i], feats[i])
         x0[i], factor[i] = episode.initial_state, episode.failure_factor
     return Disturbances(x0, factor, wind, feats)
 
@@ -105,7 +102,13 @@ def rollout(
     controller.reset(n)
     for k in range(k_steps):
         inp = ControlInput(
-            k * CONTROL_DT, states, queries[:, k], prev_thrust, dist.failure_factor, dist.wind_features[:, k]
+            k * CONTROL_DT,
+            states,
+            queries[:, k],
+            prev_thrust,
+            dist.failure_factor,
+            dist.wind_features[:, k],
+            dist.wind[:, k * SUBSTEPS],
         )
         cmd = np.ascontiguousarray(controller(inp), dtype=np.float64)
         advance_batch(

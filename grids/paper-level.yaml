@@ -23,7 +23,7 @@ axes:
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
     layers: [[64, 64]]
-    obs: [err3]
+    obs: [err3+paper]   # the paper's layouts: the failure factor; the wind and raw u, v, w
     train_condition: [motor_failure, wind]
     seed: [0, 1, 2]
 total_steps: {td3: 240000, ddpg: 240000, sac: 192000, ppo: 640000}

@@ -15,7 +15,7 @@ axes:
   - algo: [sac, ddpg]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]
-    obs: [err3]
+    obs: [err3+paper]             # the paper's layouts: the failure factor; the wind and u, v, w
     train_condition: [motor_failure, wind]
     seed: [0]
 total_steps: 3000000

@@ -19,7 +19,7 @@ import numpy as np
 
 from env.conditions import Condition, check_condition, check_severity
 from env.controllers import Controller
-from env.observations import observation_bounds
+from env.observations import observation_layout
 from env.params import CMD_LIMITS, SUBSTEPS, get_preset
 from env.pid import make_controller
 from env.policy import PolicyController
@@ -83,7 +83,9 @@ def algo_of_zip(path: Path) -> tuple[str, str]:
     return ("sbx" if parts[0] == "sbx" else "sb3"), _MODULE_ALGOS[parts[1]]
 
 
-def load_policy(path: str | Path, obs_set: str, obs_condition: str = "nominal") -> PolicyController:
+def load_policy(
+    path: str | Path, obs_set: str, obs_condition: str = "nominal", model_preset: str = "paper"
+) -> PolicyController:
     """A saved SB3 model as a controller, checking that its observation space matches."""
     from pipelines.train import algo_classes
 
@@ -92,20 +94,23 @@ def load_policy(path: str | Path, obs_set: str, obs_condition: str = "nominal") 
         raise InputError(f"controller {path}: no such file")
     backend, algo = algo_of_zip(path)
     model = algo_classes(backend)[algo].load(path, device="cpu")
-    expected = observation_bounds(obs_set, obs_condition)[0].shape
+    expected = (observation_layout(obs_set, obs_condition).dim,)
     if model.observation_space.shape != expected:
         raise InputError(
             f"controller {path}: observation space {model.observation_space.shape} does not match "
             f"obs set {obs_set!r} under {obs_condition} (expected {expected})"
         )
-    return PolicyController(policy_of(model), obs_set, obs_condition)
+    return PolicyController(policy_of(model), obs_set, obs_condition, model=model_preset)
 
 
-def controller_for(source: str, obs_set: str = "err3", obs_condition: str = "nominal") -> Controller:
-    """``pid1``, ``pid2`` or the path of an SB3 zip."""
+def controller_for(
+    source: str, obs_set: str = "err3", obs_condition: str = "nominal", model: str = "paper"
+) -> Controller:
+    """``pid1``, ``pid2`` or the path of an SB3 zip (trained on ``model``, whose drag the
+    ``wind`` features describe)."""
     if source in BASELINES:
         return make_controller(source)
-    return load_policy(source, obs_set, obs_condition)
+    return load_policy(source, obs_set, obs_condition, model)
 
 
 def as_condition(condition: Condition | str) -> Condition:

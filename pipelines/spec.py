@@ -6,12 +6,22 @@ import dataclasses
 import functools
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-from env.conditions import CONDITIONS, Condition, check_severity, parse_conditions
-from env.observations import OBS_SETS
+from env.conditions import (
+    CONDITIONS,
+    WIND_WINDOW_VERSION,
+    Condition,
+    TrainingDistribution,
+    mixture_mapping,
+    parse_conditions,
+    parse_mixture,
+    single,
+)
+from env.observations import BASE_SETS, check_obs_set, is_paper_layout, split_obs
 from env.params import MODEL_VERSION
 from env.params import PRESETS as MODEL_PRESETS
 from env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
@@ -23,6 +33,9 @@ BACKENDS = ("sb3", "sbx")  # Stable-Baselines3 on torch (default), or SBX, its J
 # Part of an SBX trial's identity: bump it when what an SBX trial trains with changes.
 # 2: SB3's defaults where SBX's differ (TD3's and DDPG's learning rate; pipelines.train).
 SBX_RECIPE = 2
+# In a stored spec: a base set under a disturbance observes no feature (2), where before
+# observation sets named their features it observed the paper's (TrialSpec.from_stored).
+OBS_LAYOUT = 2
 BASELINES = ("pid1", "pid2")
 NOISE_KINDS = ("normal", "ou", "none")
 # Action noise by default for the deterministic-policy algorithms: TD3 does not explore
@@ -111,9 +124,13 @@ class TrialSpec:
 
     algo: str
     layers: tuple[int, ...] = (64, 64)
+    # What the policy observes (env.observations): a base set, then +features (err3+wind).
     obs: str = "err3"
+    # What it is trained under: a condition, or "mixture" (drawn per episode, train_mixture).
     train_condition: str = "nominal"
-    train_severity: float | None = None  # None: the model preset's default
+    # None: the model preset's default; a number; or {uniform: [low, high]} drawn per episode.
+    train_severity: float | dict | None = None
+    train_mixture: dict | None = None  # {condition: weight or {weight, severity}}: env.conditions
     model: str = "paper"
     total_steps: int = 100_000
     checkpoints: int = 10
@@ -138,10 +155,20 @@ class TrialSpec:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
         _one_of("backend", self.backend, BACKENDS)
         object.__setattr__(self, "layers", tuple(self.layers))
-        _one_of("obs", self.obs, OBS_SETS)
-        _one_of("train_condition", self.train_condition, CONDITIONS)
-        check_severity(self.train_condition, self.train_severity, "train_severity")
         _one_of("model", self.model, MODEL_PRESETS)
+        check_obs_set(self.obs, self.model, "obs")
+        _one_of("train_condition", self.train_condition, (*CONDITIONS, "mixture"))
+        if self.train_condition == "mixture":
+            if self.train_severity is not None:
+                raise InputError("train_severity: a mixture gives its members' severities in train_mixture")
+            if is_paper_layout(self.obs):
+                raise InputError(
+                    f"obs: {self.obs!r}: '+paper' needs a single training condition, not a mixture"
+                )
+            parse_mixture(self.train_mixture, "train_mixture")
+        elif self.train_mixture is not None:
+            raise InputError("train_mixture: given, but train_condition is not 'mixture'")
+        self.training  # noqa: B018 - validates train_severity
         if self.query_mode is not None:
             _one_of("query_mode", self.query_mode, TRAIN_QUERY_MODES)
         object.__setattr__(self, "eval", from_mapping(EvalSpec, self.eval, "eval"))
@@ -171,6 +198,20 @@ class TrialSpec:
         return self.algo in BASELINES
 
     @property
+    def training(self) -> TrainingDistribution:
+        """What each training episode is trained under (env.conditions)."""
+        if self.train_condition == "mixture":
+            return parse_mixture(self.train_mixture, "train_mixture")
+        return single(self.train_condition, self.train_severity)
+
+    def train_severity_value(self) -> float:
+        """The training severity as one number: the fixed one (resolved), a range's upper
+        end, NaN for a mixture (the trials table's ``train_severity``)."""
+        if self.train_condition == "mixture":
+            return math.nan
+        return self.training.max_severity(self.train_condition, MODEL_PRESETS[self.model])
+
+    @property
     def checkpoint_every(self) -> int:
         return self.total_steps // self.checkpoints
 
@@ -196,12 +237,26 @@ class TrialSpec:
             d.pop("backend")
         if not self.overshoot_penalty:  # and trials on the paper's reward
             d.pop("overshoot_penalty")
+        if self.train_mixture is None:
+            d.pop("train_mixture")
+        else:
+            d["train_mixture"] = mixture_mapping(self.training)
+        base, tokens = split_obs(self.obs)
+        if "paper" in tokens and tokens == ("paper",):
+            d["obs"] = base  # the published layouts keep the ids they always had
+        elif self.train_condition != "nominal" and not tokens:
+            d["obs_layout"] = OBS_LAYOUT  # a base set alone under a disturbance: no features
+        if "wind" in self.training.names:
+            d["wind_window"] = WIND_WINDOW_VERSION
         if self.is_baseline:
             for key in (
                 "layers",
                 "obs",
                 "train_condition",
                 "train_severity",
+                "train_mixture",
+                "obs_layout",
+                "wind_window",
                 "total_steps",
                 "checkpoints",
                 "seed",
@@ -229,6 +284,20 @@ class TrialSpec:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrialSpec:
+        return from_mapping(cls, data)
+
+    @classmethod
+    def from_stored(cls, data: dict[str, Any]) -> TrialSpec:
+        """A spec from its stored canonical form (``spec.json``, the ``spec_json`` column).
+        Before observation sets named their features, a base set under a disturbance observed
+        the paper's features of its training condition: a stored base set under a disturbance
+        without the ``obs_layout`` mark is that layout, ``+paper``."""
+        data = dict(data)
+        marked = data.pop("obs_layout", None) is not None
+        data.pop("wind_window", None)
+        obs, condition = data.get("obs", "err3"), data.get("train_condition", "nominal")
+        if not marked and condition in CONDITIONS and condition != "nominal" and obs in BASE_SETS:
+            data["obs"] = f"{obs}+paper"
         return from_mapping(cls, data)
 
     def layers_text(self) -> str:

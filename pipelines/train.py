@@ -86,9 +86,8 @@ def resume_seed(seed: int, step: int) -> int:
 def make_env(spec: TrialSpec) -> CrazyflieAttitudeEnv:
     return CrazyflieAttitudeEnv(
         obs_set=spec.obs,
-        condition=spec.train_condition,
+        condition=spec.training,
         model=spec.model,
-        severity=spec.train_severity,
         query_mode=spec.query_mode,
         overshoot_penalty=spec.overshoot_penalty,
     )

@@ -63,7 +63,7 @@ def checkpoint_controller(out: Path, spec: TrialSpec, step: int) -> Controller:
     if spec.is_baseline:
         return controller_for(spec.algo)
     _, ckpt = trial_paths(out, spec)
-    return controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition)
+    return controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition, spec.model)
 
 
 DONE = ("completed", "stopped")  # states a sweep does not run again
@@ -99,7 +99,7 @@ def spec_of_checkpoint(path: Path) -> TrialSpec | None:
     spec_file = Path(path).resolve().parent.parent / "spec.json"
     if not spec_file.is_file():
         return None
-    return TrialSpec.from_dict(json.loads(spec_file.read_text()))
+    return TrialSpec.from_stored(json.loads(spec_file.read_text()))
 
 
 def _now() -> datetime:
@@ -135,9 +135,7 @@ def _trial_row(
         "width": 0 if spec.is_baseline else max(spec.layers),
         "obs": spec.obs,
         "train_condition": spec.train_condition,
-        "train_severity": Condition(spec.train_condition, spec.train_severity).resolved(
-            get_preset(spec.model)
-        ),
+        "train_severity": spec.train_severity_value(),
         "model": spec.model,
         "seed": spec.seed,
         "total_steps": 0 if spec.is_baseline else spec.total_steps,
@@ -183,7 +181,7 @@ def evaluate_checkpoint(
 
 
 def _policy_controller(spec: TrialSpec, model) -> PolicyController:
-    return PolicyController(policy_of(model), spec.obs, spec.train_condition)
+    return PolicyController(policy_of(model), spec.obs, spec.train_condition, model=spec.model)
 
 
 def run_trial(

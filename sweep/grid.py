@@ -5,8 +5,9 @@ name: smoke
 axes:                      # a mapping, or a list of mappings (their union)
   algo: [sac, td3]
   layers: [[16, 16]]       # or: depths: [1, 2] and widths: [4, 8]
-  obs: [err3]
-  train_condition: [nominal]   # or wind, wind@2.0, {wind: [1.5, 3.0]}: severities (env.conditions)
+  obs: [err3]              # a base set, then +features: err3+wind+failure (env.observations)
+  train_condition: [nominal]   # or wind, wind@2.0, {wind: [1.5, 3.0]}: severities (env.conditions);
+      # {wind: {uniform: [0, 3]}}: drawn per episode; {mixture: {nominal: 0.5, wind: 0.5}}
   seed: [0]
 total_steps: 2000          # or by algorithm, {sac: 2000, td3: 4000}: one wall budget, two speeds
 checkpoints: 2
@@ -37,8 +38,8 @@ from typing import Any
 
 import yaml
 
-from env.conditions import parse_conditions
-from env.observations import OBS_SETS
+from env.conditions import parse_training_entries
+from env.observations import split_obs
 from pipelines.errors import InputError, input_errors
 from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
 
@@ -169,13 +170,16 @@ def _expand_block(axes: Any, path: str) -> list[dict]:
         raise GridError(f"{path}.algo: missing; expected a list of algorithms")
     algos = _choices(_list(axes["algo"], f"{path}.algo"), f"{path}.algo", ALGORITHMS, "algorithm")
     layers = _layer_lists(axes, path)
-    obs = _choices(
-        _list(axes.get("obs", ["err3"]), f"{path}.obs"), f"{path}.obs", OBS_SETS, "observation set"
-    )
+    obs = _list(axes.get("obs", ["err3"]), f"{path}.obs")
+    for i, o in enumerate(obs):
+        try:
+            split_obs(o, f"{path}.obs[{i}]")
+        except input_errors() as exc:
+            raise GridError(str(exc)) from None
     conds = []
     for i, entry in enumerate(_list(axes.get("train_condition", ["nominal"]), f"{path}.train_condition")):
         try:
-            conds += parse_conditions(entry, f"{path}.train_condition[{i}]")
+            conds += parse_training_entries(entry, f"{path}.train_condition[{i}]")
         except input_errors() as exc:
             raise GridError(str(exc)) from None
     seeds = axes.get("seed", [0])
@@ -183,7 +187,7 @@ def _expand_block(axes: Any, path: str) -> list[dict]:
         if not (isinstance(s, int) and not isinstance(s, bool)):
             raise GridError(f"{path}.seed[{i}]: expected an integer, got {s!r}")
     return [
-        dict(algo=a, layers=ly, obs=o, train_condition=c.name, train_severity=c.severity, seed=s)
+        dict(algo=a, layers=ly, obs=o, seed=s, **c)
         for a, ly, o, c, s in itertools.product(algos, layers, obs, conds, seeds)
     ]
 

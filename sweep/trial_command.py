@@ -121,7 +121,7 @@ def evaluate_command(
     obs_set = obs or (trained.obs if trained else "err3")
     obs_condition = train_condition or (trained.train_condition if trained else "nominal")
     ev = evaluate_once(
-        controller_for(controller, obs_set, obs_condition),
+        controller_for(controller, obs_set, obs_condition, trained.model if trained else model),
         queries,
         condition,
         model,

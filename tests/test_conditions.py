@@ -79,7 +79,7 @@ def test_env_and_batch_rollout_see_the_same_episode(condition, model):
         n_sim = env._wind.shape[1]  # the 1 s episode's wind is the start of the 20 s one
         np.testing.assert_array_equal(env._wind[0], batch.wind[i, :n_sim])
         if condition == "wind":
-            np.testing.assert_array_equal(env._cond[:30], batch.wind_features[i, :30])
+            np.testing.assert_array_equal(env._gust[:30], batch.wind_features[i, :30])
     assert np.abs(batch.wind).max() > 0 if condition == "wind" else batch.failure_factor.min() == 0.8
 
 

@@ -16,6 +16,7 @@ from env.observations import (
     build_observation,
     integrate_error_reference,
     observation_bounds,
+    observation_layout,
 )
 from env.pid import PIDController
 from env.policy import PolicyController
@@ -110,10 +111,12 @@ def test_controllers_satisfy_the_protocol():
 
 @pytest.mark.parametrize("obs_set", sorted(OBS_SETS))
 @pytest.mark.parametrize("condition", ["nominal", "motor_failure", "wind"])
-def test_env_checker_and_observation_sizes(obs_set, condition):
-    e = gym.make(env.ENV_ID, obs_set=obs_set, condition=condition).unwrapped
+@pytest.mark.parametrize("features", ["", "+paper", "+wind+failure", "+gust"])
+def test_env_checker_and_observation_sizes(obs_set, condition, features):
+    e = gym.make(env.ENV_ID, obs_set=obs_set + features, condition=condition).unwrapped
     check_env(e, skip_render_check=True)
-    extra = {"nominal": 0, "motor_failure": 1, "wind": 7}[condition]
+    paper = {"nominal": 0, "motor_failure": 1, "wind": 7}[condition]
+    extra = {"": 0, "+paper": paper, "+wind+failure": 4, "+gust": 4}[features]
     assert e.observation_space.shape == (len(OBS_SETS[obs_set]) + extra,)
 
 
@@ -122,16 +125,26 @@ def test_observation_contents():
     state[0, 1:4] = (1.0, 2.0, 3.0)
     state[0, 7:10] = (0.1, -0.2, 0.3)
     query = np.array([[0.5, 0.5, 0.5]])
-    obs = build_observation(
-        "rates_err_thrust7", "wind", state, query, np.array([0.9]), np.array([[0.0, 0.6, 0.8, 4.0]])
-    )
-    failure = PolicyController(linear_policy, "err3", obs_condition="motor_failure")
-    assert failure.obs_condition == "motor_failure"
+    gust = np.array([[0.0, 0.6, 0.8, 4.0]])
+    wind = np.array([[1.5, -3.0, 6.0]])  # level attitude: the body frame is the inertial one
+    paper = observation_layout("rates_err_thrust7+paper", "wind")
+    obs = build_observation(paper, state, query, np.array([0.9]), gust=gust, wind=wind)
     np.testing.assert_allclose(
         obs[0], [0.1, -0.2, 0.3, 0.4, 0.7, 0.2, 0.9, 0.0, 0.6, 0.8, 4.0, 1.0, 2.0, 3.0], rtol=1e-6
     )
+    scaled = observation_layout("err3+wind+gust+failure")
+    obs = build_observation(
+        scaled, state, query, np.array([0.9]), factor=np.array([0.8]), gust=gust, wind=wind
+    )
+    # paper model: the drag sees -R^T W only, in units of 3 m/s; the peak in the same unit
+    np.testing.assert_allclose(
+        obs[0], [0.4, 0.7, 0.2, -0.5, 1.0, -2.0, 0.0, 0.6, 0.8, 4.0 / 3.0, 0.2], rtol=1e-6
+    )
+    # original model: the ground velocity enters the rotors' airspeed
+    obs = build_observation(observation_layout("err3+wind"), state, query, np.zeros(1), wind=wind, ground=1.0)
+    np.testing.assert_allclose(obs[0, 3:], [(1.0 - 1.5) / 3, (2.0 + 3.0) / 3, (3.0 - 6.0) / 3], rtol=1e-6)
     low, high = observation_bounds("err3", "nominal")
-    big = build_observation("err3", "nominal", state * 0 + 100.0, query, np.zeros(1), np.zeros((1, 0)))
+    big = build_observation(observation_layout("err3"), state * 0 + 100.0, query, np.zeros(1))
     assert np.all(big <= high) and np.all(big >= low)
 
 
@@ -202,7 +215,7 @@ def test_reward_is_the_scaled_l1_error():
 
 
 def test_bad_env_arguments_name_the_parameter():
-    with pytest.raises(ValueError, match="obs_set: unknown value 'err4'"):
+    with pytest.raises(ValueError, match="obs_set: unknown observation set 'err4'"):
         gym.make(env.ENV_ID, obs_set="err4")
     with pytest.raises(ValueError, match="condition: unknown value 'rain'"):
         gym.make(env.ENV_ID, condition="rain")
@@ -222,7 +235,7 @@ def test_bad_env_arguments_name_the_parameter():
         ("wind", "nominal", [0.0, 0.0, 0.0, 0.0]),
     ],
 )
-def test_policy_observation_layout_follows_its_training_condition(layout, test_condition, expected_tail):
+def test_the_paper_layout_follows_its_training_condition(layout, test_condition, expected_tail):
     seen = []
 
     def recording_policy(obs):
@@ -231,7 +244,7 @@ def test_policy_observation_layout_follows_its_training_condition(layout, test_c
 
     q = sample_queries(0, 2, horizon=1.0)
     tr = rollout(
-        PolicyController(recording_policy, "err3", obs_condition=layout),
+        PolicyController(recording_policy, "err3+paper", obs_condition=layout),
         q,
         condition=test_condition,
         horizon=1.0,

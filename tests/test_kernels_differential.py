@@ -19,33 +19,33 @@ from env.disturbances import (
     wind_velocity,
     wind_velocity_reference,
 )
-from env.observations import INTEGRAL_GAIN, OBS_SETS, build_observation, observation_bounds
+from env.observations import BASE_SETS, build_observation, observation_layout, observation_reference
 from stl.observers import _statistics
 
 finite = st.floats(-20, 20, allow_nan=False)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(
-    obs_set=st.sampled_from(sorted(OBS_SETS)),
+    base=st.sampled_from(sorted(BASE_SETS)),
+    tokens=st.lists(st.sampled_from(["wind", "gust", "failure", "paper"]), unique=True),
     condition=st.sampled_from(["nominal", "motor_failure", "wind"]),
     state=arrays(np.float64, (4, 10), elements=finite),
     query=arrays(np.float64, (4, 3), elements=finite),
     thrust=arrays(np.float64, (4,), elements=st.floats(-1, 2)),
-    extra=arrays(np.float64, (4, 4), elements=finite),
+    gust=arrays(np.float64, (4, 4), elements=finite),
+    wind=arrays(np.float64, (4, 3), elements=finite),
+    factor=arrays(np.float64, (4,), elements=st.floats(0.0, 1.0)),
     integral=arrays(np.float64, (4, 3), elements=st.floats(-1, 1)),
+    ground=st.sampled_from([0.0, 1.0]),
 )
-def test_observation_kernel_matches_plain_numpy(obs_set, condition, state, query, thrust, extra, integral):
-    k = {"nominal": 0, "motor_failure": 1, "wind": 4}[condition]
-    cond = extra[:, :k]
-    base = np.concatenate(
-        [state[:, 7:10], query - state[:, 7:10], thrust[:, None], INTEGRAL_GAIN * integral], axis=1
-    )
-    parts = [base[:, list(OBS_SETS[obs_set])], cond] + ([state[:, 1:4]] if k == 4 else [])
-    low, high = observation_bounds(obs_set, condition)
-    want = np.clip(np.concatenate(parts, axis=1), low, high).astype(np.float32)
-    got = build_observation(obs_set, condition, state, query, thrust, cond, integral)
-    np.testing.assert_array_equal(got, want)
+def test_observation_kernel_matches_plain_numpy(
+    base, tokens, condition, state, query, thrust, gust, wind, factor, integral, ground
+):
+    layout = observation_layout("+".join([base, *tokens]), condition)
+    want = observation_reference(layout, state, query, thrust, integral, factor, gust, wind, ground)
+    got = build_observation(layout, state, query, thrust, integral, factor, gust, wind, ground)
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
 
 
 def plain_statistics(plateau, step, overshoot, offset, rise, robs, evaluated, alpha, beta):

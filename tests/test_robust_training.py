@@ -1,0 +1,249 @@
+"""Training under non-nominal contexts: observation sets apart from training conditions, their
+features' scales, training distributions (severity ranges, mixtures) drawn per episode, wind
+training episodes that meet gusts, trial identity, and bad input."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from env.conditions import SeverityRange, parse_mixture, single
+from env.crazyflie_attitude import CrazyflieAttitudeEnv
+from env.observations import (
+    _CODE_BOUNDS,
+    TOKENS,
+    observation_layout,
+    observation_reference,
+)
+from env.params import SUBSTEPS, get_preset
+from env.pid import PIDController
+from env.queries import sample_queries
+from env.rollout import rollout
+from pipelines.errors import input_errors
+from pipelines.spec import TrialSpec
+from sweep.grid import GridError, load_grid, parse_grid
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# sha256 of the sorted ids of each shipped grid's trials not trained under wind, computed
+# before observation sets were separated from training conditions (wind-trained trials mean
+# something new: their training episodes meet gusts, so their ids changed on purpose).
+SHIPPED_IDS = {
+    "paper": (282, "e10c451bed4c4f8d"),
+    "paper-level": (25, "ee76f119bc260073"),
+    "paper-protocol": (62, "2e3ecb2dbf03e599"),
+    "smoke": (6, "d7c514f2fdd3b5ed"),
+    "robustness": (3, "1615c9e1e41736b3"),
+    "pruning-best-point": (4, "2b21f48170085098"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_IDS))
+def test_old_grids_keep_their_trial_ids(name):
+    grid = load_grid(ROOT / "grids" / f"{name}.yaml")
+    ids = sorted(t.trial_id for t in grid.all_trials if t.train_condition != "wind")
+    assert (len(ids), hashlib.sha256("\n".join(ids).encode()).hexdigest()[:16]) == SHIPPED_IDS[name]
+
+
+def test_what_a_trial_observes_and_trains_under_are_part_of_its_id():
+    ids = {
+        TrialSpec(algo="td3", obs=obs, train_condition=cond).trial_id
+        for obs in ("err3", "err3+paper", "err3+wind", "err3+failure", "err3+wind+failure")
+        for cond in ("motor_failure", "wind")
+    }
+    assert len(ids) == 10
+    # nominal: +paper adds nothing, and is the same trial as the base set alone
+    assert TrialSpec(algo="td3", obs="err3+paper").trial_id == TrialSpec(algo="td3").trial_id
+    mix = {"nominal": 0.5, "motor_failure": 0.25, "wind": 0.25}
+    a = TrialSpec(algo="td3", train_condition="mixture", train_mixture=mix)
+    b = TrialSpec(algo="td3", train_condition="mixture", train_mixture={**mix, "wind": 0.5})
+    c = TrialSpec(algo="td3", train_condition="wind", train_severity={"uniform": [0, 3]})
+    d = TrialSpec(algo="td3", train_condition="wind", train_severity=3.0)
+    assert len({a.trial_id, b.trial_id, c.trial_id, d.trial_id}) == 4
+    assert json.loads(d.canonical())["wind_window"] >= 2  # wind-trained: the window's version
+
+
+def test_a_stored_legacy_spec_reads_as_the_paper_layout_with_its_id():
+    legacy = TrialSpec(algo="sac", obs="err3+paper", train_condition="motor_failure")
+    stored = json.loads(legacy.canonical())
+    assert stored["obs"] == "err3" and "obs_layout" not in stored
+    back = TrialSpec.from_stored(stored)
+    assert back.obs == "err3+paper" and back.trial_id == legacy.trial_id
+    new = TrialSpec(algo="sac", obs="err3", train_condition="motor_failure")
+    again = TrialSpec.from_stored(json.loads(new.canonical()))
+    assert again.obs == "err3" and again.trial_id == new.trial_id
+
+
+def _features(layout, trace, model: str) -> np.ndarray:
+    """The layout's unclipped features at every control step of a trace [N * K, dim]."""
+    ground = float(get_preset(model).params.drag_ground_velocity)
+    state = trace.state[:, ::SUBSTEPS].reshape(-1, 10)
+    n = state.shape[0]
+    wide = layout._replace(low=np.full(layout.dim, -np.inf), high=np.full(layout.dim, np.inf))
+    gust = np.zeros((n, 4))
+    return observation_reference(
+        wide,
+        state,
+        trace.query[:, ::SUBSTEPS].reshape(-1, 3),
+        np.zeros(n),
+        np.zeros((n, 3)),
+        np.repeat(trace.failure_factor, trace.state[:, ::SUBSTEPS].shape[1]),
+        gust,
+        trace.wind[:, ::SUBSTEPS].reshape(-1, 3),
+        ground,
+    )
+
+
+@pytest.mark.parametrize("condition", ["nominal", "motor_failure", "wind"])
+def test_each_disturbance_feature_stays_within_its_documented_scale(condition):
+    """Over 100 seeded 20 s episodes of PID2, the wind and failure features never reach their
+    clip bounds (the scale keeps them within about +-1-10), and read calm when nominal."""
+    q = sample_queries(7, 100)
+    trace = rollout(PIDController("pid2"), q, condition, "paper", seed=7)
+    layout = observation_layout("err3+wind+failure")
+    f = _features(layout, trace, "paper")
+    for tok in ("wind", "failure"):
+        cols = [list(layout.codes).index(c) for c in TOKENS[tok]]
+        low, high = _CODE_BOUNDS[list(TOKENS[tok])].T
+        values = f[:, cols]
+        assert np.all(values >= low) and np.all(values <= high), tok  # never clipped
+        assert np.abs(values).max() < 10.0
+        if condition == "nominal":
+            assert not values.any()
+    if condition == "wind":  # the gusts move the wind features by about one unit (3 m/s)
+        assert 0.3 < np.abs(f[:, 3:6]).max() <= 1.0 + 1e-9
+    if condition == "motor_failure":
+        np.testing.assert_allclose(f[:, 6], 0.2)
+
+
+def test_wind_training_episodes_meet_gusts_as_evaluation_episodes_do():
+    """A training episode is a 1 s window at a random time of a 20 s schedule: the fraction of
+    time in a gust is that of 20 s evaluation episodes (about 1/3 for the paper sampler),
+    where windows at t = 0 met almost none (the first gust comes after 1-3 s of rest)."""
+    e = CrazyflieAttitudeEnv(condition="wind")
+    e.reset(seed=0)
+    gusty = []
+    for _ in range(300):
+        e.reset()
+        gusty.append(np.linalg.norm(e._wind[0, : 34 * SUBSTEPS], axis=1) > 0)
+    train_fraction = np.mean(gusty)
+    trace = rollout(PIDController("pid2"), sample_queries(0, 50), "wind", "paper", seed=0)
+    eval_fraction = np.mean(np.linalg.norm(trace.wind, axis=2) > 0)
+    assert 0.15 < eval_fraction < 0.5
+    assert abs(train_fraction - eval_fraction) < 0.08
+
+
+def test_a_mixture_draws_its_conditions_per_episode_with_its_weights_and_its_seed():
+    mix = parse_mixture(
+        {"nominal": 0.5, "motor_failure": 0.25, "wind": {"weight": 0.25, "severity": {"uniform": [1, 2]}}},
+        "m",
+    )
+
+    def draws(seed):
+        e = CrazyflieAttitudeEnv(obs_set="err3+wind+failure", condition=mix)
+        out = []
+        for i in range(400):
+            _, info = e.reset(seed=seed if i == 0 else None)
+            out.append((info["condition"], info["severity"], e._factor[0], bool(e._wind.any())))
+        return out
+
+    a = draws(1)
+    assert a == draws(1) and a != draws(2)
+    names = [d[0] for d in a]
+    for name, weight in (("nominal", 0.5), ("motor_failure", 0.25), ("wind", 0.25)):
+        assert abs(names.count(name) / len(names) - weight) < 0.07
+    for name, severity, factor, windy in a:  # each episode is what it says
+        assert (factor < 1.0) == (name == "motor_failure")
+        if name == "wind":
+            assert 1.0 <= severity <= 2.0
+        else:
+            assert not windy
+    winds = [d[1] for d in a if d[0] == "wind"]
+    assert len(set(winds)) == len(winds)  # the severity is drawn, not fixed
+
+
+def test_a_fixed_condition_draws_nothing_more_from_the_stream():
+    """A fixed condition and severity spends no draw on the distribution: its episodes are the
+    ones it had before training distributions existed (and its trials keep their ids)."""
+    dist = single("motor_failure", 0.1)
+    assert not dist.is_mixture and dist.members[0].severity == 0.1
+    rng_a, rng_b = np.random.default_rng(3), np.random.default_rng(3)
+    assert dist.draw(rng_a, get_preset("paper")) == ("motor_failure", 0.1)
+    assert rng_a.random() == rng_b.random()
+    ranged = single("wind", {"uniform": [0, 3]})
+    assert ranged.members[0].severity == SeverityRange(0.0, 3.0)
+
+
+def test_a_mixture_trained_grid_parses_expands_and_names_its_trials():
+    grid = parse_grid(
+        {
+            "name": "mix",
+            "axes": {
+                "algo": ["td3"],
+                "obs": ["err3", "err3+wind+failure"],
+                "train_condition": [
+                    {"mixture": {"nominal": 0.5, "motor_failure": 0.25, "wind": 0.25}},
+                    {"wind": {"uniform": [0, 3]}},
+                    "motor_failure@0.1",
+                ],
+            },
+        }
+    )
+    assert len(grid.trials) == 6
+    kinds = {(t.obs, t.train_condition, json.dumps(t.train_severity)) for t in grid.trials}
+    assert ("err3", "mixture", "null") in kinds and ("err3", "wind", '{"uniform": [0, 3]}') in kinds
+    assert all(np.isnan(t.train_severity_value()) for t in grid.trials if t.train_condition == "mixture")
+
+
+@pytest.mark.parametrize(
+    "entry, message",
+    [
+        (
+            {"mixture": {"nominal": 0.5, "wind": -0.5}},
+            r"train_condition\[0\]\.mixture\.wind: expected a weight >= 0",
+        ),
+        (
+            {"mixture": {"nominal": 0.5, "rain": 0.5}},
+            r"train_condition\[0\]\.mixture\.rain: unknown condition 'rain'",
+        ),
+        ({"mixture": {"nominal": 0, "wind": 0}}, r"train_condition\[0\]\.mixture: the weights sum to 0"),
+        (
+            {"wind": {"uniform": [0, 30]}},
+            r"train_condition\[0\]\.wind\.uniform\[1\]: 30 is outside \[0, 20\]",
+        ),
+        ({"motor_failure": {"uniform": [0.5, 0.1]}}, r"motor_failure\.uniform: expected low < high"),
+        (
+            {"mixture": {"wind": {"weight": 1, "severity": {"uniform": [-1, 2]}}}},
+            r"mixture\.wind\.severity\.uniform\[0\]: -1 is outside",
+        ),
+    ],
+)
+def test_bad_training_distributions_name_the_field(entry, message):
+    with pytest.raises(GridError, match=message):
+        parse_grid({"name": "g", "axes": {"algo": ["td3"], "train_condition": [entry]}})
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"obs": "err3+rain"}, r"obs: unknown feature 'rain' in 'err3\+rain'"),
+        ({"obs": "err3+wind+wind"}, r"obs: 'err3\+wind\+wind' names a feature twice"),
+        (
+            {"obs": "err3+gust", "model": "original"},
+            r"obs: 'err3\+gust': model 'original' cannot provide 'gust'",
+        ),
+        (
+            {"obs": "err3+paper", "train_condition": "mixture", "train_mixture": {"wind": 1}},
+            r"obs: 'err3\+paper': '\+paper' needs a single training condition",
+        ),
+        ({"train_condition": "mixture"}, r"train_mixture: expected a mapping"),
+        ({"train_mixture": {"wind": 1}}, r"train_mixture: given, but train_condition is not 'mixture'"),
+    ],
+)
+def test_bad_observation_sets_and_mixtures_name_the_field(fields, message):
+    with pytest.raises(input_errors(), match=message):
+        TrialSpec(algo="td3", **fields)
