@@ -24,6 +24,7 @@ TITLES = {
     "robustness": "Nominal-trained best networks and PIDs under perturbations",
     "trained_under_motor_failure": "Networks trained under motor failure",
     "trained_under_wind": "Networks trained under wind",
+    "trained_under_mixture": "Networks trained under a mixture of conditions, under each",
     "severity_curves": "PIDs and nominal best networks against the condition's severity",
     "selected_per_seed": "Each seed's selected checkpoint, per recipe, under its training condition",
     "seed_spread": "Spread over seeds of the selected checkpoint (median, min, max per column)",

@@ -228,6 +228,27 @@ def build_report(out: str | Path, test_seed: int | None = None) -> Report:
                     table.append(_table_row(nominal))
         _add(report, f"trained_under_{condition}", table, f"the sweep trained no network under {condition}")
 
+    # Networks trained under a mixture of conditions: one checkpoint per algorithm, the best
+    # by the mean STL score over every condition it was tested under, shown under each.
+    mixed = [r for r in networks if r["train_condition"] == "mixture"]
+    table = []
+    tested = sorted({r["test_condition"] for r in mixed})
+    for algo in sorted({r["algo"] for r in mixed}):
+        by_checkpoint: dict[tuple, dict[str, dict]] = {}
+        for r in mixed:
+            if r["algo"] == algo:
+                by_checkpoint.setdefault((r["trial_id"], r["checkpoint_step"]), {})[r["test_condition"]] = r
+        complete = [rows for rows in by_checkpoint.values() if set(rows) == set(tested)]
+        if complete:
+            best = max(complete, key=lambda rows: sum(RULE.score(r)[0] for r in rows.values()))
+            table += [_table_row(best[c]) for c in tested]
+    if table:
+        report.notes.append(
+            "trained_under_mixture: per algorithm, the checkpoint with the highest mean STL score over "
+            f"the conditions it was tested under ({', '.join(tested)})"
+        )
+    _add(report, "trained_under_mixture", table, "the sweep trained no network under a mixture")
+
     # Robustness curves: the PIDs and the nominal best networks at every tested severity.
     everything = _Index(all_rows)
     table = []

@@ -79,6 +79,7 @@ def _train_step(
     next_gust,
     next_wind,
     ground,
+    prev_cmd,
     alt,
     thrust,
     integral,
@@ -102,7 +103,8 @@ def _train_step(
     altitude_pid_kernel(state[:, 0], alt[0:1], alt[1:2], 2, CONTROL_DT, THRUST_MAX, thrust)
     cmd[0, 0] = thrust[0]
     for a in range(3):
-        cmd[0, 1 + a] = min(max(action[a], -1.0), 1.0) * scale[a]
+        prev_cmd[0, a] = min(max(action[a], -1.0), 1.0)
+        cmd[0, 1 + a] = prev_cmd[0, a] * scale[a]
     thrust[0] = thrust[0] / THRUST_MAX
     end = np.empty(1, dtype=np.int64)
     advance_batch(
@@ -138,6 +140,7 @@ def _train_step(
         next_gust,
         next_wind,
         ground,
+        prev_cmd,
         codes,
         obs_low,
         obs_high,
@@ -188,10 +191,12 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._P = pack(self.preset.params)
         self._ground = float(self.preset.params.drag_ground_velocity)
         self.layout = observation_layout(obs_set, self.condition)
+        # One frame; with_frame_stack() wraps the env in Gymnasium's stack for stackK layouts.
         self.observation_space = gym.spaces.Box(self.layout.low, self.layout.high, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         self._scale = np.asarray(CMD_LIMITS)
-        self._obs = np.zeros((1, self.layout.dim), dtype=np.float32)
+        self._obs = np.zeros((1, self.layout.frame_dim), dtype=np.float32)
+        self._prev_cmd = np.zeros((1, 3))  # the previous normalised attitude command
         self._cmd = np.zeros((1, 4))
         self._alt = np.zeros(2)  # altitude loop: integral, previous error
         self._thrust = np.zeros(1)
@@ -225,6 +230,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._alt[:] = 0.0
         self._thrust[0] = 0.0
         self._integral[:] = 0.0
+        self._prev_cmd[:] = 0.0
         integrate_error(self._state, self._query[0:1], self._integral)
         observation_kernel(
             self._state,
@@ -235,6 +241,7 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._gust[0:1],
             self._wind[:, 0],
             self._ground,
+            self._prev_cmd,
             self.layout.codes,
             self.layout.low,
             self.layout.high,
@@ -257,6 +264,7 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._gust[k + 1 : k + 2],
             self._wind[:, j],
             self._ground,
+            self._prev_cmd,
             self._alt,
             self._thrust,
             self._integral,
@@ -280,3 +288,14 @@ class CrazyflieAttitudeEnv(gym.Env):
         truncated = (not terminated) and self._k >= self._n_steps
         info = {"out_of_bounds": oob, "nonfinite": nonfinite, "t": self._k * CONTROL_DT}
         return self._obs[0].copy(), (-1.0 if terminated else reward), terminated, truncated, info
+
+
+def with_frame_stack(env: CrazyflieAttitudeEnv) -> gym.Env:
+    """The env as a policy with a ``stackK`` layout sees it: Gymnasium's frame stack (padded
+    with the episode's first frame), flattened; the env itself when K is 1."""
+    k = env.layout.stack
+    if k == 1:
+        return env
+    from gymnasium.wrappers import FlattenObservation, FrameStackObservation
+
+    return FlattenObservation(FrameStackObservation(env, k, padding_type="reset"))

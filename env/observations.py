@@ -11,6 +11,8 @@ normalised thrust command and ``i`` the integrated error. Every feature and its 
 | ``wind`` | air velocity at the hub, body frame, ``d (u, v, w) - R^T W`` (3) | / 3 m/s | ±10 |
 | ``gust`` | the announced gust's direction (3) and peak (1) | unit; / 3 m/s | ±1; [0, 6.7] |
 | ``failure`` | the loss of motor 1's maximum PWM, ``1 - factor`` (1) | fraction | [0, 1] |
+| ``cmd`` | the previous attitude command, normalised (3; zeros at an episode's start) | action | ±1 |
+| ``stackK`` | memory: the last K frames of all the above, oldest first | | |
 | ``paper`` | the paper's layout of the training condition (below) | raw | as published |
 
 - ``wind``: what the drag depends on besides the rates (:mod:`env.kernels`); d is the preset's
@@ -18,6 +20,10 @@ normalised thrust command and ``i`` the integrated error. Every feature and its 
   ``original``). ``WIND_SCALE`` = 3 m/s is the ``paper`` preset's default gust peak.
 - ``gust``: what a ground station could announce; only the ``paper`` gust sampler has
   announced gusts (``original``'s are continuous turbulence: an error).
+- ``stackK`` (K >= 1): Gymnasium's ``FrameStackObservation`` (padded with the episode's first
+  frame) around the env, flattened; the batch evaluation stacks the same way
+  (:class:`FrameStack`). With ``cmd``, a policy can infer an unobserved failure or gust
+  from what its commands did, as adaptive controllers do.
 - ``paper``: nothing when nominal; the failure factor (1) under motor failure; under wind the
   sampler's wind direction and magnitude (4) and raw u, v, w (3, m/s, ±30).
 
@@ -34,6 +40,7 @@ steady offsets on a plateau, which an error-only policy cannot see, add up in it
 from __future__ import annotations
 
 import math
+import re
 from typing import NamedTuple
 
 import numpy as np
@@ -98,32 +105,41 @@ _CODE_BOUNDS = np.array(
     + [(0.0, 1.0)]  # 21 failure: 1 - factor
     + [(-1.0, 1.0)] * 3  # 22-24 gust: direction
     + [(0.0, 20.0 / WIND_SCALE)]  # 25 gust: peak / WIND_SCALE
+    + [(-1.0, 1.0)] * 3  # 26-28 cmd: the previous normalised attitude command
 )
 TOKENS: dict[str, tuple[int, ...]] = {
     "wind": (18, 19, 20),
     "gust": (22, 23, 24, 25),
     "failure": (21,),
+    "cmd": (26, 27, 28),
 }
 PAPER_FEATURES: dict[str, tuple[int, ...]] = {
     "nominal": (),
     "motor_failure": (17,),
     "wind": (10, 11, 12, 13, 14, 15, 16),
 }
-FEATURE_TOKENS = (*TOKENS, "paper")
+FEATURE_TOKENS = (*TOKENS, "paper", "stackK")
+_STACK = re.compile(r"stack(\d+)$")
 
 
 class ObservationLayout(NamedTuple):
-    """An observation set resolved for a training condition: its columns' feature codes and
-    clip bounds (float32)."""
+    """An observation set resolved for a training condition: one frame's feature codes and
+    clip bounds (float32), and how many frames the policy sees."""
 
     name: str
-    codes: np.ndarray  # [dim] int64
-    low: np.ndarray  # [dim] float32
-    high: np.ndarray  # [dim] float32
+    codes: np.ndarray  # [frame dim] int64
+    low: np.ndarray  # [frame dim] float32
+    high: np.ndarray  # [frame dim] float32
+    stack: int = 1
+
+    @property
+    def frame_dim(self) -> int:
+        return int(self.codes.shape[0])
 
     @property
     def dim(self) -> int:
-        return int(self.codes.shape[0])
+        """What the policy sees: ``stack`` frames."""
+        return self.frame_dim * self.stack
 
 
 def split_obs(obs_set: str, field: str = "obs_set") -> tuple[str, tuple[str, ...]]:
@@ -137,6 +153,10 @@ def split_obs(obs_set: str, field: str = "obs_set") -> tuple[str, tuple[str, ...
             f"then any of +{', +'.join(FEATURE_TOKENS)}"
         )
     for tok in tokens:
+        if m := _STACK.match(tok):
+            if int(m.group(1)) < 1:
+                raise InputError(f"{field}: {obs_set!r}: a stack of {m.group(1)} frames; expected at least 1")
+            continue
         if tok not in FEATURE_TOKENS:
             raise InputError(
                 f"{field}: unknown feature {tok!r} in {obs_set!r}; "
@@ -167,8 +187,11 @@ def observation_layout(obs_set: str, condition: str = "nominal") -> ObservationL
     ``paper`` token reads: the published layouts depend on the training condition)."""
     base, tokens = split_obs(obs_set)
     codes = list(BASE_SETS[base])
+    stack = 1
     for tok in tokens:
-        if tok == "paper":
+        if m := _STACK.match(tok):
+            stack = int(m.group(1))
+        elif tok == "paper":
             if condition not in PAPER_FEATURES:
                 check_condition(condition)
                 raise InputError(
@@ -180,14 +203,41 @@ def observation_layout(obs_set: str, condition: str = "nominal") -> ObservationL
     arr = np.array(codes, dtype=np.int64)
     bounds = _CODE_BOUNDS[arr].astype(np.float32)
     return ObservationLayout(
-        obs_set, arr, np.ascontiguousarray(bounds[:, 0]), np.ascontiguousarray(bounds[:, 1])
+        obs_set, arr, np.ascontiguousarray(bounds[:, 0]), np.ascontiguousarray(bounds[:, 1]), stack
     )
 
 
 def observation_bounds(obs_set: str, condition: str = "nominal") -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper bounds (float32) of the observation vector."""
+    """Lower and upper bounds (float32) of the observation vector (every frame of a stack)."""
     layout = observation_layout(obs_set, condition)
-    return layout.low, layout.high
+    return np.tile(layout.low, layout.stack), np.tile(layout.high, layout.stack)
+
+
+class FrameStack:
+    """The batch evaluation's frame stack, built as Gymnasium's ``FrameStackObservation``
+    (``padding_type="reset"``) then ``FlattenObservation`` build the env's: an episode's first
+    frame fills the stack; each later one pushes the oldest out.
+
+    | buffer | content |
+    |---|---|
+    | ``frames`` [N, K, d] | frame K - 1 the newest, frame k the one K - 1 - k steps older |
+    """
+
+    def __init__(self, k: int):
+        self.k = k
+        self.frames: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.frames = None
+
+    def __call__(self, frame: np.ndarray) -> np.ndarray:
+        if self.k == 1:
+            return frame
+        if self.frames is None:
+            self.frames = np.repeat(frame[:, None], self.k, axis=1)
+        else:
+            self.frames = np.concatenate([self.frames[:, 1:], frame[:, None]], axis=1)
+        return self.frames.reshape(frame.shape[0], -1)
 
 
 @njit(cache=True)
@@ -211,13 +261,14 @@ def integrate_error_reference(errors: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def observation_kernel(
-    state, query, prev_thrust, integral, factor, gust, wind, ground, codes, low, high, out
+    state, query, prev_thrust, integral, factor, gust, wind, ground, prev_cmd, codes, low, high, out
 ):
-    """Fill out [N, dim] with the observations of a batch, clipped to [low, high].
+    """Fill out [N, frame dim] with one frame of a batch's observations, clipped to [low, high].
 
     Inputs per row n: ``factor[n]`` motor 1's PWM ceiling, ``gust[n]`` [4] the sampler's wind
     features (direction, magnitude), ``wind[n]`` [3] the inertial wind now; ``ground`` is the
-    preset's ``drag_ground_velocity`` (0 or 1). Column i holds feature ``codes[i]``:
+    preset's ``drag_ground_velocity`` (0 or 1), ``prev_cmd[n]`` [3] the previous normalised
+    attitude command. Column i holds feature ``codes[i]``:
 
     | codes | feature |
     |---|---|
@@ -226,8 +277,9 @@ def observation_kernel(
     | 18-20 | ``wind``: (ground (u, v, w) - R^T W) / WIND_SCALE |
     | 21 | ``failure``: 1 - factor |
     | 22-25 | ``gust``: gust[n] direction, magnitude / WIND_SCALE |
+    | 26-28 | ``cmd``: prev_cmd[n] |
     """
-    f = np.empty(26)
+    f = np.empty(29)
     for n in range(state.shape[0]):
         x = state[n]
         for a in range(3):
@@ -235,6 +287,7 @@ def observation_kernel(
             f[3 + a] = query[n, a] - x[7 + a]
             f[7 + a] = INTEGRAL_GAIN * integral[n, a]
             f[14 + a] = x[1 + a]
+            f[26 + a] = prev_cmd[n, a]
         f[6] = prev_thrust[n]
         for c in range(4):
             f[10 + c] = gust[n, c]
@@ -260,12 +313,13 @@ def build_observation(
     gust: np.ndarray | None = None,
     wind: np.ndarray | None = None,
     ground: float = 0.0,
+    prev_cmd: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Observations [N, dim] (float32) of a batch, clipped to the layout's bounds. ``integral``
-    [N, 3] (:func:`integrate_error`), ``factor`` [N], ``gust`` [N, 4] and ``wind`` [N, 3]
-    default to calm (zeros, a healthy motor)."""
+    """One frame of observations [N, frame dim] (float32) of a batch, clipped to the layout's
+    bounds. ``integral`` [N, 3] (:func:`integrate_error`), ``factor`` [N], ``gust`` [N, 4],
+    ``wind`` [N, 3] and ``prev_cmd`` [N, 3] default to calm (zeros, a healthy motor)."""
     n = state.shape[0]
-    out = np.empty((n, layout.dim), dtype=np.float32)
+    out = np.empty((n, layout.frame_dim), dtype=np.float32)
 
     def arr(a, shape, fill=0.0):
         return np.full(shape, fill) if a is None else np.ascontiguousarray(a, dtype=np.float64).reshape(shape)
@@ -279,6 +333,7 @@ def build_observation(
         arr(gust, (n, 4)),
         arr(wind, (n, 3)),
         float(ground),
+        arr(prev_cmd, (n, 3)),
         layout.codes,
         layout.low,
         layout.high,
@@ -288,7 +343,7 @@ def build_observation(
 
 
 def observation_reference(
-    layout: ObservationLayout, state, query, prev_thrust, integral, factor, gust, wind, ground
+    layout: ObservationLayout, state, query, prev_thrust, integral, factor, gust, wind, ground, prev_cmd=None
 ) -> np.ndarray:
     """The plain numpy definition of :func:`build_observation` (the differential tests' oracle)."""
     phi, theta, psi = state[:, 4], state[:, 5], state[:, 6]
@@ -303,6 +358,7 @@ def observation_reference(
         -2,
     )
     body = np.einsum("nji,nj->ni", R, wind)
+    prev_cmd = np.zeros((state.shape[0], 3)) if prev_cmd is None else prev_cmd
     features = np.concatenate(
         [
             state[:, 7:10],
@@ -316,6 +372,7 @@ def observation_reference(
             1.0 - factor[:, None],
             gust[:, :3],
             gust[:, 3:] / WIND_SCALE,
+            prev_cmd,
         ],
         axis=1,
     )

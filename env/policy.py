@@ -8,7 +8,13 @@ import numpy as np
 
 from env.controllers import ControlInput, Controller
 from env.errors import InputError
-from env.observations import build_observation, check_obs_set, integrate_error, observation_layout
+from env.observations import (
+    FrameStack,
+    build_observation,
+    check_obs_set,
+    integrate_error,
+    observation_layout,
+)
 from env.params import CMD_LIMITS, get_preset
 from env.pid import AltitudePID
 
@@ -46,6 +52,8 @@ class PolicyController:
     def reset(self, n: int) -> None:
         self.altitude.reset(n)
         self._integral = np.zeros((n, 3))  # the integrated error of err_int6, per episode
+        self._prev_cmd = np.zeros((n, 3))  # what +cmd observes: the last action, clipped
+        self._stack = FrameStack(self.layout.stack)  # what +stackK observes
 
     def __call__(self, inp: ControlInput) -> np.ndarray:
         integrate_error(np.ascontiguousarray(inp.state), np.ascontiguousarray(inp.query), self._integral)
@@ -59,10 +67,13 @@ class PolicyController:
             inp.wind_features,
             inp.wind,
             self._ground,
+            self._prev_cmd,
         )
+        obs = self._stack(obs)
         action = np.asarray(self.policy(obs), dtype=np.float64)
         if action.shape != (obs.shape[0], 3):
             raise InputError(f"policy output: expected shape {(obs.shape[0], 3)}, got {action.shape}")
         out = self.altitude(inp)
-        out[:, 1:] = np.clip(action, -1.0, 1.0) * np.asarray(CMD_LIMITS)
+        self._prev_cmd = np.clip(action, -1.0, 1.0)
+        out[:, 1:] = self._prev_cmd * np.asarray(CMD_LIMITS)
         return out

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import DDPG, PPO, SAC, TD3
@@ -19,7 +20,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
-from env.crazyflie_attitude import CrazyflieAttitudeEnv
+from env.crazyflie_attitude import CrazyflieAttitudeEnv, with_frame_stack
 from pipelines.clock import NO_TIME, TrainTime, clocks
 from pipelines.errors import InputError
 from pipelines.spec import TrialSpec
@@ -83,13 +84,16 @@ def resume_seed(seed: int, step: int) -> int:
     return int(np.random.SeedSequence([seed, step]).generate_state(1)[0])
 
 
-def make_env(spec: TrialSpec) -> CrazyflieAttitudeEnv:
-    return CrazyflieAttitudeEnv(
-        obs_set=spec.obs,
-        condition=spec.training,
-        model=spec.model,
-        query_mode=spec.query_mode,
-        overshoot_penalty=spec.overshoot_penalty,
+def make_env(spec: TrialSpec) -> gym.Env:
+    """The training env of a trial (frame-stacked for a ``stackK`` observation set)."""
+    return with_frame_stack(
+        CrazyflieAttitudeEnv(
+            obs_set=spec.obs,
+            condition=spec.training,
+            model=spec.model,
+            query_mode=spec.query_mode,
+            overshoot_penalty=spec.overshoot_penalty,
+        )
     )
 
 

@@ -247,3 +247,72 @@ def test_bad_training_distributions_name_the_field(entry, message):
 def test_bad_observation_sets_and_mixtures_name_the_field(fields, message):
     with pytest.raises(input_errors(), match=message):
         TrialSpec(algo="td3", **fields)
+
+
+def stack_reference(frames: np.ndarray, k: int) -> np.ndarray:
+    """The plain definition: at step t, frames t-k+1 .. t, the episode's first frame standing
+    in for those before it; [T, d] -> [T, k d]."""
+    idx = np.maximum(np.arange(len(frames))[:, None] - np.arange(k - 1, -1, -1)[None, :], 0)
+    return frames[idx].reshape(len(frames), -1)
+
+
+def _policy(obs: np.ndarray) -> np.ndarray:
+    """A deterministic policy that reads the whole stack (so the stack's order matters)."""
+    w = np.sin(np.arange(obs.shape[1] * 3)).reshape(obs.shape[1], 3)
+    return np.tanh(obs @ w)
+
+
+def test_frame_stack_is_reset_every_episode_and_is_gymnasiums_in_the_env():
+    from env.crazyflie_attitude import with_frame_stack
+
+    e = with_frame_stack(CrazyflieAttitudeEnv(obs_set="err3+cmd+stack4", condition="wind"))
+    assert e.observation_space.shape == (4 * 6,)
+    for seed in (0, 1):  # two episodes: the second starts from its own first frame again
+        obs, _ = e.reset(seed=seed)
+        seen = [obs]
+        done = False
+        while not done:
+            obs, _, term, trunc, _ = e.step(_policy(obs[None])[0].astype(np.float32))
+            seen.append(obs)
+            done = term or trunc
+        seen = np.array(seen)
+        frames = seen[:, -6:]  # the newest frame is last
+        np.testing.assert_array_equal(seen, stack_reference(frames, 4))
+        np.testing.assert_array_equal(frames[0, 3:], 0.0)  # no command before the first step
+
+
+def test_frame_stack_and_commands_are_built_identically_in_the_env_and_the_batch_evaluation():
+    from env.crazyflie_attitude import with_frame_stack
+    from env.policy import PolicyController
+    from env.rollout import sample_disturbances
+
+    obs_set = "err3+wind+cmd+stack3"
+    base = CrazyflieAttitudeEnv(obs_set=obs_set, condition="wind", episode_s=4.0)
+    e = with_frame_stack(base)
+    obs, _ = e.reset(seed=4, options={"episode": 2})  # the evaluation's episode 2: same wind
+    x0 = base._state[0].copy()
+    env_seen = [obs]
+    done = False
+    while not done:
+        obs, _, term, trunc, _ = e.step(_policy(obs[None])[0].astype(np.float32))
+        env_seen.append(obs)
+        done = term or trunc
+    dist = sample_disturbances(4, 3, "wind", "paper", horizon=4.0)
+    dist = dist._replace(
+        initial_state=dist.initial_state[2:3],
+        failure_factor=dist.failure_factor[2:3],
+        wind=dist.wind[2:3],
+        wind_features=dist.wind_features[2:3],
+    )
+    np.testing.assert_array_equal(dist.initial_state[0], x0)
+    assert dist.wind.any()  # the episode meets a gust: the wind features move
+    batch_seen = []
+
+    def recording(o):
+        batch_seen.append(o[0].copy())
+        return _policy(o)
+
+    q = base._query[:-1][None]
+    rollout(PolicyController(recording, obs_set, "wind"), q, "wind", horizon=4.0, disturbances=dist)
+    n = min(len(env_seen), len(batch_seen)) - 1
+    np.testing.assert_allclose(np.array(batch_seen[:n]), np.array(env_seen[:n]), rtol=1e-5, atol=1e-6)

@@ -66,7 +66,9 @@ def test_quality_grids_parse_and_expand():
     assert {t.seed for t in nominal} == set(range(5)) and len(nominal) == 20
     assert {t.train_condition for t in level.trials} == {"nominal", "motor_failure", "wind"}
     assert all(t.backend == "sbx" and t.overshoot_penalty == 2.0 for t in level.trials)
-    assert all(t.query_mode == "multi_axis" and t.obs == "err3" for t in level.trials)
+    assert all(t.query_mode == "multi_axis" for t in level.trials)
+    # the robustness block keeps the paper's layouts (and the ids of its failure trials)
+    assert {t.obs for t in level.trials} == {"err3", "err3+paper"}
     protocol = load_grid(ROOT / "grids" / "paper-protocol.yaml")
     assert len(protocol.trials) == 4 * 3 * 5
     assert {t.obs for t in protocol.trials} == {"err3", "rates_err6", "rates_err_thrust7"}

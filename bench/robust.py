@@ -1,0 +1,185 @@
+"""Benchmark of robust training: the recipes of ``grids/robust.yaml`` (trained nominal, under
+motor failure, under wind, under a mixture; each its own observation set) on several seeds,
+each judged under every test condition on fresh test queries, beside PID2 on the same ones.
+
+Selection never sees the reported numbers: each seed's checkpoint is the one with the
+highest validation STL score (eval seed 0) averaged over the conditions the recipe was
+trained under (a mixture: every member with a positive weight), then measured on test
+queries (``--test-seed``, default 1000) under each test condition of the grid. Printed per
+recipe and test condition: the median, minimum and maximum over seeds of the three OK
+columns and of their sum (``ok_sum``), and PID2's row; the last line is one JSON object.
+
+Usage: ``python bench/robust.py [--json] [--grid grids/robust.yaml] [--seeds N] [--out DIR]
+[--workers W] [--test-seed 1000] [--query-class easy]``. ``--out`` keeps (and resumes) the
+sweep; ``--query-class medium`` judges the same checkpoints on harder test queries.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+from quality import spread  # noqa: I001 (this folder's helper, before it leaves the path)
+
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+
+from dashboards.tables import recipe_label  # noqa: E402
+from env.params import get_preset  # noqa: E402
+from env.pid import make_controller  # noqa: E402
+from pipelines import schema as S  # noqa: E402
+from pipelines.database import open_readonly  # noqa: E402
+from pipelines.evaluate import evaluate_controller  # noqa: E402
+from pipelines.spec import TrialSpec  # noqa: E402
+from pipelines.trial import checkpoint_controller  # noqa: E402
+from sweep.grid import parse_grid  # noqa: E402
+from sweep.orchestrate import run_sweep  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
+SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", "ok_sum": "ok_sum"}
+
+
+def selection_conditions(spec: TrialSpec) -> set[str]:
+    """The test conditions a recipe is selected on: the ones it was trained under."""
+    return {m.name for m in spec.training.members if m.weight > 0}
+
+
+def select(rows: list[dict], conditions: set[str]) -> tuple[int, float]:
+    """(checkpoint, score): the highest validation STL score averaged over ``conditions``."""
+    by_step: dict[int, dict[str, float]] = {}
+    for r in rows:
+        if r["test_condition"] in conditions:
+            by_step.setdefault(r["checkpoint_step"], {})[r["test_condition"]] = r[S.STL_SCORE]
+    scored = [(statistics.mean(v.values()), step) for step, v in by_step.items() if set(v) == conditions]
+    score, step = max(scored, key=lambda x: (x[0] if x[0] == x[0] else -1.0, x[1]))
+    return step, score
+
+
+def judged(metrics: dict) -> dict:
+    return {**{c: metrics[c] for c in OK}, "ok_sum": sum(metrics[c] for c in OK)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--grid", type=Path, default=ROOT / "grids" / "robust.yaml")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 (default: the grid's)")
+    parser.add_argument("--test-seed", type=int, default=1000)
+    parser.add_argument(
+        "--query-class", default=None, help="test queries of this class (default: the grid's)"
+    )
+    parser.add_argument("--out", type=Path, default=None, help="keep the sweep here (resumable)")
+    parser.add_argument("--workers", type=int, default=None)
+    args = parser.parse_args()
+    data = yaml.safe_load(args.grid.read_text())
+    if args.seeds:
+        blocks = data["axes"] if isinstance(data["axes"], list) else [data["axes"]]
+        for block in blocks:
+            block["seed"] = list(range(args.seeds))
+    if args.workers:
+        data.setdefault("resources", {})["workers"] = args.workers
+    grid = parse_grid(data)
+    conditions = grid.trials[0].eval.test_conditions
+    with tempfile.TemporaryDirectory(prefix="qs-robust-", dir="/tmp") as tmp:
+        out = (args.out or Path(tmp) / "sweep").resolve()
+        run_sweep(grid, out, echo=lambda _: None)
+        con = open_readonly(out)
+        try:
+            rel = con.execute(
+                "SELECT e.trial_id, e.checkpoint_step, e.test_condition, e.stl_score, t.spec_json, "
+                "t.train_cpu_s FROM evaluations e JOIN trials t USING (trial_id)"
+            )
+            names = [d[0] for d in rel.description]
+            rows = [dict(zip(names, r, strict=True)) for r in rel.fetchall()]
+        finally:
+            con.close()
+        ours = {t.trial_id: t for t in grid.trials}
+        recipes: dict[str, dict] = {}
+        for trial_id, spec in ours.items():
+            mine = [r for r in rows if r["trial_id"] == trial_id]
+            if not mine:
+                continue
+            step, score = select(mine, selection_conditions(spec))
+            label = recipe_label(
+                {"algo": spec.algo, "layers": spec.layers_text(), "obs": spec.obs, **_recipe_fields(spec)}
+            )
+            entry = recipes.setdefault(label, {"seeds": [], "by_condition": {}, "cpu_s": []})
+            entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
+            entry["cpu_s"].append(mine[0]["train_cpu_s"])
+            controller = checkpoint_controller(out, spec, step)
+            for cond in conditions:
+                ev = dataclasses.replace(
+                    spec.eval, eval_seed=args.test_seed, query_class=args.query_class or spec.eval.query_class
+                )
+                metrics = evaluate_controller(controller, ev, cond, spec.model).metrics
+                entry["by_condition"].setdefault(cond.label(_preset(spec)), []).append(judged(metrics))
+        spec0 = grid.trials[0]
+        test_eval = dataclasses.replace(
+            spec0.eval, eval_seed=args.test_seed, query_class=args.query_class or spec0.eval.query_class
+        )
+        pid2 = {
+            cond.label(_preset(spec0)): judged(
+                evaluate_controller(make_controller("pid2"), test_eval, cond, spec0.model).metrics
+            )
+            for cond in conditions
+        }
+    result: dict = {
+        "grid": data["name"],
+        "test_seed": args.test_seed,
+        "query_class": test_eval.query_class,
+        "selection": "highest validation STL score averaged over the recipe's training conditions",
+        "pid2": {c: {SHORT[k]: round(v, 2) for k, v in m.items()} for c, m in pid2.items()},
+        "recipes": {},
+    }
+    for label, entry in recipes.items():
+        summary = {
+            "seeds": entry["seeds"],
+            "train_cpu_s_median": statistics.median(entry["cpu_s"]),
+        }
+        for cond, runs in entry["by_condition"].items():
+            summary[cond] = {
+                SHORT[k]: {s: round(v, 2) for s, v in spread([r[k] for r in runs]).items()} for k in runs[0]
+            }
+        result["recipes"][label] = summary
+    if not args.json:
+        _print_table(result)
+    print(json.dumps(result))
+
+
+def _preset(spec: TrialSpec):
+    return get_preset(spec.model)
+
+
+def _recipe_fields(spec: TrialSpec) -> dict:
+    """What dashboards.tables.recipe_label reads besides the network: the training and the
+    spec (its hash tells recipes apart)."""
+    return {"train_condition": spec.train_condition, "spec_json": spec.canonical()}
+
+
+def _print_table(result: dict) -> None:
+    print(
+        f"{result['grid']}: test queries ({result['query_class']}, seed {result['test_seed']}); "
+        "median [min, max] over seeds"
+    )
+    rows = [("PID2", {c: {k: {"median": v} for k, v in m.items()} for c, m in result["pid2"].items()})]
+    rows += [
+        (label, {c: v for c, v in s.items() if isinstance(v, dict)}) for label, s in result["recipes"].items()
+    ]
+    for label, by_cond in rows:
+        print(label)
+        for cond, cols in by_cond.items():
+            cells = "  ".join(
+                f"{k} {v['median']:.2f}" + (f" [{v['min']:.2f}, {v['max']:.2f}]" if "min" in v else "")
+                for k, v in cols.items()
+            )
+            print(f"  {cond:>14}: {cells}")
+
+
+if __name__ == "__main__":
+    main()

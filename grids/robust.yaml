@@ -1,0 +1,41 @@
+# Robust training (bench/robust.py runs it): the paper-level TD3 recipe of
+# grids/paper-level.yaml trained nominal, under wind and under a mixture of every condition,
+# each network judged under nominal, motor failure and wind. What a network observes is its
+# own axis (env.observations): err3 alone, or with the air velocity its drag sees (+wind)
+# and motor 1's loss (+failure).
+name: robust
+axes:
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3]
+    train_condition: [nominal]
+    seed: [0, 1, 2]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind]
+    train_condition: [wind]
+    seed: [0, 1, 2]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3, err3+wind+failure]
+    train_condition:
+      - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: 0.25}}
+    seed: [0, 1, 2]
+total_steps: 240000
+checkpoints: 16
+model: paper
+backend: sbx
+query_mode: multi_axis
+overshoot_penalty: 2.0
+hyperparams:
+  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+action_noise:
+  td3: {kind: normal, sigma: 0.1}
+eval:
+  queries: 100
+  query_class: easy
+  test_conditions: [nominal, motor_failure, wind]
+  stl_preset: published
+  eval_seed: 0
+baselines: [pid1, pid2]
+resources: {workers: 2, cpus_per_trial: 1}
