@@ -27,6 +27,7 @@ TITLES = {
     "trained_under_mixture": "Networks trained under a mixture of conditions, under each",
     "severity_curves": "PIDs and nominal best networks against the condition's severity",
     "selected_per_seed": "Each seed's selected checkpoint, per recipe, under its training condition",
+    "per_axis": "Per axis (roll, pitch, yaw), and what the physics left: thrust and motor 1 at their caps",
     "seed_spread": "Spread over seeds of the selected checkpoint (median, min, max per column)",
 }
 
@@ -71,19 +72,27 @@ def _cell(value, metric: str = "") -> str:
     return f"{value:.3f}" if metric == S.CHATTER else f"{value:.2f}"
 
 
+def columns_of(table: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(metric names, headers) of a report table: the paper's columns, or the per-axis ones."""
+    if table == "per_axis":
+        return S.PER_AXIS_METRICS, S.PER_AXIS_HEADERS
+    return S.TABLE_METRICS, S.TABLE_HEADERS
+
+
 def render_md(report: Report, images: dict[str, str]) -> str:
     lines = []
     for name, rows in report.tables.items():
+        metrics, headers = columns_of(name)
         lines += [
             f"## {TITLES.get(name, name)}",
             "",
-            "| controller | condition | " + " | ".join(S.TABLE_HEADERS) + " |",
-            "|---|---|" + "---|" * len(S.TABLE_HEADERS),
+            "| controller | condition | " + " | ".join(headers) + " |",
+            "|---|---|" + "---|" * len(headers),
         ]
         for r in rows:
             lines.append(
                 f"| {r['controller']} | {_condition(r)} | "
-                + " | ".join(_cell(r.get(m), m) for m in S.TABLE_METRICS)
+                + " | ".join(_cell(r.get(m), m) for m in metrics)
                 + " |"
             )
         lines.append("")
@@ -96,7 +105,7 @@ def render_md(report: Report, images: dict[str, str]) -> str:
 def render_csv(report: Report) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf)
-    writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.TABLE_METRICS])
+    writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.TABLE_METRICS, *S.PER_AXIS_METRICS])
     for name, rows in report.tables.items():
         for r in rows:
             writer.writerow(
@@ -105,7 +114,7 @@ def render_csv(report: Report) -> str:
                     r["controller"],
                     r["condition"],
                     r.get(S.SEVERITY),
-                    *(r.get(m) for m in S.TABLE_METRICS),
+                    *(r.get(m) for m in (*S.TABLE_METRICS, *S.PER_AXIS_METRICS)),
                 ]
             )
     return buf.getvalue()
@@ -129,14 +138,15 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
         "{text-align:left}</style></head><body><h1>quadsweep report</h1>",
     ]
     for name, rows in report.tables.items():
+        metrics, headers = columns_of(name)
         parts.append(
             f"<h2>{html.escape(TITLES.get(name, name))}</h2><table><tr><th>controller</th>"
-            "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in S.TABLE_HEADERS) + "</tr>"
+            "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in headers) + "</tr>"
         )
         for r in rows:
             parts.append(
                 f"<tr><td>{html.escape(r['controller'])}</td><td>{html.escape(_condition(r))}</td>"
-                + "".join(f"<td>{_cell(r.get(m), m)}</td>" for m in S.TABLE_METRICS)
+                + "".join(f"<td>{_cell(r.get(m), m)}</td>" for m in metrics)
                 + "</tr>"
             )
         parts.append("</table>")

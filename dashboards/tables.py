@@ -132,6 +132,7 @@ def _table_row(row: dict, **extra) -> dict:
         S.SEVERITY: row[S.SEVERITY],
     }
     out.update({m: row[m] for m in S.TABLE_METRICS})
+    out.update({m: row.get(m) for m in S.PER_AXIS_METRICS})
     out.update(trial_id=row["trial_id"], checkpoint_step=row["checkpoint_step"], **extra)
     return out
 
@@ -288,6 +289,7 @@ def build_report(out: str | Path, test_seed: int | None = None) -> Report:
 
     if test_seed is not None:
         _reevaluate(out, report, everything, test_seed)
+    _per_axis(report)
     if table:
         report.tables["seed_spread"] = seed_spread(report.tables["selected_per_seed"])
     return report
@@ -326,6 +328,30 @@ def seed_spread(selected: list[dict]) -> list[dict]:
     return rows
 
 
+PER_AXIS_SOURCES = (
+    "pids_and_best_networks",
+    "robustness",
+    "trained_under_motor_failure",
+    "trained_under_wind",
+    "trained_under_mixture",
+)
+
+
+def _per_axis(report: Report) -> None:
+    """The OK columns of each axis, and what the physics left (thrust and motor 1 at their
+    caps), for every PID and selected network of the main tables: where a controller's OK
+    offset under failure stops, and whether every controller stops there alike."""
+    seen, table = set(), []
+    for name in PER_AXIS_SOURCES:
+        for row in report.tables.get(name, []):
+            key = (row["trial_id"], row["checkpoint_step"], row["condition"], row[S.SEVERITY])
+            if key not in seen:
+                seen.add(key)
+                table.append(row)
+    if table:
+        report.tables["per_axis"] = table
+
+
 def _add(report: Report, name: str, rows: list[dict], why: str) -> None:
     if rows:
         report.tables[name] = rows
@@ -346,5 +372,5 @@ def _reevaluate(out: Path, report: Report, idx: _Index, seed: int) -> None:
                 ctl = checkpoint_controller(out, spec, row["checkpoint_step"])
                 cond = Condition(row["condition"], None if row["condition"] == "nominal" else row[S.SEVERITY])
                 cache[key] = evaluate_controller(ctl, ev, cond, spec.model).metrics
-            row.update({m: cache[key][m] for m in S.TABLE_METRICS})
+            row.update({m: cache[key][m] for m in (*S.TABLE_METRICS, *S.PER_AXIS_METRICS)})
     report.notes.append(f"selected on the stored evaluations; numbers re-evaluated on test seed {seed}")

@@ -20,7 +20,7 @@ import numpy as np
 from env.conditions import Condition, check_condition, check_severity
 from env.controllers import Controller
 from env.observations import observation_layout
-from env.params import CMD_LIMITS, SUBSTEPS, get_preset
+from env.params import CMD_LIMITS, SUBSTEPS, THRUST_MAX, get_preset
 from env.pid import make_controller
 from env.policy import PolicyController
 from env.queries import sample_queries
@@ -125,6 +125,29 @@ def regenerate_trace(controller: Controller, spec: EvalSpec, condition: Conditio
     return rollout(controller, queries, cond.name, model, horizon=spec.horizon_s, disturbances=dist)
 
 
+def axis_columns(rows: dict[str, np.ndarray]) -> dict[str, float]:
+    """The three OK columns of each axis alone (``ok_rise_p`` ... ``ok_overshoot_r``)."""
+    out = {}
+    for a, name in enumerate(AXES):
+        mine = rows["axis"] == a
+        cols = table_columns({k: np.asarray(v)[mine] for k, v in rows.items()})
+        out.update({f"{ok}_{name}": cols[ok] for ok in (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)})
+    return out
+
+
+def saturation(trace: Trace, model: str) -> dict[str, float]:
+    """% of samples with the altitude loop's thrust at its cap, and with motor 1's mixed
+    command (thrust - phi/2 - theta/2 - psi, :func:`env.kernels.rotor_omegas`) above its
+    ceiling: what the physics took from every attitude controller alike."""
+    c = trace.commands
+    pwm1 = c[..., 0] - 0.5 * c[..., 1] - 0.5 * c[..., 2] - c[..., 3]
+    ceiling = get_preset(model).params.pwm_max * trace.failure_factor[:, None]
+    return {
+        S.THRUST_SATURATED: float(100 * np.mean(c[..., 0] >= THRUST_MAX)),
+        S.MOTOR1_CAPPED: float(100 * np.mean(np.rint(pwm1) > ceiling)),
+    }
+
+
 def evaluate_controller(
     controller: Controller, spec: EvalSpec, condition: Condition | str, model: str
 ) -> Evaluation:
@@ -143,6 +166,8 @@ def evaluate_controller(
     commands = trace.commands[:, ::SUBSTEPS, 1:] / np.asarray(CMD_LIMITS)  # one row per control step
     metrics[S.CHATTER] = float(np.abs(np.diff(commands, axis=1)).mean())
     metrics[S.TOTAL_PLATEAUS] = int(rows[N_STABLE_PLATEAUS].sum())
+    metrics.update(axis_columns(rows))
+    metrics.update(saturation(trace, model))
     metrics.update(
         severity=cond.resolved(get_preset(model)),
         n_episodes=spec.queries,

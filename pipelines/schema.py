@@ -8,8 +8,9 @@ from __future__ import annotations
 
 from stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
 
-# 2: severity in the evaluation and episode keys; 3: the hyperparams table; 4: train_cpu_s
-SCHEMA_VERSION = 4
+# 2: severity in the evaluation and episode keys; 3: the hyperparams table; 4: train_cpu_s;
+# 5: per-axis OK columns and the thrust and motor-1 saturation of every evaluation
+SCHEMA_VERSION = 5
 
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
@@ -32,6 +33,17 @@ CHATTER = "chatter"  # mean |change| of the normalised commands per control step
 TABLE_METRICS = (*METRICS, CHATTER)
 TABLE_HEADERS = (*METRIC_HEADERS, "chatter")
 TOTAL_PLATEAUS = "n_plateaus"  # a checkpoint's stable plateaus: the sum of n_stable_plateaus
+# The three OK columns of each axis alone (p roll, q pitch, r yaw): ok_rise_p, ..., ok_overshoot_r.
+AXIS_NAMES = {"p": "roll", "q": "pitch", "r": "yaw"}
+AXIS_OK = tuple(f"{ok}_{a}" for ok in (OK_RISE, OK_OFFSET, OK_OVERSHOOT) for a in AXIS_NAMES)
+AXIS_OK_HEADERS = tuple(f"{h} {n}" for h in METRIC_HEADERS[:3] for n in AXIS_NAMES.values())
+# What the physics left the controller, % of an evaluation's samples: the altitude loop's
+# thrust at its cap (THRUST_MAX), and motor 1's mixed command above its PWM ceiling (the
+# failure's cap; at the thrust cap, half of motor 1's moment directions are gone).
+THRUST_SATURATED = "thrust_saturated_pct"
+MOTOR1_CAPPED = "motor1_capped_pct"
+PER_AXIS_METRICS = (*AXIS_OK, THRUST_SATURATED, MOTOR1_CAPPED)
+PER_AXIS_HEADERS = (*AXIS_OK_HEADERS, "thrust sat %", "motor 1 capped %")
 
 TRIAL_KEY = ("trial_id",)
 SEVERITY = "severity"  # of the test condition, resolved (0 for nominal): env.conditions
@@ -74,6 +86,7 @@ EVALUATIONS: dict[str, str] = {
     STL_SCORE: "DOUBLE",
     MEAN_REWARD: "DOUBLE",
     CHATTER: "DOUBLE",
+    **{m: "DOUBLE" for m in PER_AXIS_METRICS},
     TOTAL_PLATEAUS: "BIGINT",
     "n_episodes": "INTEGER",
     "diverged": "INTEGER",

@@ -316,3 +316,23 @@ def test_frame_stack_and_commands_are_built_identically_in_the_env_and_the_batch
     rollout(PolicyController(recording, obs_set, "wind"), q, "wind", horizon=4.0, disturbances=dist)
     n = min(len(env_seen), len(batch_seen)) - 1
     np.testing.assert_allclose(np.array(batch_seen[:n]), np.array(env_seen[:n]), rtol=1e-5, atol=1e-6)
+
+
+def test_per_axis_columns_make_up_the_whole_and_saturation_is_measured():
+    from pipelines import schema as S
+    from pipelines.evaluate import evaluate_once
+
+    nominal = evaluate_once(PIDController("pid2"), 30, "nominal", "paper", seed=2)
+    failure = evaluate_once(PIDController("pid2"), 30, "motor_failure", "paper", seed=2)
+    for ev in (nominal, failure):
+        rows, m = ev.episodes, ev.metrics
+        has = rows["n_stable_plateaus"] > 0
+        counts = [int(np.sum(has & (rows["axis"] == a))) for a in ("p", "q", "r")]
+        for ok in (S.OK_OFFSET, S.OK_OVERSHOOT):  # means over rows: the axes weigh by their rows
+            whole = sum(n * m[f"{ok}_{a}"] for n, a in zip(counts, "pqr", strict=True)) / sum(counts)
+            assert whole == pytest.approx(m[ok], abs=1e-9)
+        assert 0 <= m[S.THRUST_SATURATED] <= 100 and 0 <= m[S.MOTOR1_CAPPED] <= 100
+    # healthy motors never reach 65535 here; a capped motor 1 does, at the thrust cap
+    assert nominal.metrics[S.MOTOR1_CAPPED] == 0.0
+    assert failure.metrics[S.MOTOR1_CAPPED] > 5.0
+    assert failure.metrics[S.THRUST_SATURATED] > 5.0
