@@ -25,6 +25,7 @@ import sys
 import time
 from pathlib import Path
 
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]  # bench/env.py is not the env package
 COLUMNS = ("ok_rise", "ok_offset", "ok_overshoot")
 
 
@@ -47,7 +48,6 @@ def trial_fields(seed: int) -> dict:
 def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
     if tree is not None:
         sys.path.insert(0, str(tree.resolve()))
-    sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
     import dataclasses
 
     import pyarrow.parquet as pq

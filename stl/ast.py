@@ -8,6 +8,7 @@ separate evaluator over this tree (:mod:`stl.reference`, :mod:`stl.fast`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -32,9 +33,22 @@ class Formula(Node):
     __slots__ = ()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Const(Term):
+    """A number. Equal (and hashed alike) only to a Const of the same IEEE value, sign of zero
+    included: 0.0 == -0.0 in Python, but 1 / 0.0 and 1 / -0.0 differ, so a compiler that
+    shares equal subexpressions must not take one for the other."""
+
     value: float
+
+    def _key(self) -> tuple[float, float]:
+        return (self.value, math.copysign(1.0, self.value))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Const) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash((Const, *self._key()))
 
 
 @dataclass(frozen=True)

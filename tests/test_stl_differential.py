@@ -90,3 +90,19 @@ def test_constant_folding_removes_constant_arithmetic():
     assert list(spec.code[:, 0]).count(machine.CONST) == 1
     batch = TraceBatch(np.arange(3.0), {"x": np.array([4.0, 5.0, 6.0])})
     assert list(spec.evaluate(batch)["p"][0]) == [False, False, True]
+
+
+def test_signed_zeros_are_not_shared_as_one_constant():
+    """Found by hypothesis: 0.0 == -0.0 in Python, so a compiler sharing equal subexpressions
+    by value once gave 0.5 / -0.0 (-inf) to a spec that divided by +0.0 (+inf)."""
+    from stl import ast as A
+
+    zero_neg = A.Ite(A.BoolConst(True), A.Apply("neg", (A.Const(0.0),)), A.Const(0.0))
+    a = A.Apply("+", (A.Signal("x"), zero_neg))
+    b = A.Apply(
+        "/", (A.Const(0.5), A.AggOn("max", -0.3, -0.3, A.Ite(A.BoolConst(True), A.Const(0.0), A.Const(0.5))))
+    )
+    batch = TraceBatch(np.array([0.0]), {"x": np.zeros((1, 1))}, {"x": -np.inf})
+    together = CompiledSpec({"a": a, "b": b}).evaluate(batch)
+    assert same(together["b"], evaluate_fast(b, batch))
+    assert A.Const(0.0) != A.Const(-0.0) and A.Const(0.0) == A.Const(0.0)
