@@ -7,7 +7,11 @@ highest validation STL score (eval seed 0) averaged over the conditions the reci
 trained under (a mixture: every member with a positive weight), then measured on test
 queries (``--test-seed``, default 1000) under each test condition of the grid. Printed per
 recipe and test condition: the median, minimum and maximum over seeds of the three OK
-columns and of their sum (``ok_sum``), and PID2's row; the last line is one JSON object.
+columns and of their sum (``ok_sum``), PID2's row, and the ceiling: per (episode, axis), the
+best that any controller judged here (every recipe's selected checkpoints, both PIDs) did
+on the same queries and disturbances, aggregated as the paper's columns. Every column also
+comes per axis (roll, pitch, yaw), with the share of samples where the altitude loop's thrust
+and motor 1 were at their caps. The last line is one JSON object.
 
 Usage: ``python bench/robust.py [--json] [--grid grids/robust.yaml] [--seeds N] [--out DIR]
 [--workers W] [--test-seed 1000] [--query-class easy]``. ``--out`` keeps (and resumes) the
@@ -62,7 +66,39 @@ def select(rows: list[dict], conditions: set[str]) -> tuple[int, float]:
 
 
 def judged(metrics: dict) -> dict:
-    return {**{c: metrics[c] for c in OK}, "ok_sum": sum(metrics[c] for c in OK)}
+    return {
+        **{c: metrics[c] for c in OK},
+        "ok_sum": sum(metrics[c] for c in OK),
+        **{c: metrics[c] for c in S.PER_AXIS_METRICS},
+    }
+
+
+def ceiling(episodes: list[dict]) -> dict:
+    """The best any of these controllers did on each (episode, axis) of the same queries and
+    disturbances, aggregated as the paper's columns: an upper bound of what was reached, which
+    tells the physics' limit (every controller stops there) from a training gap (one does
+    better). Plateaus depend only on the query, so the rows line up."""
+    import numpy as np
+
+    from stl.observers import (
+        OFFSET_VIOLATIONS,
+        OVERSHOOT_VIOLATIONS,
+        RISING_NOT_REACHED,
+        RISING_REACHED,
+        table_columns,
+    )
+
+    rows = {k: np.asarray(v) for k, v in episodes[0].items()}
+    for ep in episodes[1:]:
+        for k in (OFFSET_VIOLATIONS, OVERSHOOT_VIOLATIONS, RISING_NOT_REACHED):
+            rows[k] = np.minimum(rows[k], ep[k])
+        rows[RISING_REACHED] = np.maximum(rows[RISING_REACHED], ep[RISING_REACHED])
+    out = table_columns(rows)
+    axis = rows["axis"]
+    for name in S.AXIS_NAMES:
+        cols = table_columns({k: v[axis == name] for k, v in rows.items()})
+        out.update({f"{ok}_{name}": cols[ok] for ok in OK})
+    return {**{c: out[c] for c in OK}, "ok_sum": sum(out[c] for c in OK), **{c: out[c] for c in S.AXIS_OK}}
 
 
 def main() -> None:
@@ -101,6 +137,7 @@ def main() -> None:
             con.close()
         ours = {t.trial_id: t for t in grid.trials}
         recipes: dict[str, dict] = {}
+        episodes: dict[str, list[dict]] = {}  # by test condition: every judged controller's rows
         for trial_id, spec in ours.items():
             mine = [r for r in rows if r["trial_id"] == trial_id]
             if not mine:
@@ -117,24 +154,31 @@ def main() -> None:
                 ev = dataclasses.replace(
                     spec.eval, eval_seed=args.test_seed, query_class=args.query_class or spec.eval.query_class
                 )
-                metrics = evaluate_controller(controller, ev, cond, spec.model).metrics
-                entry["by_condition"].setdefault(cond.label(_preset(spec)), []).append(judged(metrics))
+                evaluation = evaluate_controller(controller, ev, cond, spec.model)
+                label_c = cond.label(_preset(spec))
+                entry["by_condition"].setdefault(label_c, []).append(judged(evaluation.metrics))
+                episodes.setdefault(label_c, []).append(evaluation.episodes)
         spec0 = grid.trials[0]
         test_eval = dataclasses.replace(
             spec0.eval, eval_seed=args.test_seed, query_class=args.query_class or spec0.eval.query_class
         )
-        pid2 = {
-            cond.label(_preset(spec0)): judged(
-                evaluate_controller(make_controller("pid2"), test_eval, cond, spec0.model).metrics
-            )
-            for cond in conditions
-        }
+        pid2 = {}
+        for cond in conditions:
+            label_c = cond.label(_preset(spec0))
+            for name in ("pid2", "pid1"):
+                evaluation = evaluate_controller(make_controller(name), test_eval, cond, spec0.model)
+                episodes.setdefault(label_c, []).append(evaluation.episodes)
+                if name == "pid2":
+                    pid2[label_c] = judged(evaluation.metrics)
     result: dict = {
         "grid": data["name"],
         "test_seed": args.test_seed,
         "query_class": test_eval.query_class,
         "selection": "highest validation STL score averaged over the recipe's training conditions",
-        "pid2": {c: {SHORT[k]: round(v, 2) for k, v in m.items()} for c, m in pid2.items()},
+        "pid2": {c: {SHORT.get(k, k): round(v, 2) for k, v in m.items()} for c, m in pid2.items()},
+        "ceiling": {
+            c: {SHORT.get(k, k): round(v, 2) for k, v in ceiling(e).items()} for c, e in episodes.items()
+        },
         "recipes": {},
     }
     for label, entry in recipes.items():
@@ -144,7 +188,8 @@ def main() -> None:
         }
         for cond, runs in entry["by_condition"].items():
             summary[cond] = {
-                SHORT[k]: {s: round(v, 2) for s, v in spread([r[k] for r in runs]).items()} for k in runs[0]
+                SHORT.get(k, k): {s: round(v, 2) for s, v in spread([r[k] for r in runs]).items()}
+                for k in runs[0]
             }
         result["recipes"][label] = summary
     if not args.json:
@@ -167,7 +212,10 @@ def _print_table(result: dict) -> None:
         f"{result['grid']}: test queries ({result['query_class']}, seed {result['test_seed']}); "
         "median [min, max] over seeds"
     )
-    rows = [("PID2", {c: {k: {"median": v} for k, v in m.items()} for c, m in result["pid2"].items()})]
+    rows = [
+        (name, {c: {k: {"median": v} for k, v in m.items()} for c, m in result[key].items()})
+        for name, key in (("PID2", "pid2"), ("ceiling (best of every controller here)", "ceiling"))
+    ]
     rows += [
         (label, {c: v for c, v in s.items() if isinstance(v, dict)}) for label, s in result["recipes"].items()
     ]
@@ -177,6 +225,7 @@ def _print_table(result: dict) -> None:
             cells = "  ".join(
                 f"{k} {v['median']:.2f}" + (f" [{v['min']:.2f}, {v['max']:.2f}]" if "min" in v else "")
                 for k, v in cols.items()
+                if k in SHORT.values()
             )
             print(f"  {cond:>14}: {cells}")
 
