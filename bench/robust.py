@@ -14,8 +14,10 @@ comes per axis (roll, pitch, yaw), with the share of samples where the altitude 
 and motor 1 were at their caps. The last line is one JSON object.
 
 Usage: ``python bench/robust.py [--json] [--grid grids/robust.yaml] [--seeds N] [--out DIR]
-[--workers W] [--test-seed 1000] [--query-class easy]``. ``--out`` keeps (and resumes) the
-sweep; ``--query-class medium`` judges the same checkpoints on harder test queries.
+[--workers W] [--test-seed 1000] [--query-class easy] [--curves N]``. ``--out`` keeps (and
+resumes) the sweep; ``--query-class medium`` judges the same checkpoints on harder test
+queries; ``--curves N`` also tests every selected checkpoint at N severities from 0 to 1.5x
+the default of each condition (the severity curves).
 """
 
 from __future__ import annotations
@@ -33,7 +35,10 @@ from quality import spread  # noqa: I001 (this folder's helper, before it leaves
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
+import numpy as np  # noqa: E402
+
 from dashboards.tables import recipe_label  # noqa: E402
+from env.conditions import Condition  # noqa: E402
 from env.params import get_preset  # noqa: E402
 from env.pid import make_controller  # noqa: E402
 from pipelines import schema as S  # noqa: E402
@@ -41,6 +46,13 @@ from pipelines.database import open_readonly  # noqa: E402
 from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
 from pipelines.trial import checkpoint_controller  # noqa: E402
+from stl.observers import (  # noqa: E402
+    OFFSET_VIOLATIONS,
+    OVERSHOOT_VIOLATIONS,
+    RISING_NOT_REACHED,
+    RISING_REACHED,
+    table_columns,
+)
 from sweep.grid import parse_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
 
@@ -80,14 +92,6 @@ def ceiling(episodes: list[dict]) -> dict:
     better). Plateaus depend only on the query, so the rows line up."""
     import numpy as np
 
-    from stl.observers import (
-        OFFSET_VIOLATIONS,
-        OVERSHOOT_VIOLATIONS,
-        RISING_NOT_REACHED,
-        RISING_REACHED,
-        table_columns,
-    )
-
     rows = {k: np.asarray(v) for k, v in episodes[0].items()}
     for ep in episodes[1:]:
         for k in (OFFSET_VIOLATIONS, OVERSHOOT_VIOLATIONS, RISING_NOT_REACHED):
@@ -112,6 +116,9 @@ def main() -> None:
     )
     parser.add_argument("--out", type=Path, default=None, help="keep the sweep here (resumable)")
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument(
+        "--curves", type=int, default=0, help="also test at N severities from 0 to 1.5x the default"
+    )
     args = parser.parse_args()
     data = yaml.safe_load(args.grid.read_text())
     if args.seeds:
@@ -121,7 +128,15 @@ def main() -> None:
     if args.workers:
         data.setdefault("resources", {})["workers"] = args.workers
     grid = parse_grid(data)
-    conditions = grid.trials[0].eval.test_conditions
+    conditions = list(grid.trials[0].eval.test_conditions)
+    if args.curves:
+        preset = get_preset(grid.trials[0].model)
+        for name in ("motor_failure", "wind"):
+            top = 1.5 * Condition(name).resolved(preset)
+            for sev in np.linspace(0.0, top, args.curves):
+                cond = Condition(name, round(float(sev), 4))
+                if cond.resolved(preset) != Condition(name).resolved(preset) and cond not in conditions:
+                    conditions.append(cond)
     with tempfile.TemporaryDirectory(prefix="qs-robust-", dir="/tmp") as tmp:
         out = (args.out or Path(tmp) / "sweep").resolve()
         run_sweep(grid, out, echo=lambda _: None)
