@@ -90,8 +90,6 @@ def ceiling(episodes: list[dict]) -> dict:
     disturbances, aggregated as the paper's columns: an upper bound of what was reached, which
     tells the physics' limit (every controller stops there) from a training gap (one does
     better). Plateaus depend only on the query, so the rows line up."""
-    import numpy as np
-
     rows = {k: np.asarray(v) for k, v in episodes[0].items()}
     for ep in episodes[1:]:
         for k in (OFFSET_VIOLATIONS, OVERSHOOT_VIOLATIONS, RISING_NOT_REACHED):
