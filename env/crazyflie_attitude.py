@@ -47,7 +47,15 @@ import gymnasium as gym
 import numpy as np
 from numba import njit
 
-from env.conditions import KINDS, TrainingDistribution, episode_rng, sample_episode, single
+from env.conditions import (
+    KINDS,
+    Condition,
+    SeverityRange,
+    TrainingDistribution,
+    episode_rng,
+    sample_episode,
+    single,
+)
 from env.errors import InputError
 from env.kernels import advance_batch
 from env.observations import (
@@ -171,12 +179,9 @@ class CrazyflieAttitudeEnv(gym.Env):
             self.training = single(condition, severity, "severity")
         self.condition = "mixture" if self.training.is_mixture else self.training.members[0].name
         # The severity of a fixed condition (None when drawn per episode).
-        first = self.training.members[0].severity
-        self.severity = (
-            None
-            if self.training.is_mixture or isinstance(first, tuple)
-            else self.training.draw(np.random.default_rng(0), self.preset)[1]
-        )
+        first = self.training.members[0]
+        drawn = self.training.is_mixture or isinstance(first.severity, SeverityRange)
+        self.severity = None if drawn else Condition(first.name, first.severity).resolved(self.preset)
         self.query_mode = query_mode or self.preset.train_query_mode
         self.query_class = query_class
         self.episode_s = float(episode_s)
