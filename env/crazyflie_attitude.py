@@ -24,7 +24,9 @@ first gust, longer than a 1 s training episode).
 ### Reward
 ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
 (:func:`env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
-target on the current plateau's step costs 1 + w times as much (:mod:`env.reward`).
+target on the current plateau's step costs 1 + w times as much (:mod:`env.reward`). A
+``reward_model`` (:class:`env.reward.EpisodeReward`, e.g. the STL reward of
+``stl.reward``) replaces it; -1 when an episode terminates early either way.
 
 ### Starting state
 z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0, then the
@@ -69,7 +71,7 @@ from env.observations import (
 from env.params import CMD_LIMITS, CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
 from env.pid import altitude_pid_kernel
 from env.queries import n_control_steps, sample_training_query
-from env.reward import overshoot_error, plateau_directions, tracking_reward
+from env.reward import EpisodeReward, overshoot_error, plateau_directions, tracking_reward
 
 _NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
 WIND_SCHEDULE_S = 20.0  # a wind training episode is a window of a schedule this long
@@ -170,6 +172,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         query_class: str = "easy",
         episode_s: float = 1.0,
         overshoot_penalty: float = 0.0,
+        reward_model: EpisodeReward | None = None,
     ):
         self.preset = get_preset(model)
         self.obs_set = check_obs_set(obs_set, model)
@@ -186,6 +189,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         self.query_class = query_class
         self.episode_s = float(episode_s)
         self.overshoot_penalty = float(overshoot_penalty)
+        self.reward_model = reward_model  # None: the tracking reward (env.reward)
         if not self.overshoot_penalty >= 0:
             raise InputError(f"overshoot_penalty: expected a weight >= 0, got {overshoot_penalty!r}")
         if not self.episode_s > 0:
@@ -230,6 +234,8 @@ class CrazyflieAttitudeEnv(gym.Env):
             query[:, 2] = 0.0
         self._query = np.concatenate([query, query[-1:]])
         self._direction = plateau_directions(self._query, self._state[0, 7:10])
+        if self.reward_model is not None:
+            self.reward_model.reset(self._query, CONTROL_DT)
         self._k = 0
         self._flags[:] = (True, False)
         self._alt[:] = 0.0
@@ -286,6 +292,8 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._flags,
             *_NO_RECORD,
         )
+        if self.reward_model is not None:  # the sample after the step: its rates, its query
+            reward = self.reward_model(k + 1, self._state[0, 7:10], self._query[k + 1])
         self._k = k + 1
         nonfinite = not self._flags[0]
         oob = bool(self._flags[1])

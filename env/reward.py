@@ -5,11 +5,15 @@ control step (Omega_max = pi per axis). One compiled function serves the env's c
 An optional shaping term (``overshoot_penalty`` w, 0 by default: the paper's reward) adds
 ``w * sum_axes max(0, (rate - query) * d)`` to the error, with d the sign of the step that
 started the current plateau (:func:`plateau_directions`): going past the target costs 1 + w
-times as much as falling short of it, which is what the STL overshoot bound asks."""
+times as much as falling short of it, which is what the STL overshoot bound asks.
+
+Any other reward comes from outside this layer through :class:`EpisodeReward` (the STL
+reward, ``stl.reward.StlReward``, which the trial layer hands to the env)."""
 
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 from numba import njit
@@ -42,3 +46,14 @@ def overshoot_error(rates, query, direction):
     for a in range(3):
         total += max(0.0, (rates[a] - query[a]) * direction[a])
     return total
+
+
+class EpisodeReward(Protocol):
+    """A reward the env takes from outside: told each episode's query, then asked for every
+    control step's reward from the sample after it (rates and query at that sample)."""
+
+    def reset(self, query: np.ndarray, dt: float) -> None:
+        """The episode's query [K, 3] on the control grid, ``dt`` seconds apart."""
+
+    def __call__(self, k: int, rates: np.ndarray, query: np.ndarray) -> float:
+        """The reward of the step that ends at sample k."""

@@ -37,6 +37,7 @@ SBX_RECIPE = 2
 # observation sets named their features it observed the paper's (TrialSpec.from_stored).
 OBS_LAYOUT = 2
 BASELINES = ("pid1", "pid2")
+REWARDS = ("tracking", "stl")
 NOISE_KINDS = ("normal", "ou", "none")
 # Action noise by default for the deterministic-policy algorithms: TD3 does not explore
 # without it (the original ran TD3 with none); DDPG gets the original's OU noise.
@@ -150,6 +151,9 @@ class TrialSpec:
     backend: str = "sb3"
     # The reward's overshoot shaping weight (env.reward; 0: the paper's reward).
     overshoot_penalty: float = 0.0
+    # tracking: the paper's reward (with overshoot_penalty); stl: the attitude spec's clause
+    # margins at every step (stl.reward), judged by the same spec as the evaluation.
+    reward: str = "tracking"
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
@@ -186,6 +190,12 @@ class TrialSpec:
         if self.total_steps % self.checkpoints:
             raise InputError(
                 f"total_steps: {self.total_steps} is not divisible into {self.checkpoints} checkpoints"
+            )
+        _one_of("reward", self.reward, REWARDS)
+        if self.reward == "stl" and self.overshoot_penalty:
+            raise InputError(
+                f"overshoot_penalty: {self.overshoot_penalty!r} shapes the tracking reward; "
+                "reward stl judges overshoot itself (expected 0)"
             )
         penalty = self.overshoot_penalty
         if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
@@ -237,6 +247,8 @@ class TrialSpec:
             d.pop("backend")
         if not self.overshoot_penalty:  # and trials on the paper's reward
             d.pop("overshoot_penalty")
+        if self.reward == "tracking":  # the reward every trial had before
+            d.pop("reward")
         if self.train_mixture is None:
             d.pop("train_mixture")
         else:
@@ -266,6 +278,7 @@ class TrialSpec:
                 "study",
                 "backend",
                 "overshoot_penalty",
+                "reward",
             ):
                 d.pop(key, None)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)

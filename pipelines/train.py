@@ -85,16 +85,22 @@ def resume_seed(seed: int, step: int) -> int:
 
 
 def make_env(spec: TrialSpec) -> gym.Env:
-    """The training env of a trial (frame-stacked for a ``stackK`` observation set)."""
-    return with_frame_stack(
-        CrazyflieAttitudeEnv(
-            obs_set=spec.obs,
-            condition=spec.training,
-            model=spec.model,
-            query_mode=spec.query_mode,
-            overshoot_penalty=spec.overshoot_penalty,
-        )
+    """The training env of a trial (frame-stacked for a ``stackK`` observation set; with the
+    attitude spec's reward for ``reward: stl``, judged by the evaluation's STL preset)."""
+    reward = None
+    if spec.reward == "stl":
+        from stl.reward import StlReward
+
+        reward = StlReward(spec.eval.stl_preset)
+    env = CrazyflieAttitudeEnv(
+        obs_set=spec.obs,
+        condition=spec.training,
+        model=spec.model,
+        query_mode=spec.query_mode,
+        overshoot_penalty=spec.overshoot_penalty,
+        reward_model=reward,
     )
+    return with_frame_stack(env)
 
 
 def check_hyperparams(spec: TrialSpec) -> None:

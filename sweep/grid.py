@@ -17,6 +17,7 @@ model: paper
 backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
 query_mode: null           # the model preset's training queries
 overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (env.reward)
+reward: tracking           # or stl: the attitude spec's clause margins at every step (stl.reward)
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
@@ -59,6 +60,7 @@ TOP = (
     "tune",
     "backend",
     "overshoot_penalty",
+    "reward",
 )
 SCHEDULERS = ("none", "asha", "median")
 SEARCHES = ("none", "optuna")
@@ -226,7 +228,7 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
     hyper, space = _split_distributions(hyper)
     common = {
         k: data[k]
-        for k in ("checkpoints", "model", "query_mode", "backend", "overshoot_penalty")
+        for k in ("checkpoints", "model", "query_mode", "backend", "overshoot_penalty", "reward")
         if k in data
     }
     steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p["algo"] for p in points})

@@ -336,3 +336,84 @@ def test_per_axis_columns_make_up_the_whole_and_saturation_is_measured():
     assert nominal.metrics[S.MOTOR1_CAPPED] == 0.0
     assert failure.metrics[S.MOTOR1_CAPPED] > 5.0
     assert failure.metrics[S.THRUST_SATURATED] > 5.0
+
+
+def test_the_stl_reward_is_the_specs_robustness_over_a_recorded_episode():
+    """Record an episode of the env trained on reward: stl, then judge the same 0.03 s trace
+    offline with the attitude spec: at every plateau start, the minimum of the reward's
+    overshoot (offset) margins over the clause's window is the clause's robustness there,
+    alpha |step| - overshoot (beta |step| - offset), and the rising margins' maximum is
+    the robustness of F[0,T] reached; each step's reward is the documented mean."""
+    import math
+
+    from stl.fast import CompiledSpec
+    from stl.observers import SPEC_PATH, observer_params
+    from stl.parser import load_spec
+    from stl.reward import StlReward
+    from stl.signals import TraceBatch
+
+    reward = StlReward("published")
+    e = CrazyflieAttitudeEnv(query_mode="multi_axis", reward_model=reward, episode_s=3.0)
+    obs, _ = e.reset(seed=2)
+    rates, rewards = [e._state[0, 7:10].copy()], []
+    done = False
+    while not done:
+        obs, r, term, trunc, _ = e.step(np.tanh(3.0 * obs).astype(np.float32))
+        rates.append(e._state[0, 7:10].copy())
+        rewards.append(r)
+        done = term or trunc
+    assert not term
+    x = np.array(rates)  # [K + 1, 3]: sample j is the state at 0.03 j
+    q = e._query[: len(x)]
+    margins = np.array([reward.margins(j, x[j], q[j]) for j in range(len(x))])  # [K+1, axis, clause]
+    for j in range(1, len(x)):  # each reward: the mean over axes of the tightest open clause
+        want = []
+        for a in range(3):
+            steps = np.abs(reward._windows[j, a])
+            opened = [min(1.0, max(-1.0, m / s)) for m, s in zip(margins[j, a], steps, strict=True) if s]
+            want.append(min(opened) if opened else max(-1.0, -abs(x[j, a] - q[j, a]) / math.pi))
+        assert rewards[j - 1] == pytest.approx(np.mean(want), abs=1e-12)
+    params = observer_params("published")
+    spec = load_spec(SPEC_PATH, params)
+    terms = CompiledSpec({k: spec.exports[k] for k in ("becomes_stable", "step", "overshoot", "offset")})
+    t = 0.03 * np.arange(len(x))
+    out = terms.evaluate(TraceBatch(t, {"x": x.T.copy(), "q": q.T.copy()}, {"x": -np.inf, "q": -np.inf}))
+    rise = CompiledSpec({"r": spec.exports["rising_ok"]}, robust=True).evaluate(
+        TraceBatch(t, {"x": x.T.copy(), "q": q.T.copy()}, {"x": -np.inf, "q": -np.inf})
+    )["r"]
+    checked = 0
+    for a in range(3):
+        for j in np.flatnonzero(out["becomes_stable"][a]):
+            s = out["step"][a, j]
+
+            # On[a, b] at t0: from the sample in force at t0 + a to the one in force at t0 + b
+            def in_force(time):
+                return int(np.flatnonzero(t <= time + 1e-9)[-1])
+
+            ovs = list(range(j, in_force(t[j] + params["T1"]) + 1))
+            off = list(range(in_force(t[j] + params["T1"]), in_force(t[j] + params["T"]) + 1))
+            np.testing.assert_allclose(
+                margins[ovs, a, 0].min(), params["alpha"] * abs(s) - out["overshoot"][a, j], atol=1e-12
+            )
+            np.testing.assert_allclose(
+                margins[off, a, 1].min(), params["beta"] * abs(s) - out["offset"][a, j], atol=1e-12
+            )
+            rising = margins[[i for i in ovs + off], a, 2].max()
+            if rise[a, j] > 0 or rising > 0:  # F[0,T] reached: its robustness is the margins' max
+                assert (rising > 0) == (rise[a, j] > 0)
+            checked += 1
+    assert checked >= 6  # a few plateaus on every axis
+
+
+def test_reward_stl_is_a_trial_field_with_an_id_of_its_own():
+    a = TrialSpec(algo="td3")
+    b = TrialSpec(algo="td3", reward="stl")
+    assert a.trial_id != b.trial_id and "reward" not in json.loads(a.canonical())
+    with pytest.raises(input_errors(), match="reward: unknown value 'rtamt'"):
+        TrialSpec(algo="td3", reward="rtamt")
+    with pytest.raises(input_errors(), match="overshoot_penalty: 2.0 shapes the tracking reward"):
+        TrialSpec(algo="td3", reward="stl", overshoot_penalty=2.0)
+    from pipelines.train import make_env
+
+    env = make_env(b)
+    assert env.reward_model is not None
