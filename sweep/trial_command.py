@@ -36,7 +36,9 @@ def train_command(
     config: Path | None = typer.Option(None, help="YAML with trial fields (flags override it)"),
     algo: str | None = typer.Option(None, help="sac, td3, ddpg, ppo (or pid1, pid2: no training)"),
     layers: str | None = typer.Option(None, help="hidden layer widths, e.g. 32,32"),
-    obs: str | None = typer.Option(None, help="err3, rates_err6 or rates_err_thrust7"),
+    obs: str | None = typer.Option(
+        None, help="a base set (err3, rates_err6, ...) then +features: err3+wind+failure"
+    ),
     train_condition: str | None = typer.Option(None, help="nominal, motor_failure or wind"),
     train_severity: float | None = typer.Option(
         None, help="severity of the training condition (default: the model's)"

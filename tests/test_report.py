@@ -46,6 +46,10 @@ def fake_trial(out, spec: TrialSpec, evaluations: dict[tuple[int, str], tuple[fl
             }
             metrics = {m: 1.0 for m in S.METRICS}
             metrics.update(ok_rise=rise, ok_offset=off, ok_overshoot=ovs)
+            metrics.update({m: 0.0 for m in S.PER_AXIS_METRICS})  # every axis alike
+            metrics.update(
+                {f"{ok}_{a}": v for ok, v in zip(OK, (rise, off, ovs), strict=True) for a in S.AXIS_NAMES}
+            )
             evs.append(
                 {
                     **key,

@@ -240,6 +240,7 @@ def test_bad_training_distributions_name_the_field(entry, message):
             {"obs": "err3+paper", "train_condition": "mixture", "train_mixture": {"wind": 1}},
             r"obs: 'err3\+paper': '\+paper' needs a single training condition",
         ),
+        ({"obs": "err3+cmd+stack0"}, r"obs: 'err3\+cmd\+stack0': a stack of 0 frames; expected at least 1"),
         ({"train_condition": "mixture"}, r"train_mixture: expected a mapping"),
         ({"train_mixture": {"wind": 1}}, r"train_mixture: given, but train_condition is not 'mixture'"),
     ],
