@@ -107,7 +107,10 @@ def known_db(tmp_path):
 def test_tables_follow_the_papers_selection(known_db):
     report = build_report(known_db)
     names = list(report.tables)
-    assert names == ["pids_and_best_networks", "robustness", "trained_under_motor_failure"]
+    assert names == ["pids_and_best_networks", "robustness", "trained_under_motor_failure", "per_axis"]
+    # per_axis: every row of the main tables once, with the axes' columns
+    assert len(report.tables["per_axis"]) == 8
+    assert all(r["ok_rise_q"] == r["ok_rise"] for r in report.tables["per_axis"])
     main = report.tables["pids_and_best_networks"]
     assert [r["controller"] for r in main] == [
         "pid2",
@@ -137,8 +140,10 @@ def test_json_csv_md_formats(known_db):
     assert {"controller", "condition", *S.METRICS} <= set(row)
     assert row["controller"] == "pid2" and row["ok_offset"] == 50
     csv_text = write_report(known_db, "csv", None)
-    assert csv_text.splitlines()[0] == "table,controller,condition,severity," + ",".join(S.TABLE_METRICS)
-    assert len(csv_text.splitlines()) == 1 + 4 + 2 + 2
+    assert csv_text.splitlines()[0] == "table,controller,condition,severity," + ",".join(
+        (*S.TABLE_METRICS, *S.PER_AXIS_METRICS)
+    )
+    assert len(csv_text.splitlines()) == 1 + 4 + 2 + 2 + 8  # the last 8: the per_axis table
     published = write_report(known_db, "csv", None, compare_published=True)
     assert "pid2 (published),nominal,0.0,70.52,0.52,100.0" in published
 
