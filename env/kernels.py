@@ -244,3 +244,23 @@ def advance_batch(
                 end_step[n] = j
             elif not _inside(x, low, high):
                 left_bounds[n] = True
+
+
+@njit(cache=True, error_model="numpy")
+def aero_accelerations(states, commands, factors, wind, P, out):
+    """The angular accelerations (rad/s^2) that drag and wind alone give each sample of a
+    trace: states [N, S, 10], commands [N, S, 4], factors [N], wind [N, S, 3], out [N, S, 3]
+    (as :func:`rk4_step` adds them: over the inertia, or raw where the preset says so)."""
+    omega, fa, ma = np.empty(4), np.empty(3), np.empty(3)
+    for n in range(states.shape[0]):
+        for s in range(states.shape[1]):
+            x, c = states[n, s], commands[n, s]
+            rotor_omegas(c[0], c[1], c[2], c[3], factors[n], P, omega)
+            cf, sf, ct, st = math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5])
+            aero_force_moment(
+                x, cf, sf, ct, st, omega, wind[n, s, 0], wind[n, s, 1], wind[n, s, 2], P, fa, ma
+            )
+            if P[AERO_OVER_I] == 0.0:
+                out[n, s, 0], out[n, s, 1], out[n, s, 2] = ma[0], ma[1], ma[2]
+            else:
+                out[n, s, 0], out[n, s, 1], out[n, s, 2] = ma[0] / P[IX], ma[1] / P[IY], ma[2] / P[IZ]

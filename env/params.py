@@ -89,6 +89,17 @@ class CrazyflieParams:
         """Per-motor PWM at hover (about 47,366 for m = 0.028)."""
         return (self.hover_omega() - self.C2) / self.C1
 
+    def authority(self) -> tuple[float, float, float]:
+        """The angular accelerations (rad/s^2) of the largest attitude commands at hover,
+        linearised: cmd_phi c moves two motors by -c/2 and two by +c/2, so Mx = 4 CT arm
+        omega_h C1 c; cmd_psi c moves all four by +-c, so Mz = 8 CD omega_h C1 c. About 3.8,
+        3.8 and 2.0 rad/s^2 for ``paper``: what a controller has against a disturbance."""
+        w = self.hover_omega()
+        roll = 4 * self.CT * self.arm * w * self.C1 * CMD_LIMITS[0] / self.Ix
+        pitch = 4 * self.CT * self.arm * w * self.C1 * CMD_LIMITS[1] / self.Iy
+        yaw = 8 * self.CD * w * self.C1 * CMD_LIMITS[2] / self.Iz
+        return roll, pitch, yaw
+
 
 PACKED_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(CrazyflieParams))
 

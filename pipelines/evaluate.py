@@ -17,10 +17,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from env.conditions import Condition, check_condition, check_severity
+from env.conditions import KINDS, Condition, check_condition, check_severity
 from env.controllers import Controller
+from env.kernels import aero_accelerations
 from env.observations import observation_layout
-from env.params import CMD_LIMITS, SUBSTEPS, THRUST_MAX, get_preset
+from env.params import CMD_LIMITS, SUBSTEPS, THRUST_MAX, get_preset, pack
 from env.pid import make_controller
 from env.policy import PolicyController
 from env.queries import sample_queries
@@ -135,16 +136,31 @@ def axis_columns(rows: dict[str, np.ndarray]) -> dict[str, float]:
     return out
 
 
-def saturation(trace: Trace, model: str) -> dict[str, float]:
-    """% of samples with the altitude loop's thrust at its cap, and with motor 1's mixed
-    command (thrust - phi/2 - theta/2 - psi, :func:`env.kernels.rotor_omegas`) above its
-    ceiling: what the physics took from every attitude controller alike."""
+def saturation(trace: Trace, model: str, aero: bool = False) -> dict[str, float]:
+    """% of samples with the altitude loop's thrust at its cap, with motor 1's mixed command
+    (thrust - phi/2 - theta/2 - psi, :func:`env.kernels.rotor_omegas`) above its ceiling,
+    and (where drag acts: ``aero``) with the drag and wind's angular acceleration beyond the
+    largest command's on some axis: what the physics took from every controller alike."""
     c = trace.commands
     pwm1 = c[..., 0] - 0.5 * c[..., 1] - 0.5 * c[..., 2] - c[..., 3]
-    ceiling = get_preset(model).params.pwm_max * trace.failure_factor[:, None]
+    params = get_preset(model).params
+    ceiling = params.pwm_max * trace.failure_factor[:, None]
+    beyond = 0.0
+    if trace.wind.any() or aero:
+        accel = np.empty(trace.state.shape[:2] + (3,))
+        aero_accelerations(
+            np.ascontiguousarray(trace.state),
+            np.ascontiguousarray(c),
+            trace.failure_factor,
+            np.ascontiguousarray(trace.wind),
+            pack(params),
+            accel,
+        )
+        beyond = float(100 * np.mean((np.abs(accel) > np.array(params.authority())).any(axis=-1)))
     return {
         S.THRUST_SATURATED: float(100 * np.mean(c[..., 0] >= THRUST_MAX)),
         S.MOTOR1_CAPPED: float(100 * np.mean(np.rint(pwm1) > ceiling)),
+        S.BEYOND_AUTHORITY: beyond,
     }
 
 
@@ -167,7 +183,7 @@ def evaluate_controller(
     metrics[S.CHATTER] = float(np.abs(np.diff(commands, axis=1)).mean())
     metrics[S.TOTAL_PLATEAUS] = int(rows[N_STABLE_PLATEAUS].sum())
     metrics.update(axis_columns(rows))
-    metrics.update(saturation(trace, model))
+    metrics.update(saturation(trace, model, KINDS[cond.name].aero))
     metrics.update(
         severity=cond.resolved(get_preset(model)),
         n_episodes=spec.queries,

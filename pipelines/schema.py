@@ -40,10 +40,14 @@ AXIS_OK_HEADERS = tuple(f"{h} {n}" for h in METRIC_HEADERS[:3] for n in AXIS_NAM
 # What the physics left the controller, % of an evaluation's samples: the altitude loop's
 # thrust at its cap (THRUST_MAX), and motor 1's mixed command above its PWM ceiling (the
 # failure's cap; at the thrust cap, half of motor 1's moment directions are gone).
+# And the drag and wind's angular acceleration beyond what the largest attitude command
+# gives at hover (env.params.CrazyflieParams.authority), on any axis: no controller holds
+# its rates there.
 THRUST_SATURATED = "thrust_saturated_pct"
 MOTOR1_CAPPED = "motor1_capped_pct"
-PER_AXIS_METRICS = (*AXIS_OK, THRUST_SATURATED, MOTOR1_CAPPED)
-PER_AXIS_HEADERS = (*AXIS_OK_HEADERS, "thrust sat %", "motor 1 capped %")
+BEYOND_AUTHORITY = "aero_beyond_authority_pct"
+PER_AXIS_METRICS = (*AXIS_OK, THRUST_SATURATED, MOTOR1_CAPPED, BEYOND_AUTHORITY)
+PER_AXIS_HEADERS = (*AXIS_OK_HEADERS, "thrust sat %", "motor 1 capped %", "wind > authority %")
 
 TRIAL_KEY = ("trial_id",)
 SEVERITY = "severity"  # of the test condition, resolved (0 for nominal): env.conditions
