@@ -24,7 +24,9 @@ first gust, longer than a 1 s training episode).
 ### Reward
 ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
 (:func:`env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
-target on the current plateau's step costs 1 + w times as much (:mod:`env.reward`). A
+target on the current plateau's step costs 1 + w times as much (:mod:`env.reward`); with
+``action_rate_penalty`` c > 0, every step's change of the normalised commands costs
+``c |a_t - a_(t-1)|_1`` rad/s of error (a_(-1) = 0), against bang-bang policies. A
 ``reward_model`` (:class:`env.reward.EpisodeReward`, e.g. the STL reward of
 ``stl.reward``) replaces it; -1 when an episode terminates early either way.
 
@@ -85,6 +87,7 @@ def _train_step(
     query,
     direction,
     penalty,
+    rate_penalty,
     next_query,
     next_gust,
     next_wind,
@@ -112,9 +115,12 @@ def _train_step(
     flags [2] (bool, in/out): alive, left bounds; returns the reward."""
     altitude_pid_kernel(state[:, 0], alt[0:1], alt[1:2], 2, CONTROL_DT, THRUST_MAX, thrust)
     cmd[0, 0] = thrust[0]
+    change = 0.0  # |a_t - a_{t-1}|_1 of the normalised commands
     for a in range(3):
-        prev_cmd[0, a] = min(max(action[a], -1.0), 1.0)
-        cmd[0, 1 + a] = prev_cmd[0, a] * scale[a]
+        new = min(max(action[a], -1.0), 1.0)
+        change += abs(new - prev_cmd[0, a])
+        prev_cmd[0, a] = new
+        cmd[0, 1 + a] = new * scale[a]
     thrust[0] = thrust[0] / THRUST_MAX
     end = np.empty(1, dtype=np.int64)
     advance_batch(
@@ -140,6 +146,7 @@ def _train_step(
         err += abs(query[a] - state[0, 7 + a])
     if penalty > 0.0:
         err += penalty * overshoot_error(state[0, 7:10], query, direction)
+    err += rate_penalty * change
     integrate_error(state, next_query, integral)
     observation_kernel(
         state,
@@ -172,6 +179,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         query_class: str = "easy",
         episode_s: float = 1.0,
         overshoot_penalty: float = 0.0,
+        action_rate_penalty: float = 0.0,
         reward_model: EpisodeReward | None = None,
     ):
         self.preset = get_preset(model)
@@ -189,6 +197,9 @@ class CrazyflieAttitudeEnv(gym.Env):
         self.query_class = query_class
         self.episode_s = float(episode_s)
         self.overshoot_penalty = float(overshoot_penalty)
+        self.action_rate_penalty = float(action_rate_penalty)
+        if not self.action_rate_penalty >= 0:
+            raise InputError(f"action_rate_penalty: expected a weight >= 0, got {action_rate_penalty!r}")
         self.reward_model = reward_model  # None: the tracking reward (env.reward)
         if not self.overshoot_penalty >= 0:
             raise InputError(f"overshoot_penalty: expected a weight >= 0, got {overshoot_penalty!r}")
@@ -271,6 +282,7 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._query[k],
             self._direction[k],
             self.overshoot_penalty,
+            self.action_rate_penalty,
             self._query[k + 1 : k + 2],
             self._gust[k + 1 : k + 2],
             self._wind[:, j],

@@ -7,6 +7,11 @@ An optional shaping term (``overshoot_penalty`` w, 0 by default: the paper's rew
 started the current plateau (:func:`plateau_directions`): going past the target costs 1 + w
 times as much as falling short of it, which is what the STL overshoot bound asks.
 
+An action-rate term (``action_rate_penalty`` c, 0 by default) adds ``c |a_t - a_(t-1)|_1``
+(normalised commands, a_(-1) = 0) to the error: training under gusts, where the best action
+is often a saturated one, otherwise learns a bang-bang policy that chatters everywhere
+(temporal smoothness, as in CAPS, Mysore et al. 2021).
+
 Any other reward comes from outside this layer through :class:`EpisodeReward` (the STL
 reward, ``stl.reward.StlReward``, which the trial layer hands to the env)."""
 

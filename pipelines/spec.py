@@ -154,6 +154,8 @@ class TrialSpec:
     # tracking: the paper's reward (with overshoot_penalty); stl: the attitude spec's clause
     # margins at every step (stl.reward), judged by the same spec as the evaluation.
     reward: str = "tracking"
+    # The reward's action-rate weight (env.reward; 0: none): c |a_t - a_(t-1)|_1 per step.
+    action_rate_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
@@ -196,6 +198,13 @@ class TrialSpec:
             raise InputError(
                 f"overshoot_penalty: {self.overshoot_penalty!r} shapes the tracking reward; "
                 "reward stl judges overshoot itself (expected 0)"
+            )
+        rate = self.action_rate_penalty
+        if isinstance(rate, bool) or not isinstance(rate, int | float) or not rate >= 0:
+            raise InputError(f"action_rate_penalty: expected a weight >= 0, got {rate!r}")
+        if self.reward == "stl" and rate:
+            raise InputError(
+                f"action_rate_penalty: {rate!r} shapes the tracking reward; expected 0 with reward stl"
             )
         penalty = self.overshoot_penalty
         if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
@@ -249,6 +258,8 @@ class TrialSpec:
             d.pop("overshoot_penalty")
         if self.reward == "tracking":  # the reward every trial had before
             d.pop("reward")
+        if not self.action_rate_penalty:
+            d.pop("action_rate_penalty")
         if self.train_mixture is None:
             d.pop("train_mixture")
         else:
@@ -279,6 +290,7 @@ class TrialSpec:
                 "backend",
                 "overshoot_penalty",
                 "reward",
+                "action_rate_penalty",
             ):
                 d.pop(key, None)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)

@@ -98,6 +98,7 @@ def make_env(spec: TrialSpec) -> gym.Env:
         model=spec.model,
         query_mode=spec.query_mode,
         overshoot_penalty=spec.overshoot_penalty,
+        action_rate_penalty=spec.action_rate_penalty,
         reward_model=reward,
     )
     return with_frame_stack(env)

@@ -18,6 +18,7 @@ backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
 query_mode: null           # the model preset's training queries
 overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (env.reward)
 reward: tracking           # or stl: the attitude spec's clause margins at every step (stl.reward)
+action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
@@ -61,6 +62,7 @@ TOP = (
     "backend",
     "overshoot_penalty",
     "reward",
+    "action_rate_penalty",
 )
 SCHEDULERS = ("none", "asha", "median")
 SEARCHES = ("none", "optuna")
@@ -228,7 +230,15 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
     hyper, space = _split_distributions(hyper)
     common = {
         k: data[k]
-        for k in ("checkpoints", "model", "query_mode", "backend", "overshoot_penalty", "reward")
+        for k in (
+            "checkpoints",
+            "model",
+            "query_mode",
+            "backend",
+            "overshoot_penalty",
+            "reward",
+            "action_rate_penalty",
+        )
         if k in data
     }
     steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p["algo"] for p in points})

@@ -418,3 +418,31 @@ def test_reward_stl_is_a_trial_field_with_an_id_of_its_own():
 
     env = make_env(b)
     assert env.reward_model is not None
+
+
+def test_the_action_rate_penalty_charges_each_change_of_the_commands():
+    """reward = max(-1, -(|e|_1 + c |a_t - a_(t-1)|_1) / 3 pi), a_(-1) = 0, against the same
+    episode without it."""
+    actions = np.array(
+        [[0.5, -0.2, 0.1], [0.5, -0.2, 0.1], [-1.0, 2.0, 0.3], [0.0, 0.0, 0.0]], dtype=np.float32
+    )
+
+    def run(c):
+        e = CrazyflieAttitudeEnv(query_mode="multi_axis", action_rate_penalty=c)
+        e.reset(seed=9)
+        out = []
+        for a in actions:
+            _, r, *_ = e.step(a)
+            out.append((r, np.abs(e._query[len(out)] - e._state[0, 7:10]).sum()))
+        return out
+
+    plain, charged = run(0.0), run(0.25)
+    prev = np.zeros(3)
+    for (r0, err0), (r1, err1), a in zip(plain, charged, actions, strict=True):
+        assert err0 == pytest.approx(err1) and r0 == pytest.approx(max(-1.0, -err0 / (3 * np.pi)))
+        change = np.abs(np.clip(a, -1, 1) - prev).sum()
+        assert r1 == pytest.approx(max(-1.0, -(err0 + 0.25 * change) / (3 * np.pi)))
+        prev = np.clip(a, -1, 1)
+    assert TrialSpec(algo="td3", action_rate_penalty=0.1).trial_id != TrialSpec(algo="td3").trial_id
+    with pytest.raises(input_errors(), match="action_rate_penalty: expected a weight >= 0, got -1"):
+        TrialSpec(algo="td3", action_rate_penalty=-1)
