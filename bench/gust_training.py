@@ -1,0 +1,101 @@
+"""What training under gusts does to the paper-level TD3 recipe: short diagnostic trials
+(60k steps, seed 0) that differ from the nominal recipe in one lever each (the training
+condition or its severity, the observation set, the learning rate, the action-rate
+penalty, a mixture, gamma), judged at their final checkpoint on 50 validation queries
+(eval seed 0), nominal and under wind, with the chatter. A diagnostic of where training
+breaks, not a quality claim: one seed, no selection, no test queries.
+
+Usage: ``python bench/gust_training.py [--json] [--out DIR] [--variants a,b,...]``; the last
+line is one JSON object. ``--out`` keeps (and resumes) the trials.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+
+import pyarrow.parquet as pq  # noqa: E402
+
+from pipelines.spec import TrialSpec  # noqa: E402
+from pipelines.trial import run_trial  # noqa: E402
+
+RECIPE = {
+    "algo": "td3",
+    "layers": [64, 64],
+    "model": "paper",
+    "backend": "sbx",
+    "query_mode": "multi_axis",
+    "overshoot_penalty": 2.0,
+    "hyperparams": {"learning_rate": 0.001, "train_freq": 8, "gradient_steps": 8},
+    "action_noise": {"kind": "normal", "sigma": 0.1},
+    "total_steps": 60000,
+    "checkpoints": 2,
+    "seed": 0,
+    "eval": {"queries": 50, "test_conditions": ["nominal", "wind"]},
+}
+MIX = {"nominal": 0.5, "motor_failure": 0.25, "wind": 0.25}
+
+
+def hyper(**kw) -> dict:
+    return {"hyperparams": {**RECIPE["hyperparams"], **kw}}
+
+
+VARIANTS: dict[str, dict] = {
+    "nominal": {},
+    "wind@0": {"train_condition": "wind", "train_severity": 0.0},
+    "wind@1": {"train_condition": "wind", "train_severity": 1.0},
+    "wind@U[0,3]": {"train_condition": "wind", "train_severity": {"uniform": [0, 3]}},
+    "wind": {"train_condition": "wind"},
+    "wind, lr 3e-4": {"train_condition": "wind", **hyper(learning_rate=0.0003)},
+    "wind, action rate 0.1": {"train_condition": "wind", "action_rate_penalty": 0.1},
+    "wind, err3+wind, action rate 0.1": {
+        "train_condition": "wind",
+        "obs": "err3+wind",
+        "action_rate_penalty": 0.1,
+    },
+    "wind, err3+wind, gamma 0.9": {"train_condition": "wind", "obs": "err3+wind", **hyper(gamma=0.9)},
+    "mixture": {"train_condition": "mixture", "train_mixture": MIX},
+    "mixture, err3+wind+failure": {
+        "train_condition": "mixture",
+        "train_mixture": MIX,
+        "obs": "err3+wind+failure",
+    },
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--out", type=Path, default=None, help="keep the trials here (resumable)")
+    parser.add_argument("--variants", default=None, help="comma-separated names (default: all)")
+    args = parser.parse_args()
+    names = args.variants.split(",") if args.variants else list(VARIANTS)
+    result: dict = {"recipe": RECIPE, "variants": {}}
+    with tempfile.TemporaryDirectory(prefix="qs-gusts-", dir="/tmp") as tmp:
+        out = (args.out or Path(tmp)).resolve()
+        for name in names:
+            spec = TrialSpec.from_dict({**RECIPE, **VARIANTS[name]})
+            t0 = time.perf_counter()
+            run_trial(spec, out)
+            path = out / "results" / spec.trial_id / f"evaluations_{spec.total_steps}.parquet"
+            rows = {r["test_condition"]: r for r in pq.read_table(path).to_pylist()}
+            result["variants"][name] = {
+                "wall_s": round(time.perf_counter() - t0, 1),
+                **{
+                    cond: {k: round(r[k], 3) for k in ("ok_rise", "ok_offset", "ok_overshoot", "chatter")}
+                    for cond, r in rows.items()
+                },
+            }
+            if not args.json:
+                print(name, json.dumps(result["variants"][name]), flush=True)
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
