@@ -59,6 +59,7 @@ VARIANTS: dict[str, dict] = {
         "obs": "err3+wind",
         "action_rate_penalty": 0.1,
     },
+    "wind, err3+wind, gamma 0.95": {"train_condition": "wind", "obs": "err3+wind", **hyper(gamma=0.95)},
     "wind, err3+wind, gamma 0.9": {"train_condition": "wind", "obs": "err3+wind", **hyper(gamma=0.9)},
     "mixture": {"train_condition": "mixture", "train_mixture": MIX},
     "mixture, err3+wind+failure": {

@@ -2,7 +2,10 @@
 # grids/paper-level.yaml trained nominal, under wind and under a mixture of every condition,
 # each network judged under nominal, motor failure and wind. What a network observes is its
 # own axis (env.observations): err3 alone, or with the air velocity its drag sees (+wind)
-# and motor 1's loss (+failure).
+# and motor 1's loss (+failure). gamma 0.9 instead of the recipe's 0.99: with gusts the
+# policy cannot see coming, the long-horizon critic does not fit and TD3 learns a bang-bang
+# policy (bench/gust_training.py: at 60k steps under wind, chatter 0.53 and OK offset 0.2 at
+# 0.99; 0.082 and 79.4 at 0.9).
 name: robust
 axes:
   - algo: [td3]
@@ -17,7 +20,7 @@ axes:
     seed: [0, 1, 2]
   - algo: [td3]
     layers: [[64, 64]]
-    obs: [err3, err3+wind+failure]
+    obs: [err3+wind+failure]
     train_condition:
       - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: 0.25}}
     seed: [0, 1, 2]
@@ -28,7 +31,7 @@ backend: sbx
 query_mode: multi_axis
 overshoot_penalty: 2.0
 hyperparams:
-  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8, gamma: 0.9}
 action_noise:
   td3: {kind: normal, sigma: 0.1}
 eval:
