@@ -42,7 +42,7 @@ from env.conditions import Condition  # noqa: E402
 from env.params import get_preset  # noqa: E402
 from env.pid import make_controller  # noqa: E402
 from pipelines import schema as S  # noqa: E402
-from pipelines.database import open_readonly  # noqa: E402
+from pipelines.database import read_rows  # noqa: E402
 from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
 from pipelines.trial import checkpoint_controller  # noqa: E402
@@ -138,16 +138,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="qs-robust-", dir="/tmp") as tmp:
         out = (args.out or Path(tmp) / "sweep").resolve()
         run_sweep(grid, out, echo=lambda _: None)
-        con = open_readonly(out)
-        try:
-            rel = con.execute(
-                "SELECT e.trial_id, e.checkpoint_step, e.test_condition, e.stl_score, t.spec_json, "
-                "t.train_cpu_s FROM evaluations e JOIN trials t USING (trial_id)"
-            )
-            names = [d[0] for d in rel.description]
-            rows = [dict(zip(names, r, strict=True)) for r in rel.fetchall()]
-        finally:
-            con.close()
+        rows = read_rows(
+            out,
+            "SELECT e.trial_id, e.checkpoint_step, e.test_condition, e.stl_score, t.spec_json, "
+            "t.train_cpu_s FROM evaluations e JOIN trials t USING (trial_id)",
+        )
         ours = {t.trial_id: t for t in grid.trials}
         recipes: dict[str, dict] = {}
         episodes: dict[str, list[dict]] = {}  # by test condition: every judged controller's rows

@@ -27,7 +27,7 @@ from pathlib import Path
 from env.conditions import Condition, default_severity
 from env.params import get_preset
 from pipelines import schema as S
-from pipelines.database import open_readonly
+from pipelines.database import read_rows
 from pipelines.errors import InputError
 from pipelines.evaluate import evaluate_controller
 from pipelines.spec import BASELINES, TrialSpec
@@ -83,18 +83,13 @@ class Report:
 def load_rows(out: Path) -> list[dict]:
     """Every evaluation of a completed or running trial, with the trial's parameters (a
     running trial's rows carry ``status = 'running'``)."""
-    con = open_readonly(out)
-    try:
-        rel = con.execute(
-            "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, t.status, e.* "
-            "FROM evaluations e JOIN trials t USING (trial_id) "
-            "WHERE t.status IN ('completed', 'stopped', 'running') "
-            "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition, e.severity"
-        )
-        names = [d[0] for d in rel.description]
-        rows = [dict(zip(names, r, strict=True)) for r in rel.fetchall()]
-    finally:
-        con.close()
+    rows = read_rows(
+        out,
+        "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, t.status, e.* "
+        "FROM evaluations e JOIN trials t USING (trial_id) "
+        "WHERE t.status IN ('completed', 'stopped', 'running') "
+        "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition, e.severity",
+    )
     if not rows:
         raise InputError(f"{out}: the experiment database has no evaluations yet")
     return rows

@@ -172,3 +172,14 @@ def open_readonly(out: str | Path, retries: int = 20) -> duckdb.DuckDBPyConnecti
         con.close()
         raise InputError(f"{path}: schema version {found}, expected {S.SCHEMA_VERSION}")
     return con
+
+
+def read_rows(out: str | Path, sql: str) -> list[dict]:
+    """The rows of one read-only query on a sweep's database, as dicts by column name."""
+    con = open_readonly(out)
+    try:
+        rel = con.execute(sql)
+        names = [d[0] for d in rel.description]
+        return [dict(zip(names, r, strict=True)) for r in rel.fetchall()]
+    finally:
+        con.close()

@@ -263,20 +263,25 @@ def _policy(obs: np.ndarray) -> np.ndarray:
     return np.tanh(obs @ w)
 
 
+def _episode(e, **reset) -> tuple[list[np.ndarray], np.ndarray]:
+    """The observations of one episode of ``e`` under :func:`_policy`, and its initial state."""
+    obs, _ = e.reset(**reset)
+    x0 = e.unwrapped._state[0].copy()
+    seen, done = [obs], False
+    while not done:
+        obs, _, term, trunc, _ = e.step(_policy(obs[None])[0].astype(np.float32))
+        seen.append(obs)
+        done = term or trunc
+    return seen, x0
+
+
 def test_frame_stack_is_reset_every_episode_and_is_gymnasiums_in_the_env():
     from env.crazyflie_attitude import with_frame_stack
 
     e = with_frame_stack(CrazyflieAttitudeEnv(obs_set="err3+cmd+stack4", condition="wind"))
     assert e.observation_space.shape == (4 * 6,)
     for seed in (0, 1):  # two episodes: the second starts from its own first frame again
-        obs, _ = e.reset(seed=seed)
-        seen = [obs]
-        done = False
-        while not done:
-            obs, _, term, trunc, _ = e.step(_policy(obs[None])[0].astype(np.float32))
-            seen.append(obs)
-            done = term or trunc
-        seen = np.array(seen)
+        seen = np.array(_episode(e, seed=seed)[0])
         frames = seen[:, -6:]  # the newest frame is last
         np.testing.assert_array_equal(seen, stack_reference(frames, 4))
         np.testing.assert_array_equal(frames[0, 3:], 0.0)  # no command before the first step
@@ -290,14 +295,7 @@ def test_frame_stack_and_commands_are_built_identically_in_the_env_and_the_batch
     obs_set = "err3+wind+cmd+stack3"
     base = CrazyflieAttitudeEnv(obs_set=obs_set, condition="wind", episode_s=4.0)
     e = with_frame_stack(base)
-    obs, _ = e.reset(seed=4, options={"episode": 2})  # the evaluation's episode 2: same wind
-    x0 = base._state[0].copy()
-    env_seen = [obs]
-    done = False
-    while not done:
-        obs, _, term, trunc, _ = e.step(_policy(obs[None])[0].astype(np.float32))
-        env_seen.append(obs)
-        done = term or trunc
+    env_seen, x0 = _episode(e, seed=4, options={"episode": 2})  # the evaluation's episode 2: same wind
     dist = sample_disturbances(4, 3, "wind", "paper", horizon=4.0)
     dist = dist._replace(
         initial_state=dist.initial_state[2:3],
