@@ -61,6 +61,7 @@ VARIANTS: dict[str, dict] = {
     },
     "wind, err3+wind, gamma 0.95": {"train_condition": "wind", "obs": "err3+wind", **hyper(gamma=0.95)},
     "wind, err3+wind, gamma 0.9": {"train_condition": "wind", "obs": "err3+wind", **hyper(gamma=0.9)},
+    "nominal, reward stl": {"reward": "stl", "overshoot_penalty": 0.0},
     "mixture": {"train_condition": "mixture", "train_mixture": MIX},
     "mixture, err3+wind+failure": {
         "train_condition": "mixture",
