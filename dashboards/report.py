@@ -27,7 +27,7 @@ TITLES = {
     "trained_under_mixture": "Networks trained under a mixture of conditions, under each",
     "severity_curves": "PIDs and nominal best networks against the condition's severity",
     "selected_per_seed": "Each seed's selected checkpoint, per recipe, under its training condition",
-    "per_axis": "Per axis (roll, pitch, yaw), and what the physics left: thrust and motor 1 at their caps",
+    "per_axis": "Per axis (roll, pitch, yaw), and the share of time at the physics' limits",
     "seed_spread": "Spread over seeds of the selected checkpoint (median, min, max per column)",
 }
 

@@ -222,7 +222,6 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._thrust = np.zeros(1)
         self._integral = np.zeros((1, 3))  # the integrated error, reset every episode
         self._flags = np.ones(2, dtype=np.bool_)
-        self.episode_condition, self.episode_severity = self.condition, self.severity
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -239,7 +238,6 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._wind = np.ascontiguousarray(dist.wind[None, offset * SUBSTEPS :])
         self._gust = np.ascontiguousarray(dist.features[offset:])
         self._aero = KINDS[name].aero
-        self.episode_condition, self.episode_severity = name, severity
         query = sample_training_query(self.np_random, self.query_mode, self.episode_s, self.query_class)
         if name == "motor_failure" and self.preset.failure_zero_yaw_query:
             query[:, 2] = 0.0

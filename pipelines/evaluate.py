@@ -146,7 +146,7 @@ def saturation(trace: Trace, model: str, aero: bool = False) -> dict[str, float]
     params = get_preset(model).params
     ceiling = params.pwm_max * trace.failure_factor[:, None]
     beyond = 0.0
-    if trace.wind.any() or aero:
+    if aero:
         accel = np.empty(trace.state.shape[:2] + (3,))
         aero_accelerations(
             np.ascontiguousarray(trace.state),

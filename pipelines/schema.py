@@ -9,7 +9,7 @@ from __future__ import annotations
 from stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
 
 # 2: severity in the evaluation and episode keys; 3: the hyperparams table; 4: train_cpu_s;
-# 5: per-axis OK columns and the thrust and motor-1 saturation of every evaluation
+# 5: per-axis OK columns, and the share of time at the physics' limits, of every evaluation
 SCHEMA_VERSION = 5
 
 # The paper's nine table columns (percent and seconds), then our additions.
@@ -38,11 +38,10 @@ AXIS_NAMES = {"p": "roll", "q": "pitch", "r": "yaw"}
 AXIS_OK = tuple(f"{ok}_{a}" for ok in (OK_RISE, OK_OFFSET, OK_OVERSHOOT) for a in AXIS_NAMES)
 AXIS_OK_HEADERS = tuple(f"{h} {n}" for h in METRIC_HEADERS[:3] for n in AXIS_NAMES.values())
 # What the physics left the controller, % of an evaluation's samples: the altitude loop's
-# thrust at its cap (THRUST_MAX), and motor 1's mixed command above its PWM ceiling (the
-# failure's cap; at the thrust cap, half of motor 1's moment directions are gone).
-# And the drag and wind's angular acceleration beyond what the largest attitude command
-# gives at hover (env.params.CrazyflieParams.authority), on any axis: no controller holds
-# its rates there.
+# thrust at its cap (THRUST_MAX); motor 1's mixed command above its PWM ceiling (the
+# failure's cap; at the thrust cap, half of motor 1's moment directions are gone); the drag
+# and wind's angular acceleration beyond what the largest attitude command gives at hover
+# (env.params.CrazyflieParams.authority) on some axis, where no controller holds its rates.
 THRUST_SATURATED = "thrust_saturated_pct"
 MOTOR1_CAPPED = "motor1_capped_pct"
 BEYOND_AUTHORITY = "aero_beyond_authority_pct"

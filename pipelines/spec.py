@@ -265,7 +265,7 @@ class TrialSpec:
         else:
             d["train_mixture"] = mixture_mapping(self.training)
         base, tokens = split_obs(self.obs)
-        if "paper" in tokens and tokens == ("paper",):
+        if tokens == ("paper",):
             d["obs"] = base  # the published layouts keep the ids they always had
         elif self.train_condition != "nominal" and not tokens:
             d["obs_layout"] = OBS_LAYOUT  # a base set alone under a disturbance: no features

@@ -63,9 +63,9 @@ class StlReward:
         t = dt * np.arange(q.shape[1])
         batch = TraceBatch(t, {"x": np.zeros_like(q), "q": q}, {"x": -math.inf, "q": -math.inf})
         step = self._spec.evaluate(batch)["step"]  # [3, K]: non-zero where a plateau starts
-        windows = Windows(t)
-        ends = {b: windows.in_force(b)[1:] - 1 for b in (self.params["T1"], self.params["T"])}
-        t1, tt = ends[self.params["T1"]], ends[self.params["T"]]
+        windows = Windows(t)  # index in force at t_j + b, for each sample j
+        t1 = windows.in_force(self.params["T1"])[1:] - 1
+        tt = windows.in_force(self.params["T"])[1:] - 1
         self._windows = np.zeros((q.shape[1], 3, 3))  # [sample, axis, clause]
         for a, j in zip(*np.nonzero(step), strict=True):
             s = step[a, j]
