@@ -5,7 +5,8 @@ penalty, a mixture, gamma), judged at their final checkpoint on 50 validation qu
 (eval seed 0), nominal and under wind, with the chatter. A diagnostic of where training
 breaks, not a quality claim: one seed, no selection, no test queries.
 
-Usage: ``python bench/gust_training.py [--json] [--out DIR] [--variants a,b,...]``; the last
+Usage: ``python bench/gust_training.py [--json] [--out DIR] [--variants "a;b;..."]`` (names hold commas, so
+``;`` separates them); the last
 line is one JSON object. ``--out`` keeps (and resumes) the trials.
 """
 
@@ -61,6 +62,28 @@ VARIANTS: dict[str, dict] = {
     },
     "wind, err3+wind, gamma 0.95": {"train_condition": "wind", "obs": "err3+wind", **hyper(gamma=0.95)},
     "wind, err3+wind, gamma 0.9": {"train_condition": "wind", "obs": "err3+wind", **hyper(gamma=0.9)},
+    "wind, err3+wind, gamma 0.9, overshoot 0": {
+        "train_condition": "wind",
+        "obs": "err3+wind",
+        "overshoot_penalty": 0.0,
+        **hyper(gamma=0.9),
+    },
+    "wind, err3+wind, gamma 0.9, overshoot 0.5": {
+        "train_condition": "wind",
+        "obs": "err3+wind",
+        "overshoot_penalty": 0.5,
+        **hyper(gamma=0.9),
+    },
+    "wind, err3+wind+cmd+stack3, gamma 0.9": {
+        "train_condition": "wind",
+        "obs": "err3+wind+cmd+stack3",
+        **hyper(gamma=0.9),
+    },
+    "wind, err3+wind, gamma 0.9, batch 1024": {
+        "train_condition": "wind",
+        "obs": "err3+wind",
+        **hyper(gamma=0.9, batch_size=1024),
+    },
     "nominal, reward stl": {"reward": "stl", "overshoot_penalty": 0.0},
     "mixture": {"train_condition": "mixture", "train_mixture": MIX},
     "mixture, err3+wind+failure": {
@@ -75,9 +98,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
     parser.add_argument("--out", type=Path, default=None, help="keep the trials here (resumable)")
-    parser.add_argument("--variants", default=None, help="comma-separated names (default: all)")
+    parser.add_argument("--variants", default=None, help="names separated by ; (default: all)")
     args = parser.parse_args()
-    names = args.variants.split(",") if args.variants else list(VARIANTS)
+    names = args.variants.split(";") if args.variants else list(VARIANTS)
     result: dict = {"recipe": RECIPE, "variants": {}}
     with tempfile.TemporaryDirectory(prefix="qs-gusts-", dir="/tmp") as tmp:
         out = (args.out or Path(tmp)).resolve()

@@ -132,3 +132,34 @@ def severity_figure(curves: list[dict], path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     return path
+
+
+def worst_case_figure(trace, axis: int, clause: str, value: float, title: str, path: Path) -> Path:
+    """A falsification's worst episode: the three axes' rates against the query, the axis
+    whose ``clause`` margin is lowest (``value``, rad/s) in red, and the wind or the motor
+    loss below when the episode had one."""
+    windy = bool(np.any(trace.wind[0]))
+    fig = Figure(figsize=(10, 8 if windy else 7))
+    axes = fig.subplots(4 if windy else 3, 1, sharex=True)
+    for a, name in enumerate(("p", "q", "r")):
+        ax = axes[a]
+        ax.step(trace.t, trace.query[0, :, a], where="post", color="black", lw=1.1, label="query")
+        ax.plot(
+            trace.t, getattr(trace, name)[0], lw=1.0, color="tab:red" if a == axis else "tab:blue", label=name
+        )
+        ax.set_ylabel(f"{name} (rad/s)")
+    axes[axis].set_title(
+        f"worst: {clause} on {'pqr'[axis]}, margin {value:.4f} rad/s", fontsize=9, loc="left"
+    )
+    if windy:
+        axes[3].plot(trace.t, np.linalg.norm(trace.wind[0], axis=-1), color="tab:gray")
+        axes[3].set_ylabel("wind (m/s)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    loss = 1.0 - float(trace.failure_factor[0])
+    fig.suptitle(title + (f" (motor 1 loss {loss:.3f})" if loss > 0 else ""))
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=90)
+    tmp.replace(path)
+    return path

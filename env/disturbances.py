@@ -121,6 +121,53 @@ def sample_gusts(rng: np.random.Generator, sampler: str, horizon: float, peak_ma
     return GustSchedule(*parts[0], sampler)
 
 
+def gusts_to_fill(sampler: str, horizon: float) -> int:
+    """The most gusts (with their rests) that start within ``horizon``, plus the announced one."""
+    shape = GUST_SHAPES[sampler]
+    return int(math.ceil(horizon / (shape.rest_s[0] + shape.length_s[0]))) + 1
+
+
+def gust_unit_dims(sampler: str, horizon: float) -> int:
+    """Coordinates of :func:`gusts_from_unit`: a direction (3), then 6 per gust."""
+    return 3 + 6 * gusts_to_fill(sampler, horizon)
+
+
+def gusts_from_unit(u: np.ndarray, sampler: str, horizon: float, peak_max: float) -> GustSchedule:
+    """A gust schedule from a point of the unit cube (a search's parameters).
+
+    | coordinate | maps to |
+    |---|---|
+    | ``u[0:3]`` | the fixed direction, ``2 u - 1`` normalised (samplers with one direction) |
+    | ``u[3 + 6 i : 9 + 6 i]`` | gust i: rest, length, peak fraction, its own direction (3) |
+
+    The same compiled block reader as :func:`sample_gusts` turns them into gusts, so the
+    support is the sampler's: rests, lengths and peaks within its table, any direction."""
+    if sampler not in GUST_SHAPES:
+        raise InputError(f"gust sampler: unknown value {sampler!r}; expected one of {', '.join(GUST_SHAPES)}")
+    u = np.asarray(u, dtype=np.float64)
+    if u.shape != (gust_unit_dims(sampler, horizon),):
+        raise InputError(f"gust parameters: expected {gust_unit_dims(sampler, horizon)}, got shape {u.shape}")
+    shape = GUST_SHAPES[sampler]
+    block = np.ascontiguousarray(u[3:].reshape(-1, 6))
+    b = block.shape[0]
+    starts, lengths, peaks, dirs = np.empty(b), np.empty(b), np.empty(b), np.empty((b, 3))
+    fixed = 2.0 * u[:3] - 1.0 if shape.fixed_direction else np.zeros(3)
+    n, _ = _gusts_from_block(
+        block,
+        0.0,
+        horizon,
+        _BOUNDS[sampler],
+        peak_max,
+        fixed,
+        not shape.fixed_direction,
+        starts,
+        lengths,
+        peaks,
+        dirs,
+    )
+    return GustSchedule(starts[:n].copy(), lengths[:n].copy(), peaks[:n].copy(), dirs[:n].copy(), sampler)
+
+
 # The compiled path: one pass over increasing times with a moving gust index.
 _VELOCITY, _ANNOUNCED, _INSTANTANEOUS = 0, 1, 2  # what _gust_pass writes into out [T, 3 or 4]
 

@@ -87,6 +87,81 @@ def sample_axis_breakpoints(rng: np.random.Generator, cls: QueryClass, horizon: 
     return Breakpoints(np.array(times), np.array(values))
 
 
+def plateaus_to_fill(cls: QueryClass, horizon: float) -> int:
+    """The most plateaus after the first that one axis of a ``horizon`` query can hold."""
+    return int(math.ceil(horizon / cls.duration[0])) + 1
+
+
+def unit_dims(cls: QueryClass, horizon: float) -> int:
+    """Coordinates of one axis in :func:`axis_breakpoints_from_unit`: the first amplitude,
+    then a (duration, amplitude) pair per plateau."""
+    return 1 + 2 * plateaus_to_fill(cls, horizon)
+
+
+def axis_breakpoints_from_unit(u: np.ndarray, cls: QueryClass, horizon: float) -> Breakpoints:
+    """One axis of a query from a point of the unit cube (a search's parameters).
+
+    | coordinate | maps to |
+    |---|---|
+    | ``u[0]`` | the first amplitude, in ``cls.amplitude`` |
+    | ``u[2i + 1]`` | plateau i's duration, in ``cls.duration`` |
+    | ``u[2i + 2]`` | plateau i's amplitude, clipped to the sampler's constraints |
+
+    The sampler redraws an amplitude until ``|a - a_prev| <= max_step`` and ``|I + d a| <=
+    pi/4``; here it is clipped into that set instead (never empty when the amplitude range
+    holds 0), so every point is a query the sampler could draw and every query it can draw
+    is a point (the clip leaves valid amplitudes alone). Coordinates past the horizon are
+    unused."""
+    u = np.asarray(u, dtype=np.float64)
+    if u.shape != (unit_dims(cls, horizon),):
+        raise InputError(
+            f"query parameters: expected {unit_dims(cls, horizon)} per axis, got shape {u.shape}"
+        )
+    lo, hi = cls.amplitude
+    times, values = [0.0], [lo + (hi - lo) * u[0]]
+    t, integral = 0.0, 0.0
+    for i in range(plateaus_to_fill(cls, horizon)):
+        d = cls.duration[0] + (cls.duration[1] - cls.duration[0]) * u[2 * i + 1]
+        low = max(lo, values[-1] - cls.max_step, (-INTEGRAL_LIMIT - integral) / d)
+        high = min(hi, values[-1] + cls.max_step, (INTEGRAL_LIMIT - integral) / d)
+        a = min(max(lo + (hi - lo) * u[2 * i + 2], low), high)
+        integral += d * a
+        t += d
+        if t >= horizon:
+            break
+        times.append(t)
+        values.append(a)
+    return Breakpoints(np.array(times), np.array(values))
+
+
+def narrowed(
+    cls: QueryClass, amplitude: tuple[float, float] | None, duration: tuple[float, float] | None
+) -> QueryClass:
+    """``cls`` with a search's narrower amplitude and duration ranges; an error naming the
+    field for a range outside the class's (or an amplitude range without 0: the integral
+    filter needs it)."""
+    out = cls
+    for field, given, own in (("amplitude", amplitude, cls.amplitude), ("duration", duration, cls.duration)):
+        if given is None:
+            continue
+        lo, hi = (float(v) for v in given)
+        if not (own[0] <= lo <= hi <= own[1]):
+            raise InputError(
+                f"{field}: [{lo:g}, {hi:g}] is outside the {cls.name} class's [{own[0]:g}, {own[1]:g}]"
+            )
+        if field == "amplitude" and not lo <= 0.0 <= hi:
+            raise InputError(
+                f"amplitude: [{lo:g}, {hi:g}] must hold 0 (the query's integral filter needs it)"
+            )
+        out = QueryClass(
+            out.name,
+            (lo, hi) if field == "amplitude" else out.amplitude,
+            (lo, hi) if field == "duration" else out.duration,
+            out.max_step,
+        )
+    return out
+
+
 def on_control_grid(bp: Breakpoints, horizon: float) -> np.ndarray:
     """Values at each control step: previous-value interpolation on the grid ``0.03 i``."""
     k = n_control_steps(horizon)

@@ -64,7 +64,10 @@ TABLE_COLUMNS = (
     "max_offset",
     "max_overshoot",
 )
+# Clause margins per (episode, axis), the falsification's objective (:func:`plateau_margins`).
+CLAUSES = ("overshoot", "offset", "rising")
 _TERMS = ("becomes_stable", "step", "overshoot", "offset", "rise_time")
+_MARGIN_EXPORTS = ("becomes_stable", "step", "overshoot", "offset", "reach")
 _PROPERTIES = ("overshoot_ok", "offset_ok", "rising_ok")
 
 
@@ -87,6 +90,75 @@ def _compiled(items: tuple[tuple[str, float], ...]) -> CompiledSpec:
     return CompiledSpec(exports, robust=_PROPERTIES)
 
 
+@functools.lru_cache(maxsize=16)
+def _compiled_margins(items: tuple[tuple[str, float], ...]) -> CompiledSpec:
+    spec = load_spec(SPEC_PATH, dict(items))
+    return CompiledSpec({k: spec.exports[k] for k in _MARGIN_EXPORTS}, robust=("reach",))
+
+
+def _axis_traces(rates: np.ndarray, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """[n_episodes * 3, n] traces (row = episode * 3 + axis) of rates and queries [n_ep, n, 3]."""
+    rates, queries = np.asarray(rates, dtype=np.float64), np.asarray(queries, dtype=np.float64)
+    if rates.ndim != 3 or rates.shape[2] != 3 or rates.shape != queries.shape:
+        raise InputError(
+            f"rates and queries: expected equal shapes [n_episodes, n_samples, 3], "
+            f"got {rates.shape} and {queries.shape}"
+        )
+    n_ep, n, _ = rates.shape
+    return rates.transpose(0, 2, 1).reshape(n_ep * 3, n), queries.transpose(0, 2, 1).reshape(n_ep * 3, n)
+
+
+def _evaluated(t: np.ndarray, values: dict[str, float]) -> np.ndarray:
+    """The samples a property is judged at: enough look-back (eps) and look-ahead (T)."""
+    return (t - t[0] > values["eps"] + TIME_TOL) & (t[-1] - t > values["T"] + TIME_TOL)
+
+
+def margins_from_terms(terms: dict[str, np.ndarray], evaluated: np.ndarray, values: dict) -> np.ndarray:
+    """[traces, 3 clauses]: the smallest margin (rad/s) of each clause over a trace's plateau
+    starts (+inf without a plateau). ``terms``: the spec's ``becomes_stable``, ``step``,
+    ``overshoot``, ``offset`` and robust ``reach``, [traces, n]."""
+    starts = np.asarray(terms["becomes_stable"], dtype=bool) & evaluated
+    size = np.abs(terms["step"])
+    per_sample = (
+        values["alpha"] * size - terms["overshoot"],
+        values["beta"] * size - terms["offset"],
+        terms["reach"],
+    )
+    return np.stack([np.where(starts, m, np.inf).min(axis=1) for m in per_sample], axis=1)
+
+
+def plateau_margins(
+    t: np.ndarray,
+    rates: np.ndarray,
+    queries: np.ndarray,
+    preset: str = "published",
+    params: dict[str, float] | None = None,
+) -> np.ndarray:
+    """How far each clause of the spec is from failing, [n_episodes, 3 axes, 3 clauses]
+    (:data:`CLAUSES`), rad/s: the minimum over the plateau starts (where ``becomes_stable``
+    holds) of the robustness of the clause's bound (+inf on an axis without a plateau).
+
+    | clause | margin at a plateau start; x rate, q query, s step |
+    |---|---|
+    | overshoot | ``alpha abs(s) - overshoot`` (``On[0,T1] Max`` of how far x went past q) |
+    | offset | ``beta abs(s) - On[T1,T] Max abs(x - q)`` |
+    | rising | ``rho(F[0,T] abs(x - q) < gamma abs(q))`` |
+
+    A margin is negative exactly where the observers count a violation (a rising margin of
+    exactly 0 aside). Why not the implication's own robustness: ``becomes_stable -> ...``
+    is ``max(-rho(becomes_stable), ...)``, and ``rho(becomes_stable)`` is at most ``d`` (0.05
+    rad/s), so every violation would read as about -0.05 whatever its size: a flat floor
+    that no search can descend. Why not in units of the step: ``becomes_stable`` admits
+    steps of under 1e-3 rad/s (a step just before a change of under ``d`` within ``T``), on
+    which a relative margin is unbounded below for every controller."""
+    x, q = _axis_traces(rates, queries)
+    values = observer_params(preset, params)
+    batch = TraceBatch(t, {"x": x, "q": q}, {"x": -math.inf, "q": -math.inf})
+    terms = _compiled_margins(tuple(sorted(values.items()))).evaluate(batch)
+    margins = margins_from_terms(terms, _evaluated(batch.t, values), values)
+    return margins.reshape(-1, 3, 3)
+
+
 def observe(
     t: np.ndarray,
     rates: np.ndarray,
@@ -102,22 +174,13 @@ def observe(
     Properties are evaluated at the samples with ``t - t[0] > eps`` and ``t[-1] - t > T``
     (enough look-back and look-ahead), as on the original platform.
     """
-    rates, queries = np.asarray(rates, dtype=np.float64), np.asarray(queries, dtype=np.float64)
-    if rates.ndim != 3 or rates.shape[2] != 3 or rates.shape != queries.shape:
-        raise InputError(
-            f"rates and queries: expected equal shapes [n_episodes, n_samples, 3], "
-            f"got {rates.shape} and {queries.shape}"
-        )
+    x, q = _axis_traces(rates, queries)
     values = observer_params(preset, params)
     compiled = _compiled(tuple(sorted(values.items())))
-    n_ep, n, _ = rates.shape
-    x = rates.transpose(0, 2, 1).reshape(n_ep * 3, n)
-    q = queries.transpose(0, 2, 1).reshape(n_ep * 3, n)
+    n_ep = x.shape[0] // 3
     batch = TraceBatch(t, {"x": x, "q": q}, {"x": -math.inf, "q": -math.inf})
     result = compiled.evaluate(batch)
-    evaluated = (batch.t - batch.t[0] > values["eps"] + TIME_TOL) & (
-        batch.t[-1] - batch.t > values["T"] + TIME_TOL
-    )
+    evaluated = _evaluated(batch.t, values)
     stats = np.empty((n_ep * 3, len(STAT_NAMES) + len(ROBUSTNESS_NAMES)))
     _statistics(
         *(result[name] for name in (*_TERMS, *_PROPERTIES)),

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import typer
 
-from sweep import pid_command, report_command, run_command, status_command, stl_command, trial_command
+from sweep import (
+    falsify_command,
+    pid_command,
+    report_command,
+    run_command,
+    status_command,
+    stl_command,
+    trial_command,
+)
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -22,6 +30,7 @@ app.add_typer(stl_command.app, name="stl")
 app.command("train")(trial_command.train_command)
 app.command("evaluate")(trial_command.evaluate_command)
 app.command("ingest")(trial_command.ingest_command)
+app.command("falsify")(falsify_command.falsify)
 
 
 @app.callback()

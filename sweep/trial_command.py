@@ -110,20 +110,22 @@ def evaluate_command(
     stl_preset: str = typer.Option("published", help="published or paper-text"),
     obs: str | None = typer.Option(None, help="observation set of a checkpoint (default: its trial's)"),
     train_condition: str | None = typer.Option(None, help="condition the checkpoint was trained under"),
+    query_file: Path | None = typer.Option(
+        None, help="replay one episode: a worst case written by sweep falsify (its own condition)"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
-    """Evaluate one controller on seeded queries and print the paper's columns."""
+    """Evaluate one controller on seeded queries and print the paper's columns (or replay a
+    falsification's worst case with --query-file and print its clause margins)."""
     t0 = time.perf_counter()
     from pipelines import schema as S
-    from pipelines.evaluate import controller_for, evaluate_once
-    from pipelines.spec import BASELINES
-    from pipelines.trial import spec_of_checkpoint
+    from pipelines.evaluate import evaluate_once
 
-    trained = None if controller in BASELINES else spec_of_checkpoint(Path(controller))
-    obs_set = obs or (trained.obs if trained else "err3")
-    obs_condition = train_condition or (trained.train_condition if trained else "nominal")
+    ctl = resolve_controller(controller, obs, train_condition, model)
+    if query_file is not None:
+        return _replay(ctl, controller, query_file, stl_preset, as_json, t0)
     ev = evaluate_once(
-        controller_for(controller, obs_set, obs_condition, trained.model if trained else model),
+        ctl,
         queries,
         condition,
         model,
@@ -159,6 +161,44 @@ def evaluate_command(
         typer.echo(f"  {name:<14}{value:10.4f}" if name == S.CHATTER else f"  {name:<14}{value:10.2f}")
     typer.echo(f"  stl_score     {ev.metrics[S.STL_SCORE]:10.2f}")
     typer.echo("  " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
+
+
+def resolve_controller(source: str, obs: str | None, train_condition: str | None, model: str):
+    """``pid1``, ``pid2`` or a checkpoint zip as a controller; a checkpoint's observation set,
+    training condition and model come from its trial unless given."""
+    from pipelines.evaluate import controller_for
+    from pipelines.spec import BASELINES
+    from pipelines.trial import spec_of_checkpoint
+
+    trained = None if source in BASELINES else spec_of_checkpoint(Path(source))
+    obs_set = obs or (trained.obs if trained else "err3")
+    obs_condition = train_condition or (trained.train_condition if trained else "nominal")
+    return controller_for(source, obs_set, obs_condition, trained.model if trained else model)
+
+
+def _replay(ctl, source: str, path: Path, stl_preset: str, as_json: bool, t0: float) -> None:
+    """Judge a worst-case file's episode again and print its margins per axis and clause."""
+    from pipelines.falsify import replay
+    from stl.observers import CLAUSES
+
+    space, judged = replay(ctl, path, stl_preset)
+    margins = judged.margins[0]
+    result = {
+        "controller": source,
+        "condition": space.condition,
+        "severity": space.severity,
+        "robustness": float(margins.min()),
+        "margins": {a: dict(zip(CLAUSES, map(float, margins[i]), strict=True)) for i, a in enumerate("pqr")},
+        "total_s": time.perf_counter() - t0,
+    }
+    if as_json:
+        typer.echo(json.dumps(result))
+        return
+    typer.echo(f"{source} on {path} ({space.condition}, severity {space.severity:g}, model {space.model})")
+    typer.echo("  axis " + "".join(f"{c:>12}" for c in CLAUSES) + "  (margins, rad/s; < 0 violates)")
+    for i, a in enumerate("pqr"):
+        typer.echo(f"  {a:<5}" + "".join(f"{m:12.6f}" for m in margins[i]))
+    typer.echo(f"  robustness (the smallest) {result['robustness']:.9f}")
 
 
 @reports_bad_input
