@@ -84,6 +84,19 @@ VARIANTS: dict[str, dict] = {
         "obs": "err3+wind",
         **hyper(gamma=0.9, batch_size=1024),
     },
+    "wind, err3+wind, SAC, gamma 0.9": {
+        "train_condition": "wind",
+        "obs": "err3+wind",
+        "algo": "sac",
+        "action_noise": None,
+        **hyper(gamma=0.9),
+    },
+    "wind@1.5, err3+wind, gamma 0.9": {
+        "train_condition": "wind",
+        "train_severity": 1.5,
+        "obs": "err3+wind",
+        **hyper(gamma=0.9),
+    },
     "nominal, reward stl": {"reward": "stl", "overshoot_penalty": 0.0},
     "mixture": {"train_condition": "mixture", "train_mixture": MIX},
     "mixture, err3+wind+failure": {

@@ -163,3 +163,54 @@ def worst_case_figure(trace, axis: int, clause: str, value: float, title: str, p
     fig.savefig(tmp, dpi=90)
     tmp.replace(path)
     return path
+
+
+WORST_CASE_SOURCES = (
+    "pids_and_best_networks",
+    "robustness",
+    "trained_under_motor_failure",
+    "trained_under_wind",
+)
+
+
+def worst_case_figures(
+    out: Path, tables: dict[str, list[dict]], by_key: dict, directory: Path
+) -> dict[str, Path]:
+    """The worst case found for each PID and selected network of the main tables (eval.falsify),
+    replayed from the falsification table: a figure each, titled by controller and condition."""
+    from pipelines.database import read_rows
+    from pipelines.falsify import judge, parse_worst_case
+
+    found = {
+        (r["trial_id"], r["checkpoint_step"], r["test_condition"], r[S.SEVERITY]): r
+        for r in read_rows(
+            out,
+            f"SELECT * FROM falsification QUALIFY row_number() OVER (PARTITION BY trial_id, checkpoint_step, "
+            f"test_condition, severity ORDER BY {S.WORST_ROBUSTNESS}) = 1",
+        )
+    }
+    images: dict[str, Path] = {}
+    for name in WORST_CASE_SOURCES:
+        for row in tables.get(name, []):
+            key = (row.get("trial_id"), row.get("checkpoint_step"), row["condition"], row[S.SEVERITY])
+            if key not in found or key not in by_key:
+                continue
+            title = f"Worst case: {row['controller']} under {row['condition']}"
+            if title in images:
+                continue
+            f = found[key]
+            spec, ctl = _controller(out, by_key[key])
+            space, cand = parse_worst_case(json.loads(f["worst_case_json"]))
+            judged = judge(ctl, space, [cand], spec.eval.stl_preset)
+            margins = judged.margins[0]
+            axis, clause = np.unravel_index(int(np.argmin(margins)), margins.shape)
+            path = directory / f"worst_{len(images)}.png"
+            images[title] = worst_case_figure(
+                judged.trace,
+                int(axis),
+                ("overshoot", "offset", "rising")[int(clause)],
+                float(margins.min()),
+                f"{row['controller']}: worst of {f['tried']} ({f['optimizer']}), {row['condition']}",
+                path,
+            )
+    return images

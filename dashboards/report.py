@@ -69,20 +69,30 @@ def _cell(value, metric: str = "") -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     # chatter is about 0.08: two decimals would hide the differences that matter
+    if metric == S.WORST_ROBUSTNESS:  # rad/s: a violation of a 0.2 rad/s step's 10% is 0.02
+        return f"{value:.4f}"
     return f"{value:.3f}" if metric == S.CHATTER else f"{value:.2f}"
 
 
-def columns_of(table: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """(metric names, headers) of a report table: the paper's columns, or the per-axis ones."""
+def columns_of(table: str, falsified: bool = False) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(metric names, headers) of a report table: the paper's columns (then, for a sweep with
+    falsifications, the worst case found), or the per-axis ones."""
     if table == "per_axis":
         return S.PER_AXIS_METRICS, S.PER_AXIS_HEADERS
+    if falsified:
+        return (*S.TABLE_METRICS, S.WORST_ROBUSTNESS), (*S.TABLE_HEADERS, "worst rob. (rad/s)")
     return S.TABLE_METRICS, S.TABLE_HEADERS
+
+
+def falsified(report: Report) -> bool:
+    """Whether any row of the report has a falsification's worst case."""
+    return any(r.get(S.WORST_ROBUSTNESS) is not None for rows in report.tables.values() for r in rows)
 
 
 def render_md(report: Report, images: dict[str, str]) -> str:
     lines = []
     for name, rows in report.tables.items():
-        metrics, headers = columns_of(name)
+        metrics, headers = columns_of(name, falsified(report))
         lines += [
             f"## {TITLES.get(name, name)}",
             "",
@@ -105,7 +115,8 @@ def render_md(report: Report, images: dict[str, str]) -> str:
 def render_csv(report: Report) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf)
-    writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.TABLE_METRICS, *S.PER_AXIS_METRICS])
+    extra = (*S.PER_AXIS_METRICS, S.WORST_ROBUSTNESS)
+    writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.TABLE_METRICS, *extra])
     for name, rows in report.tables.items():
         for r in rows:
             writer.writerow(
@@ -114,7 +125,7 @@ def render_csv(report: Report) -> str:
                     r["controller"],
                     r["condition"],
                     r.get(S.SEVERITY),
-                    *(r.get(m) for m in (*S.TABLE_METRICS, *S.PER_AXIS_METRICS)),
+                    *(r.get(m) for m in (*S.TABLE_METRICS, *extra)),
                 ]
             )
     return buf.getvalue()
@@ -138,7 +149,7 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
         "{text-align:left}</style></head><body><h1>quadsweep report</h1>",
     ]
     for name, rows in report.tables.items():
-        metrics, headers = columns_of(name)
+        metrics, headers = columns_of(name, falsified(report))
         parts.append(
             f"<h2>{html.escape(TITLES.get(name, name))}</h2><table><tr><th>controller</th>"
             "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in headers) + "</tr>"
@@ -189,6 +200,8 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
         images["OK metrics per architecture"] = figures.architecture_figure(
             rows, directory / "architectures.png"
         )
+    if falsified(report):
+        images.update(figures.worst_case_figures(out, report.tables, by_key, directory))
     if curves := report.tables.get("severity_curves"):
         images["Robustness curves: OK metrics against severity"] = figures.severity_figure(
             curves, directory / "severity.png"

@@ -30,47 +30,11 @@ from pipelines import schema as S
 from pipelines.database import read_rows
 from pipelines.errors import InputError
 from pipelines.evaluate import evaluate_controller
+from pipelines.selection import RULE, SelectionRule
+from pipelines.selection import num as _num
 from pipelines.spec import BASELINES, TrialSpec
 from pipelines.trial import checkpoint_controller
 
-OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
-
-
-@dataclass(frozen=True)
-class SelectionRule:
-    """Which checkpoints count as meeting PID2, and how the admitted ones are ranked."""
-
-    overshoot_margin: float = 5.0  # OK points an admitted network may be below PID2's OK overshoot
-    chatter_ratio: float = 2.0  # at most this many times PID2's chatter (when both are known)
-
-    def admits(self, row: dict, pid2: dict | None) -> bool:
-        if pid2 is None:
-            return False
-        chatter, ref = _num(row.get(S.CHATTER)), _num(pid2.get(S.CHATTER))
-        smooth = chatter == -math.inf or ref == -math.inf or chatter <= self.chatter_ratio * ref
-        return (
-            _num(row[S.OK_RISE]) >= _num(pid2[S.OK_RISE])
-            and _num(row[S.OK_OFFSET]) >= _num(pid2[S.OK_OFFSET])
-            and _num(row[S.OK_OVERSHOOT]) >= _num(pid2[S.OK_OVERSHOOT]) - self.overshoot_margin
-            and smooth
-        )
-
-    @staticmethod
-    def score(row: dict) -> tuple[float, float]:
-        """The ranking: the STL score (mean of the three OK columns), then OK rise."""
-        ok = [_num(row[k]) for k in OK]
-        return (sum(ok) / 3, ok[0])
-
-    def describe(self) -> str:
-        return (
-            "best network: the checkpoints that meet or exceed PID2 on OK rise and OK offset, "
-            f"are at most {self.overshoot_margin:g} points below its OK overshoot and chatter at "
-            f"most {self.chatter_ratio:g}x as much, under the same test condition; ranked by STL "
-            "score (the mean of the three OK columns), then OK rise"
-        )
-
-
-RULE = SelectionRule()
 SELECTION_RULE = RULE.describe()
 
 
@@ -85,8 +49,13 @@ def load_rows(out: Path) -> list[dict]:
     running trial's rows carry ``status = 'running'``)."""
     rows = read_rows(
         out,
-        "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, t.status, e.* "
+        "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, t.status, e.*, "
+        f"f.{S.WORST_ROBUSTNESS} "
         "FROM evaluations e JOIN trials t USING (trial_id) "
+        # the lowest robustness any falsification of the checkpoint found (eval.falsify)
+        f"LEFT JOIN (SELECT trial_id, checkpoint_step, test_condition, severity, min({S.WORST_ROBUSTNESS}) "
+        f"AS {S.WORST_ROBUSTNESS} FROM falsification GROUP BY ALL) f "
+        "USING (trial_id, checkpoint_step, test_condition, severity) "
         "WHERE t.status IN ('completed', 'stopped', 'running') "
         "ORDER BY t.algo, t.layers, e.checkpoint_step, e.test_condition, e.severity",
     )
@@ -109,10 +78,6 @@ def controller_name(row: dict) -> str:
     )
 
 
-def _num(v) -> float:
-    return -math.inf if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
-
-
 def select_best(candidates: list[dict], pid2: dict | None, rule: SelectionRule = RULE) -> tuple[dict, bool]:
     """(best row, whether the rule admits it as meeting PID2)."""
     meeting = [r for r in candidates if rule.admits(r, pid2)]
@@ -127,7 +92,7 @@ def _table_row(row: dict, **extra) -> dict:
         S.SEVERITY: row[S.SEVERITY],
     }
     out.update({m: row[m] for m in S.TABLE_METRICS})
-    out.update({m: row.get(m) for m in S.PER_AXIS_METRICS})
+    out.update({m: row.get(m) for m in (*S.PER_AXIS_METRICS, S.WORST_ROBUSTNESS)})
     out.update(trial_id=row["trial_id"], checkpoint_step=row["checkpoint_step"], **extra)
     return out
 
@@ -315,8 +280,8 @@ def seed_spread(selected: list[dict]) -> list[dict]:
         for stat, fn in (("median", statistics.median), ("min", min), ("max", max)):
             row = {"controller": f"{recipe}: {stat} of {len(members)} seeds", "condition": condition}
             row[S.SEVERITY] = members[0][S.SEVERITY]
-            for m in S.TABLE_METRICS:
-                values = [_num(r[m]) for r in members]
+            for m in (*S.TABLE_METRICS, S.WORST_ROBUSTNESS):
+                values = [_num(r.get(m)) for r in members]
                 row[m] = float(fn(values)) if all(math.isfinite(v) for v in values) else math.nan
             row.update(recipe=recipe, statistic=stat, seeds=len(members))
             rows.append(row)

@@ -98,20 +98,24 @@ def unit_dims(cls: QueryClass, horizon: float) -> int:
     return 1 + 2 * plateaus_to_fill(cls, horizon)
 
 
-def axis_breakpoints_from_unit(u: np.ndarray, cls: QueryClass, horizon: float) -> Breakpoints:
+def axis_breakpoints_from_unit(
+    u: np.ndarray, cls: QueryClass, horizon: float, min_step: float = 0.0
+) -> Breakpoints:
     """One axis of a query from a point of the unit cube (a search's parameters).
 
     | coordinate | maps to |
     |---|---|
     | ``u[0]`` | the first amplitude, in ``cls.amplitude`` |
     | ``u[2i + 1]`` | plateau i's duration, in ``cls.duration`` |
-    | ``u[2i + 2]`` | plateau i's amplitude, clipped to the sampler's constraints |
+    | ``u[2i + 2]`` | plateau i's amplitude, linearly onto the amplitudes the sampler allows |
 
     The sampler redraws an amplitude until ``|a - a_prev| <= max_step`` and ``|I + d a| <=
-    pi/4``; here it is clipped into that set instead (never empty when the amplitude range
-    holds 0), so every point is a query the sampler could draw and every query it can draw
-    is a point (the clip leaves valid amplitudes alone). Coordinates past the horizon are
-    unused."""
+    pi/4``; here the coordinate is mapped onto that interval instead (never empty when the
+    amplitude range holds 0), so every point is a query the sampler could draw and every
+    query it can draw is a point. ``min_step`` also keeps each change at least that large
+    (the interval less ``(a_prev - min_step, a_prev + min_step)``; where the integral filter
+    leaves nothing outside it, the allowed amplitude farthest from ``a_prev``). Coordinates
+    past the horizon are unused."""
     u = np.asarray(u, dtype=np.float64)
     if u.shape != (unit_dims(cls, horizon),):
         raise InputError(
@@ -122,9 +126,16 @@ def axis_breakpoints_from_unit(u: np.ndarray, cls: QueryClass, horizon: float) -
     t, integral = 0.0, 0.0
     for i in range(plateaus_to_fill(cls, horizon)):
         d = cls.duration[0] + (cls.duration[1] - cls.duration[0]) * u[2 * i + 1]
-        low = max(lo, values[-1] - cls.max_step, (-INTEGRAL_LIMIT - integral) / d)
-        high = min(hi, values[-1] + cls.max_step, (INTEGRAL_LIMIT - integral) / d)
-        a = min(max(lo + (hi - lo) * u[2 * i + 2], low), high)
+        prev = values[-1]
+        low = max(lo, prev - cls.max_step, (-INTEGRAL_LIMIT - integral) / d)
+        high = min(hi, prev + cls.max_step, (INTEGRAL_LIMIT - integral) / d)
+        below = max(0.0, min(high, prev - min_step) - low)  # [low, prev - min_step]
+        above = max(0.0, high - max(low, prev + min_step))  # [prev + min_step, high]
+        x = u[2 * i + 2] * (below + above)
+        if below + above > 0.0:
+            a = low + x if x <= below else max(low, prev + min_step) + (x - below)
+        else:  # nothing far enough: the farthest allowed
+            a = low if prev - low >= high - prev else high
         integral += d * a
         t += d
         if t >= horizon:

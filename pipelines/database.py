@@ -21,10 +21,11 @@ from pathlib import Path
 from typing import NamedTuple
 
 import duckdb
+import pyarrow.parquet as pq
 
 from pipelines import schema as S
 from pipelines.errors import InputError
-from pipelines.results import checkpoint_files
+from pipelines.results import FALSIFICATION_FILE, checkpoint_files
 
 DB_NAME = "sweep.duckdb"
 WITH_METRICS = ("running", "completed", "stopped")  # trial states whose evaluations are loaded
@@ -109,7 +110,14 @@ def ingest(out: str | Path, wait_s: float = 60.0) -> IngestSummary:
             for trial_file in trial_files:
                 trial_id = trial_file.parent.name
                 metric_files = checkpoint_files(out, trial_id)
-                extra = [p for p in [trial_file.with_name("hyperparams.parquet")] if p.exists()]
+                extra = [
+                    p
+                    for p in (
+                        trial_file.with_name("hyperparams.parquet"),
+                        trial_file.with_name(FALSIFICATION_FILE),
+                    )
+                    if p.exists()
+                ]
                 fp = _fingerprint([trial_file, *extra, *metric_files])
                 if known.get(trial_id) == fp:
                     continue
@@ -124,10 +132,22 @@ def ingest(out: str | Path, wait_s: float = 60.0) -> IngestSummary:
     return IngestSummary(counts[0], changed, counts[1], counts[2])
 
 
+def _select_list(columns: dict[str, str], files: list[Path]) -> str:
+    """The table's columns; one that a later schema added (:data:`~pipelines.schema.
+    ADDED_COLUMNS`) and that none of the files has reads as NULL."""
+    present = set()
+    for f in files:
+        present.update(pq.read_schema(f).names)
+    return ", ".join(
+        c if c in present or c not in S.ADDED_COLUMNS else f"CAST(NULL AS {t}) AS {c}"
+        for c, t in columns.items()
+    )
+
+
 def _replace_trial(con, trial_id: str, trial_file: Path, metric_files: list[Path], fp: str) -> None:
     con.execute("BEGIN TRANSACTION")
     try:
-        for table in ("episodes", "evaluations", "hyperparams", "trials"):
+        for table in ("falsification", "episodes", "evaluations", "hyperparams", "trials"):
             con.execute(f"DELETE FROM {table} WHERE trial_id = ?", [trial_id])
         con.execute(
             f"INSERT INTO trials SELECT {', '.join(S.TRIALS)} FROM read_parquet(?)", [str(trial_file)]
@@ -141,11 +161,19 @@ def _replace_trial(con, trial_id: str, trial_file: Path, metric_files: list[Path
         status = con.execute("SELECT status FROM trials WHERE trial_id = ?", [trial_id]).fetchall()[0][0]
         if status in WITH_METRICS:
             for table, columns in (("evaluations", S.EVALUATIONS), ("episodes", S.EPISODES)):
-                files = [str(f) for f in metric_files if f.name.startswith(table)]
+                files = [f for f in metric_files if f.name.startswith(table)]
                 if files:
                     con.execute(
-                        f"INSERT INTO {table} SELECT {', '.join(columns)} FROM read_parquet(?)", [files]
+                        f"INSERT INTO {table} SELECT {_select_list(columns, files)} "
+                        "FROM read_parquet(?, union_by_name = true)",
+                        [[str(f) for f in files]],
                     )
+            falsified = trial_file.with_name(FALSIFICATION_FILE)
+            if falsified.exists():
+                con.execute(
+                    f"INSERT INTO falsification SELECT {', '.join(S.FALSIFICATION)} FROM read_parquet(?)",
+                    [str(falsified)],
+                )
         con.execute("INSERT OR REPLACE INTO ingested VALUES (?, ?)", [trial_id, fp])
         con.execute("COMMIT")
     except Exception:

@@ -28,6 +28,7 @@ from env.queries import sample_queries
 from env.reward import tracking_reward
 from env.rollout import Trace, rollout, sample_disturbances
 from pipelines import schema as S
+from pipelines.coupling import coupling_metrics
 from pipelines.errors import InputError
 from pipelines.spec import BASELINES, EvalSpec
 from stl.observers import AXES, N_STABLE_PLATEAUS, observe, table_columns
@@ -184,6 +185,7 @@ def evaluate_controller(
     metrics[S.TOTAL_PLATEAUS] = int(rows[N_STABLE_PLATEAUS].sum())
     metrics.update(axis_columns(rows))
     metrics.update(saturation(trace, model, KINDS[cond.name].aero))
+    metrics.update(coupling_metrics(controller, spec.query_class, model))
     metrics.update(
         severity=cond.resolved(get_preset(model)),
         n_episodes=spec.queries,

@@ -27,7 +27,7 @@ much. Why these and not the implication's robustness, or margins relative to the
 | name | what | batch |
 |---|---|---|
 | ``random`` | uniform random search (PSY-TaLiRo's baseline) | 100 |
-| ``cma`` | CMA-ES (the ``cma`` package) in the unit cube, seeded random mean, sigma 0.3 | its population |
+| ``cma`` | a random quarter, then CMA-ES (``cma``) from its worst (:class:`CmaSearch`) | 100, then 50 |
 
 The worst case's reported figures come from judging it again alone (a batch of one), which
 is what ``sweep evaluate --query-file`` does, so a replay reproduces them exactly.
@@ -67,7 +67,12 @@ from stl.observers import CLAUSES, plateau_margins
 OPTIMIZERS = ("cma", "random")
 OBJECTIVES = ("all", *CLAUSES)
 RANDOM_BATCH = 100
-CMA_SIGMA0 = 0.3
+# rad/s: the smallest change between plateaus a search makes by default, the spec's d (see
+# the module docstring: smaller changes let the spec judge steps it cannot be met on)
+MIN_STEP = 0.05
+CMA_SIGMA0 = 0.2  # of the unit cube, around the random phase's worst case
+CMA_POPSIZE = 50  # per generation, one batch (the default, about 20 here, halves the batch speed)
+CMA_RANDOM_SHARE = 0.25  # of the budget, before CMA-ES starts
 WORST_CASE_VERSION = 1  # of the worst-case JSON file
 
 
@@ -82,6 +87,7 @@ class SearchSpace:
     model: str = "paper"
     horizon_s: float = 20.0
     initial_state: tuple[float, ...] = (0.0,) * 10
+    min_step: float = 0.0  # rad/s: the smallest change between plateaus
 
     @property
     def query_dims(self) -> int:
@@ -107,13 +113,22 @@ def search_space(
     amplitude: tuple[float, float] | None = None,
     duration: tuple[float, float] | None = None,
     horizon_s: float = 20.0,
+    min_step: float | None = None,
 ) -> SearchSpace:
-    """The space of a search, its inputs checked (each error names its field)."""
+    """The space of a search, its inputs checked (each error names its field). ``min_step``
+    None: :data:`MIN_STEP`."""
     cls = narrowed(get_query_class(query_class), amplitude, duration)
     cond = Condition(check_condition(condition), severity)
     preset = get_preset(model)
+    step = MIN_STEP if min_step is None else min_step
+    if isinstance(step, bool) or not isinstance(step, int | float) or not 0 <= step <= cls.max_step:
+        raise InputError(
+            f"min_step: {step!r} is outside [0, {cls.max_step:g}] (the {cls.name} class's max step)"
+        )
     x0 = sample_disturbances(seed, 1, "nominal", model, horizon_s).initial_state[0]
-    return SearchSpace(cls, cond.name, cond.resolved(preset), model, horizon_s, tuple(float(v) for v in x0))
+    return SearchSpace(
+        cls, cond.name, cond.resolved(preset), model, horizon_s, tuple(float(v) for v in x0), float(step)
+    )
 
 
 class Candidate(NamedTuple):
@@ -131,7 +146,7 @@ def decode(space: SearchSpace, u: np.ndarray) -> Candidate:
         raise InputError(f"candidate: expected {space.dims} coordinates, got shape {u.shape}")
     m = space.query_dims
     bps = tuple(
-        axis_breakpoints_from_unit(u[a * m : (a + 1) * m], space.query_class, space.horizon_s)
+        axis_breakpoints_from_unit(u[a * m : (a + 1) * m], space.query_class, space.horizon_s, space.min_step)
         for a in range(3)
     )
     rest = u[3 * m :]
@@ -212,24 +227,46 @@ class RandomSearch:
 
 
 class CmaSearch:
-    """CMA-ES (``cma``) in the unit cube: a generation per batch, its default population."""
+    """CMA-ES (``cma``) in the unit cube, from the best point of a uniform random first phase.
+
+    | phase | candidates | batch |
+    |---|---|---|
+    | random | the first :data:`CMA_RANDOM_SHARE` of the budget (the same points as ``random``'s) | 100 |
+    | CMA-ES | the rest: mean at the random phase's worst case, sigma :data:`CMA_SIGMA0` | the population |
+
+    Why not CMA-ES alone from a random mean: the objective is a minimum over some 90
+    plateaus, a landscape of many narrow wells, and a random phase first finds one worth
+    descending (global random search, then local refinement, as Breach's and S-TaLiRo's
+    hybrid solvers do). Measured in ``bench/falsify.py``."""
 
     def __init__(self, dims: int, seed: int, popsize: int | None = None):
-        import cma
-
-        rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC]))
-        opts = {"bounds": [0.0, 1.0], "seed": int(seed) + 1, "verbose": -9, "tolfun": 0, "tolx": 0}
-        if popsize:
-            opts["popsize"] = int(popsize)
-        self.es = cma.CMAEvolutionStrategy(rng.random(dims), CMA_SIGMA0, opts)
+        self.seed, self.popsize = int(seed), popsize or CMA_POPSIZE
+        self.random = RandomSearch(dims, seed)
+        self.random_left: int | None = None
+        self.best_value, self.best_point = math.inf, None
+        self.es = None
         self._asked: list[np.ndarray] = []
 
     def ask(self, remaining: int) -> np.ndarray:
+        if self.random_left is None:
+            self.random_left = max(1, int(CMA_RANDOM_SHARE * remaining))
+        if self.random_left > 0:
+            points = self.random.ask(min(self.random_left, remaining))
+            self.random_left -= len(points)
+            return points
+        if self.es is None:
+            import cma
+
+            opts = {"bounds": [0.0, 1.0], "seed": self.seed + 1, "verbose": -9, "tolfun": 0, "tolx": 0}
+            self.es = cma.CMAEvolutionStrategy(self.best_point, CMA_SIGMA0, {**opts, "popsize": self.popsize})
         self._asked = self.es.ask()
         return np.clip(np.array(self._asked[:remaining]), 0.0, 1.0)
 
     def tell(self, points: np.ndarray, values: np.ndarray) -> None:
-        if len(points) == len(self._asked):  # a partial last generation ends the search
+        i = int(np.argmin(values))
+        if values[i] < self.best_value:
+            self.best_value, self.best_point = float(values[i]), points[i].copy()
+        if self.es is not None and len(points) == len(self._asked):  # a partial generation ends it
             self.es.tell(self._asked, [float(v) for v in values])
 
 
@@ -379,8 +416,13 @@ def read_worst_case(path: Path) -> tuple[SearchSpace, Candidate]:
         raise InputError(f"--query-file {path}: cannot read ({exc.strerror})") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"--query-file {path}: not JSON ({exc.msg} at line {exc.lineno})") from None
+    return parse_worst_case(data)
+
+
+def parse_worst_case(data: dict) -> tuple[SearchSpace, Candidate]:
+    """A worst case's mapping (:func:`worst_case_dict`) as (space, candidate)."""
     if not isinstance(data, dict) or not isinstance(data.get("query"), dict):
-        raise InputError(f"--query-file {path}: query: expected a mapping of axes p, q, r")
+        raise InputError("query: expected a mapping of axes p, q, r")
     horizon = float(data.get("horizon_s", 20.0))
     bps = []
     for axis in "pqr":

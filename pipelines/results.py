@@ -2,7 +2,8 @@
 reader never sees half a file.
 
 Layout: ``<out>/results/<trial_id>/trial.parquet`` (one row of the trials table),
-``evaluations_<step>.parquet`` and ``episodes_<step>.parquet`` per checkpoint.
+``evaluations_<step>.parquet`` and ``episodes_<step>.parquet`` per checkpoint,
+``hyperparams.parquet``, and ``falsification.parquet`` when the grid asks for one.
 """
 
 from __future__ import annotations
@@ -122,3 +123,27 @@ def remove_checkpoint_rows(out: Path, trial_id: str) -> None:
     """Drop a trial's metric files (after a failure: no partial rows survive)."""
     for path in checkpoint_files(out, trial_id):
         path.unlink(missing_ok=True)
+
+
+FALSIFICATION_FILE = "falsification.parquet"
+
+
+def falsification_path(out: Path, trial_id: str) -> Path:
+    return trial_dir(out, trial_id) / FALSIFICATION_FILE
+
+
+def read_falsification(out: Path, trial_id: str) -> list[dict]:
+    path = falsification_path(out, trial_id)
+    return pq.read_table(path).to_pylist() if path.exists() else []
+
+
+def write_falsification(out: Path, trial_id: str, rows: list[dict]) -> None:
+    """Every falsification row of a trial (the earlier ones included), in one file."""
+    write_atomic(
+        to_table(S.FALSIFICATION, _columns(rows, S.FALSIFICATION), len(rows)),
+        falsification_path(out, trial_id),
+    )
+
+
+def _columns(rows: list[dict], columns: dict[str, str]) -> dict[str, list]:
+    return {c: [r[c] for r in rows] for c in columns}

@@ -9,8 +9,9 @@ from __future__ import annotations
 from stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
 
 # 2: severity in the evaluation and episode keys; 3: the hyperparams table; 4: train_cpu_s;
-# 5: per-axis OK columns, and the share of time at the physics' limits, of every evaluation
-SCHEMA_VERSION = 5
+# 5: per-axis OK columns, and the share of time at the physics' limits, of every evaluation;
+# 6: cross-axis coupling in evaluations, the falsification table
+SCHEMA_VERSION = 6
 
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
@@ -45,9 +46,23 @@ AXIS_OK_HEADERS = tuple(f"{h} {n}" for h in METRIC_HEADERS[:3] for n in AXIS_NAM
 THRUST_SATURATED = "thrust_saturated_pct"
 MOTOR1_CAPPED = "motor1_capped_pct"
 BEYOND_AUTHORITY = "aero_beyond_authority_pct"
-PER_AXIS_METRICS = (*AXIS_OK, THRUST_SATURATED, MOTOR1_CAPPED, BEYOND_AUTHORITY)
-PER_AXIS_HEADERS = (*AXIS_OK_HEADERS, "thrust sat %", "motor 1 capped %", "wind > authority %")
+# Cross-axis coupling (pipelines.coupling): the largest and the mean share of a probe step on
+# one axis that shows up on another, whose query holds still; 0 for a decoupled controller.
+XCOUPLE_MAX = "xcouple_max"
+XCOUPLE_MEAN = "xcouple_mean"
+COUPLING_METRICS = (XCOUPLE_MAX, XCOUPLE_MEAN)
+# Columns that older result files lack; ingest reads them as NULL there.
+ADDED_COLUMNS = {XCOUPLE_MAX: 6, XCOUPLE_MEAN: 6}
 
+PER_AXIS_METRICS = (*AXIS_OK, THRUST_SATURATED, MOTOR1_CAPPED, BEYOND_AUTHORITY, *COUPLING_METRICS)
+PER_AXIS_HEADERS = (
+    *AXIS_OK_HEADERS,
+    "thrust sat %",
+    "motor 1 capped %",
+    "wind > authority %",
+    "xcouple max",
+    "xcouple mean",
+)
 TRIAL_KEY = ("trial_id",)
 SEVERITY = "severity"  # of the test condition, resolved (0 for nominal): env.conditions
 EVALUATION_KEY = ("trial_id", "checkpoint_step", "test_condition", SEVERITY)
@@ -124,9 +139,35 @@ HYPERPARAMS: dict[str, str] = {
     "text": "VARCHAR",  # the value as written, for every type
 }
 HYPERPARAM_KEY = ("trial_id", "name")
+# A falsification (pipelines.falsify) of one checkpoint under one test condition: the lowest
+# clause margin found (rad/s; < 0 violates), each clause's at that worst case (the minimum over
+# the axes), and the worst case itself, replayable (`sweep evaluate --query-file`).
+WORST_ROBUSTNESS = "worst_robustness"
+FALSIFICATION: dict[str, str] = {
+    "trial_id": "VARCHAR",
+    "checkpoint_step": "BIGINT",
+    "test_condition": "VARCHAR",
+    SEVERITY: "DOUBLE",
+    "optimizer": "VARCHAR",
+    "budget": "BIGINT",
+    "search_seed": "BIGINT",
+    "objective": "VARCHAR",  # all, or one clause
+    WORST_ROBUSTNESS: "DOUBLE",
+    "worst_overshoot": "DOUBLE",
+    "worst_offset": "DOUBLE",
+    "worst_rising": "DOUBLE",
+    "worst_axis": "VARCHAR",  # p, q, r
+    "worst_clause": "VARCHAR",
+    "tried": "BIGINT",
+    "violating": "BIGINT",  # candidates with a negative objective
+    "search_s": "DOUBLE",
+    "worst_case_json": "VARCHAR",  # pipelines.falsify.worst_case_dict
+}
+FALSIFICATION_KEY = (*EVALUATION_KEY, "optimizer", "budget", "search_seed", "objective")
 TABLES = {
     "trials": (TRIALS, TRIAL_KEY),
     "hyperparams": (HYPERPARAMS, HYPERPARAM_KEY),
     "evaluations": (EVALUATIONS, EVALUATION_KEY),
     "episodes": (EPISODES, EPISODE_KEY),
+    "falsification": (FALSIFICATION, FALSIFICATION_KEY),
 }

@@ -76,6 +76,29 @@ def from_mapping(cls, data: Any, where: str = ""):
 
 
 @dataclass(frozen=True)
+class FalsifySpec:
+    """``eval.falsify``: a falsification (:mod:`pipelines.falsify`) of every checkpoint that the
+    report's rule admits, and of the PIDs, under each test condition, once a trial ends."""
+
+    budget: int = 2000
+    optimizer: str = "cma"
+    seed: int = 0
+    objective: str = "all"
+
+    def __post_init__(self) -> None:
+        from pipelines.falsify import OBJECTIVES, OPTIMIZERS
+
+        if isinstance(self.budget, bool) or not isinstance(self.budget, int) or self.budget <= 0:
+            raise InputError(
+                f"eval.falsify.budget: expected a positive number of candidates, got {self.budget!r}"
+            )
+        _one_of("eval.falsify.optimizer", self.optimizer, OPTIMIZERS)
+        _one_of("eval.falsify.objective", self.objective, OBJECTIVES)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise InputError(f"eval.falsify.seed: expected an integer, got {self.seed!r}")
+
+
+@dataclass(frozen=True)
 class EvalSpec:
     """How every checkpoint is judged: the same seeded queries for every controller.
 
@@ -88,8 +111,11 @@ class EvalSpec:
     stl_preset: str = "published"
     eval_seed: int = 0
     horizon_s: float = 20.0
+    falsify: FalsifySpec | None = None
 
     def __post_init__(self) -> None:
+        if self.falsify is not None:
+            object.__setattr__(self, "falsify", from_mapping(FalsifySpec, self.falsify, "eval.falsify"))
         if isinstance(self.test_conditions, str | dict | Condition):
             raise InputError(f"eval.test_conditions: expected a list, got {self.test_conditions!r}")
         conditions = []
@@ -254,6 +280,8 @@ class TrialSpec:
             d.pop("study")
         if self.backend == "sb3":  # likewise SB3 trials; an SBX trial is another trial
             d.pop("backend")
+        if d["eval"]["falsify"] is None:  # and trials judged without a falsification
+            d["eval"].pop("falsify")
         if not self.overshoot_penalty:  # and trials on the paper's reward
             d.pop("overshoot_penalty")
         if self.reward == "tracking":  # the reward every trial had before

@@ -259,13 +259,81 @@ def run_trial(
             sps = trained / this_call.wall_s if this_call.wall_s > 0 else 0.0
             total = earlier.plus(this_call)
             n_ckpt = len(checkpoints_in(ckpt_dir))
+        if spec.eval.falsify is not None:
+            falsify_admitted(spec, out)
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
-        R.remove_checkpoint_rows(out, spec.trial_id)
-        _write_atomic_text(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
-        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-        R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
-        if raise_errors:
-            raise
-        return TrialResult(spec.trial_id, "failed", detail, 0, total.wall_s, total.cpu_s, sps, trained)
+        return _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors)
     R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts))
     return TrialResult(spec.trial_id, "completed", "", n_ckpt, total.wall_s, total.cpu_s, sps, trained)
+
+
+def _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors) -> TrialResult:
+    R.remove_checkpoint_rows(out, spec.trial_id)
+    _write_atomic_text(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
+    detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+    R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
+    if raise_errors:
+        raise exc
+    return TrialResult(spec.trial_id, "failed", detail, 0, total.wall_s, total.cpu_s, sps, trained)
+
+
+def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
+    """``eval.falsify``: search the worst case of each checkpoint that the report's rule
+    admits against PID2 under a test condition (a PID: its one checkpoint), under that
+    condition; rows already stored are kept, so a resumed trial searches only what is left."""
+    from pipelines.falsify import falsify, search_space, worst_case_dict
+    from pipelines.selection import RULE
+    from stl.observers import CLAUSES
+
+    fs = spec.eval.falsify
+    rows = R.read_falsification(out, spec.trial_id)
+    done = {tuple(r[k] for k in S.FALSIFICATION_KEY) for r in rows}
+    stored = stored_reports(out, spec)
+    for condition in spec.eval.test_conditions:
+        label = condition.label(get_preset(spec.model))
+        pid2 = None
+        if not spec.is_baseline:
+            pid2 = evaluate_controller(make_controller("pid2"), spec.eval, condition, spec.model).metrics
+        for step, by_condition in stored:
+            metrics = by_condition.get(label)
+            if metrics is None or not (spec.is_baseline or RULE.admits(metrics, pid2)):
+                continue
+            key = (
+                spec.trial_id,
+                step,
+                condition.name,
+                metrics[S.SEVERITY],
+                fs.optimizer,
+                fs.budget,
+                fs.seed,
+                fs.objective,
+            )
+            if key in done:
+                continue
+            space = search_space(
+                spec.eval.query_class,
+                condition.name,
+                condition.severity,
+                spec.model,
+                fs.seed,
+                horizon_s=spec.eval.horizon_s,
+            )
+            ctl = make_controller(spec.algo) if spec.is_baseline else checkpoint_controller(out, spec, step)
+            res = falsify(ctl, space, fs.budget, fs.optimizer, fs.seed, fs.objective, spec.eval.stl_preset)
+            per_clause = res.worst_margins.min(axis=0)
+            about = {"controller": spec.algo if spec.is_baseline else f"{spec.trial_id}@{step}"}
+            rows.append(
+                {
+                    **dict(zip(S.FALSIFICATION_KEY, key, strict=True)),
+                    S.WORST_ROBUSTNESS: res.worst_value,
+                    **{f"worst_{c}": float(v) for c, v in zip(CLAUSES, per_clause, strict=True)},
+                    "worst_axis": "pqr"[res.worst_axis],
+                    "worst_clause": CLAUSES[res.worst_clause],
+                    "tried": res.tried,
+                    "violating": res.violating,
+                    "search_s": res.search_s,
+                    "worst_case_json": json.dumps(worst_case_dict(space, res.worst, **about)),
+                }
+            )
+            R.write_falsification(out, spec.trial_id, rows)  # after each search: resumable
+    return rows

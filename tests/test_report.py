@@ -13,13 +13,14 @@ from typer.testing import CliRunner
 
 from dashboards.hiplot_app import create_app, experiment_uri
 from dashboards.report import render_md, write_report
-from dashboards.tables import OK, RULE, SELECTION_RULE, build_report, select_best
+from dashboards.tables import RULE, SELECTION_RULE, build_report, select_best
 from env.conditions import default_severity
 from env.params import get_preset
 from pipelines import results as R
 from pipelines import schema as S
 from pipelines.clock import TrainTime
 from pipelines.database import ingest
+from pipelines.selection import OK
 from pipelines.spec import EvalSpec, TrialSpec
 from pipelines.trial import _trial_row as trial_row
 from sweep.cli import app
