@@ -16,13 +16,13 @@ axes:
   - algo: [td3]
     layers: [[64, 64]]
     obs: [err3+wind]
-    train_condition: [wind]
+    train_condition: [wind@1.5]
     seed: [0, 1, 2]
   - algo: [td3]
     layers: [[64, 64]]
     obs: [err3+wind+failure]
     train_condition:
-      - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: 0.25}}
+      - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
     seed: [0, 1, 2]
 total_steps: 240000
 checkpoints: 16

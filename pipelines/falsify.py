@@ -362,6 +362,9 @@ def worst_case_dict(space: SearchSpace, cand: Candidate, **about) -> dict:
         "severity": space.severity,
         "horizon_s": space.horizon_s,
         "query_class": space.query_class.name,
+        "amplitude": list(space.query_class.amplitude),  # the search's ranges, within the class
+        "duration": list(space.query_class.duration),
+        "min_step": space.min_step,
         "query": {
             axis: {"times": bp.times.tolist(), "values": bp.values.tolist()}
             for axis, bp in zip("pqr", cand.breakpoints, strict=True)
@@ -454,13 +457,16 @@ def parse_worst_case(data: dict) -> tuple[SearchSpace, Candidate]:
             _array(g, "directions", (starts.size, 3), "gusts.directions"),
             str(g.get("sampler", get_preset(model).gust_sampler)),
         )
+    cls = get_query_class(str(data.get("query_class", "easy")))
+    ranges = {k: tuple(_array(data, k, (2,), k)) if k in data else None for k in ("amplitude", "duration")}
     space = SearchSpace(
-        get_query_class(str(data.get("query_class", "easy"))),
+        narrowed(cls, ranges["amplitude"], ranges["duration"]),
         condition,
         float(data.get("severity", 0.0)),
         model,
         horizon,
         tuple(float(v) for v in x0),
+        float(data.get("min_step", 0.0)),
     )
     return space, Candidate(tuple(bps), check_failure_factor(factor), gusts)  # type: ignore[arg-type]
 

@@ -277,6 +277,19 @@ def _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_
     return TrialResult(spec.trial_id, "failed", detail, 0, total.wall_s, total.cpu_s, sps, trained)
 
 
+def admitted(
+    stored: list[tuple[int, dict[str, dict]]], label: str, pid2: dict | None, is_baseline: bool, rule
+) -> list[tuple[int, dict]]:
+    """(step, metrics) of the stored checkpoints that ``rule`` admits against PID2's metrics
+    under the test condition ``label`` (a PID's one checkpoint always)."""
+    out = []
+    for step, by_condition in stored:
+        metrics = by_condition.get(label)
+        if metrics is not None and (is_baseline or rule.admits(metrics, pid2)):
+            out.append((step, metrics))
+    return out
+
+
 def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
     """``eval.falsify``: search the worst case of each checkpoint that the report's rule
     admits against PID2 under a test condition (a PID: its one checkpoint), under that
@@ -294,10 +307,7 @@ def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
         pid2 = None
         if not spec.is_baseline:
             pid2 = evaluate_controller(make_controller("pid2"), spec.eval, condition, spec.model).metrics
-        for step, by_condition in stored:
-            metrics = by_condition.get(label)
-            if metrics is None or not (spec.is_baseline or RULE.admits(metrics, pid2)):
-                continue
+        for step, metrics in admitted(stored, label, pid2, spec.is_baseline, RULE):
             key = (
                 spec.trial_id,
                 step,

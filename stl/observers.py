@@ -159,6 +159,35 @@ def plateau_margins(
     return margins.reshape(-1, 3, 3)
 
 
+def plateau_margins_reference(
+    t: np.ndarray, rates: np.ndarray, queries: np.ndarray, preset: str = "published"
+) -> np.ndarray:
+    """:func:`plateau_margins` by the plain reference evaluator and loops (the oracle of the
+    differential test): the spec's exports sample by sample, then the smallest margin."""
+    from stl.reference import evaluate_reference
+
+    x, q = _axis_traces(rates, queries)
+    values = observer_params(preset)
+    spec = load_spec(SPEC_PATH, values)
+    batch = TraceBatch(t, {"x": x, "q": q}, {"x": -math.inf, "q": -math.inf})
+    terms = {k: evaluate_reference(spec.exports[k], batch, robust=k == "reach") for k in _MARGIN_EXPORTS}
+    evaluated = _evaluated(batch.t, values)
+    out = np.full((x.shape[0], 3), math.inf)
+    for k in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            if not (evaluated[i] and terms["becomes_stable"][k, i]):
+                continue
+            size = abs(terms["step"][k, i])
+            margins = (
+                values["alpha"] * size - terms["overshoot"][k, i],
+                values["beta"] * size - terms["offset"][k, i],
+                terms["reach"][k, i],
+            )
+            for c in range(3):
+                out[k, c] = min(out[k, c], margins[c])
+    return out.reshape(-1, 3, 3)
+
+
 def observe(
     t: np.ndarray,
     rates: np.ndarray,

@@ -31,6 +31,9 @@ def falsify(
     query_class: str = typer.Option("easy", help="easy, medium or hard: the search's bounds"),
     amplitude: str | None = typer.Option(None, help="LO,HI: narrower amplitudes (rad/s), within the class"),
     duration: str | None = typer.Option(None, help="LO,HI: narrower plateau durations (s), within the class"),
+    min_step: float | None = typer.Option(
+        None, help="smallest change between plateaus, rad/s (default: the spec's d, 0.05; 0: the class's)"
+    ),
     budget: int = typer.Option(2000, help="candidates to judge"),
     optimizer: str = typer.Option("cma", help="cma (CMA-ES) or random (uniform random search)"),
     objective: str = typer.Option(
@@ -67,6 +70,7 @@ def falsify(
         seed,
         _range(amplitude, "amplitude"),
         _range(duration, "duration"),
+        min_step=min_step,
     )
     ctl = resolve_controller(controller, obs, train_condition, model)
     res = search(ctl, space, budget, optimizer, seed, objective, stl_preset)
