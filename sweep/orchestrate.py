@@ -290,6 +290,7 @@ def _progress_callback(
             self.names: dict[str, str] = {}
             self.searched: dict[str, None] = {}  # trial_ids a search proposed (an ordered set)
             self.scores: dict[str, float] = {}
+            self.behind: set[str] = set()  # trials whose latest checkpoint is not ingested yet
             self.mean_steps = mean_steps
 
         def eta(self, left: int) -> str:
@@ -346,16 +347,19 @@ def _progress_callback(
             self.steps[trial.trial_id] = int(result.get("checkpoint_step", 0))
             if score is not None and score == score:
                 self.scores[trial.trial_id] = float(score)
-            self.refresh_database()
+            self.refresh_database(spec_of_config(trial.config).trial_id)
             if self.total_steps.get(trial.trial_id):
                 self.line(f"{name}: checkpoint {self.steps[trial.trial_id]}, stl_score {score:.1f}")
 
-        def refresh_database(self) -> None:
-            """Live results: ingest each evaluated checkpoint at once. A reader holding the
-            database only delays this (the Parquet files are the truth, and the next event or
-            the end of the sweep catches up): it never fails a trial."""
+        def refresh_database(self, trial_id: str) -> None:
+            """Live results: ingest each evaluated checkpoint at once, reading only that
+            trial's changed files (and those of any trial a busy database left behind). A
+            reader holding the database only delays this (the Parquet files are the truth, and
+            the next event or the end of the sweep catches up): it never fails a trial."""
+            self.behind.add(trial_id)
             try:
-                ingest(out, wait_s=2.0)
+                ingest(out, wait_s=2.0, trials=sorted(self.behind))
+                self.behind.clear()
             except DatabaseBusy:
                 pass
 
@@ -379,7 +383,7 @@ def _progress_callback(
                 self.done += 1
             else:
                 self.failed += 1
-            self.refresh_database()
+            self.refresh_database(spec_of_config(trial.config).trial_id)
             self.line(f"{how} {trial.config['trial']['algo']}")
 
     return Progress()

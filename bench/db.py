@@ -1,0 +1,141 @@
+"""The experiment database at study scale: a synthetic results tree built from one real
+trial's files, then timed through the real ingest, report and dashboard paths.
+
+The tree has ``--trials`` trials (default 320) of ``--checkpoints`` checkpoints (30), each
+evaluated under 2 test conditions (nominal and motor failure): 19,200 evaluations and
+5.76M episode rows at the defaults, the size of the paper's grid. Every file is a copy of
+the source trial's (``--source DIR``: a trial's results directory; default: a small real
+trial trained here) with its trial id and checkpoint step rewritten, so the rows are real
+rows. Timed, each once (the machine may be shared; quote ratios within one run):
+- ``full_ingest_s``: ``sweep ingest`` into a new database;
+- ``noop_ingest_s``: the same again, nothing changed;
+- ``checkpoint_ingest_s``: one more checkpoint of one trial, ingested as the sweep's driver
+  does after each checkpoint (``ingest(out, trials=[id])``);
+- ``report_s``: ``sweep report --format json`` (no test seed: the stored evaluations);
+- ``dashboard_s``: the dashboard's rows (``dashboard_rows``) and its HiPlot experiment;
+- ``db_mb`` against ``parquet_mb``.
+
+Usage: ``python bench/db.py [--json] [--trials 320] [--checkpoints 30] [--source DIR]
+[--out DIR]``; the last line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+
+import pyarrow as pa  # noqa: E402
+import pyarrow.parquet as pq  # noqa: E402
+
+from dashboards.hiplot_app import build_experiment, dashboard_rows  # noqa: E402
+from dashboards.report import write_report  # noqa: E402
+from pipelines.database import db_path, ingest  # noqa: E402
+from pipelines.spec import EvalSpec, TrialSpec  # noqa: E402
+from pipelines.trial import run_trial  # noqa: E402
+
+CONDITIONS = ("nominal", "motor_failure")
+
+
+def source_trial(tmp: Path) -> Path:
+    """A real trial's results directory: TD3 16x16, 2 checkpoints, nominal and motor failure."""
+    spec = TrialSpec(
+        algo="td3",
+        layers=(16, 16),
+        total_steps=2000,
+        checkpoints=2,
+        hyperparams={"learning_starts": 200},
+        eval=EvalSpec(queries=100, test_conditions=CONDITIONS),
+    )
+    run_trial(spec, tmp, raise_errors=True)
+    run_trial(TrialSpec(algo="pid2", eval=spec.eval), tmp, raise_errors=True)
+    return tmp / "results" / spec.trial_id
+
+
+def _rewrite(table: pa.Table, trial_id: str, step: int | None = None) -> pa.Table:
+    table = table.set_column(
+        table.schema.get_field_index("trial_id"), "trial_id", pa.array([trial_id] * len(table))
+    )
+    if step is not None:
+        i = table.schema.get_field_index("checkpoint_step")
+        table = table.set_column(i, "checkpoint_step", pa.array([step] * len(table), pa.int64()))
+    return table
+
+
+def synthesise(source: Path, out: Path, trials: int, checkpoints: int) -> None:
+    """``trials`` copies of the source trial, each with ``checkpoints`` checkpoints."""
+    first = min(int(p.stem.split("_")[1]) for p in source.glob("evaluations_*.parquet"))
+    evaluations = pq.read_table(source / f"evaluations_{first}.parquet")
+    episodes = pq.read_table(source / f"episodes_{first}.parquet")
+    trial = pq.read_table(source / "trial.parquet")
+    hyper = pq.read_table(source / "hyperparams.parquet")
+    for n in range(trials):
+        trial_id = f"synthetic{n:05d}"
+        d = out / "results" / trial_id
+        d.mkdir(parents=True, exist_ok=True)
+        row = _rewrite(trial, trial_id)
+        row = row.set_column(row.schema.get_field_index("status"), "status", pa.array(["completed"]))
+        pq.write_table(row, d / "trial.parquet")
+        pq.write_table(_rewrite(hyper, trial_id), d / "hyperparams.parquet")
+        for k in range(1, checkpoints + 1):
+            pq.write_table(_rewrite(episodes, trial_id, 1000 * k), d / f"episodes_{1000 * k}.parquet")
+            pq.write_table(_rewrite(evaluations, trial_id, 1000 * k), d / f"evaluations_{1000 * k}.parquet")
+    # the PID2 row the report compares with, as a trial of its own
+    pid = next(p for p in source.parent.iterdir() if p != source)
+    shutil.copytree(pid, out / "results" / pid.name)
+
+
+def timed(fn) -> tuple[float, object]:
+    t0 = time.perf_counter()
+    value = fn()
+    return time.perf_counter() - t0, value
+
+
+def size_mb(paths) -> float:
+    return round(sum(p.stat().st_size for p in paths) / 2**20, 1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--trials", type=int, default=320)
+    parser.add_argument("--checkpoints", type=int, default=30)
+    parser.add_argument("--source", type=Path, default=None, help="a real trial's results directory")
+    parser.add_argument("--out", type=Path, default=None, help="build the tree here (kept)")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="qs-db-", dir="/tmp") as tmp:
+        source = args.source or source_trial(Path(tmp) / "source")
+        out = (args.out or Path(tmp) / "study").resolve()
+        if out.exists():
+            shutil.rmtree(out)
+        build_s, _ = timed(lambda: synthesise(source, out, args.trials, args.checkpoints))
+        result: dict = {"trials": args.trials, "checkpoints": args.checkpoints, "build_s": round(build_s, 1)}
+        full_s, summary = timed(lambda: ingest(out))
+        result.update(
+            evaluations=summary.evaluations, episodes=summary.episodes, full_ingest_s=round(full_s, 2)
+        )
+        result["noop_ingest_s"] = round(timed(lambda: ingest(out))[0], 3)
+        d = out / "results" / "synthetic00000"
+        step = 1000 * (args.checkpoints + 1)
+        for kind in ("episodes", "evaluations"):
+            table = pq.read_table(d / f"{kind}_1000.parquet")
+            pq.write_table(_rewrite(table, "synthetic00000", step), d / f".{kind}.tmp")
+            (d / f".{kind}.tmp").replace(d / f"{kind}_{step}.parquet")
+        result["checkpoint_ingest_s"] = round(timed(lambda: ingest(out, trials=["synthetic00000"]))[0], 3)
+        result["report_s"] = round(timed(lambda: write_report(out, "json", None))[0], 2)
+        result["dashboard_s"] = round(timed(lambda: build_experiment(out))[0], 2)
+        result["dashboard_rows"] = len(dashboard_rows(out)[0])
+        parquet = [p for p in (out / "results").rglob("*.parquet")]
+        result["parquet_mb"] = size_mb(parquet)
+        result["db_mb"] = size_mb([db_path(out)])
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
