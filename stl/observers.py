@@ -113,12 +113,14 @@ def _evaluated(t: np.ndarray, values: dict[str, float]) -> np.ndarray:
     return (t - t[0] > values["eps"] + TIME_TOL) & (t[-1] - t > values["T"] + TIME_TOL)
 
 
-def margins_from_terms(terms: dict[str, np.ndarray], evaluated: np.ndarray, values: dict) -> np.ndarray:
+def margins_from_terms(
+    terms: dict[str, np.ndarray], evaluated: np.ndarray, values: dict, min_step: float = 0.0
+) -> np.ndarray:
     """[traces, 3 clauses]: the smallest margin (rad/s) of each clause over a trace's plateau
-    starts (+inf without a plateau). ``terms``: the spec's ``becomes_stable``, ``step``,
-    ``overshoot``, ``offset`` and robust ``reach``, [traces, n]."""
-    starts = np.asarray(terms["becomes_stable"], dtype=bool) & evaluated
+    starts with a step of at least ``min_step`` (+inf without one). ``terms``: the spec's
+    ``becomes_stable``, ``step``, ``overshoot``, ``offset`` and robust ``reach``, [traces, n]."""
     size = np.abs(terms["step"])
+    starts = np.asarray(terms["becomes_stable"], dtype=bool) & evaluated & (size >= min_step)
     per_sample = (
         values["alpha"] * size - terms["overshoot"],
         values["beta"] * size - terms["offset"],
@@ -133,6 +135,7 @@ def plateau_margins(
     queries: np.ndarray,
     preset: str = "published",
     params: dict[str, float] | None = None,
+    min_step: float = 0.0,
 ) -> np.ndarray:
     """How far each clause of the spec is from failing, [n_episodes, 3 axes, 3 clauses]
     (:data:`CLAUSES`), rad/s: the minimum over the plateau starts (where ``becomes_stable``
@@ -150,12 +153,13 @@ def plateau_margins(
     rad/s), so every violation would read as about -0.05 whatever its size: a flat floor
     that no search can descend. Why not in units of the step: ``becomes_stable`` admits
     steps of under 1e-3 rad/s (a step just before a change of under ``d`` within ``T``), on
-    which a relative margin is unbounded below for every controller."""
+    which a relative margin is unbounded below for every controller. ``min_step`` leaves out
+    the plateaus whose step is smaller (such a step is judged against the next change)."""
     x, q = _axis_traces(rates, queries)
     values = observer_params(preset, params)
     batch = TraceBatch(t, {"x": x, "q": q}, {"x": -math.inf, "q": -math.inf})
     terms = _compiled_margins(tuple(sorted(values.items()))).evaluate(batch)
-    margins = margins_from_terms(terms, _evaluated(batch.t, values), values)
+    margins = margins_from_terms(terms, _evaluated(batch.t, values), values, min_step)
     return margins.reshape(-1, 3, 3)
 
 
