@@ -142,7 +142,7 @@ def test_json_csv_md_formats(known_db):
     assert row["controller"] == "pid2" and row["ok_offset"] == 50
     csv_text = write_report(known_db, "csv", None)
     assert csv_text.splitlines()[0] == "table,controller,condition,severity," + ",".join(
-        (*S.TABLE_METRICS, *S.PER_AXIS_METRICS)
+        (*S.TABLE_METRICS, *S.PER_AXIS_METRICS, S.WORST_ROBUSTNESS)
     )
     assert len(csv_text.splitlines()) == 1 + 4 + 2 + 2 + 8  # the last 8: the per_axis table
     published = write_report(known_db, "csv", None, compare_published=True)
