@@ -8,20 +8,71 @@ that algorithm and backend), else from a short training run measured here
 upper bound of the cost of its smaller ones). The evaluation of a checkpoint
 under one test condition costs the median ``simulate_s + stl_s`` of the history, else one
 PID2 evaluation timed here (a network's inference makes it somewhat dearer). The wall time
-assumes the trials pack perfectly onto the concurrent slots: a lower bound. With a
-scheduler, the figures are an upper bound: it stops some trials early.
+assumes the trials pack perfectly onto the concurrent slots: a lower bound.
+
+With a scheduler, every trial trained to the end is an upper bound. Under ASHA the dry run
+also gives an expected figure: the upper bound's learned-trial seconds times the share of
+checkpoints that ASHA lets the trials reach, :func:`asha_expected_share`, assumed from a
+model of its promotions, not measured: the trials arrive in a random order (the sweep
+shuffles them) with scores whose ranks hold from rung to rung, and at each rung
+``grace * reduction^k`` below the last checkpoint a trial goes on when its score is at
+least the ``1 - 1/reduction`` quantile of those recorded at that rung so far, itself
+included (Ray Tune's rule), which lets the first trials through. On ``bench/pruning.py``'s
+16-trial grid (grace 1, reduction 4, 18 checkpoints) the model gives 0.306, where that
+benchmark's 200-order replay of real learning curves measured a median of 0.305. The
+median stopping rule has no such model: its figure stays the upper bound.
 """
 
 from __future__ import annotations
 
+import bisect
 import os
 import statistics
 import time
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
+
 from pipelines.spec import TrialSpec
 from sweep.grid import Grid
+
+
+def asha_expected_share(
+    n_trials: int, grace: int, reduction: int, checkpoints: int, samples: int | None = None, seed: int = 0
+) -> float:
+    """The expected share of the learned trials' checkpoints that ASHA lets them reach (the
+    module docstring's model), over ``samples`` seeded random arrival orders (default: enough
+    for 64,000 trials in all, a standard error near 0.001)."""
+    if n_trials <= 0:
+        return 1.0
+    samples = samples or max(200, 64_000 // n_trials)
+    rungs, r = [], grace
+    while r < checkpoints:
+        rungs.append(r)
+        r *= reduction
+    rng = np.random.default_rng(seed)
+    q = 1.0 - 1.0 / reduction
+    total = 0
+    for _ in range(samples):
+        recorded: dict[int, list[float]] = {r: [] for r in rungs}
+        for score in rng.random(n_trials):
+            reached = checkpoints
+            for r in rungs:
+                bisect.insort(recorded[r], score)
+                if score < _quantile(recorded[r], q):
+                    reached = r
+                    break
+            total += reached
+    return total / (samples * n_trials * checkpoints)
+
+
+def _quantile(ordered: list[float], q: float) -> float:
+    """numpy's default (linear) percentile of a sorted list."""
+    pos = q * (len(ordered) - 1)
+    lo = int(pos)
+    hi = min(lo + 1, len(ordered) - 1)
+    return ordered[lo] + (ordered[hi] - ordered[lo]) * (pos - lo)
 
 
 class Estimate(NamedTuple):
@@ -33,6 +84,8 @@ class Estimate(NamedTuple):
     wall_hours: float
     concurrency: int
     cpus_per_trial: int
+    expected_cpu_hours: float | None = None  # under ASHA: the model's expected bill
+    asha_share: float | None = None
 
 
 def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float], dict[str, dict]]:
@@ -138,6 +191,17 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
         for spec, steps, n_evals in left
     ]
     total_s = sum(trial_seconds)
+    expected, share = None, None
+    if grid.tune.scheduler == "asha":
+        learned = [
+            (spec, s) for (spec, _, _), s in zip(left, trial_seconds, strict=True) if not spec.is_baseline
+        ]
+        if learned:
+            checkpoints = int(statistics.median(spec.checkpoints for spec, _ in learned))
+            share = asha_expected_share(
+                len(learned), grid.tune.grace_period, grid.tune.reduction_factor, checkpoints
+            )
+            expected = (total_s - sum(s for _, s in learned) * (1.0 - share)) * cpus / 3600.0
     return Estimate(
         counts,
         sum(steps for _, steps, _ in left),
@@ -147,6 +211,8 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
         wall_hours=total_s / concurrency / 3600.0,
         concurrency=concurrency,
         cpus_per_trial=cpus,
+        expected_cpu_hours=expected,
+        asha_share=share,
     )
 
 
@@ -168,4 +234,10 @@ def estimate_lines(grid: Grid, est: Estimate) -> list[str]:
         f"estimate: {est.cpu_hours:,.2f} CPU-hours{bound}; {est.wall_hours:,.2f} h of wall time on "
         f"{est.concurrency} concurrent trials of {est.cpus_per_trial} CPU(s) (perfect packing: a lower bound)"
     )
+    if est.expected_cpu_hours is not None:
+        lines.append(
+            f"expected under ASHA: {est.expected_cpu_hours:,.2f} CPU-hours: the learned trials at "
+            f"{est.asha_share:.3f} of their checkpoints (assumed, from a model of ASHA's promotions "
+            f"in a random order, sweep.estimate; the rates above are measured)"
+        )
     return lines

@@ -1,0 +1,70 @@
+"""The dry run's ASHA pricing (sweep.estimate): the model of ASHA's promotions against cases
+solved by hand, and the expected bill composed from it as documented."""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+import pytest
+
+from pipelines import results as R
+from pipelines.clock import TrainTime
+from pipelines.trial import _trial_row
+from sweep.estimate import asha_expected_share, estimate, estimate_lines
+from sweep.grid import parse_grid
+
+
+def test_one_trial_or_no_rung_trains_everything():
+    assert asha_expected_share(1, 1, 2, 10) == 1.0  # the first trial at a rung is its own quantile
+    assert asha_expected_share(50, 10, 2, 10) == 1.0  # grace at the last checkpoint: no rung
+
+
+@pytest.mark.parametrize("checkpoints", [4, 10])
+def test_two_trials_one_rung_by_hand(checkpoints):
+    """Reduction 2, grace 1: rungs 1, 2, 4, ... below the last checkpoint. The first trial
+    passes every rung (its own quantile); the second passes rung 1 when its score is at least
+    the median of the two, i.e. when it is the better one (probability 1/2), and then every
+    later rung too (the same two scores)."""
+    rungs = [r for r in (1, 2, 4, 8) if r < checkpoints]
+    # second trial: stops at the first rung with probability 1/2, else reaches the end
+    expected = (checkpoints + 0.5 * rungs[0] + 0.5 * checkpoints) / (2 * checkpoints)
+    assert asha_expected_share(2, 1, 2, checkpoints, samples=40_000) == pytest.approx(expected, abs=0.01)
+
+
+def test_the_model_reproduces_the_pruning_benchmarks_replay():
+    # bench/pruning.py's grid: 16 trials, grace 1, reduction 4, 18 checkpoints; its 200-order
+    # replay of real learning curves measured a median share of 0.305 (README)
+    assert asha_expected_share(16, 1, 4, 18) == pytest.approx(0.305, abs=0.02)
+    assert asha_expected_share(16, 1, 4, 18) == asha_expected_share(16, 1, 4, 18)  # seeded
+
+
+def test_the_dry_run_prices_asha_as_documented(tmp_path):
+    data = {
+        "name": "asha",
+        "axes": {"algo": ["td3"], "layers": [[8]], "seed": list(range(6))},
+        "total_steps": 3000,
+        "checkpoints": 6,
+        "eval": {"queries": 2, "horizon_s": 2.0},
+        "baselines": ["pid2"],
+        "tune": {"scheduler": "asha", "grace_period": 1, "reduction_factor": 2},
+        "resources": {"workers": 2, "cpus_per_trial": 1},
+    }
+    grid = parse_grid(data)
+    out = tmp_path / "out"
+    # a finished trial of another grid gives the history its rate: 600 steps/s
+    done = parse_grid({**data, "name": "other", "tune": {}, "axes": {**data["axes"], "seed": [99]}}).trials[0]
+    now = datetime(2026, 1, 1)
+    R.write_trial(out, _trial_row(done, "completed", "", now, now, TrainTime(5.0, 5.0), 600.0, 1))
+    est = estimate(grid, out)
+    assert est.rates[("td3", "sb3")][0] == 600.0
+    share = asha_expected_share(6, 1, 2, 6)
+    learned_s = 6 * (3000 / 600.0 + 6 * est.eval_s[0])
+    pid_s = 1 * est.eval_s[0]
+    assert est.cpu_hours == pytest.approx((learned_s + pid_s) / 3600)
+    assert est.asha_share == share
+    assert est.expected_cpu_hours == pytest.approx((learned_s * share + pid_s) / 3600)
+    text = "\n".join(estimate_lines(grid, est))
+    assert (
+        "an upper bound" in text and f"expected under ASHA: {est.expected_cpu_hours:,.2f} CPU-hours" in text
+    )
+    assert "assumed" in text and "measured" in text
