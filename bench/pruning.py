@@ -250,7 +250,7 @@ def replay_once(curves: StoredCurves, full: Grid, scheduled: Grid, workers: int)
     stored curves of the full run ``full``: the sweep's own scheduler and start order. A
     checkpoint takes its training, then its evaluation (which costs no training CPU)."""
     first = scheduled.trials[0]
-    scheduler = make_scheduler(scheduled.tune, first.checkpoint_every, first.total_steps)
+    scheduler = make_scheduler(scheduled.tune, first.checkpoints)
     scheduler.set_search_properties(scheduled.tune.metric, scheduled.tune.mode)
     # The grids differ only in their tune block: the same position is the same grid point.
     same_point = {s.trial_id: f.trial_id for s, f in zip(scheduled.trials, full.trials, strict=True)}

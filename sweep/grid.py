@@ -84,7 +84,8 @@ class TuneSpec:
     """Early stopping with Ray Tune's own schedulers (grid.yaml's ``tune:`` block).
 
     ``grace_period`` counts checkpoints a trial runs before it may be stopped (Tune's clock is
-    ``checkpoint_step``, so a resumed trial keeps its place); ``reduction_factor``: ASHA keeps
+    the checkpoint's number, so a resumed trial keeps its place and algorithms of different
+    step budgets share the rungs); ``reduction_factor``: ASHA keeps
     the best 1/reduction_factor at each rung; ``metric`` is any ``stl_score/<test condition>``
     the trials report (the latest checkpoint's) or ``stl_score_best/<test condition>`` (the
     trial's best so far, what the report selects on), ``mode`` max or min."""
@@ -243,10 +244,6 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
     }
     steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p["algo"] for p in points})
     tune_spec = _tune(data.get("tune"), data, ev)
-    if len(set(steps.values())) > 1 and tune_spec.scheduler != "none":
-        raise GridError(
-            "total_steps: steps by algorithm need tune.scheduler none (a scheduler's rungs are in steps)"
-        )
     if any(space.values()) and tune_spec.search == "none":
         algo, name = next((a, n) for a, d in space.items() for n in d)
         raise GridError(

@@ -69,6 +69,9 @@ def spec_of_config(config: dict) -> TrialSpec:
     return TrialSpec.from_dict(data)
 
 
+CLOCK = "checkpoint_index"  # the schedulers' time: a checkpoint's number within its trial
+
+
 def tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float, best: dict) -> dict:
     """What a checkpoint reports to Tune: the first condition's numbers, ``stl_score/<label>``
     per test condition, and ``stl_score_best/<label>``, the trial's best so far (``best`` is
@@ -85,6 +88,7 @@ def tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float, be
         best[condition] = max(best.get(condition, float("-inf")), score)
         metrics[f"stl_score_best/{condition}"] = best[condition]
     metrics.update(checkpoint_step=step, quadsweep_trial=spec.trial_id, steps_per_s=rate)
+    metrics[CLOCK] = 0 if spec.is_baseline else step // spec.checkpoint_every
     return metrics
 
 
@@ -527,25 +531,26 @@ def scheduling_order(spec: TuneSpec, pending: list[TrialSpec]) -> list[TrialSpec
     return [s for s in pending if s.is_baseline] + learned
 
 
-def make_scheduler(spec: TuneSpec, checkpoint_every: int, total_steps: int):
-    """Ray Tune's own ASHA or median stopping rule on the clock ``checkpoint_step``, with the
-    grace period in checkpoints (Tune hands it the metric and mode)."""
+def make_scheduler(spec: TuneSpec, checkpoints: int):
+    """Ray Tune's own ASHA or median stopping rule on the clock ``checkpoint_index`` (the
+    checkpoint's number, 1 to ``checkpoints``: trials of different step budgets, one per
+    algorithm, share the rungs), with the grace period in checkpoints (Tune hands it the
+    metric and mode)."""
     from ray.tune.schedulers import ASHAScheduler, MedianStoppingRule
 
-    grace = spec.grace_period * checkpoint_every
     if spec.scheduler == "asha":
         return ASHAScheduler(
-            time_attr="checkpoint_step",
-            max_t=total_steps,
-            grace_period=grace,
+            time_attr=CLOCK,
+            max_t=checkpoints,
+            grace_period=spec.grace_period,
             reduction_factor=spec.reduction_factor,
         )
-    return MedianStoppingRule(time_attr="checkpoint_step", grace_period=grace)
+    return MedianStoppingRule(time_attr=CLOCK, grace_period=spec.grace_period)
 
 
 def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int, searched: bool = False, samples: int = 1):
     """Tune's config: the grid's concurrency, its scheduler (Ray Tune's own ASHA or median
-    stopping rule, on the clock ``checkpoint_step``, with the grace period in checkpoints), and
+    stopping rule, on the clock ``checkpoint_index``, with the grace period in checkpoints), and
     for a searched point Ray Tune's Optuna search, seeded, for ``samples`` trials."""
     from ray import tune
 
@@ -571,9 +576,7 @@ def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int, searched: bool = 
     return tune.TuneConfig(
         metric=spec.metric,
         mode=spec.mode,
-        scheduler=make_scheduler(
-            spec, learned.checkpoint_every if learned else 1, learned.total_steps if learned else 1
-        ),
+        scheduler=make_scheduler(spec, learned.checkpoints if learned else 1),
         max_concurrent_trials=concurrency,
         reuse_actors=False,
         **search,

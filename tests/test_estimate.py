@@ -68,3 +68,33 @@ def test_the_dry_run_prices_asha_as_documented(tmp_path):
         "an upper bound" in text and f"expected under ASHA: {est.expected_cpu_hours:,.2f} CPU-hours" in text
     )
     assert "assumed" in text and "measured" in text
+
+
+def test_paper_fast_is_the_papers_grid_with_one_scheduler_over_every_budget():
+    from pathlib import Path
+
+    from sweep.grid import load_grid
+    from sweep.orchestrate import CLOCK, make_scheduler, tune_metrics
+
+    root = Path(__file__).resolve().parents[1] / "grids"
+    paper, fast = load_grid(root / "paper.yaml"), load_grid(root / "paper-fast.yaml")
+
+    def point(t):
+        return (t.algo, t.layers, t.obs, t.train_condition, t.seed)
+
+    assert len(fast.trials) == len(paper.trials) == 320
+    assert sorted(map(point, fast.trials)) == sorted(map(point, paper.trials))
+    assert {t.algo: t.total_steps for t in fast.trials} == {
+        "td3": 240000,
+        "ddpg": 240000,
+        "sac": 192000,
+        "ppo": 640000,
+    }
+    assert fast.tune.scheduler == "asha" and {t.backend for t in fast.trials} == {"sbx"}
+    # ASHA's clock is the checkpoint's number: PPO's 4th checkpoint and SAC's meet at rung 4
+    scheduler = make_scheduler(fast.tune, fast.trials[0].checkpoints)
+    assert scheduler._time_attr == CLOCK and scheduler._max_t == 16
+    for algo in ("ppo", "sac"):
+        spec = next(t for t in fast.trials if t.algo == algo)
+        row = {"stl_score": 50.0}
+        assert tune_metrics(spec, 4 * spec.checkpoint_every, {"nominal": row}, 0.0, {})[CLOCK] == 4

@@ -149,15 +149,6 @@ def test_quickstart_grid_parses_and_expands_to_the_recipe():
             "total_steps.sax: unknown algorithm",
         ),
         (
-            {
-                "name": "g",
-                "axes": {"algo": ["sac", "td3"]},
-                "total_steps": {"sac": 1000, "td3": 2000},
-                "tune": {"scheduler": "asha"},
-            },
-            "total_steps: steps by algorithm need tune.scheduler none",
-        ),
-        (
             {"name": "g", "axes": {"algo": ["sac"]}, "overshoot_penalty": -1},
             "overshoot_penalty: expected a weight >= 0, got -1",
         ),

@@ -1,0 +1,54 @@
+# The paper's whole study (grids/paper.yaml: its algorithms, its 20 architectures, its
+# observation sets and training conditions) at a fraction of its bill. What each choice
+# trades, and where it was measured:
+# - the recipe's budgets (grids/paper-level.yaml, bench/quality.py: each algorithm's median
+#   seed at the paper's best level on 64x64) instead of 3M steps: 12-21x fewer steps. A
+#   narrower or shallower network may need more; ASHA stops the ones that lag.
+# - SBX with 8 updates every 8 steps (README, "Where SBX's gap comes from"): the same updates
+#   per step as SB3's defaults, 3-5x the steps/s. The update-to-data trade-off (fewer updates
+#   per step, smaller batches) is not measured yet: this grid keeps one update per step.
+# - multi-axis queries, overshoot_penalty 2, lr 1e-3, Gaussian noise 0.1: the recipe.
+# - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
+#   corner of the grid): the dry run expects the learned trials at about 0.11 of their
+#   checkpoints (sweep.estimate); the stopped trials keep their evaluated checkpoints.
+# - 16 checkpoints instead of 30: each is evaluated under three conditions, and ASHA's rungs
+#   (1, 4) stay where they were.
+# - the `paper` model and the paper's layouts (err3+paper) for the failure- and wind-trained
+#   trials, as grids/paper.yaml has them.
+name: paper-fast
+axes:
+  - algo: [sac, td3, ddpg, ppo]
+    depths: [1, 2, 3, 4]
+    widths: [4, 8, 16, 32, 64]
+    obs: [err3, rates_err6, rates_err_thrust7]
+    train_condition: [nominal]
+    seed: [0]
+  - algo: [sac, ddpg]
+    depths: [1, 2, 3, 4]
+    widths: [4, 8, 16, 32, 64]
+    obs: [err3+paper]
+    train_condition: [motor_failure, wind]
+    seed: [0]
+total_steps: {td3: 240000, ddpg: 240000, sac: 192000, ppo: 640000}
+checkpoints: 16
+model: paper
+backend: sbx
+query_mode: multi_axis
+overshoot_penalty: 2.0
+hyperparams:
+  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+  ddpg: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+  sac: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+  ppo: {learning_rate: 0.0003}
+action_noise:
+  td3: {kind: normal, sigma: 0.1}
+  ddpg: {kind: normal, sigma: 0.1}
+eval:
+  queries: 100
+  query_class: easy
+  test_conditions: [nominal, motor_failure, wind]
+  stl_preset: published
+  eval_seed: 0
+baselines: [pid1, pid2]
+tune: {scheduler: asha, grace_period: 1, reduction_factor: 4, seed: 0}
+resources: {cpus_per_trial: 1}
