@@ -17,7 +17,7 @@ checkpoint's coupling and gives its Spearman correlation with the share of overs
 offset violations (100 - OK) under nominal: whether coupling explains the "spikes".
 
 Usage: ``python bench/falsify.py [--json] [--network PATH.zip] [--budget 2000] [--seeds 5]
-[--sweep DIR] [--out DIR]``; the last line is one JSON object.
+[--sweep DIR [--coupling-only]] [--out DIR]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ def coupling_study(sweep: Path) -> dict:
         "SELECT e.*, t.spec_json, t.algo FROM evaluations e JOIN trials t USING (trial_id) "
         "WHERE e.test_condition = 'nominal' AND t.algo NOT IN ('pid1', 'pid2')",
     )
-    xmax, xmean, ovs, off = [], [], [], []
+    xmax, xmean, ovs, off, steps, fraction = [], [], [], [], [], []
     t0 = time.perf_counter()
     for r in rows:
         spec = TrialSpec.from_stored(json.loads(r["spec_json"]))
@@ -140,6 +140,18 @@ def coupling_study(sweep: Path) -> dict:
         xmean.append(m[S.XCOUPLE_MEAN])
         ovs.append(100 - r[S.OK_OVERSHOOT])
         off.append(100 - r[S.OK_OFFSET])
+        steps.append(r["checkpoint_step"])
+        fraction.append(r["checkpoint_step"] / spec.total_steps)
+    late = [i for i, f in enumerate(fraction) if f > 0.5]
+
+    def within_step(y):  # across trials at the same checkpoint: training progress held fixed
+        groups = {}
+        for i, s in enumerate(steps):
+            groups.setdefault(s, []).append(i)
+        rhos = [spearman([xmax[i] for i in g], [y[i] for i in g]) for g in groups.values() if len(g) >= 4]
+        rhos = [r for r in rhos if r == r]
+        return round(statistics.median(rhos), 3) if rhos else None
+
     return {
         "checkpoints": len(rows),
         "seconds_per_checkpoint": round((time.perf_counter() - t0) / max(len(rows), 1), 3),
@@ -150,6 +162,20 @@ def coupling_study(sweep: Path) -> dict:
             "xcouple_max_vs_offset_violations": round(spearman(xmax, off), 3),
             "xcouple_mean_vs_overshoot_violations": round(spearman(xmean, ovs), 3),
             "xcouple_mean_vs_offset_violations": round(spearman(xmean, off), 3),
+        },
+        # both fall as training goes on: the same, with training progress held fixed
+        "spearman_second_half_of_training": {
+            "checkpoints": len(late),
+            "xcouple_max_vs_overshoot_violations": round(
+                spearman([xmax[i] for i in late], [ovs[i] for i in late]), 3
+            ),
+            "xcouple_max_vs_offset_violations": round(
+                spearman([xmax[i] for i in late], [off[i] for i in late]), 3
+            ),
+        },
+        "spearman_within_a_checkpoint_step_median": {
+            "xcouple_max_vs_overshoot_violations": within_step(ovs),
+            "xcouple_max_vs_offset_violations": within_step(off),
         },
     }
 
@@ -162,12 +188,17 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--sweep", type=Path, default=None, help="a sweep's out dir: the coupling study")
     parser.add_argument("--out", type=Path, default=None, help="keep the trained network here")
+    parser.add_argument("--coupling-only", action="store_true", help="only the --sweep coupling study")
     args = parser.parse_args()
     from pipelines.evaluate import controller_for
     from pipelines.trial import spec_of_checkpoint
 
     result: dict = {"budget": args.budget, "seeds": args.seeds}
     with tempfile.TemporaryDirectory(prefix="qs-falsify-", dir="/tmp") as tmp:
+        if args.coupling_only:
+            result["coupling"] = coupling_study(args.sweep.resolve())
+            print(json.dumps(result))
+            return
         network = args.network or paper_level_network((args.out or Path(tmp) / "train").resolve())
         trained = spec_of_checkpoint(network)
         result["network"] = str(network)
