@@ -214,3 +214,32 @@ def worst_case_figures(
                 path,
             )
     return images
+
+
+def profile_figure(rows: list[dict], path: Path, condition: str = "nominal") -> Path:
+    """rliable's performance profiles: per algorithm, the share of its (seed, checkpoint)
+    evaluations under ``condition`` whose STL score is above each level; PID2 as a line."""
+    from dashboards.statistics import performance_profiles
+
+    scores: dict[str, list[float]] = defaultdict(list)
+    pid2 = None
+    for r in rows:
+        if r["test_condition"] != condition or r[S.STL_SCORE] is None or r[S.STL_SCORE] != r[S.STL_SCORE]:
+            continue
+        if r["algo"] == "pid2":
+            pid2 = r[S.STL_SCORE]
+        elif r["algo"] not in BASELINES:
+            scores[r["algo"]].append(r[S.STL_SCORE])
+    taus = np.linspace(0.0, 100.0, 201)
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.subplots()
+    for algo, profile in sorted(performance_profiles(dict(scores), taus).items()):
+        ax.plot(taus, profile, label=f"{algo} ({len(scores[algo])} checkpoints)")
+    if pid2 is not None:
+        ax.axvline(pid2, color="black", ls="--", lw=1, label=f"PID2 ({pid2:.1f})")
+    ax.set_xlabel(f"STL score (mean of the three OK columns), {condition}")
+    ax.set_ylabel("share of checkpoints above")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    return path

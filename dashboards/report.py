@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 
 from dashboards.published import PUBLISHED_PID_ROWS
+from dashboards.statistics import Bootstrap
 from dashboards.tables import RULE, Report, build_report, load_rows
 from pipelines import schema as S
 from pipelines.errors import InputError
@@ -28,7 +29,8 @@ TITLES = {
     "severity_curves": "PIDs and nominal best networks against the condition's severity",
     "selected_per_seed": "Each seed's selected checkpoint, per recipe, under its training condition",
     "per_axis": "Per axis (roll, pitch, yaw), and the share of time at the physics' limits",
-    "seed_spread": "Spread over seeds of the selected checkpoint (median, min, max per column)",
+    "seed_spread": "Spread over seeds of the selected checkpoint (median, min, max; IQM and its CI)",
+    "probability_of_improvement": "Probability of improvement: that one recipe's seed beats another's",
 }
 
 
@@ -79,6 +81,13 @@ def columns_of(table: str, falsified: bool = False) -> tuple[tuple[str, ...], tu
     falsifications, the worst case found), or the per-axis ones."""
     if table == "per_axis":
         return S.PER_AXIS_METRICS, S.PER_AXIS_HEADERS
+    if table == "probability_of_improvement":
+        return (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT, S.STL_SCORE), (
+            "OK rise",
+            "OK off",
+            "OK ovs",
+            "STL score",
+        )
     if falsified:
         return (*S.TABLE_METRICS, S.WORST_ROBUSTNESS), (*S.TABLE_HEADERS, "worst rob. (rad/s)")
     return S.TABLE_METRICS, S.TABLE_HEADERS
@@ -202,6 +211,10 @@ def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
         )
     if falsified(report):
         images.update(figures.worst_case_figures(out, report.tables, by_key, directory))
+    if any(r["algo"] not in BASELINES for r in rows):
+        images["Performance profiles: share of checkpoints above each STL score"] = figures.profile_figure(
+            rows, directory / "profiles.png"
+        )
     if curves := report.tables.get("severity_curves"):
         images["Robustness curves: OK metrics against severity"] = figures.severity_figure(
             curves, directory / "severity.png"
@@ -215,6 +228,7 @@ def write_report(
     dest: Path | None,
     compare_published: bool = False,
     test_seed: int | None = None,
+    boot: Bootstrap | None = None,
 ) -> str:
     """Render a report; returns the text (also written to ``dest`` when given)."""
     out = Path(out)
@@ -228,7 +242,7 @@ def write_report(
         load_rows(out)  # the same checks as the other formats
         build_experiment(out).to_html(str(dest))
         return f"wrote {dest}"
-    report = build_report(out, test_seed)
+    report = build_report(out, test_seed, boot or Bootstrap())
     if compare_published:
         add_published(report)
     images: dict[str, Path] = {}

@@ -24,13 +24,14 @@ import statistics
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from dashboards.statistics import DEFAULT_BOOTSTRAP, Bootstrap, iqm_ci, probability_of_improvement
 from env.conditions import Condition, default_severity
 from env.params import get_preset
 from pipelines import schema as S
 from pipelines.database import read_rows
 from pipelines.errors import InputError
 from pipelines.evaluate import evaluate_controller
-from pipelines.selection import RULE, SelectionRule
+from pipelines.selection import OK, RULE, SelectionRule
 from pipelines.selection import num as _num
 from pipelines.spec import BASELINES, TrialSpec
 from pipelines.trial import checkpoint_controller
@@ -115,8 +116,11 @@ class _Index:
         return found[0] if found else None
 
 
-def build_report(out: str | Path, test_seed: int | None = None) -> Report:
-    """The paper's tables (those the sweep has data for)."""
+def build_report(
+    out: str | Path, test_seed: int | None = None, boot: Bootstrap = DEFAULT_BOOTSTRAP
+) -> Report:
+    """The paper's tables (those the sweep has data for); ``boot``: the seed statistics'
+    confidence intervals (:mod:`dashboards.statistics`)."""
     out = Path(out)
     all_rows = load_rows(out)
     idx = _Index([r for r in all_rows if at_default_severity(r)])
@@ -244,14 +248,16 @@ def build_report(out: str | Path, test_seed: int | None = None) -> Report:
                 continue
             for seed in sorted(seeds):
                 best, _ = select_best(seeds[seed], idx.pid("pid2", condition))
-                table.append(_table_row(best, recipe=recipe_label(best)))
+                table.append(_table_row(best, recipe=recipe_label(best), seed=best["seed"]))
     _add(report, "selected_per_seed", table, "no recipe was trained on more than one seed")
 
     if test_seed is not None:
         _reevaluate(out, report, everything, test_seed)
     _per_axis(report)
     if table:
-        report.tables["seed_spread"] = seed_spread(report.tables["selected_per_seed"])
+        report.tables["seed_spread"] = seed_spread(report.tables["selected_per_seed"], boot)
+        if improvements := probability_table(report.tables["selected_per_seed"]):
+            report.tables["probability_of_improvement"] = improvements
     return report
 
 
@@ -270,20 +276,54 @@ def recipe_label(row: dict) -> str:
     return f"{label} [{hashlib.sha256(recipe_key(row).encode()).hexdigest()[:6]}]"
 
 
-def seed_spread(selected: list[dict]) -> list[dict]:
-    """Median, min and max over seeds, column by column, of each recipe's selected checkpoints."""
+def seed_spread(selected: list[dict], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> list[dict]:
+    """Median, min and max over seeds, column by column, of each recipe's selected
+    checkpoints (the paper's spread), then their interquartile mean and its stratified-
+    bootstrap confidence interval (rliable, :mod:`dashboards.statistics`)."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for r in selected:
         groups.setdefault((r["recipe"], r["condition"]), []).append(r)
     rows = []
+    level = f"{100 * boot.level:g}%"
     for (recipe, condition), members in groups.items():
-        for stat, fn in (("median", statistics.median), ("min", min), ("max", max)):
+        columns = {m: [_num(r.get(m)) for r in members] for m in (*S.TABLE_METRICS, S.WORST_ROBUSTNESS)}
+        known = {m: v for m, v in columns.items() if all(math.isfinite(x) for x in v)}
+        iqm = {m: iqm_ci(v, boot) for m, v in known.items()}
+        stats = {
+            "median": {m: statistics.median(v) for m, v in known.items()},
+            "min": {m: min(v) for m, v in known.items()},
+            "max": {m: max(v) for m, v in known.items()},
+            "IQM": {m: iqm[m][0] for m in known},
+            f"IQM {level} CI low": {m: iqm[m][1] for m in known},
+            f"IQM {level} CI high": {m: iqm[m][2] for m in known},
+        }
+        for stat, values in stats.items():
             row = {"controller": f"{recipe}: {stat} of {len(members)} seeds", "condition": condition}
             row[S.SEVERITY] = members[0][S.SEVERITY]
-            for m in (*S.TABLE_METRICS, S.WORST_ROBUSTNESS):
-                values = [_num(r.get(m)) for r in members]
-                row[m] = float(fn(values)) if all(math.isfinite(v) for v in values) else math.nan
+            row.update({m: float(values.get(m, math.nan)) for m in columns})
             row.update(recipe=recipe, statistic=stat, seeds=len(members))
+            rows.append(row)
+    return rows
+
+
+def probability_table(selected: list[dict]) -> list[dict]:
+    """P(A > B) per OK column (and STL score), for every ordered pair of recipes selected on
+    the same seeds under the same condition: that a seed of A scores above a seed of B."""
+    groups: dict[tuple[str, str], dict[int, dict]] = {}
+    for r in selected:
+        groups.setdefault((r["condition"], r["recipe"]), {})[r["seed"]] = r
+    rows = []
+    for (condition, a), seeds_a in groups.items():
+        for (other, b), seeds_b in groups.items():
+            if other != condition or a == b or set(seeds_a) != set(seeds_b):
+                continue
+            row = {"controller": f"P({a} > {b}), {len(seeds_a)} seeds", "condition": condition}
+            row[S.SEVERITY] = next(iter(seeds_a.values()))[S.SEVERITY]
+            for m in (*OK, S.STL_SCORE):
+                row[m] = probability_of_improvement(
+                    [_num(r.get(m)) for r in seeds_a.values()], [_num(r.get(m)) for r in seeds_b.values()]
+                )
+            row.update(recipe=a, other=b)
             rows.append(row)
     return rows
 

@@ -23,11 +23,16 @@ def report(
     out: Path | None = typer.Option(None, "--out", help="write here instead of printing"),
     compare_published: bool = typer.Option(False, help="the paper's published PID rows beside ours"),
     test_seed: int | None = typer.Option(None, help="re-evaluate the selected checkpoints on this seed"),
+    ci: float = typer.Option(0.95, "--ci", help="confidence level of the seed statistics' intervals"),
+    bootstrap: int = typer.Option(2000, help="stratified-bootstrap resamples of those intervals"),
+    bootstrap_seed: int = typer.Option(0, help="seed of the bootstrap draws (a report is reproducible)"),
 ) -> None:
     """The paper's tables from <out_dir>/sweep.duckdb."""
     from dashboards.report import write_report
+    from dashboards.statistics import check_bootstrap
 
-    text = write_report(out_dir, fmt, out, compare_published, test_seed)
+    boot = check_bootstrap(ci, bootstrap, bootstrap_seed)
+    text = write_report(out_dir, fmt, out, compare_published, test_seed, boot)
     if out is None:
         typer.echo(text, nl=False)
     else:

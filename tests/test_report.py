@@ -8,6 +8,7 @@ import math
 from datetime import datetime
 
 import duckdb
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -231,6 +232,51 @@ def test_seed_spread_of_each_seeds_selected_checkpoint(tmp_path):
     assert spread["median"]["controller"].endswith("median of 3 seeds")
     md = render_md(report, {})
     assert "Spread over seeds" in md and "chatter" in md
+    # the IQM and its CI are rliable's on the same three values, with the same seeded draws
+    from rliable import library, metrics
+
+    point, interval = library.get_interval_estimates(
+        {"x": np.array([[90.0], [75.0], [99.0]])},
+        lambda m: np.array([metrics.aggregate_iqm(m)]),
+        reps=2000,
+        random_state=np.random.RandomState(0),
+    )
+    assert spread["IQM"][S.OK_RISE] == pytest.approx(point["x"][0])
+    assert spread["IQM 95% CI low"][S.OK_RISE] == pytest.approx(interval["x"][0, 0])
+    assert spread["IQM 95% CI high"][S.OK_RISE] == pytest.approx(interval["x"][1, 0])
+    assert build_report(tmp_path).tables["seed_spread"] == report.tables["seed_spread"]  # reproducible
+
+
+def test_probability_of_improvement_between_recipes_on_the_same_seeds(tmp_path):
+    from dashboards.statistics import probability_of_improvement
+    from dashboards.tables import probability_table
+
+    assert probability_of_improvement([3.0, 4.0, 5.0], [1.0, 2.0, 2.5]) == 1.0  # dominates
+    assert probability_of_improvement([1.0, 2.0, 3.0], [1.0, 2.0, 3.0]) == 0.5  # identical
+    fake_trial(tmp_path, TrialSpec(algo="pid2"), {(0, "nominal"): (70, 50, 90)})
+    for seed in (0, 1, 2):
+        better = TrialSpec(algo="td3", layers=(16,), total_steps=100, checkpoints=1, seed=seed)
+        worse = TrialSpec(algo="td3", layers=(8,), total_steps=100, checkpoints=1, seed=seed)
+        fake_trial(tmp_path, better, {(100, "nominal"): (95 + seed, 90, 99)})
+        fake_trial(tmp_path, worse, {(100, "nominal"): (80 + seed, 60, 99)})
+    ingest(tmp_path)
+    report = build_report(tmp_path)
+    rows = {r["controller"].split(",")[0]: r for r in report.tables["probability_of_improvement"]}
+    assert len(rows) == 2
+    up = next(r for k, r in rows.items() if k.startswith("P(td3 16 "))
+    down = next(r for k, r in rows.items() if k.startswith("P(td3 8 "))
+    assert up[S.OK_RISE] == 1.0 and down[S.OK_RISE] == 0.0 and up[S.OK_OVERSHOOT] == 0.5
+    assert (
+        probability_table(report.tables["selected_per_seed"]) == report.tables["probability_of_improvement"]
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "field"), [(["--ci", "1.5"], "--ci"), (["--bootstrap", "0"], "--bootstrap")]
+)
+def test_bad_confidence_settings_are_one_line(tmp_path, args, field):
+    result = runner.invoke(app, ["report", str(tmp_path), *args])
+    assert result.exit_code == 2 and field in result.output and "Traceback" not in result.output
 
 
 @pytest.fixture()
@@ -242,11 +288,11 @@ def test_html_and_md_reports_carry_figures(real_db, tmp_path):
     html_path = tmp_path / "report.html"
     write_report(real_db, "html", html_path)
     text = html_path.read_text()
-    assert text.count("data:image/png;base64,") == 3 and "PIDs and best networks" in text
+    assert text.count("data:image/png;base64,") == 4 and "PIDs and best networks" in text
     md_path = tmp_path / "report.md"
     md = write_report(real_db, "md", md_path)
     figures = sorted((tmp_path / "report_figures").glob("*.png"))
-    assert [f.name for f in figures] == ["architectures.png", "tracking.png", "training.png"]
+    assert [f.name for f in figures] == ["architectures.png", "profiles.png", "tracking.png", "training.png"]
     assert all(f.stat().st_size > 10_000 for f in figures)
     assert "](report_figures/tracking.png)" in md
 
