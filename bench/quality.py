@@ -103,7 +103,18 @@ def on_test_queries(out: Path, row: dict, condition: Condition, seed: int) -> di
 
 
 def spread(values: list[float]) -> dict:
-    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+    """The paper's median [min, max] over seeds, and rliable's IQM with its 95% stratified-
+    bootstrap CI (dashboards.statistics: the report's own, seeded)."""
+    from dashboards.statistics import iqm_ci
+
+    iqm, lo, hi = iqm_ci(values)
+    return {
+        "median": statistics.median(values),
+        "min": min(values),
+        "max": max(values),
+        "iqm": iqm,
+        "iqm_ci": [lo, hi],
+    }
 
 
 def main() -> None:
