@@ -132,6 +132,7 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
             _create(con)
             known = dict(con.execute("SELECT trial_id, fingerprint FROM ingested").fetchall())
             now = time.time_ns()
+            con.execute("BEGIN TRANSACTION")  # one for the whole ingest: all of it or none
             for trial_id in ids:
                 d = results / trial_id
                 try:
@@ -144,6 +145,7 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
                 # system's timestamp granularity: it is compared file by file until it settles.
                 fp = str(stamp) if now - stamp > SETTLE_NS else None
                 changed += _update_trial(con, trial_id, d, fp, trial_id in known)
+            con.execute("COMMIT")
             counts = [
                 con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
                 for t in ("trials", "evaluations", "episodes")
@@ -155,10 +157,12 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
 
 def _select_list(columns: dict[str, str], files: list[Path]) -> str:
     """The table's columns; one that a later schema added (:data:`~pipelines.schema.
-    ADDED_COLUMNS`) and that none of the files has reads as NULL."""
-    present = set()
-    for f in files:
-        present.update(pq.read_schema(f).names)
+    ADDED_COLUMNS`) and that none of the files has reads as NULL. Only the newest file's
+    schema is read (the latest checkpoint's: a resumed trial's later files come from the
+    newer code): if it lacks a column, so do the older ones, and if it has it,
+    ``union_by_name`` fills the older files' gaps."""
+    newest = max(files, key=lambda f: (_step_of(f.name) or 0, f.name))
+    present = set(pq.read_schema(newest).names)
     return ", ".join(
         c if c in present or c not in S.ADDED_COLUMNS else f"CAST(NULL AS {t}) AS {c}"
         for c, t in columns.items()
@@ -182,10 +186,10 @@ def _step_of(name: str) -> int | None:
 
 
 def _update_trial(con, trial_id: str, d: Path, fp: str | None, known: bool) -> int:
-    """Bring one trial's rows up to date in one transaction, reading only its changed files;
-    1 if anything changed. The trial, hyperparameter and falsification rows are replaced
-    whole (a small file each), the metric rows checkpoint by checkpoint; a trial that is not
-    running, completed or stopped (a failed one) keeps no metric rows."""
+    """Bring one trial's rows up to date (inside the ingest's transaction), reading only its
+    changed files; 1 if anything changed. The trial, hyperparameter and falsification rows
+    are replaced whole (a small file each), the metric rows checkpoint by checkpoint; a trial
+    that is not running, completed or stopped (a failed one) keeps no metric rows."""
     files = _files(d)
     stored = dict(
         con.execute("SELECT file, fingerprint FROM ingested_files WHERE trial_id = ?", [trial_id]).fetchall()
@@ -194,48 +198,45 @@ def _update_trial(con, trial_id: str, d: Path, fp: str | None, known: bool) -> i
     if not changed:
         con.execute("INSERT OR REPLACE INTO ingested VALUES (?, ?)", [trial_id, fp])
         return 0
-    con.execute("BEGIN TRANSACTION")
-    try:
-        for name, table, columns in WHOLE_FILES:
-            if name in changed:
-                con.execute(f"DELETE FROM {table} WHERE trial_id = ?", [trial_id])
-                if name in files:
-                    con.execute(
-                        f"INSERT INTO {table} SELECT {', '.join(columns)} FROM read_parquet(?)",
-                        [str(d / name)],
-                    )
-        status = con.execute("SELECT status FROM trials WHERE trial_id = ?", [trial_id]).fetchall()
-        with_metrics = bool(status) and status[0][0] in WITH_METRICS
-        metric = {n for n in files if _step_of(n) is not None} if with_metrics else set()
-        loaded = {n for n in stored if _step_of(n) is not None}
-        # checkpoints to reload: a file new, changed or gone, or loaded and no longer wanted (all
-        # of them once a trial fails), or wanted and not loaded (all of them after a failure)
-        stale = {_step_of(n) for n in (changed | (metric ^ loaded)) if _step_of(n) is not None}
-        if stale and known:
-            marks = ", ".join("?" * len(stale))
-            for table in ("episodes", "evaluations"):
+    for name, table, columns in WHOLE_FILES:
+        if name in changed:
+            con.execute(f"DELETE FROM {table} WHERE trial_id = ?", [trial_id])
+            if name in files:
                 con.execute(
-                    f"DELETE FROM {table} WHERE trial_id = ? AND checkpoint_step IN ({marks})",
-                    [trial_id, *sorted(stale)],
+                    f"INSERT INTO {table} SELECT {', '.join(columns)} FROM read_parquet(?)",
+                    [str(d / name)],
                 )
-        for table, columns in (("evaluations", S.EVALUATIONS), ("episodes", S.EPISODES)):
-            paths = [d / n for n in sorted(metric) if n.startswith(table + "_") and _step_of(n) in stale]
-            if paths:
-                con.execute(
-                    f"INSERT INTO {table} SELECT {_select_list(columns, paths)} "
-                    "FROM read_parquet(?, union_by_name = true)",
-                    [[str(p) for p in paths]],
-                )
-        kept = {n: f for n, f in files.items() if _step_of(n) is None or n in metric}
-        con.execute("DELETE FROM ingested_files WHERE trial_id = ?", [trial_id])
-        con.executemany(
-            "INSERT INTO ingested_files VALUES (?, ?, ?)", [(trial_id, n, f) for n, f in kept.items()]
+    status = con.execute("SELECT status FROM trials WHERE trial_id = ?", [trial_id]).fetchall()
+    with_metrics = bool(status) and status[0][0] in WITH_METRICS
+    metric = {n for n in files if _step_of(n) is not None} if with_metrics else set()
+    loaded = {n for n in stored if _step_of(n) is not None}
+    # checkpoints to reload: a file new, changed or gone, or loaded and no longer wanted (all
+    # of them once a trial fails), or wanted and not loaded (all of them after a failure)
+    stale = {_step_of(n) for n in (changed | (metric ^ loaded)) if _step_of(n) is not None}
+    if stale and known:
+        marks = ", ".join("?" * len(stale))
+        for table in ("episodes", "evaluations"):
+            con.execute(
+                f"DELETE FROM {table} WHERE trial_id = ? AND checkpoint_step IN ({marks})",
+                [trial_id, *sorted(stale)],
+            )
+    for table, columns in (("evaluations", S.EVALUATIONS), ("episodes", S.EPISODES)):
+        paths = [d / n for n in sorted(metric) if n.startswith(table + "_") and _step_of(n) in stale]
+        if paths:
+            con.execute(
+                f"INSERT INTO {table} SELECT {_select_list(columns, paths)} "
+                "FROM read_parquet(?, union_by_name = true)",
+                [[str(p) for p in paths]],
+            )
+    kept = {n: f for n, f in files.items() if _step_of(n) is None or n in metric}
+    con.execute("DELETE FROM ingested_files WHERE trial_id = ?", [trial_id])
+    if kept:  # one statement: DuckDB's executemany runs one per row
+        rows = ", ".join(["(?, ?, ?)"] * len(kept))
+        con.execute(
+            f"INSERT INTO ingested_files VALUES {rows}",
+            [v for n, f in kept.items() for v in (trial_id, n, f)],
         )
-        con.execute("INSERT OR REPLACE INTO ingested VALUES (?, ?)", [trial_id, fp])
-        con.execute("COMMIT")
-    except Exception:
-        con.execute("ROLLBACK")
-        raise
+    con.execute("INSERT OR REPLACE INTO ingested VALUES (?, ?)", [trial_id, fp])
     return 1
 
 
