@@ -164,6 +164,8 @@ def split_obs(obs_set: str, field: str = "obs_set") -> tuple[str, tuple[str, ...
             )
     if len(set(tokens)) != len(tokens):
         raise InputError(f"{field}: {obs_set!r} names a feature twice")
+    if sum(bool(_STACK.match(t)) for t in tokens) > 1:
+        raise InputError(f"{field}: {obs_set!r} names two frame stacks; expected one stackK")
     return base, tuple(tokens)
 
 

@@ -1,7 +1,7 @@
 """The experiment database: one writer builds ``<out>/sweep.duckdb`` from the Parquet files.
 
 Ingestion takes an exclusive lock (one writer, even across processes) and brings each
-changed trial up to date inside one transaction (idempotent: ingesting again never
+changed trial up to date inside one transaction per ingest (idempotent: ingesting again never
 duplicates a row); it loads the metric rows of running, completed and stopped trials (a
 running trial's checkpoints are live; a failed trial has none). It reads only what changed:
 

@@ -241,6 +241,10 @@ def test_bad_training_distributions_name_the_field(entry, message):
             r"obs: 'err3\+paper': '\+paper' needs a single training condition",
         ),
         ({"obs": "err3+cmd+stack0"}, r"obs: 'err3\+cmd\+stack0': a stack of 0 frames; expected at least 1"),
+        (
+            {"obs": "err3+stack2+stack3"},
+            r"obs: 'err3\+stack2\+stack3' names two frame stacks; expected one stackK",
+        ),
         ({"train_condition": "mixture"}, r"train_mixture: expected a mapping"),
         ({"train_mixture": {"wind": 1}}, r"train_mixture: given, but train_condition is not 'mixture'"),
     ],
