@@ -308,3 +308,15 @@ def sample_initial_state(rng: np.random.Generator) -> np.ndarray:
     """An initial state [10]: z U[0,1], u,v,w U[-1,1], phi,theta U[-0.3,0.3], psi U[-1,1],
     p = q = r = 0 (one generator call)."""
     return rng.uniform(_INITIAL_LOW, _INITIAL_HIGH)
+
+
+INITIAL_STATE_DIMS = 10
+
+
+def initial_state_from_unit(u: np.ndarray) -> np.ndarray:
+    """An initial state [10] from a point of the unit cube: each coordinate linearly onto
+    :func:`sample_initial_state`'s range (the rates' range is 0)."""
+    u = np.asarray(u, dtype=np.float64)
+    if u.shape != (INITIAL_STATE_DIMS,):
+        raise InputError(f"initial state parameters: expected {INITIAL_STATE_DIMS}, got shape {u.shape}")
+    return _INITIAL_LOW + (_INITIAL_HIGH - _INITIAL_LOW) * u

@@ -7,13 +7,14 @@ its sampler's support:
 
 | block | coordinates | decoded as |
 |---|---|---|
+| initial state | 10 | within the sampler's box (:func:`env.disturbances.initial_state_from_unit`) |
 | query, per axis p, q, r | ``1 + 2 P`` each | first amplitude, then (duration, amplitude) per plateau |
 | ``wind`` | ``3 + 6 G`` | the gusts (:func:`env.disturbances.gusts_from_unit`), peaks up to the severity |
 | ``motor_failure`` | 1 | the loss of motor 1, in [0, severity] |
 
-The initial state is the search seed's first evaluation episode's (``sample_disturbances
-(seed, 1, ...)``), the same for every candidate, so that a candidate is its query and
-disturbance alone.
+The initial state is searched too: over 20 s the altitude loop's response to it (a vehicle
+that starts high, or tilted, sinks and saturates its thrust later) decides how much
+authority is left when a plateau comes.
 
 **Objective** (minimised): the clause margins of :func:`stl.observers.plateau_margins`, the
 robustness (rad/s) of each clause's bound at every plateau start, minimised over the
@@ -48,7 +49,14 @@ import numpy as np
 
 from env.conditions import Condition, check_condition
 from env.controllers import Controller
-from env.disturbances import GustSchedule, episode_signals, gust_unit_dims, gusts_from_unit
+from env.disturbances import (
+    INITIAL_STATE_DIMS,
+    GustSchedule,
+    episode_signals,
+    gust_unit_dims,
+    gusts_from_unit,
+    initial_state_from_unit,
+)
 from env.params import CONTROL_DT, SIM_DT, SUBSTEPS, check_failure_factor, get_preset
 from env.queries import (
     Breakpoints,
@@ -60,7 +68,7 @@ from env.queries import (
     on_control_grid,
     unit_dims,
 )
-from env.rollout import Disturbances, Trace, rollout, sample_disturbances
+from env.rollout import Disturbances, Trace, rollout
 from pipelines.errors import InputError
 from stl.observers import CLAUSES, plateau_margins
 
@@ -86,7 +94,6 @@ class SearchSpace:
     severity: float = 0.0
     model: str = "paper"
     horizon_s: float = 20.0
-    initial_state: tuple[float, ...] = (0.0,) * 10
     min_step: float = 0.0  # rad/s: the smallest change between plateaus
 
     @property
@@ -101,7 +108,7 @@ class SearchSpace:
 
     @property
     def dims(self) -> int:
-        return 3 * self.query_dims + self.disturbance_dims
+        return INITIAL_STATE_DIMS + 3 * self.query_dims + self.disturbance_dims
 
 
 def search_space(
@@ -109,7 +116,6 @@ def search_space(
     condition: str = "nominal",
     severity: float | None = None,
     model: str = "paper",
-    seed: int = 0,
     amplitude: tuple[float, float] | None = None,
     duration: tuple[float, float] | None = None,
     horizon_s: float = 20.0,
@@ -125,15 +131,13 @@ def search_space(
         raise InputError(
             f"min_step: {step!r} is outside [0, {cls.max_step:g}] (the {cls.name} class's max step)"
         )
-    x0 = sample_disturbances(seed, 1, "nominal", model, horizon_s).initial_state[0]
-    return SearchSpace(
-        cls, cond.name, cond.resolved(preset), model, horizon_s, tuple(float(v) for v in x0), float(step)
-    )
+    return SearchSpace(cls, cond.name, cond.resolved(preset), model, horizon_s, float(step))
 
 
 class Candidate(NamedTuple):
-    """One decoded point: a query (breakpoints per axis) and its disturbance."""
+    """One decoded point: an initial state, a query (breakpoints per axis), a disturbance."""
 
+    initial_state: np.ndarray  # [10]
     breakpoints: tuple[Breakpoints, Breakpoints, Breakpoints]
     failure_factor: float
     gusts: GustSchedule | None
@@ -144,6 +148,7 @@ def decode(space: SearchSpace, u: np.ndarray) -> Candidate:
     u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
     if u.shape != (space.dims,):
         raise InputError(f"candidate: expected {space.dims} coordinates, got shape {u.shape}")
+    x0, u = initial_state_from_unit(u[:INITIAL_STATE_DIMS]), u[INITIAL_STATE_DIMS:]
     m = space.query_dims
     bps = tuple(
         axis_breakpoints_from_unit(u[a * m : (a + 1) * m], space.query_class, space.horizon_s, space.min_step)
@@ -155,7 +160,7 @@ def decode(space: SearchSpace, u: np.ndarray) -> Candidate:
         factor = check_failure_factor(1.0 - space.severity * float(rest[0]))
     elif space.condition == "wind":
         gusts = gusts_from_unit(rest, get_preset(space.model).gust_sampler, space.horizon_s, space.severity)
-    return Candidate(bps, factor, gusts)  # type: ignore[arg-type]
+    return Candidate(x0, bps, factor, gusts)  # type: ignore[arg-type]
 
 
 def candidate_query(space: SearchSpace, cand: Candidate) -> np.ndarray:
@@ -173,7 +178,7 @@ def candidate_disturbances(space: SearchSpace, cands: list[Candidate]) -> Distur
             episode_signals(
                 c.gusts, SIM_DT * np.arange(k * SUBSTEPS), CONTROL_DT * np.arange(k), wind[i], feats[i]
             )
-    x0 = np.tile(np.asarray(space.initial_state), (n, 1))
+    x0 = np.stack([c.initial_state for c in cands])
     return Disturbances(x0, np.array([c.failure_factor for c in cands]), wind, feats)
 
 
@@ -369,7 +374,7 @@ def worst_case_dict(space: SearchSpace, cand: Candidate, **about) -> dict:
             axis: {"times": bp.times.tolist(), "values": bp.values.tolist()}
             for axis, bp in zip("pqr", cand.breakpoints, strict=True)
         },
-        "initial_state": list(space.initial_state),
+        "initial_state": [float(v) for v in cand.initial_state],
         "failure_factor": cand.failure_factor,
         "gusts": None
         if g is None
@@ -465,10 +470,9 @@ def parse_worst_case(data: dict) -> tuple[SearchSpace, Candidate]:
         float(data.get("severity", 0.0)),
         model,
         horizon,
-        tuple(float(v) for v in x0),
         float(data.get("min_step", 0.0)),
     )
-    return space, Candidate(tuple(bps), check_failure_factor(factor), gusts)  # type: ignore[arg-type]
+    return space, Candidate(x0, tuple(bps), check_failure_factor(factor), gusts)  # type: ignore[arg-type]
 
 
 def replay(controller: Controller, path: Path, stl_preset: str = "published") -> tuple[SearchSpace, Judged]:

@@ -325,7 +325,6 @@ def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
                 condition.name,
                 condition.severity,
                 spec.model,
-                fs.seed,
                 horizon_s=spec.eval.horizon_s,
             )
             ctl = make_controller(spec.algo) if spec.is_baseline else checkpoint_controller(out, spec, step)

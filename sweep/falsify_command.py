@@ -39,7 +39,7 @@ def falsify(
     objective: str = typer.Option(
         "all", help="all (the whole spec) or one clause: overshoot, offset, rising"
     ),
-    seed: int = typer.Option(0, help="search seed (and the initial state's)"),
+    seed: int = typer.Option(0, help="search seed"),
     model: str = typer.Option("paper", help="model preset: paper or original (a checkpoint: its trial's)"),
     stl_preset: str = typer.Option("published", help="published or paper-text"),
     obs: str | None = typer.Option(None, help="observation set of a checkpoint (default: its trial's)"),
@@ -67,7 +67,6 @@ def falsify(
         condition,
         severity,
         model,
-        seed,
         _range(amplitude, "amplitude"),
         _range(duration, "duration"),
         min_step=min_step,

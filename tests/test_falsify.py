@@ -205,7 +205,7 @@ def test_each_optimizer_finds_a_fault_known_by_construction(optimizer):
 
 
 def test_a_search_is_deterministic_for_its_seed():
-    space = search_space("easy", "wind", seed=2)
+    space = search_space("easy", "wind")
     a = falsify(make_controller("pid2"), space, 120, "cma", seed=4)
     b = falsify(make_controller("pid2"), space, 120, "cma", seed=4)
     assert a.worst_value == b.worst_value and np.array_equal(a.worst_point, b.worst_point)
