@@ -6,9 +6,9 @@ queries), nominal and under wind:
 - ``cma`` and ``random`` at the same budget (default 2,000) on search seeds 0..4: each
   search's worst robustness (rad/s), the median per optimizer, and in how many seeds CMA-ES
   went lower; the seconds per search (one core; the machine may be shared);
-- the worst of the 100 random test queries (seed 1000) under the same objective, over every
-  plateau and over those with a step of at least the search's ``MIN_STEP`` (the spec's d),
-  beside the worst case found (and CMA-ES's with ``min_step`` 0), and the OK rise on them;
+- the worst of the 100 random test queries (seed 1000) under the same objective, beside the
+  worst case found, CMA-ES's with ``min_step`` 0 (changes under the spec's d allowed, as the
+  sampler allows them), and the OK rise on the test queries;
 - the largest gap between a search's reported worst robustness and its replay from the
   worst-case file (``sweep evaluate --query-file`` reads the same file).
 
@@ -40,7 +40,6 @@ from pipelines.coupling import coupling_metrics  # noqa: E402
 from pipelines.database import read_rows  # noqa: E402
 from pipelines.evaluate import evaluate_once  # noqa: E402
 from pipelines.falsify import (  # noqa: E402
-    MIN_STEP,
     falsify,
     objective_of,
     replay,
@@ -67,15 +66,12 @@ def paper_level_network(out: Path) -> Path:
     return out / "trials" / spec.trial_id / "checkpoints" / f"step_{step}.zip"
 
 
-def worst_of_test_queries(controller, condition: str) -> tuple[float, float, float]:
-    """(the lowest objective over the 100 test queries, the same over their plateaus with a
-    step of at least the search's MIN_STEP, their OK rise)."""
+def worst_of_test_queries(controller, condition: str) -> tuple[float, float]:
+    """(the lowest objective over the 100 test queries, their OK rise)."""
     ev = evaluate_once(controller, 100, condition, "paper", seed=1000)
     tr = ev.trace
-    rates = np.stack([tr.p, tr.q, tr.r], axis=-1)
-    every = objective_of(plateau_margins(tr.t, rates, tr.query), "all").min()
-    judged = objective_of(plateau_margins(tr.t, rates, tr.query, min_step=MIN_STEP), "all").min()
-    return float(every), float(judged), ev.metrics[S.OK_RISE]
+    margins = plateau_margins(tr.t, np.stack([tr.p, tr.q, tr.r], axis=-1), tr.query)
+    return float(objective_of(margins, "all").min()), ev.metrics[S.OK_RISE]
 
 
 def compare(controller, condition: str, budget: int, seeds: int, tmp: Path) -> dict:
@@ -96,7 +92,7 @@ def compare(controller, condition: str, budget: int, seeds: int, tmp: Path) -> d
             write_worst_case(path, worst_case_dict(space, res.worst))
             _, judged = replay(controller, path)
             replay_gap = max(replay_gap, abs(float(objective_of(judged.margins, "all")[0]) - res.worst_value))
-    test_worst, test_judged, ok_rise = worst_of_test_queries(controller, condition)
+    test_worst, ok_rise = worst_of_test_queries(controller, condition)
     every_step = [
         falsify(controller, search_space("easy", condition, min_step=0.0), budget, "cma", s)
         for s in range(seeds)
@@ -111,7 +107,6 @@ def compare(controller, condition: str, budget: int, seeds: int, tmp: Path) -> d
         "worst_clauses": {k: v for k, v in clauses.items()},
         "cma_min_step_0_median": round(statistics.median(r.worst_value for r in every_step), 5),
         "worst_of_100_test_queries": round(test_worst, 5),
-        "worst_of_100_test_queries_steps_of_d": round(test_judged, 5),
         "ok_rise_on_test_queries": round(ok_rise, 2),
         "replay_max_gap": replay_gap,
     }
