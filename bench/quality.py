@@ -202,7 +202,10 @@ def main() -> None:
 
 
 def _rounded(d: dict) -> dict:
-    return {k: round(v, 3 if v < 1 else 2) for k, v in d.items()}
+    def r(v):
+        return round(v, 3 if abs(v) < 1 else 2)
+
+    return {k: [r(x) for x in v] if isinstance(v, list) else r(v) for k, v in d.items()}
 
 
 def _print_table(result: dict) -> None:
@@ -212,7 +215,8 @@ def _print_table(result: dict) -> None:
         for cond, cols in s.items():
             if isinstance(cols, dict):
                 cells = "  ".join(
-                    f"{k} {v['median']:.2f} [{v['min']:.2f}, {v['max']:.2f}]" for k, v in cols.items()
+                    f"{k} {v['median']:.2f} [{v['min']:.2f}, {v['max']:.2f}] IQM {v['iqm']:.2f}"
+                    for k, v in cols.items()
                 )
                 print(f"  {cond:>14}: {cells}")
 

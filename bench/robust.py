@@ -196,7 +196,10 @@ def main() -> None:
         }
         for cond, runs in entry["by_condition"].items():
             summary[cond] = {
-                SHORT.get(k, k): {s: round(v, 2) for s, v in spread([r[k] for r in runs]).items()}
+                SHORT.get(k, k): {
+                    s: [round(x, 2) for x in v] if isinstance(v, list) else round(v, 2)
+                    for s, v in spread([r[k] for r in runs]).items()
+                }
                 for k in runs[0]
             }
         result["recipes"][label] = summary
