@@ -109,10 +109,13 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
     return rates, evals, rows
 
 
-def measure_rate(spec: TrialSpec, steps: int = 500, warmup: int = 100) -> float:
+def measure_rate(spec: TrialSpec, steps: int | None = None, warmup: int | None = None) -> float:
     """Training steps per second of ``spec``'s algorithm, backend and hyperparameters on this
     machine: ``steps`` steps timed from ``warmup`` steps after learning starts (the first
-    updates compile SBX's JAX functions: not the rate of a long run)."""
+    updates compile SBX's JAX functions: not the rate of a long run). Defaults: an off-policy
+    algorithm 1,000 steps after 300 (SBX's compiled update is there by then); PPO two
+    rollouts of ``n_steps`` after its first (the first update compiles, and a shorter window
+    would time rollouts without their updates)."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import Logger
@@ -123,6 +126,12 @@ def measure_rate(spec: TrialSpec, steps: int = 500, warmup: int = 100) -> float:
     model = build_model(spec, make_env(spec))
     model.set_logger(Logger(None, []))
     start = int(getattr(model, "learning_starts", 0))
+    # on-policy (PPO): its rollout length; off-policy models' n_steps are n-step returns
+    rollout = int(model.n_steps) * int(getattr(model, "n_envs", 1) or 1) if spec.algo == "ppo" else 0
+    if warmup is None:
+        warmup = rollout + 1 if rollout else 300
+    if steps is None:
+        steps = 2 * rollout if rollout else 1000
     marks: dict[str, float] = {}
 
     class Clock(BaseCallback):
