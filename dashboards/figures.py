@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 from env.conditions import KINDS, Condition
 from pipelines import schema as S
 from pipelines.evaluate import regenerate_trace
+from pipelines.falsify import CLAUSES, worst_plateau_time
 from pipelines.spec import BASELINES, TrialSpec
 from pipelines.trial import checkpoint_controller
 
@@ -148,8 +149,15 @@ def worst_case_figure(trace, axis: int, clause: str, value: float, title: str, p
             trace.t, getattr(trace, name)[0], lw=1.0, color="tab:red" if a == axis else "tab:blue", label=name
         )
         ax.set_ylabel(f"{name} (rad/s)")
+    name = "pqr"[axis]
+    at = worst_plateau_time(trace, axis, CLAUSES.index(clause))
+    if at == at:  # the plateau the worst margin belongs to, on every panel
+        for ax in axes:
+            ax.axvline(at, color="tab:red", lw=0.8, ls=":")
     axes[axis].set_title(
-        f"worst: {clause} on {'pqr'[axis]}, margin {value:.4f} rad/s", fontsize=9, loc="left"
+        f"worst: {clause} on {name}, the plateau from {at:.2f} s, margin {value:.4f} rad/s",
+        fontsize=9,
+        loc="left",
     )
     if windy:
         axes[3].plot(trace.t, np.linalg.norm(trace.wind[0], axis=-1), color="tab:gray")
@@ -208,7 +216,7 @@ def worst_case_figures(
             images[title] = worst_case_figure(
                 judged.trace,
                 int(axis),
-                ("overshoot", "offset", "rising")[int(clause)],
+                CLAUSES[int(clause)],
                 float(margins.min()),
                 f"{row['controller']}: worst of {f['tried']} ({f['optimizer']}), {row['condition']}",
                 path,

@@ -70,7 +70,7 @@ from env.queries import (
 )
 from env.rollout import Disturbances, Trace, rollout
 from pipelines.errors import InputError
-from stl.observers import CLAUSES, plateau_margins
+from stl.observers import CLAUSES, plateau_margins, worst_plateau_start
 
 OPTIMIZERS = ("cma", "random")
 OBJECTIVES = ("all", *CLAUSES)
@@ -198,6 +198,12 @@ def judge(
     )
     rates = np.stack([trace.p, trace.q, trace.r], axis=-1)
     return Judged(plateau_margins(trace.t, rates, trace.query, stl_preset), trace)
+
+
+def worst_plateau_time(trace: Trace, axis: int, clause: int, stl_preset: str = "published") -> float:
+    """When the plateau of episode 0's lowest ``clause`` margin on ``axis`` starts (s)."""
+    rate = (trace.p, trace.q, trace.r)[axis][0]
+    return worst_plateau_start(trace.t, rate, trace.query[0, :, axis], clause, stl_preset)
 
 
 def objective_of(margins: np.ndarray, objective: str) -> np.ndarray:

@@ -163,6 +163,26 @@ def plateau_margins(
     return margins.reshape(-1, 3, 3)
 
 
+def worst_plateau_start(
+    t: np.ndarray, rate: np.ndarray, query: np.ndarray, clause: int, preset: str = "published"
+) -> float:
+    """The time of the plateau start where one axis's ``clause`` margin is lowest (``rate``
+    and ``query`` [n]); NaN without a plateau. For a figure to point at the worst case."""
+    values = observer_params(preset)
+    batch = TraceBatch(t, {"x": rate[None], "q": query[None]}, {"x": -math.inf, "q": -math.inf})
+    terms = _compiled_margins(tuple(sorted(values.items()))).evaluate(batch)
+    starts = np.asarray(terms["becomes_stable"][0], dtype=bool) & _evaluated(batch.t, values)
+    size = np.abs(terms["step"][0])
+    margin = (
+        values["alpha"] * size - terms["overshoot"][0],
+        values["beta"] * size - terms["offset"][0],
+        terms["reach"][0],
+    )[clause]
+    if not starts.any():
+        return math.nan
+    return float(batch.t[int(np.argmin(np.where(starts, margin, np.inf)))])
+
+
 def plateau_margins_reference(
     t: np.ndarray, rates: np.ndarray, queries: np.ndarray, preset: str = "published"
 ) -> np.ndarray:
