@@ -166,9 +166,15 @@ def saturation(trace: Trace, model: str, aero: bool = False) -> dict[str, float]
 
 
 def evaluate_controller(
-    controller: Controller, spec: EvalSpec, condition: Condition | str, model: str
+    controller: Controller,
+    spec: EvalSpec,
+    condition: Condition | str,
+    model: str,
+    coupling: dict[str, float] | None = None,
 ) -> Evaluation:
-    """One controller under one test condition (and severity): the paper's columns and more."""
+    """One controller under one test condition (and severity): the paper's columns and more.
+    ``coupling``: the controller's :func:`~pipelines.coupling.coupling_metrics`, when the
+    caller measured them already (they do not depend on the condition)."""
     cond = as_condition(condition)
     t0 = time.perf_counter()
     trace = regenerate_trace(controller, spec, cond, model)
@@ -185,7 +191,7 @@ def evaluate_controller(
     metrics[S.TOTAL_PLATEAUS] = int(rows[N_STABLE_PLATEAUS].sum())
     metrics.update(axis_columns(rows))
     metrics.update(saturation(trace, model, KINDS[cond.name].aero))
-    metrics.update(coupling_metrics(controller, spec.query_class, model))
+    metrics.update(coupling or coupling_metrics(controller, spec.query_class, model))
     metrics.update(
         severity=cond.resolved(get_preset(model)),
         n_episodes=spec.queries,

@@ -22,6 +22,7 @@ from env.policy import PolicyController
 from pipelines import results as R
 from pipelines import schema as S
 from pipelines.clock import NO_TIME, TrainTime
+from pipelines.coupling import coupling_metrics
 from pipelines.evaluate import controller_for, evaluate_controller, policy_of
 from pipelines.spec import TrialSpec, package_version
 
@@ -165,8 +166,9 @@ def evaluate_checkpoint(
     its traces under ``<out>/traces/``)."""
     evaluations, episodes, by_condition = [], [], {}
     preset = get_preset(spec.model)
+    coupling = coupling_metrics(controller, spec.eval.query_class, spec.model)  # once: nominal probes
     for condition in spec.eval.test_conditions:
-        ev = evaluate_controller(controller, spec.eval, condition, spec.model)
+        ev = evaluate_controller(controller, spec.eval, condition, spec.model, coupling)
         label = condition.label(preset)
         if save_trace:
             R.write_atomic(R.trace_table(ev.trace), R.trace_path(out, spec.trial_id, step, label))

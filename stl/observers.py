@@ -113,19 +113,27 @@ def _evaluated(t: np.ndarray, values: dict[str, float]) -> np.ndarray:
     return (t - t[0] > values["eps"] + TIME_TOL) & (t[-1] - t > values["T"] + TIME_TOL)
 
 
-def margins_from_terms(
+def _clause_samples(
     terms: dict[str, np.ndarray], evaluated: np.ndarray, values: dict, min_step: float = 0.0
-) -> np.ndarray:
-    """[traces, 3 clauses]: the smallest margin (rad/s) of each clause over a trace's plateau
-    starts with a step of at least ``min_step`` (+inf without one). ``terms``: the spec's
-    ``becomes_stable``, ``step``, ``overshoot``, ``offset`` and robust ``reach``, [traces, n]."""
+) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(the plateau starts judged, [traces, n]; each clause's margin at every sample, in
+    :data:`CLAUSES` order) from the spec's ``becomes_stable``, ``step``, ``overshoot``,
+    ``offset`` and robust ``reach``."""
     size = np.abs(terms["step"])
     starts = np.asarray(terms["becomes_stable"], dtype=bool) & evaluated & (size >= min_step)
-    per_sample = (
+    return starts, (
         values["alpha"] * size - terms["overshoot"],
         values["beta"] * size - terms["offset"],
         terms["reach"],
     )
+
+
+def margins_from_terms(
+    terms: dict[str, np.ndarray], evaluated: np.ndarray, values: dict, min_step: float = 0.0
+) -> np.ndarray:
+    """[traces, 3 clauses]: the smallest margin (rad/s) of each clause over a trace's plateau
+    starts with a step of at least ``min_step`` (+inf without one)."""
+    starts, per_sample = _clause_samples(terms, evaluated, values, min_step)
     return np.stack([np.where(starts, m, np.inf).min(axis=1) for m in per_sample], axis=1)
 
 
@@ -171,16 +179,10 @@ def worst_plateau_start(
     values = observer_params(preset)
     batch = TraceBatch(t, {"x": rate[None], "q": query[None]}, {"x": -math.inf, "q": -math.inf})
     terms = _compiled_margins(tuple(sorted(values.items()))).evaluate(batch)
-    starts = np.asarray(terms["becomes_stable"][0], dtype=bool) & _evaluated(batch.t, values)
-    size = np.abs(terms["step"][0])
-    margin = (
-        values["alpha"] * size - terms["overshoot"][0],
-        values["beta"] * size - terms["offset"][0],
-        terms["reach"][0],
-    )[clause]
+    starts, per_sample = _clause_samples(terms, _evaluated(batch.t, values), values)
     if not starts.any():
         return math.nan
-    return float(batch.t[int(np.argmin(np.where(starts, margin, np.inf)))])
+    return float(batch.t[int(np.argmin(np.where(starts, per_sample[clause], np.inf)))])
 
 
 def plateau_margins_reference(
