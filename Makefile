@@ -3,7 +3,11 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test bench run lint clean
+.PHONY: install test bench run lint docs clean
+
+# What `make run` sweeps (the docs' examples test runs it on a tiny grid of its own).
+RUN_GRID ?= grids/quickstart.yaml
+RUN_OUT ?= runs/quickstart
 
 install: $(STAMP)
 
@@ -15,8 +19,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[dev,sbx]"
 	touch $(STAMP)
 
+# Two processes: the Ray tests one after another in one, everything else in the other.
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadgroup
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
@@ -32,8 +37,13 @@ bench: $(STAMP)
 	$(PY) bench/quality.py --quick
 
 run: $(STAMP)
-	$(VENV)/bin/sweep run grids/quickstart.yaml --out runs/quickstart
-	$(VENV)/bin/sweep report runs/quickstart
+	$(VENV)/bin/sweep run $(RUN_GRID) --out $(RUN_OUT)
+	$(VENV)/bin/sweep report $(RUN_OUT)
+
+# The reference pages from the code, then the site (strict: a broken link fails).
+docs: $(STAMP)
+	$(PY) -m sweep.reference_docs docs
+	$(VENV)/bin/mkdocs build --strict --quiet
 
 clean:
 	rm -rf $(VENV)

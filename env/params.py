@@ -101,6 +101,34 @@ class CrazyflieParams:
         return roll, pitch, yaw
 
 
+# What each parameter of a preset is (the generated presets page, docs/reference/presets.md;
+# a test fails for a field without an entry).
+PARAM_DOCS: dict[str, str] = {
+    "Ix": "Moment of inertia about x, kg m^2.",
+    "Iy": "Moment of inertia about y, kg m^2.",
+    "Iz": "Moment of inertia about z, kg m^2.",
+    "m": "Mass, kg.",
+    "g": "Gravity, m/s^2.",
+    "CT": "Thrust coefficient: a rotor's thrust is CT omega^2, N s^2.",
+    "CD": "Drag-torque coefficient: a rotor's yaw torque is CD omega^2, N m s^2.",
+    "C1": "PWM-to-rotor-speed slope: omega = C1 pwm + C2, rad/s per PWM unit.",
+    "C2": "PWM-to-rotor-speed offset, rad/s.",
+    "h": "Height of the rotors above the centre of mass (aerodynamic moments), m.",
+    "arm": "Moment arm of the roll and pitch moments, m.",
+    "rotor_d": "Rotor distance from the centre, for the rotor positions of the aerodynamic model, m.",
+    "pwm_max": "A motor's largest PWM command.",
+    "Kx": "Rotor drag coefficient along x (aerodynamic model; as in the paper's params2 table).",
+    "Ky": "Rotor drag coefficient along y.",
+    "Kz": "Rotor drag coefficient along z.",
+    "drag_ground_velocity": "Rotor airspeed includes the ground velocity u, v, w (else only the wind).",
+    "aero_moment_over_inertia": "Aerodynamic moments over the inertia (else added raw, as in the original).",
+    "failure_severity": "Default severity of motor_failure: the loss of motor 1's maximum PWM.",
+    "wind_severity": "Default severity of wind: the peak gust speed, m/s.",
+    "gust_sampler": "How gusts are drawn: the paper's announced gusts or the original's turbulence.",
+    "train_query_mode": "The training queries' distribution.",
+    "failure_zero_yaw_query": "The yaw query is zeroed when the failure is observed (the original's code).",
+}
+
 PACKED_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(CrazyflieParams))
 
 

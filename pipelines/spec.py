@@ -130,6 +130,8 @@ class EvalSpec:
         _one_of("eval.stl_preset", self.stl_preset, STL_PRESETS)
         if not self.test_conditions:
             raise InputError("eval.test_conditions: expected at least one condition")
+        if isinstance(self.eval_seed, bool) or not isinstance(self.eval_seed, int) or self.eval_seed < 0:
+            raise InputError(f"eval.eval_seed: expected an integer >= 0, got {self.eval_seed!r}")
         if not self.horizon_s > 0:
             raise InputError(f"eval.horizon_s: expected a positive duration, got {self.horizon_s!r}")
 

@@ -44,29 +44,11 @@ from env.conditions import parse_training_entries
 from env.observations import split_obs
 from pipelines.errors import InputError, input_errors
 from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
+from sweep.grid_fields import DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES  # noqa: F401 - re-exported
 
-AXES = ("algo", "layers", "depths", "widths", "obs", "train_condition", "seed")
-TOP = (
-    "name",
-    "axes",
-    "total_steps",
-    "checkpoints",
-    "hyperparams",
-    "action_noise",
-    "model",
-    "query_mode",
-    "eval",
-    "baselines",
-    "resources",
-    "tune",
-    "backend",
-    "overshoot_penalty",
-    "reward",
-    "action_rate_penalty",
-)
-SCHEDULERS = ("none", "asha", "median")
-SEARCHES = ("none", "optuna")
-DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")  # a hyperparameter's {kind: args}
+# The keys the parser accepts, from the field table the grid reference is generated from.
+TOP = tuple(f.path for f in FIELDS if "." not in f.path)
+AXES = tuple(f.path.removeprefix("axes.") for f in FIELDS if f.path.startswith("axes."))
 
 
 class GridError(InputError):
@@ -209,7 +191,7 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
         raise GridError(f"name: expected a non-empty name without '/', got {name!r}")
     if "axes" not in data:
         raise GridError("axes: missing; expected the algorithms, layers, ... to sweep")
-    blocks = data["axes"] if isinstance(data["axes"], list) else [data["axes"]]
+    blocks = _list(data["axes"], "axes") if isinstance(data["axes"], list) else [data["axes"]]
     points = []
     for i, block in enumerate(blocks):
         points += _expand_block(block, "axes" if not isinstance(data["axes"], list) else f"axes[{i}]")
@@ -358,16 +340,7 @@ def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
         return TuneSpec()
     if not isinstance(block, dict):
         raise GridError(f"tune: expected a mapping, got {block!r}")
-    known = (
-        "scheduler",
-        "grace_period",
-        "reduction_factor",
-        "metric",
-        "mode",
-        "search",
-        "num_samples",
-        "seed",
-    )
+    known = tuple(f.path.removeprefix("tune.") for f in FIELDS if f.path.startswith("tune."))
     for key in block:
         if key not in known:
             raise GridError(f"tune.{key}: unknown; expected one of {', '.join(known)}")
@@ -412,7 +385,11 @@ def _noise(value: Any, path: str) -> NoiseSpec:
     try:
         return from_mapping(NoiseSpec, value, path)
     except input_errors() as exc:
-        raise GridError(str(exc)) from None
+        # NoiseSpec names its own fields action_noise.<field>: the grid's path has the algorithm
+        message = str(exc)
+        if message.startswith("action_noise."):
+            message = f"{path}.{message.removeprefix('action_noise.')}"
+        raise GridError(message) from None
 
 
 def _trial(kw: dict) -> TrialSpec:

@@ -10,6 +10,16 @@ SHARED = Path(__file__).resolve().parents[2] / "shared"
 GOLDEN = SHARED / "golden" / "trajectory_cp_6"
 
 
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``make test``: two processes, ``--dist loadgroup``) the tests that
+    start a Ray runtime (marked ``ray``) share one process and run one after another, as they
+    would alone: two runtimes at once on two cores would starve each other's trials. The
+    rest run beside them in the other process."""
+    for item in items:
+        if item.get_closest_marker("ray"):
+            item.add_marker(pytest.mark.xdist_group("ray"))
+
+
 @pytest.fixture(scope="session")
 def tiny_sweep_db(tmp_path_factory) -> Path:
     """An experiment database from real tiny trials: both PIDs and a TD3 with 2 checkpoints,

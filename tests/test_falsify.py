@@ -349,6 +349,7 @@ def test_the_admitted_checkpoints_are_the_ones_the_report_rule_admits():
     assert [s for s, _ in admitted(stored, "nominal", None, True, RULE)] == [1000, 2000, 3000, 4000]
 
 
+@pytest.mark.ray
 def test_a_sweep_with_eval_falsify_stores_and_reports_the_worst_cases(tmp_path):
     grid = tmp_path / "grid.yaml"
     grid.write_text(

@@ -28,6 +28,7 @@ from sweep.grid import GridError, load_grid, parse_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
+pytestmark = pytest.mark.ray  # the module's sweeps start Ray runtimes: one at a time (conftest)
 
 
 def test_grid_expansion_counts_and_stable_ids():
