@@ -6,7 +6,10 @@ evaluated under 2 test conditions (nominal and motor failure): 19,200 evaluation
 5.76M episode rows at the defaults, the size of the paper's grid. Every file is a copy of
 the source trial's (``--source DIR``: a trial's results directory; default: a small real
 trial trained here) with its trial id and checkpoint step rewritten, so the rows are real
-rows. Timed, each once (the machine may be shared; quote ratios within one run):
+rows. ``--layout compacted`` (default): the trials have ended, each compacted into one
+file per kind (pipelines.results), as a finished study's are; ``per-checkpoint``: they are
+all still running, a file per checkpoint (the slow case: about a millisecond per file).
+Timed, each once (the machine may be shared; quote ratios within one run):
 - ``full_ingest_s``: ``sweep ingest`` into a new database;
 - ``noop_ingest_s``: the same again, nothing changed;
 - ``checkpoint_ingest_s``: one more checkpoint of one trial, ingested as the sweep's driver
@@ -16,7 +19,7 @@ rows. Timed, each once (the machine may be shared; quote ratios within one run):
 - ``db_mb`` against ``parquet_mb``.
 
 Usage: ``python bench/db.py [--json] [--trials 320] [--checkpoints 30] [--source DIR]
-[--out DIR]``; the last line is one JSON object.
+[--out DIR] [--layout compacted|per-checkpoint]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -32,10 +35,12 @@ from pathlib import Path
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import pyarrow as pa  # noqa: E402
+import pyarrow.compute as pc  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 
 from dashboards.hiplot_app import build_experiment, dashboard_rows  # noqa: E402
 from dashboards.report import write_report  # noqa: E402
+from pipelines import results as R  # noqa: E402
 from pipelines.database import db_path, ingest  # noqa: E402
 from pipelines.spec import EvalSpec, TrialSpec  # noqa: E402
 from pipelines.trial import run_trial  # noqa: E402
@@ -68,11 +73,18 @@ def _rewrite(table: pa.Table, trial_id: str, step: int | None = None) -> pa.Tabl
     return table
 
 
-def synthesise(source: Path, out: Path, trials: int, checkpoints: int) -> None:
-    """``trials`` copies of the source trial, each with ``checkpoints`` checkpoints."""
-    first = min(int(p.stem.split("_")[1]) for p in source.glob("evaluations_*.parquet"))
-    evaluations = pq.read_table(source / f"evaluations_{first}.parquet")
-    episodes = pq.read_table(source / f"episodes_{first}.parquet")
+def first_checkpoint(source: Path, kind: str) -> pa.Table:
+    """The rows of the source trial's first checkpoint, of one kind."""
+    table = R.read_metric_table(source, kind)
+    first = min(table["checkpoint_step"].to_pylist())
+    return table.filter(pc.equal(table["checkpoint_step"], first))
+
+
+def synthesise(source: Path, out: Path, trials: int, checkpoints: int, layout: str) -> None:
+    """``trials`` copies of the source trial, each with ``checkpoints`` checkpoints, ended
+    (compacted, as a study's trials are once they end) or running (a file per checkpoint)."""
+    evaluations = first_checkpoint(source, "evaluations")
+    episodes = first_checkpoint(source, "episodes")
     trial = pq.read_table(source / "trial.parquet")
     hyper = pq.read_table(source / "hyperparams.parquet")
     for n in range(trials):
@@ -80,12 +92,15 @@ def synthesise(source: Path, out: Path, trials: int, checkpoints: int) -> None:
         d = out / "results" / trial_id
         d.mkdir(parents=True, exist_ok=True)
         row = _rewrite(trial, trial_id)
-        row = row.set_column(row.schema.get_field_index("status"), "status", pa.array(["completed"]))
+        status = "completed" if layout == "compacted" else "running"
+        row = row.set_column(row.schema.get_field_index("status"), "status", pa.array([status]))
         pq.write_table(row, d / "trial.parquet")
         pq.write_table(_rewrite(hyper, trial_id), d / "hyperparams.parquet")
         for k in range(1, checkpoints + 1):
             pq.write_table(_rewrite(episodes, trial_id, 1000 * k), d / f"episodes_{1000 * k}.parquet")
             pq.write_table(_rewrite(evaluations, trial_id, 1000 * k), d / f"evaluations_{1000 * k}.parquet")
+        if layout == "compacted":
+            R.compact(out, trial_id)  # what an ending trial does
     # the PID2 row the report compares with, as a trial of its own
     pid = next(p for p in source.parent.iterdir() if p != source)
     shutil.copytree(pid, out / "results" / pid.name)
@@ -108,14 +123,25 @@ def main() -> None:
     parser.add_argument("--checkpoints", type=int, default=30)
     parser.add_argument("--source", type=Path, default=None, help="a real trial's results directory")
     parser.add_argument("--out", type=Path, default=None, help="build the tree here (kept)")
+    parser.add_argument(
+        "--layout",
+        choices=("compacted", "per-checkpoint"),
+        default="compacted",
+        help="ended trials (a study's tree) or running ones (a file per checkpoint)",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="qs-db-", dir="/tmp") as tmp:
         source = args.source or source_trial(Path(tmp) / "source")
         out = (args.out or Path(tmp) / "study").resolve()
         if out.exists():
             shutil.rmtree(out)
-        build_s, _ = timed(lambda: synthesise(source, out, args.trials, args.checkpoints))
-        result: dict = {"trials": args.trials, "checkpoints": args.checkpoints, "build_s": round(build_s, 1)}
+        build_s, _ = timed(lambda: synthesise(source, out, args.trials, args.checkpoints, args.layout))
+        result: dict = {
+            "trials": args.trials,
+            "checkpoints": args.checkpoints,
+            "layout": args.layout,
+            "build_s": round(build_s, 1),
+        }
         full_s, summary = timed(lambda: ingest(out))
         result.update(
             evaluations=summary.evaluations, episodes=summary.episodes, full_ingest_s=round(full_s, 2)
@@ -124,7 +150,7 @@ def main() -> None:
         d = out / "results" / "synthetic00000"
         step = 1000 * (args.checkpoints + 1)
         for kind in ("episodes", "evaluations"):
-            table = pq.read_table(d / f"{kind}_1000.parquet")
+            table = first_checkpoint(d, kind)
             pq.write_table(_rewrite(table, "synthetic00000", step), d / f".{kind}.tmp")
             (d / f".{kind}.tmp").replace(d / f"{kind}_{step}.parquet")
         result["checkpoint_ingest_s"] = round(timed(lambda: ingest(out, trials=["synthetic00000"]))[0], 3)

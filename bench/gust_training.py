@@ -21,8 +21,8 @@ from pathlib import Path
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-import pyarrow.parquet as pq  # noqa: E402
 
+from pipelines.results import read_evaluations  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
 from pipelines.trial import run_trial  # noqa: E402
 
@@ -121,8 +121,10 @@ def main() -> None:
             spec = TrialSpec.from_dict({**RECIPE, **VARIANTS[name]})
             t0 = time.perf_counter()
             run_trial(spec, out)
-            path = out / "results" / spec.trial_id / f"evaluations_{spec.total_steps}.parquet"
-            rows = {r["test_condition"]: r for r in pq.read_table(path).to_pylist()}
+            last = [
+                r for r in read_evaluations(out, spec.trial_id) if r["checkpoint_step"] == spec.total_steps
+            ]
+            rows = {r["test_condition"]: r for r in last}
             result["variants"][name] = {
                 "wall_s": round(time.perf_counter() - t0, 1),
                 **{

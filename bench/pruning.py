@@ -213,9 +213,9 @@ def stored_curves(out: Path) -> StoredCurves | None:
         if not trials or any(status not in ("completed", "stopped") for _, status, _, _ in trials):
             return None
         rows = con.execute(
-            "SELECT trial_id, checkpoint_step, stl_score, simulate_s + stl_s FROM read_parquet(?) "
+            "SELECT DISTINCT trial_id, checkpoint_step, stl_score, simulate_s + stl_s FROM read_parquet(?) "
             "WHERE test_condition = 'nominal'",
-            [str(out / "results" / "*" / "evaluations_*.parquet")],
+            [str(out / "results" / "*" / "evaluations*.parquet")],  # the trials end compacted
         ).fetchall()
     finally:
         con.close()

@@ -65,7 +65,12 @@ def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
         run_trial(spec, out)
         step = spec.total_steps
         path = out / "results" / spec.trial_id / f"evaluations_{step}.parquet"
-        val = pq.read_table(path).to_pylist()[0]
+        if path.exists():  # a tree from before trials were compacted when they end
+            val = pq.read_table(path).to_pylist()[0]
+        else:
+            from pipelines.results import read_evaluations
+
+            val = next(r for r in read_evaluations(out, spec.trial_id) if r["checkpoint_step"] == step)
         test_spec = dataclasses.replace(spec.eval, eval_seed=test_seed)
         controller = controller_for(str(trial_paths(out, spec)[1] / f"step_{step}.zip"), spec.obs)
         test = evaluate_controller(controller, test_spec, "nominal", spec.model)

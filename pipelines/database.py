@@ -10,9 +10,12 @@ running trial's checkpoints are live; a failed trial has none). It reads only wh
 | trial directory | its mtime is the one recorded (every write renames a file into it) | compare its files |
 | ``trial``, ``hyperparams``, ``falsification`` file | size and mtime as recorded | replace the trial's rows |
 | ``evaluations_<k>``, ``episodes_<k>`` file | size and mtime as recorded | replace checkpoint k's rows |
+| ``evaluations``, ``episodes`` (compacted) | size and mtime as recorded | replace its metric rows |
 
-so a no-op ingest stats one directory per trial, and the driver's ingest after a checkpoint
-(``trials=[id]``) reads that checkpoint's two files. Readers open the file read-only.
+so a no-op ingest stats one directory per trial, the driver's ingest after a checkpoint
+(``trials=[id]``) reads that checkpoint's two files, and an ended trial costs two file reads
+(pipelines.results: a step's rows come from the compacted file when it holds the step, else
+from the step's own file). Readers open the file read-only.
 
 DuckDB lets no writer in while any reader holds the file open (a notebook, a report, the
 dashboard's request), so the writer waits with backoff, and when the wait runs out raises
@@ -31,8 +34,9 @@ from pathlib import Path
 from typing import NamedTuple
 
 import duckdb
-import pyarrow.parquet as pq
+import pyarrow as pa
 
+from pipelines import results as R
 from pipelines import schema as S
 from pipelines.errors import InputError
 from pipelines.results import FALSIFICATION_FILE
@@ -40,16 +44,17 @@ from pipelines.results import FALSIFICATION_FILE
 DB_NAME = "sweep.duckdb"
 WITH_METRICS = ("running", "completed", "stopped")  # trial states whose evaluations are loaded
 SETTLE_NS = 2_000_000_000  # a trial directory unchanged this long is skipped by its mtime alone
-# A trial's files whose rows are replaced whole when the file changes: (name, table, columns).
+# A trial's files whose rows are replaced whole when the file changes: (name, table).
 WHOLE_FILES = (
-    ("trial.parquet", "trials", S.TRIALS),
-    ("hyperparams.parquet", "hyperparams", S.HYPERPARAMS),
-    (FALSIFICATION_FILE, "falsification", S.FALSIFICATION),
+    ("trial.parquet", "trials"),
+    ("hyperparams.parquet", "hyperparams"),
+    (FALSIFICATION_FILE, "falsification"),
 )
 # Tables without a primary-key index: the episode rows (300 per evaluation) would spend most
 # of an ingest and of the file on it; the per-checkpoint replace keeps them unique, which the
 # tests check against a fresh ingest.
 UNINDEXED = ("episodes",)
+COMPACTED = {f"{kind}.parquet" for kind in R.METRIC_KINDS}  # an ended trial's (pipelines.results)
 
 
 class DatabaseBusy(RuntimeError):
@@ -106,7 +111,9 @@ def _connect_for_writing(path: Path, wait_s: float) -> duckdb.DuckDBPyConnection
     deadline = time.monotonic() + wait_s
     while True:
         try:
-            return duckdb.connect(str(path))
+            con = duckdb.connect(str(path))
+            con.execute("SET enable_progress_bar = false")  # not over the sweep's live display
+            return con
         except duckdb.IOException as exc:
             if "lock" not in str(exc).lower():
                 raise
@@ -125,26 +132,12 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
         ids = sorted(e.name for e in os.scandir(results) if e.is_dir()) if results.is_dir() else []
     else:
         ids = sorted(trials)
-    changed = 0
     with _writer_lock(out):
         con = _connect_for_writing(db_path(out), wait_s)
         try:
             _create(con)
-            known = dict(con.execute("SELECT trial_id, fingerprint FROM ingested").fetchall())
-            now = time.time_ns()
             con.execute("BEGIN TRANSACTION")  # one for the whole ingest: all of it or none
-            for trial_id in ids:
-                d = results / trial_id
-                try:
-                    stamp = d.stat().st_mtime_ns
-                except FileNotFoundError:
-                    continue
-                if known.get(trial_id) == str(stamp) or not (d / "trial.parquet").exists():
-                    continue
-                # A directory changed in the last seconds may change again within the file
-                # system's timestamp granularity: it is compared file by file until it settles.
-                fp = str(stamp) if now - stamp > SETTLE_NS else None
-                changed += _update_trial(con, trial_id, d, fp, trial_id in known)
+            changed = _Ingest(con, results, ids).run()
             con.execute("COMMIT")
             counts = [
                 con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
@@ -153,20 +146,6 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
         finally:
             con.close()
     return IngestSummary(counts[0], changed, counts[1], counts[2])
-
-
-def _select_list(columns: dict[str, str], files: list[Path]) -> str:
-    """The table's columns; one that a later schema added (:data:`~pipelines.schema.
-    ADDED_COLUMNS`) and that none of the files has reads as NULL. Only the newest file's
-    schema is read (the latest checkpoint's: a resumed trial's later files come from the
-    newer code): if it lacks a column, so do the older ones, and if it has it,
-    ``union_by_name`` fills the older files' gaps."""
-    newest = max(files, key=lambda f: (_step_of(f.name) or 0, f.name))
-    present = set(pq.read_schema(newest).names)
-    return ", ".join(
-        c if c in present or c not in S.ADDED_COLUMNS else f"CAST(NULL AS {t}) AS {c}"
-        for c, t in columns.items()
-    )
 
 
 def _files(d: Path) -> dict[str, str]:
@@ -179,65 +158,167 @@ def _files(d: Path) -> dict[str, str]:
     return out
 
 
-def _step_of(name: str) -> int | None:
-    """The checkpoint of an ``evaluations_<step>`` or ``episodes_<step>`` file; None otherwise."""
-    kind, _, step = name.removesuffix(".parquet").partition("_")
-    return int(step) if kind in ("evaluations", "episodes") and step.isdigit() else None
+def _is_metric(name: str) -> bool:
+    return R.step_of(name) is not None or name in COMPACTED
 
 
-def _update_trial(con, trial_id: str, d: Path, fp: str | None, known: bool) -> int:
-    """Bring one trial's rows up to date (inside the ingest's transaction), reading only its
-    changed files; 1 if anything changed. The trial, hyperparameter and falsification rows
-    are replaced whole (a small file each), the metric rows checkpoint by checkpoint; a trial
-    that is not running, completed or stopped (a failed one) keeps no metric rows."""
-    files = _files(d)
-    stored = dict(
-        con.execute("SELECT file, fingerprint FROM ingested_files WHERE trial_id = ?", [trial_id]).fetchall()
-    )
-    changed = {n for n in files.keys() | stored.keys() if files.get(n) != stored.get(n)}
-    if not changed:
-        con.execute("INSERT OR REPLACE INTO ingested VALUES (?, ?)", [trial_id, fp])
-        return 0
-    for name, table, columns in WHOLE_FILES:
-        if name in changed:
-            con.execute(f"DELETE FROM {table} WHERE trial_id = ?", [trial_id])
-            if name in files:
-                con.execute(
-                    f"INSERT INTO {table} SELECT {', '.join(columns)} FROM read_parquet(?)",
-                    [str(d / name)],
+class _Change(NamedTuple):
+    trial_id: str
+    d: Path
+    fp: str | None  # the directory's mtime once settled, else None
+    known: bool  # ingested before
+    files: dict[str, str]  # name -> fingerprint, on disk now
+    stored: dict[str, str]  # the same, as last ingested
+    changed: set[str]  # names whose fingerprint differs (new, changed or gone)
+
+
+class _Ingest:
+    """One ingest's work, gathered trial by trial and then run as a few statements per
+    table: DuckDB reads a list of files in parallel, and a statement per trial (or per
+    file) costs more than its rows (a study's full ingest is 640 files of 5.76M rows).
+
+    | phase | per trial, no statement | then, per table |
+    |---|---|---|
+    | 1 | compare files with stored fingerprints; queue whole files | delete replaced rows; load trials |
+    | 2 | with its status: metric rows to delete, files to load | delete; load the queue; fingerprints |
+    """
+
+    def __init__(self, con, results: Path, ids: list[str]):
+        self.con, self.results, self.ids = con, results, ids
+        self.delete_trials: dict[str, set[str]] = {t: set() for t in S.TABLES}
+        self.delete_steps: dict[str, list[tuple[str, int]]] = {t: [] for t in R.METRIC_KINDS}
+        self.load: dict[str, list[Path]] = {t: [] for t in S.TABLES}
+        self.fingerprints: list[tuple[str, str, str]] = []
+        self.ingested: list[tuple[str, str | None]] = []
+
+    def run(self) -> int:
+        changes = self._compare()
+        self._delete()
+        self._load(("trials",))
+        rows = self.con.execute(
+            "SELECT trial_id, status FROM trials WHERE trial_id IN (SELECT unnest(?))",
+            [[c.trial_id for c in changes]],
+        ).fetchall()
+        status = dict(rows)
+        for c in changes:
+            self._metrics(c, status.get(c.trial_id) in WITH_METRICS)
+        self._delete()
+        self._load([t for t in S.TABLES if t != "trials"])
+        self._record([c.trial_id for c in changes])
+        return len(changes)
+
+    def _compare(self) -> list[_Change]:
+        con = self.con
+        known = dict(con.execute("SELECT trial_id, fingerprint FROM ingested").fetchall())
+        now = time.time_ns()
+        candidates = []
+        for trial_id in self.ids:
+            d = self.results / trial_id
+            try:
+                stamp = d.stat().st_mtime_ns
+            except FileNotFoundError:
+                continue
+            if known.get(trial_id) == str(stamp) or not (d / "trial.parquet").exists():
+                continue
+            # A directory changed in the last seconds may change again within the file
+            # system's timestamp granularity: it is compared file by file until it settles.
+            candidates.append((trial_id, d, str(stamp) if now - stamp > SETTLE_NS else None))
+        stored: dict[str, dict[str, str]] = {}
+        rows = con.execute(
+            "SELECT trial_id, file, fingerprint FROM ingested_files WHERE trial_id IN (SELECT unnest(?))",
+            [[t for t, _, _ in candidates]],
+        ).fetchall()
+        for trial_id, name, fp in rows:
+            stored.setdefault(trial_id, {})[name] = fp
+        changes = []
+        for trial_id, d, fp in candidates:
+            files, before = _files(d), stored.get(trial_id, {})
+            changed = {n for n in files.keys() | before.keys() if files.get(n) != before.get(n)}
+            if not changed:
+                self.ingested.append((trial_id, fp))
+                continue
+            c = _Change(trial_id, d, fp, trial_id in known, files, before, changed)
+            for name, table in WHOLE_FILES:
+                if name in changed:
+                    if c.known:
+                        self.delete_trials[table].add(trial_id)
+                    if name in files:
+                        self.load[table].append(d / name)
+            changes.append(c)
+        return changes
+
+    def _metrics(self, c: _Change, with_metrics: bool) -> None:
+        """Trial ``c``'s metric rows: the trial's, hyperparameter and falsification rows are
+        replaced whole (a small file each), the metric rows checkpoint by checkpoint, or all
+        of them when a compacted file came, changed or went; a trial that is not running,
+        completed or stopped (a failed one) keeps none."""
+        metric = {n for n in c.files if _is_metric(n)} if with_metrics else set()
+        loaded = {n for n in c.stored if _is_metric(n)}
+        moved = c.changed | (metric ^ loaded)  # metric files new, changed, gone, or (un)wanted
+        if moved & COMPACTED:  # reload what a reader reads now (pipelines.results)
+            for table in R.METRIC_KINDS:
+                if c.known:
+                    self.delete_trials[table].add(c.trial_id)
+                if with_metrics:
+                    self.load[table] += R.metric_sources(c.d, table)
+        else:  # a step a compacted file holds keeps the rows read from it
+            stale = {R.step_of(n) for n in moved if R.step_of(n) is not None}
+            for table in R.METRIC_KINDS:
+                held = R.compacted_steps(c.d, table) if stale and metric & COMPACTED else set()
+                steps = stale - held
+                if c.known:
+                    self.delete_steps[table] += [(c.trial_id, step) for step in sorted(steps)]
+                self.load[table] += [
+                    c.d / n for n in sorted(metric) if n.startswith(table + "_") and R.step_of(n) in steps
+                ]
+        kept = {n: f for n, f in c.files.items() if not _is_metric(n) or n in metric}
+        self.fingerprints += [(c.trial_id, n, f) for n, f in kept.items()]
+        self.ingested.append((c.trial_id, c.fp))
+
+    def _delete(self) -> None:
+        for table, ids in self.delete_trials.items():
+            if ids:
+                self.con.execute(f"DELETE FROM {table} WHERE trial_id IN (SELECT unnest(?))", [sorted(ids)])
+                ids.clear()
+        for table, pairs in self.delete_steps.items():
+            if pairs:
+                steps = pa.table(
+                    {"trial_id": [p[0] for p in pairs], "checkpoint_step": [p[1] for p in pairs]}
                 )
-    status = con.execute("SELECT status FROM trials WHERE trial_id = ?", [trial_id]).fetchall()
-    with_metrics = bool(status) and status[0][0] in WITH_METRICS
-    metric = {n for n in files if _step_of(n) is not None} if with_metrics else set()
-    loaded = {n for n in stored if _step_of(n) is not None}
-    # checkpoints to reload: a file new, changed or gone, or loaded and no longer wanted (all
-    # of them once a trial fails), or wanted and not loaded (all of them after a failure)
-    stale = {_step_of(n) for n in (changed | (metric ^ loaded)) if _step_of(n) is not None}
-    if stale and known:
-        marks = ", ".join("?" * len(stale))
-        for table in ("episodes", "evaluations"):
-            con.execute(
-                f"DELETE FROM {table} WHERE trial_id = ? AND checkpoint_step IN ({marks})",
-                [trial_id, *sorted(stale)],
-            )
-    for table, columns in (("evaluations", S.EVALUATIONS), ("episodes", S.EPISODES)):
-        paths = [d / n for n in sorted(metric) if n.startswith(table + "_") and _step_of(n) in stale]
-        if paths:
-            con.execute(
-                f"INSERT INTO {table} SELECT {_select_list(columns, paths)} "
-                "FROM read_parquet(?, union_by_name = true)",
-                [[str(p) for p in paths]],
-            )
-    kept = {n: f for n, f in files.items() if _step_of(n) is None or n in metric}
-    con.execute("DELETE FROM ingested_files WHERE trial_id = ?", [trial_id])
-    if kept:  # one statement: DuckDB's executemany runs one per row
-        rows = ", ".join(["(?, ?, ?)"] * len(kept))
-        con.execute(
-            f"INSERT INTO ingested_files VALUES {rows}",
-            [v for n, f in kept.items() for v in (trial_id, n, f)],
-        )
-    con.execute("INSERT OR REPLACE INTO ingested VALUES (?, ?)", [trial_id, fp])
-    return 1
+                self.con.register("stale_steps", steps)
+                self.con.execute(
+                    f"DELETE FROM {table} USING stale_steps s WHERE {table}.trial_id = s.trial_id "
+                    f"AND {table}.checkpoint_step = s.checkpoint_step"
+                )
+                self.con.unregister("stale_steps")
+                pairs.clear()
+
+    def _load(self, tables) -> None:
+        """Each table's queued files, by column name: a column a later schema added
+        (:data:`~pipelines.schema.ADDED_COLUMNS`) reads as NULL from the files that lack it."""
+        for table in tables:
+            paths = self.load[table]
+            if paths:
+                self.con.execute(
+                    f"INSERT INTO {table} BY NAME SELECT * FROM read_parquet(?, union_by_name = true)",
+                    [[str(p) for p in paths]],
+                )
+                paths.clear()
+
+    def _record(self, replaced: list[str]) -> None:
+        """What was loaded: every changed trial's file fingerprints, every trial's mark."""
+        con = self.con
+        if replaced:
+            con.execute("DELETE FROM ingested_files WHERE trial_id IN (SELECT unnest(?))", [replaced])
+        for name, rows, columns in (
+            ("ingested_files", self.fingerprints, ("trial_id", "file", "fingerprint")),
+            ("ingested", self.ingested, ("trial_id", "fingerprint")),
+        ):
+            if rows:
+                table = pa.table({c: [r[i] for r in rows] for i, c in enumerate(columns)})
+                con.register("new_rows", table)
+                con.execute(f"INSERT OR REPLACE INTO {name} SELECT * FROM new_rows")
+                con.unregister("new_rows")
 
 
 def open_readonly(out: str | Path, retries: int = 20) -> duckdb.DuckDBPyConnection:

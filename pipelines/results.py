@@ -2,13 +2,27 @@
 reader never sees half a file.
 
 Layout: ``<out>/results/<trial_id>/trial.parquet`` (one row of the trials table),
-``evaluations_<step>.parquet`` and ``episodes_<step>.parquet`` per checkpoint,
-``hyperparams.parquet``, and ``falsification.parquet`` when the grid asks for one.
+``evaluations_<step>.parquet`` and ``episodes_<step>.parquet`` per checkpoint while the
+trial runs, ``hyperparams.parquet``, and ``falsification.parquet`` when the grid asks for one.
+
+A trial that ends (completed, or stopped by the scheduler) is compacted (:func:`compact`):
+its per-checkpoint files become one ``evaluations.parquet`` and one ``episodes.parquet``, so
+that a study's tree holds a few files per trial, not two per checkpoint (DuckDB and Arrow
+pay about a millisecond per file, whatever it holds). A reader takes a step's rows from the
+compacted file when it has the step, else from the step's own file:
+
+| files present | a step's rows come from |
+|---|---|
+| per-checkpoint only (running) | ``<kind>_<step>.parquet`` |
+| compacted only (ended) | ``<kind>.parquet`` |
+| both (a crash mid-compaction; a checkpoint after it) | the compacted file for its steps, else its own |
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -58,9 +72,88 @@ def trial_dir(out: Path, trial_id: str) -> Path:
     return Path(out) / "results" / trial_id
 
 
+METRIC_KINDS = ("evaluations", "episodes")  # episodes first: an evaluations file implies its episodes
+
+
+def compacted_path(d: Path, kind: str) -> Path:
+    return Path(d) / f"{kind}.parquet"
+
+
+def step_of(name: str) -> int | None:
+    """The checkpoint of an ``evaluations_<step>`` or ``episodes_<step>`` file; None otherwise."""
+    kind, _, step = name.removesuffix(".parquet").partition("_")
+    return int(step) if kind in METRIC_KINDS and step.isdigit() else None
+
+
+def step_files(d: Path, kind: str) -> dict[int, Path]:
+    """A trial directory's per-checkpoint files of one kind, by step."""
+    return {step_of(p.name): p for p in Path(d).glob(f"{kind}_*.parquet") if step_of(p.name) is not None}
+
+
+def compacted_steps(d: Path, kind: str) -> set[int]:
+    path = compacted_path(d, kind)
+    if not path.exists():
+        return set()
+    return set(pq.read_table(path, columns=["checkpoint_step"]).column(0).to_pylist())
+
+
+def metric_sources(d: Path, kind: str) -> list[Path]:
+    """The files a reader takes the trial's rows of one kind from (the table above)."""
+    own = step_files(d, kind)
+    whole = compacted_path(d, kind)
+    if not own:  # an ended trial: its compacted file alone, not opened here
+        return [whole] if whole.exists() else []
+    covered = compacted_steps(d, kind)
+    return ([whole] if covered else []) + [p for step, p in sorted(own.items()) if step not in covered]
+
+
+def read_metric_table(d: Path, kind: str, columns: list[str] | None = None) -> pa.Table | None:
+    """Every row of one kind of a trial directory, all checkpoints (None: no rows yet)."""
+    sources = metric_sources(d, kind)
+    if not sources:
+        return None
+    tables = [pq.read_table(p, columns=columns) for p in sources]
+    return pa.concat_tables(tables, promote_options="default")
+
+
 def checkpoint_files(out: Path, trial_id: str) -> list[Path]:
+    """Every metric file of a trial: per-checkpoint and compacted."""
     d = trial_dir(out, trial_id)
-    return sorted(d.glob("evaluations_*.parquet")) + sorted(d.glob("episodes_*.parquet"))
+    files = [p for kind in METRIC_KINDS for p in sorted(step_files(d, kind).values())]
+    return files + [compacted_path(d, k) for k in METRIC_KINDS if compacted_path(d, k).exists()]
+
+
+@contextmanager
+def _compaction_lock(d: Path):
+    # The trial's process compacts when it completes, the sweep's driver when it stops it:
+    # the two may meet when a trial completes as it is being stopped.
+    with open(d / ".compact.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def compact(out: Path, trial_id: str) -> int:
+    """Merge an ended trial's per-checkpoint files into one file per kind (episodes first),
+    then remove the merged ones; the number of files removed. Idempotent; a crash at any
+    point leaves files that read as the same rows (the table above)."""
+    d = trial_dir(out, trial_id)
+    if not d.is_dir():
+        return 0
+    merged: list[Path] = []
+    with _compaction_lock(d):
+        for kind in ("episodes", "evaluations"):
+            own = step_files(d, kind)
+            if not own:
+                continue
+            table = read_metric_table(d, kind)
+            write_atomic(table, compacted_path(d, kind))
+            merged += own.values()
+        for path in merged:
+            path.unlink(missing_ok=True)
+    return len(merged)
 
 
 def write_checkpoint(
@@ -99,7 +192,15 @@ def trace_table(trace) -> pa.Table:
 
 
 def evaluated_steps(out: Path, trial_id: str) -> set[int]:
-    return {int(p.stem.split("_")[1]) for p in trial_dir(out, trial_id).glob("evaluations_*.parquet")}
+    d = trial_dir(out, trial_id)
+    return set(step_files(d, "evaluations")) | compacted_steps(d, "evaluations")
+
+
+def read_evaluations(out: Path, trial_id: str) -> list[dict]:
+    """Every evaluation row of a trial, in step order."""
+    table = read_metric_table(trial_dir(out, trial_id), "evaluations")
+    rows = table.to_pylist() if table is not None else []
+    return sorted(rows, key=lambda r: r["checkpoint_step"])
 
 
 def write_hyperparams(out: Path, trial_id: str, hyperparams: dict) -> None:

@@ -75,6 +75,7 @@ def mark_stopped(out: Path, trial_id: str) -> None:
     checkpoints stay (they are candidates like any other), and a re-run does not train it on."""
     row = _stored_row(out, trial_id)
     if row["status"] == "running":  # not if it completed (or failed) meanwhile
+        R.compact(out, trial_id)
         R.write_trial(out, {**row, "status": "stopped", "finished_at": _now()})
 
 
@@ -82,16 +83,12 @@ def stored_reports(out: Path, spec: TrialSpec) -> list[tuple[int, dict[str, dict
     """The (step, {condition label: metrics}) a finished trial reported, from its files, in
     step order: what the sweep replays to a search or scheduler instead of training again."""
     preset = get_preset(spec.model)
-    reports = []
-    for step in sorted(R.evaluated_steps(out, spec.trial_id)):
-        rows = pq.read_table(R.trial_dir(out, spec.trial_id) / f"evaluations_{step}.parquet").to_pylist()
-        by_label = {}
-        for row in rows:
-            name = row["test_condition"]
-            label = Condition(name, None if name == "nominal" else row[S.SEVERITY]).label(preset)
-            by_label[label] = row
-        reports.append((step, by_label))
-    return reports
+    by_step: dict[int, dict[str, dict]] = {}
+    for row in R.read_evaluations(out, spec.trial_id):
+        name = row["test_condition"]
+        label = Condition(name, None if name == "nominal" else row[S.SEVERITY]).label(preset)
+        by_step.setdefault(row["checkpoint_step"], {})[label] = row
+    return sorted(by_step.items())
 
 
 def spec_of_checkpoint(path: Path) -> TrialSpec | None:
@@ -265,6 +262,7 @@ def run_trial(
             falsify_admitted(spec, out)
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
         return _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors)
+    R.compact(out, spec.trial_id)  # an ended trial's rows in one file per kind (pipelines.results)
     R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts))
     return TrialResult(spec.trial_id, "completed", "", n_ckpt, total.wall_s, total.cpu_s, sps, trained)
 

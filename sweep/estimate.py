@@ -94,6 +94,8 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
 
     import pyarrow.parquet as pq
 
+    from pipelines.results import read_metric_table
+
     rates: dict[tuple[str, str], list[float]] = {}
     evals: list[float] = []
     rows: dict[str, dict] = {}
@@ -103,9 +105,9 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
         if row["status"] in ("completed", "stopped") and row["steps_per_s"]:
             backend = json.loads(row["spec_json"]).get("backend", "sb3")
             rates.setdefault((row["algo"], backend), []).append(row["steps_per_s"])
-        for ev in path.parent.glob("evaluations_*.parquet"):
-            table = pq.read_table(ev, columns=["simulate_s", "stl_s"]).to_pylist()
-            evals += [r["simulate_s"] + r["stl_s"] for r in table]
+        table = read_metric_table(path.parent, "evaluations", ["simulate_s", "stl_s"])
+        if table is not None:
+            evals += [r["simulate_s"] + r["stl_s"] for r in table.to_pylist()]
     return rates, evals, rows
 
 

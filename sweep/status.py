@@ -64,16 +64,18 @@ def eta_minutes(remaining_running: float, pending_steps: float, total_rate: floa
 
 def _last_evaluation(directory: Path) -> tuple[int | None, float | None, float | None]:
     """(step, stl_score, mtime) of a trial's last evaluated checkpoint."""
-    import pyarrow.parquet as pq
+    from pipelines import results as R
 
-    files = {int(p.stem.split("_")[1]): p for p in directory.glob("evaluations_*.parquet")}
-    if not files:
+    table = R.read_metric_table(directory, "evaluations", ["checkpoint_step", "test_condition", "stl_score"])
+    if table is None or not table.num_rows:
         return None, None, None
-    step = max(files)
-    rows = pq.read_table(files[step], columns=["test_condition", "stl_score"]).to_pylist()
-    first = next((r for r in rows if r["test_condition"] == "nominal"), rows[0] if rows else None)
-    score = None if first is None or first["stl_score"] != first["stl_score"] else first["stl_score"]
-    return step, score, files[step].stat().st_mtime
+    rows = table.to_pylist()
+    step = max(r["checkpoint_step"] for r in rows)
+    rows = [r for r in rows if r["checkpoint_step"] == step]
+    first = next((r for r in rows if r["test_condition"] == "nominal"), rows[0])
+    score = None if first["stl_score"] != first["stl_score"] else first["stl_score"]
+    mtime = max(p.stat().st_mtime for p in R.metric_sources(directory, "evaluations"))
+    return step, score, mtime
 
 
 def read_status(out: str | Path) -> SweepStatus:

@@ -1,6 +1,7 @@
 """The incremental ingest (pipelines.database) against a fresh one: after any sequence of
-checkpoints, rewrites, interruptions, failures and re-runs, the database it keeps holds the
-same rows, row for row, as one built from scratch from the same files."""
+checkpoints, rewrites, interruptions, compactions (whole, or crashed half-way), failures and
+re-runs, the database it keeps holds the same rows, row for row, as one built from scratch
+from the same files."""
 
 from __future__ import annotations
 
@@ -9,10 +10,12 @@ import shutil
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from pipelines import results as R
 from pipelines import schema as S
 from pipelines.database import ingest, open_readonly
 
@@ -20,8 +23,8 @@ TABLES = ("trials", "hyperparams", "evaluations", "episodes", "falsification")
 
 
 def _learned_trial(tiny: Path) -> Path:
-    """The tiny sweep's TD3 trial: the one with two checkpoints."""
-    return next(d for d in (tiny / "results").iterdir() if len(list(d.glob("evaluations_*.parquet"))) == 2)
+    """The tiny sweep's TD3 trial: the one with two checkpoints (compacted: it completed)."""
+    return next(d for d in (tiny / "results").iterdir() if len(R.evaluated_steps(tiny, d.name)) == 2)
 
 
 def _rows(out: Path) -> dict[str, list[tuple]]:
@@ -52,9 +55,14 @@ class Tree:
 
     def __init__(self, d: Path):
         self.d = d
-        first = min(int(p.stem.split("_")[1]) for p in d.glob("evaluations_*.parquet"))
-        self.evaluations = pq.read_table(d / f"evaluations_{first}.parquet")
-        self.episodes = pq.read_table(d / f"episodes_{first}.parquet")
+        first = min(R.evaluated_steps(d.parent.parent, d.name))
+
+        def one_step(kind):
+            table = R.read_metric_table(d, kind)
+            return table.filter(pc.equal(table["checkpoint_step"], first))
+
+        self.evaluations = one_step("evaluations")
+        self.episodes = one_step("episodes")
         self.trial = pq.read_table(d / "trial.parquet")
 
     def checkpoint(self, step: int, score: float) -> None:  # episodes first, as run_trial writes them
@@ -71,9 +79,17 @@ class Tree:
         _write(_with(self.trial, status=status), self.d / "trial.parquet")
 
     def failed(self) -> None:  # what run_trial does on a failure
-        for p in list(self.d.glob("evaluations_*.parquet")) + list(self.d.glob("episodes_*.parquet")):
-            p.unlink()
+        R.remove_checkpoint_rows(self.d.parent.parent, self.d.name)
         self.status("failed")
+
+    def compacted(self) -> None:  # what an ending trial does
+        R.compact(self.d.parent.parent, self.d.name)
+
+    def compaction_crashed(self, kinds: int) -> None:  # killed after writing `kinds` merged files
+        for kind in ("episodes", "evaluations")[:kinds]:
+            table = R.read_metric_table(self.d, kind)
+            if table is not None:
+                _write(table, R.compacted_path(self.d, kind))
 
     def falsified(self, value: float) -> None:
         row = {c: None for c in S.FALSIFICATION}
@@ -102,6 +118,8 @@ operations = st.lists(
         st.tuples(st.just("interrupted"), st.integers(1, 4).map(lambda k: 1000 * k)),
         st.tuples(st.just("status"), st.sampled_from(["running", "completed", "stopped", "failed"])),
         st.tuples(st.just("failed")),
+        st.tuples(st.just("compacted")),
+        st.tuples(st.just("compaction_crashed"), st.integers(1, 2)),
         st.tuples(st.just("falsified"), st.floats(-1, 1)),
         st.tuples(st.just("ingest"), st.booleans()),
     ),

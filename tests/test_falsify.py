@@ -416,7 +416,11 @@ def test_result_files_without_the_coupling_columns_still_ingest(tmp_path, tiny_s
 
     out = tmp_path / "old"
     shutil.copytree(tiny_sweep_db / "results", out / "results")
-    for path in (out / "results").glob("*/evaluations_*.parquet"):
+    paths = list((out / "results").glob("*/evaluations_*.parquet")) + list(
+        (out / "results").glob("*/evaluations.parquet")
+    )
+    assert paths
+    for path in paths:
         table = pq.read_table(path)
         pq.write_table(table.drop_columns(["xcouple_max", "xcouple_mean"]), path)  # as schema 5 wrote them
     summary = ingest(out)
