@@ -5,6 +5,11 @@ site_description: RL attitude controllers for the Crazyflie, swept and judged by
 docs_dir: docs
 site_dir: site
 strict: true
+validation:  # under strict, a warning fails the build: broken links and anchors too
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 theme:
   name: material
   features: [navigation.sections, content.code.copy]

@@ -2,7 +2,8 @@
 and preset parameter is described, every grid in the README and the docs parses, and every
 shell example (a ``$`` line of a ``console`` block) runs, the docs' own grid to the end.
 
-The examples run in a fresh directory, in page order, as a user would type them, with two
+Each page's examples run in a fresh directory, in page order, as a user would type them (a
+page's sweeps start Ray runtimes of their own, beside the Ray tests' one), with two
 substitutions for time: ``make run`` sweeps a tiny copy of ``grids/quickstart.yaml`` (its
 steps, seeds and queries cut; ``RUN_GRID``), and the servers (``sweep dashboard``,
 ``sweep tensorboard``) get a free port, are checked to answer HTTP, then stopped. The
@@ -148,55 +149,55 @@ def _serve(command: str, cwd: Path, env: dict) -> None:
         proc.wait(timeout=30)
 
 
-@pytest.mark.ray
-def test_every_shell_example_in_the_readme_and_docs_runs(tmp_path):
+EXAMPLE_PAGES = [p for p in PAGES if any(lang == "console" for lang, _, _ in blocks(p))]
+
+
+def test_the_pages_with_shell_examples_are_the_expected_ones():
+    names = {p.name for p in EXAMPLE_PAGES}
+    assert {"README.md", "grids.md", "paper.md", "index.md"} <= names, names
+
+
+@pytest.mark.parametrize("page", EXAMPLE_PAGES, ids=lambda p: p.name)
+def test_every_shell_example_of_a_page_runs(page, tmp_path):
+    """A page's examples in order, in a fresh directory, with the files its blocks name."""
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
     (tmp_path / "grids").symlink_to(ROOT / "grids")
-    (tmp_path / "bench").symlink_to(ROOT / "bench")
     tiny = _tiny_quickstart(tmp_path / "tiny-quickstart.yaml")
     ran = []
-    for page in PAGES:
-        for lang, fence, body in blocks(page):
-            title = re.search(r'title="([^"]+)"', fence)
-            if title:  # a file the examples use, written as the page shows it
-                (tmp_path / title.group(1)).write_text(body)
-            if lang != "console":
+    for lang, fence, body in blocks(page):
+        title = re.search(r'title="([^"]+)"', fence)
+        if title:  # a file the examples use, written as the page shows it
+            (tmp_path / title.group(1)).write_text(body)
+        if lang != "console":
+            continue
+        for line in body.splitlines():
+            if not line.startswith("$ "):
                 continue
-            for line in body.splitlines():
-                if not line.startswith("$ "):
-                    continue
-                command = line[2:].strip()
-                if command == "make test":
-                    continue
-                if command == "make run":
-                    command = f"make -C {ROOT} run RUN_GRID={tiny} RUN_OUT={tmp_path / 'runs' / 'quickstart'}"
-                if command.startswith(SERVERS):
-                    _serve(command, tmp_path, env)
-                else:
-                    done = subprocess.run(
-                        command,
-                        shell=True,
-                        cwd=tmp_path,
-                        env=env,
-                        capture_output=True,
-                        text=True,
-                        timeout=900,
-                    )
-                    assert done.returncode == 0, (
-                        f"{page.name}: {command}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
-                    )
-                ran.append((page.name, shlex.split(command)[:2]))
-    pages = {p for p, _ in ran}
-    assert {"README.md", "grids.md", "paper.md"} <= pages, pages
-    # the docs' own grid ran to the end: every trial of it is in the report's database
-    import duckdb
+            command = line[2:].strip()
+            if command == "make test":
+                continue
+            if command == "make run":
+                command = f"make -C {ROOT} run RUN_GRID={tiny} RUN_OUT={tmp_path / 'runs' / 'quickstart'}"
+            if command.startswith(SERVERS):
+                _serve(command, tmp_path, env)
+            else:
+                done = subprocess.run(
+                    command, shell=True, cwd=tmp_path, env=env,
+                    capture_output=True, text=True, timeout=900,
+                )  # fmt: skip
+                tail = f"{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+                assert done.returncode == 0, f"{page.name}: {command}\n{tail}"
+            ran.append(shlex.split(command)[:2])
+    assert ran
+    if page.name == "grids.md":  # the docs' own grid ran to the end: every trial is in the database
+        import duckdb
 
-    con = duckdb.connect(str(tmp_path / "runs" / "my-grid" / "sweep.duckdb"), read_only=True)
-    try:
-        statuses = dict(con.execute("SELECT status, count(*) FROM trials GROUP BY status").fetchall())
-    finally:
-        con.close()
-    assert sum(statuses.values()) == 9 and set(statuses) <= {"completed", "stopped"}, statuses
+        con = duckdb.connect(str(tmp_path / "runs" / "my-grid" / "sweep.duckdb"), read_only=True)
+        try:
+            statuses = dict(con.execute("SELECT status, count(*) FROM trials GROUP BY status").fetchall())
+        finally:
+            con.close()
+        assert sum(statuses.values()) == 9 and set(statuses) <= {"completed", "stopped"}, statuses
 
 
 if __name__ == "__main__":  # pragma: no cover
