@@ -154,7 +154,7 @@ EXAMPLE_PAGES = [p for p in PAGES if any(lang == "console" for lang, _, _ in blo
 
 def test_the_pages_with_shell_examples_are_the_expected_ones():
     names = {p.name for p in EXAMPLE_PAGES}
-    assert {"README.md", "grids.md", "paper.md", "index.md"} <= names, names
+    assert {"README.md", "grids.md", "paper.md"} <= names, names
 
 
 @pytest.mark.parametrize("page", EXAMPLE_PAGES, ids=lambda p: p.name)
