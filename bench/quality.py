@@ -12,7 +12,7 @@ Usage: ``python bench/quality.py [--json] [--quick] [--grid grids/paper-level.ya
 [--seeds 5] [--workers W] [--out DIR] [--backend sb3|sbx] [--updates N]``; the last line is
 one JSON object. ``--backend`` trains with the other backend, ``--updates N`` makes the
 off-policy algorithms update N times every N steps (``train_freq``, ``gradient_steps``):
-the README's backend comparison is three runs of ``grids/pruning-best-point.yaml`` that differ
+the backend comparison of docs/bill.md is three runs of ``grids/pruning-best-point.yaml`` that differ
 in these only. ``--out`` keeps (and resumes) the sweep; without it a temporary directory is
 used. ``--quick``: TD3 only, 2 seeds, a quarter of the steps.
 """

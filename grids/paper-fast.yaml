@@ -4,7 +4,7 @@
 # - the recipe's budgets (grids/paper-level.yaml, bench/quality.py: each algorithm's median
 #   seed at the paper's best level on 64x64) instead of 3M steps: 12-21x fewer steps. A
 #   narrower or shallower network may need more; ASHA stops the ones that lag.
-# - SBX with 8 updates every 8 steps (README, "Where SBX's gap comes from"): the same updates
+# - SBX with 8 updates every 8 steps (docs/bill.md, "SBX against SB3"): the same updates
 #   per step as SB3's defaults, 3-5x the steps/s. The update-to-data trade-off (fewer updates
 #   per step, smaller batches) is not measured yet: this grid keeps one update per step.
 # - multi-axis queries, overshoot_penalty 2, lr 1e-3, Gaussian noise 0.1: the recipe.

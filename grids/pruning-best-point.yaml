@@ -1,5 +1,5 @@
 # The best point of bench/pruning.py's grid (TD3 err3 16x16) on its recipe, over four training
-# seeds: what bench/quality.py compares the backends on (README, "Where SBX's gap comes from"):
+# seeds: what bench/quality.py compares the backends on (docs/bill.md, "SBX against SB3"):
 #   python bench/quality.py --grid grids/pruning-best-point.yaml
 #   python bench/quality.py --grid grids/pruning-best-point.yaml --backend sbx
 #   python bench/quality.py --grid grids/pruning-best-point.yaml --backend sbx --updates 8

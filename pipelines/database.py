@@ -25,11 +25,9 @@ and the next ingestion catches up.
 
 from __future__ import annotations
 
-import fcntl
 import os
 import time
 from collections.abc import Collection
-from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
 
@@ -72,15 +70,9 @@ def db_path(out: Path) -> Path:
     return Path(out) / DB_NAME
 
 
-@contextmanager
 def _writer_lock(out: Path):
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / ".sweep.duckdb.lock", "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    return R.exclusive_lock(out / ".sweep.duckdb.lock")
 
 
 def _create(con: duckdb.DuckDBPyConnection) -> None:

@@ -124,10 +124,10 @@ def checkpoint_files(out: Path, trial_id: str) -> list[Path]:
 
 
 @contextmanager
-def _compaction_lock(d: Path):
-    # The trial's process compacts when it completes, the sweep's driver when it stops it:
-    # the two may meet when a trial completes as it is being stopped.
-    with open(d / ".compact.lock", "w") as fh:
+def exclusive_lock(path: Path):
+    """Hold an exclusive ``flock`` on ``path`` (created if missing), across processes; the
+    kernel drops it when its holder dies."""
+    with open(path, "w") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield
@@ -143,7 +143,9 @@ def compact(out: Path, trial_id: str) -> int:
     if not d.is_dir():
         return 0
     merged: list[Path] = []
-    with _compaction_lock(d):
+    # The trial's process compacts when it completes, the sweep's driver when it stops it:
+    # the two may meet when a trial completes as it is being stopped.
+    with exclusive_lock(d / ".compact.lock"):
         for kind in ("episodes", "evaluations"):
             own = step_files(d, kind)
             if not own:
