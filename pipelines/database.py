@@ -140,6 +140,39 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
     return IngestSummary(counts[0], changed, counts[1], counts[2])
 
 
+def rebuild(out: str | Path) -> IngestSummary:
+    """A new database from every trial's files, written to a temporary name and renamed over
+    the old one. The file an incremental ingest grows keeps the space of its many small
+    appends and replaced rows (a real sweep's: 39 MB against 20 MB rebuilt); readers that
+    hold the old file keep reading it, and none blocks the rebuild."""
+    out = Path(out)
+    results = out / "results"
+    ids = sorted(e.name for e in os.scandir(results) if e.is_dir()) if results.is_dir() else []
+    path = db_path(out)
+    tmp = path.with_name(f".{path.name}.rebuild")
+    with _writer_lock(out):
+        for stale in (tmp, tmp.with_name(tmp.name + ".wal")):
+            stale.unlink(missing_ok=True)
+        con = duckdb.connect(str(tmp))
+        try:
+            con.execute("SET enable_progress_bar = false")
+            _create(con)
+            con.execute("BEGIN TRANSACTION")
+            changed = _Ingest(con, results, ids).run()
+            con.execute("COMMIT")
+            counts = [
+                con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
+                for t in ("trials", "evaluations", "episodes")
+            ]
+        finally:
+            con.close()  # checkpoints: no write-ahead log is left beside the new file
+        # A log a crashed writer left belongs to the old file; DuckDB would replay it into
+        # the new one. No writer is live: this process holds the writer's lock.
+        path.with_name(path.name + ".wal").unlink(missing_ok=True)
+        os.replace(tmp, path)
+    return IngestSummary(counts[0], changed, counts[1], counts[2])
+
+
 def _files(d: Path) -> dict[str, str]:
     """A trial directory's Parquet files (not the temporary ones), each with a fingerprint."""
     out = {}

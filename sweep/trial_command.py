@@ -202,13 +202,18 @@ def _replay(ctl, source: str, path: Path, stl_preset: str, as_json: bool, t0: fl
 
 
 @reports_bad_input
-def ingest_command(out: Path = typer.Argument(..., help="a sweep or trial output directory")) -> None:
+def ingest_command(
+    out: Path = typer.Argument(..., help="a sweep or trial output directory"),
+    rebuild: bool = typer.Option(
+        False, "--rebuild", help="write a new, compact database from every file, then swap it in"
+    ),
+) -> None:
     """Bring <out>/sweep.duckdb up to date with the Parquet results (idempotent)."""
-    from pipelines.database import ingest
+    from pipelines import database
 
     if not (out / "results").is_dir():
         raise InputError(f"{out}: no results directory to ingest")
-    s = ingest(out)
+    s = database.rebuild(out) if rebuild else database.ingest(out)
     typer.echo(
         f"{out / 'sweep.duckdb'}: {s.trials} trials ({s.changed} updated), "
         f"{s.evaluations} evaluations, {s.episodes} episode rows"

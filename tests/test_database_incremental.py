@@ -169,3 +169,30 @@ def test_a_settled_trial_is_skipped_by_its_directory_and_a_new_checkpoint_is_not
     tree.checkpoint(9000, 50.0)  # renamed into the directory: its mtime moves to now
     after = ingest(tmp_path, trials=[tree.d.name])
     assert after.changed == 1 and after.evaluations == first.evaluations + len(tree.evaluations)
+
+
+def test_a_rebuild_holds_the_same_rows_and_a_reader_never_blocks_it(tmp_path, tiny_sweep_db):
+    from pipelines.database import db_path, rebuild
+
+    shutil.copytree(tiny_sweep_db / "results", tmp_path / "results")
+    ingest(tmp_path)
+    tree = Tree(_learned_trial(tmp_path))
+    for step in (5000, 6000, 7000):  # rows appended and replaced, as a sweep's driver does
+        tree.checkpoint(step, 10.0)
+        ingest(tmp_path, trials=[tree.d.name])
+        tree.checkpoint(step, 20.0)
+        ingest(tmp_path, trials=[tree.d.name])
+    before = _rows(tmp_path)
+    reader = open_readonly(tmp_path)  # a notebook holding the old file
+    try:
+        summary = rebuild(tmp_path)
+        old = reader.execute("SELECT count(*) FROM evaluations").fetchall()[0][0]
+    finally:
+        reader.close()
+    assert _rows(tmp_path) == before and old == summary.evaluations
+    fresh = tmp_path / "fresh"
+    shutil.copytree(tmp_path / "results", fresh / "results")
+    ingest(fresh)
+    assert _rows(fresh) == before
+    assert db_path(tmp_path).stat().st_size <= db_path(fresh).stat().st_size
+    assert not list(tmp_path.glob(".sweep.duckdb.rebuild*"))
