@@ -43,7 +43,7 @@ run: $(STAMP)
 # The reference pages from the code, then the site (strict: a broken link fails).
 docs: $(STAMP)
 	$(PY) -m sweep.reference_docs docs
-	$(VENV)/bin/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
 
 clean:
 	rm -rf $(VENV)
