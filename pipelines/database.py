@@ -103,9 +103,7 @@ def _connect_for_writing(path: Path, wait_s: float) -> duckdb.DuckDBPyConnection
     deadline = time.monotonic() + wait_s
     while True:
         try:
-            con = duckdb.connect(str(path))
-            con.execute("SET enable_progress_bar = false")  # not over the sweep's live display
-            return con
+            return duckdb.connect(str(path))
         except duckdb.IOException as exc:
             if "lock" not in str(exc).lower():
                 raise
@@ -119,24 +117,31 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
     driver's call after a checkpoint), waiting up to ``wait_s`` for readers to let go
     (:class:`DatabaseBusy` after that)."""
     out = Path(out)
-    results = out / "results"
-    if trials is None:
-        ids = sorted(e.name for e in os.scandir(results) if e.is_dir()) if results.is_dir() else []
-    else:
-        ids = sorted(trials)
+    ids = sorted(trials) if trials is not None else _trial_ids(out / "results")
     with _writer_lock(out):
         con = _connect_for_writing(db_path(out), wait_s)
         try:
-            _create(con)
-            con.execute("BEGIN TRANSACTION")  # one for the whole ingest: all of it or none
-            changed = _Ingest(con, results, ids).run()
-            con.execute("COMMIT")
-            counts = [
-                con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
-                for t in ("trials", "evaluations", "episodes")
-            ]
+            return _ingest_into(con, out / "results", ids)
         finally:
             con.close()
+
+
+def _trial_ids(results: Path) -> list[str]:
+    return sorted(e.name for e in os.scandir(results) if e.is_dir()) if results.is_dir() else []
+
+
+def _ingest_into(con, results: Path, ids: list[str]) -> IngestSummary:
+    """Bring ``con``'s database up to date with the trials ``ids``, in one transaction (all of
+    it or none), and count its rows."""
+    con.execute("SET enable_progress_bar = false")  # a long load would draw over the live display
+    _create(con)
+    con.execute("BEGIN TRANSACTION")
+    changed = _Ingest(con, results, ids).run()
+    con.execute("COMMIT")
+    counts = [
+        con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
+        for t in ("trials", "evaluations", "episodes")
+    ]
     return IngestSummary(counts[0], changed, counts[1], counts[2])
 
 
@@ -146,8 +151,6 @@ def rebuild(out: str | Path) -> IngestSummary:
     appends and replaced rows (a real sweep's: 39 MB against 20 MB rebuilt); readers that
     hold the old file keep reading it, and none blocks the rebuild."""
     out = Path(out)
-    results = out / "results"
-    ids = sorted(e.name for e in os.scandir(results) if e.is_dir()) if results.is_dir() else []
     path = db_path(out)
     tmp = path.with_name(f".{path.name}.rebuild")
     with _writer_lock(out):
@@ -155,22 +158,14 @@ def rebuild(out: str | Path) -> IngestSummary:
             stale.unlink(missing_ok=True)
         con = duckdb.connect(str(tmp))
         try:
-            con.execute("SET enable_progress_bar = false")
-            _create(con)
-            con.execute("BEGIN TRANSACTION")
-            changed = _Ingest(con, results, ids).run()
-            con.execute("COMMIT")
-            counts = [
-                con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
-                for t in ("trials", "evaluations", "episodes")
-            ]
+            summary = _ingest_into(con, out / "results", _trial_ids(out / "results"))
         finally:
             con.close()  # checkpoints: no write-ahead log is left beside the new file
         # A log a crashed writer left belongs to the old file; DuckDB would replay it into
         # the new one. No writer is live: this process holds the writer's lock.
         path.with_name(path.name + ".wal").unlink(missing_ok=True)
         os.replace(tmp, path)
-    return IngestSummary(counts[0], changed, counts[1], counts[2])
+    return summary
 
 
 def _files(d: Path) -> dict[str, str]:

@@ -72,7 +72,7 @@ def trial_dir(out: Path, trial_id: str) -> Path:
     return Path(out) / "results" / trial_id
 
 
-METRIC_KINDS = ("evaluations", "episodes")  # episodes first: an evaluations file implies its episodes
+METRIC_KINDS = ("evaluations", "episodes")  # a trial's two kinds of metric file
 
 
 def compacted_path(d: Path, kind: str) -> Path:

@@ -44,7 +44,7 @@ from env.conditions import parse_training_entries
 from env.observations import split_obs
 from pipelines.errors import InputError, input_errors
 from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
-from sweep.grid_fields import DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES  # noqa: F401 - re-exported
+from sweep.grid_fields import DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
 
 # The keys the parser accepts, from the field table the grid reference is generated from.
 TOP = tuple(f.path for f in FIELDS if "." not in f.path)

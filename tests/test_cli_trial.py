@@ -63,6 +63,7 @@ def test_trial_bad_input(tmp_path):
 
 def test_a_bug_keeps_its_traceback_while_bad_input_is_one_line(monkeypatch):
     import pipelines.evaluate
+    import pipelines.trial  # noqa: F401 - bound to the real function before the patch, not after
 
     def broken(*args, **kwargs):
         raise ValueError("operands could not be broadcast together")  # numpy's kind of error

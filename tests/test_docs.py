@@ -16,7 +16,6 @@ import dataclasses
 import os
 import re
 import shlex
-import socket
 import subprocess
 import sys
 import time
@@ -25,6 +24,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import free_port
 
 from sweep.reference_docs import field_error, stale
 
@@ -108,12 +108,6 @@ def test_a_documented_bad_key_gets_the_documented_one_line_error():
     )
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _tiny_quickstart(path: Path) -> Path:
     """grids/quickstart.yaml with its budgets cut: one seed, 2 checkpoints of 500 steps."""
     data = yaml.safe_load((ROOT / "grids" / "quickstart.yaml").read_text())
@@ -128,7 +122,7 @@ def _tiny_quickstart(path: Path) -> Path:
 
 def _serve(command: str, cwd: Path, env: dict) -> None:
     """Start a documented server on a free port, check that it answers HTTP, stop it."""
-    port = _free_port()
+    port = free_port()
     proc = subprocess.Popen(
         f"{command} --port {port}", shell=True, cwd=cwd, env=env, text=True,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
