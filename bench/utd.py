@@ -35,13 +35,14 @@ from sweep.grid import parse_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
 
 TRAIN_FREQ = 8
-# (label, gradient_steps per TRAIN_FREQ env steps, batch size)
+# (label, gradient_steps per TRAIN_FREQ env steps, batch size), the cheapest first: a run
+# cut short (or resumed from --out) has the settings that cost least
 SETTINGS = (
-    ("1 @ 256", 8, 256),
-    ("1/2 @ 256", 4, 256),
     ("1/4 @ 256", 2, 256),
-    ("1 @ 128", 8, 128),
+    ("1/2 @ 256", 4, 256),
     ("1 @ 64", 8, 64),
+    ("1 @ 128", 8, 128),
+    ("1 @ 256", 8, 256),
 )
 
 

@@ -1,14 +1,17 @@
 """What a sweep will cost before it runs (``sweep run --dry-run``): its trials by state, the
 training steps left, the CPU-hours and the wall time. Starts no Ray and trains no trial.
 
-Rates, in training steps per second of one trial, come per algorithm and backend from the
-out dir's own history (the median ``steps_per_s`` of its completed and stopped trials of
-that algorithm and backend), else from a short training run measured here
-(:func:`measure_rate`) on the largest network of that algorithm and backend in the grid (an
-upper bound of the cost of its smaller ones). The evaluation of a checkpoint
-under one test condition costs the median ``simulate_s + stl_s`` of the history, else one
-PID2 evaluation timed here (a network's inference makes it somewhat dearer). The wall time
-assumes the trials pack perfectly onto the concurrent slots: a lower bound.
+Rates, in training steps per CPU-second of one trial (the process's clock, every thread: what
+a trial's ``train_cpu_s`` bills, and unlike wall time blind to other processes on the
+machine), come per algorithm and backend from the out dir's own history (the median of its
+completed and stopped trials of that algorithm and backend: the steps of their last
+checkpoint over their ``train_cpu_s``), else from short training runs measured here
+(:func:`measure_rate`: the best of three windows) on the largest network of that algorithm
+and backend in the grid (an upper bound of the cost of its smaller ones). The evaluation of
+a checkpoint under one test condition costs the median ``simulate_s + stl_s`` of the
+history, else one PID2 evaluation timed here (a network's inference makes it somewhat
+dearer). The wall time assumes each trial keeps its CPUs busy and the trials pack perfectly
+onto the concurrent slots: a lower bound.
 
 With a scheduler, every trial trained to the end is an upper bound. Under ASHA the dry run
 also gives an expected figure: the upper bound's learned-trial seconds times the share of
@@ -89,7 +92,8 @@ class Estimate(NamedTuple):
 
 
 def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float], dict[str, dict]]:
-    """Steps/s of finished trials per (algo, backend), evaluation seconds, every trial's row."""
+    """Steps per CPU-second of finished trials per (algo, backend), evaluation seconds, every
+    trial's row."""
     import json
 
     import pyarrow.parquet as pq
@@ -102,22 +106,31 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
     for path in sorted((out / "results").glob("*/trial.parquet")):
         row = pq.read_table(path).to_pylist()[0]
         rows[row["trial_id"]] = row
-        if row["status"] in ("completed", "stopped") and row["steps_per_s"]:
+        table = read_metric_table(path.parent, "evaluations", ["checkpoint_step", "simulate_s", "stl_s"])
+        records = table.to_pylist() if table is not None else []
+        evals += [r["simulate_s"] + r["stl_s"] for r in records]
+        trained = max((r["checkpoint_step"] for r in records), default=0)
+        if row["status"] in ("completed", "stopped") and trained and (row.get("train_cpu_s") or 0) > 0:
             backend = json.loads(row["spec_json"]).get("backend", "sb3")
-            rates.setdefault((row["algo"], backend), []).append(row["steps_per_s"])
-        table = read_metric_table(path.parent, "evaluations", ["simulate_s", "stl_s"])
-        if table is not None:
-            evals += [r["simulate_s"] + r["stl_s"] for r in table.to_pylist()]
+            rates.setdefault((row["algo"], backend), []).append(trained / row["train_cpu_s"])
     return rates, evals, rows
 
 
+WINDOWS = 3
+
+
 def measure_rate(spec: TrialSpec, steps: int | None = None, warmup: int | None = None) -> float:
-    """Training steps per second of ``spec``'s algorithm, backend and hyperparameters on this
-    machine: ``steps`` steps timed from ``warmup`` steps after learning starts (the first
-    updates compile SBX's JAX functions: not the rate of a long run). Defaults: an off-policy
-    algorithm 1,000 steps after 300 (SBX's compiled update is there by then); PPO two
-    rollouts of ``n_steps`` after its first (the first update compiles, and a shorter window
-    would time rollouts without their updates)."""
+    """Training steps per CPU-second of ``spec``'s algorithm, backend and hyperparameters on
+    this machine, on one thread as a trial of one CPU runs: the best of ``WINDOWS``
+    consecutive windows of ``steps`` steps, from ``warmup`` steps after learning starts (the
+    first updates compile SBX's JAX functions: not the rate of a long run). The best window,
+    not the mean: what the machine's other work adds is noise on top of the cost, never below
+    it. Defaults: an off-policy algorithm windows of 1,000 steps after 300; PPO windows of one
+    rollout of ``n_steps`` (so each holds exactly one update) after its first rollout and
+    update (the first update compiles)."""
+    os.environ.setdefault(  # as pipelines.trial binds a one-CPU trial, before JAX starts
+        "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    )
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import Logger
@@ -133,17 +146,18 @@ def measure_rate(spec: TrialSpec, steps: int | None = None, warmup: int | None =
     if warmup is None:
         warmup = rollout + 1 if rollout else 300
     if steps is None:
-        steps = 2 * rollout if rollout else 1000
-    marks: dict[str, float] = {}
+        steps = rollout if rollout else 1000
+    marks = {start + warmup + k * steps: 0.0 for k in range(WINDOWS + 1)}
 
     class Clock(BaseCallback):
         def _on_step(self) -> bool:
-            if self.num_timesteps == start + warmup:
-                marks["t0"] = time.perf_counter()
-            return True
+            if self.num_timesteps in marks:
+                marks[self.num_timesteps] = time.process_time()
+            return self.num_timesteps < max(marks)
 
-    model.learn(total_timesteps=start + warmup + steps, callback=Clock(), progress_bar=False)
-    return steps / (time.perf_counter() - marks["t0"])
+    model.learn(total_timesteps=max(marks) + max(rollout, 1), callback=Clock(), progress_bar=False)
+    clock = [marks[k] for k in sorted(marks)]
+    return steps / min(b - a for a, b in zip(clock, clock[1:]))
 
 
 def _pid_eval_seconds(grid: Grid) -> float:
@@ -197,6 +211,7 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
         eval_s = (0.0, "nothing left")
     cpus = grid.resources.cpus_per_trial
     concurrency = workers or grid.resources.workers or max(1, (os.cpu_count() or 1) // cpus)
+    # CPU-seconds per trial: training at its measured rate, and its evaluations
     trial_seconds = [
         (0.0 if spec.is_baseline else steps / rates[spec.algo, spec.backend][0]) + n_evals * eval_s[0]
         for spec, steps, n_evals in left
@@ -212,14 +227,14 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
             share = asha_expected_share(
                 len(learned), grid.tune.grace_period, grid.tune.reduction_factor, checkpoints
             )
-            expected = (total_s - sum(s for _, s in learned) * (1.0 - share)) * cpus / 3600.0
+            expected = (total_s - sum(s for _, s in learned) * (1.0 - share)) / 3600.0
     return Estimate(
         counts,
         sum(steps for _, steps, _ in left),
         rates,
         eval_s,
-        cpu_hours=total_s * cpus / 3600.0,
-        wall_hours=total_s / concurrency / 3600.0,
+        cpu_hours=total_s / 3600.0,
+        wall_hours=total_s / cpus / concurrency / 3600.0,
         concurrency=concurrency,
         cpus_per_trial=cpus,
         expected_cpu_hours=expected,
@@ -236,7 +251,7 @@ def estimate_lines(grid: Grid, est: Estimate) -> list[str]:
         f"training steps left: {est.steps_left:,}",
     ]
     for (algo, backend), (rate, source) in sorted(est.rates.items()):
-        lines.append(f"  {algo} ({backend}): {rate:.0f} steps/s per trial ({source})")
+        lines.append(f"  {algo} ({backend}): {rate:.0f} steps per CPU-second ({source})")
     lines.append(f"  evaluation: {est.eval_s[0]:.2f} s per checkpoint and test condition ({est.eval_s[1]})")
     bound = (
         " (an upper bound: the scheduler stops some trials early)" if grid.tune.scheduler != "none" else ""

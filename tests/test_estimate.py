@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
+import pyarrow as pa
 import pytest
 
 from pipelines import results as R
@@ -51,12 +52,16 @@ def test_the_dry_run_prices_asha_as_documented(tmp_path):
     }
     grid = parse_grid(data)
     out = tmp_path / "out"
-    # a finished trial of another grid gives the history its rate: 600 steps/s
+    # a finished trial of another grid gives the history its rate: its last checkpoint's
+    # 3000 steps on 5 CPU-seconds, 600 steps per CPU-second (its wall rate is not used)
     done = parse_grid({**data, "name": "other", "tune": {}, "axes": {**data["axes"], "seed": [99]}}).trials[0]
     now = datetime(2026, 1, 1)
-    R.write_trial(out, _trial_row(done, "completed", "", now, now, TrainTime(5.0, 5.0), 600.0, 1))
+    R.write_trial(out, _trial_row(done, "completed", "", now, now, TrainTime(9.0, 5.0), 333.0, 1))
+    evaluations = {"checkpoint_step": [1500, 3000], "simulate_s": [0.25, 0.5], "stl_s": [0.05, 0.1]}
+    R.write_atomic(pa.table(evaluations), R.trial_dir(out, done.trial_id) / "evaluations_3000.parquet")
     est = estimate(grid, out)
     assert est.rates[("td3", "sb3")][0] == 600.0
+    assert est.eval_s[0] == pytest.approx(0.45)  # the median of 0.3 and 0.6
     share = asha_expected_share(6, 1, 2, 6)
     learned_s = 6 * (3000 / 600.0 + 6 * est.eval_s[0])
     pid_s = 1 * est.eval_s[0]
