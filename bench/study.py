@@ -13,8 +13,13 @@ whole grid would cost.
   wall time.
 - **Projection.** Per stratum, the mean cost of a sampled configuration times the stratum's
   size, summed: the whole grid's CPU-hours, with a 95% interval from a stratified bootstrap
-  over the sampled configurations (seeded). ASHA keeps the best 1/reduction_factor at each
-  rung whatever the population, so a sample's share of checkpoints estimates the grid's.
+  over the sampled configurations (seeded). That is the raw figure, and an upper one: Tune's
+  ASHA is asynchronous and lets the first trials at a rung through, a larger share of a
+  small population (``sweep.estimate.asha_expected_share``: 0.233 of the checkpoints for 44
+  trials, 0.174 for 320, grace 1, reduction 4, 16 checkpoints). The sample's measured
+  share is printed beside the model's for its size (the check of the model), and the
+  corrected projection scales the learned trials' cost by the model's share for the whole
+  grid over its share for the sample (assumed, as the dry run's is).
 - **Quality.** Each algorithm's best checkpoint by the report's rule (validation queries,
   nominal), measured on fresh test queries (``--test-seed``), beside the paper's best rows.
 - **The dry run.** ``sweep run grids/paper-fast.yaml --dry-run``'s expected bill, priced
@@ -48,7 +53,8 @@ from dashboards.tables import build_report  # noqa: E402
 from env.conditions import Condition  # noqa: E402
 from pipelines import schema as S  # noqa: E402
 from pipelines.database import open_readonly  # noqa: E402
-from sweep.estimate import estimate  # noqa: E402
+from pipelines.results import evaluated_steps  # noqa: E402
+from sweep.estimate import asha_expected_share, estimate  # noqa: E402
 from sweep.grid import Grid, load_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
 
@@ -127,6 +133,13 @@ def main() -> None:
                 (train_cpu or 0.0) + evals.get(trial_id, 0.0)
             )
         point, low, high = projection(costs, sizes, args.seed)
+        reached = [len(evaluated_steps(out, t)) / ours[t].checkpoints for t in trials]
+        tune = whole.tune
+        model_share = {
+            n: asha_expected_share(n, tune.grace_period, tune.reduction_factor, whole.trials[0].checkpoints)
+            for n in (len(grid.trials), len(whole.trials))
+        }
+        correction = model_share[len(whole.trials)] / model_share[len(grid.trials)]
         report = build_report(out)
         quality = {}
         for row in report.tables.get("pids_and_best_networks", []):
@@ -159,6 +172,10 @@ def main() -> None:
         "driver_cpu_s": round(driver_cpu, 1),
         "wall_s": round(wall, 1),
         "projected_cpu_hours": [round(point / 3600, 2), round(low / 3600, 2), round(high / 3600, 2)],
+        "sample_share_measured": round(float(np.mean(reached)), 3),
+        "sample_share_model": round(model_share[len(grid.trials)], 3),
+        "grid_share_model": round(model_share[len(whole.trials)], 3),
+        "projected_cpu_hours_corrected": [round(v * correction / 3600, 2) for v in (point, low, high)],
         "dry_run_expected_cpu_hours": priced.expected_cpu_hours,
         "dry_run_upper_bound_cpu_hours": priced.cpu_hours,
         "best_per_algorithm_on_test_queries": quality,

@@ -29,6 +29,7 @@ median stopping rule has no such model: its figure stays the upper bound.
 from __future__ import annotations
 
 import bisect
+import itertools
 import os
 import statistics
 import time
@@ -157,7 +158,7 @@ def measure_rate(spec: TrialSpec, steps: int | None = None, warmup: int | None =
 
     model.learn(total_timesteps=max(marks) + max(rollout, 1), callback=Clock(), progress_bar=False)
     clock = [marks[k] for k in sorted(marks)]
-    return steps / min(b - a for a, b in zip(clock, clock[1:]))
+    return steps / min(b - a for a, b in itertools.pairwise(clock))
 
 
 def _pid_eval_seconds(grid: Grid) -> float:
