@@ -105,6 +105,30 @@ VARIANTS: dict[str, dict] = {
         "obs": "err3+wind+failure",
     },
 }
+# Under motor failure: judged nominal and under failure. At the default loss (0.2) motor 1's
+# ceiling equals the altitude loop's cap, so the loss binds exactly when the thrust is at its
+# cap: the thrust feature tells a policy when its commands on motor 1 are lost.
+FAILURE_EVAL = {"eval": {"queries": 50, "test_conditions": ["nominal", "motor_failure"]}}
+VARIANTS |= {
+    "nominal (tested under failure)": FAILURE_EVAL,
+    "failure, err3": {"train_condition": "motor_failure", **FAILURE_EVAL},
+    "failure, err3+failure+thrust": {
+        "train_condition": "motor_failure",
+        "obs": "err3+failure+thrust",
+        **FAILURE_EVAL,
+    },
+    "failure, err3+failure+thrust, gamma 0.9": {
+        "train_condition": "motor_failure",
+        "obs": "err3+failure+thrust",
+        **hyper(gamma=0.9),
+        **FAILURE_EVAL,
+    },
+    "failure, err3+failure+thrust+cmd": {
+        "train_condition": "motor_failure",
+        "obs": "err3+failure+thrust+cmd",
+        **FAILURE_EVAL,
+    },
+}
 
 
 def main() -> None:

@@ -11,6 +11,7 @@ normalised thrust command and ``i`` the integrated error. Every feature and its 
 | ``wind`` | air velocity at the hub, body frame, ``d (u, v, w) - R^T W`` (3) | / 3 m/s | ±10 |
 | ``gust`` | the announced gust's direction (3) and peak (1) | unit; / 3 m/s | ±1; [0, 6.7] |
 | ``failure`` | the loss of motor 1's maximum PWM, ``1 - factor`` (1) | fraction | [0, 1] |
+| ``thrust`` | the previous thrust command of the altitude loop (1) | / ``THRUST_MAX`` | [0, 1] |
 | ``cmd`` | the previous attitude command, normalised (3; zeros at an episode's start) | action | ±1 |
 | ``stackK`` | memory: the last K frames of all the above, oldest first | | |
 | ``paper`` | the paper's layout of the training condition (below) | raw | as published |
@@ -20,6 +21,11 @@ normalised thrust command and ``i`` the integrated error. Every feature and its 
   ``original``). ``WIND_SCALE`` = 3 m/s is the ``paper`` preset's default gust peak.
 - ``gust``: what a ground station could announce; only the ``paper`` gust sampler has
   announced gusts (``original``'s are continuous turbulence: an error).
+- ``thrust``: the base sets' thrust feature on any base set. At 1 the altitude loop is at its
+  cap, and under the default motor failure motor 1's PWM is at its own ceiling (0.8 of
+  65,535, equal to ``THRUST_MAX``): every command that asks more of motor 1 is lost, and only
+  the other three motors can make the moment (they can: with motor 1 fixed, the mixer's
+  other three rows are invertible). A policy that sees the thrust and the loss can know when.
 - ``stackK`` (K >= 1): Gymnasium's ``FrameStackObservation`` (padded with the episode's first
   frame) around the env, flattened; the batch evaluation stacks the same way
   (:class:`FrameStack`). With ``cmd``, a policy can infer an unobserved failure or gust
@@ -111,6 +117,7 @@ TOKENS: dict[str, tuple[int, ...]] = {
     "wind": (18, 19, 20),
     "gust": (22, 23, 24, 25),
     "failure": (21,),
+    "thrust": (6,),
     "cmd": (26, 27, 28),
 }
 PAPER_FEATURES: dict[str, tuple[int, ...]] = {

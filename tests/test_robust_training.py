@@ -19,7 +19,7 @@ from env.observations import (
     observation_layout,
     observation_reference,
 )
-from env.params import SUBSTEPS, get_preset
+from env.params import SUBSTEPS, THRUST_MAX, get_preset
 from env.pid import PIDController
 from env.queries import sample_queries
 from env.rollout import rollout
@@ -89,7 +89,7 @@ def _features(layout, trace, model: str) -> np.ndarray:
         wide,
         state,
         trace.query[:, ::SUBSTEPS].reshape(-1, 3),
-        np.zeros(n),
+        trace.commands[:, ::SUBSTEPS, 0].reshape(-1) / THRUST_MAX,
         np.zeros((n, 3)),
         np.repeat(trace.failure_factor, trace.state[:, ::SUBSTEPS].shape[1]),
         gust,
@@ -104,20 +104,23 @@ def test_each_disturbance_feature_stays_within_its_documented_scale(condition):
     clip bounds (the scale keeps them within about +-1-10), and read calm when nominal."""
     q = sample_queries(7, 100)
     trace = rollout(PIDController("pid2"), q, condition, "paper", seed=7)
-    layout = observation_layout("err3+wind+failure")
+    layout = observation_layout("err3+wind+failure+thrust")
     f = _features(layout, trace, "paper")
-    for tok in ("wind", "failure"):
+    for tok in ("wind", "failure", "thrust"):
         cols = [list(layout.codes).index(c) for c in TOKENS[tok]]
         low, high = _CODE_BOUNDS[list(TOKENS[tok])].T
         values = f[:, cols]
         assert np.all(values >= low) and np.all(values <= high), tok  # never clipped
         assert np.abs(values).max() < 10.0
-        if condition == "nominal":
+        if condition == "nominal" and tok != "thrust":
             assert not values.any()
     if condition == "wind":  # the gusts move the wind features by about one unit (3 m/s)
         assert 0.3 < np.abs(f[:, 3:6]).max() <= 1.0 + 1e-9
     if condition == "motor_failure":
         np.testing.assert_allclose(f[:, 6], 0.2)
+    # the thrust feature is the loop's command over its cap: hover at 0.9, often at the cap
+    thrust = f[:, 7]
+    assert (np.abs(thrust - 0.9) < 0.01).any() and (thrust == 1.0).any()
 
 
 def test_wind_training_episodes_meet_gusts_as_evaluation_episodes_do():
