@@ -106,7 +106,7 @@ FIELDS: tuple[GridField, ...] = (
         "axes.obs",
         "list of observation sets",
         "What the policy observes: a base set, then `+feature` tokens, e.g. `err3+wind+stack4` "
-        "(the physics page lists every feature and its scale).",
+        "(the trial page lists every feature and its scale).",
         "[err3]",
         f"base sets {_one_of(BASE_SETS)}; features {_one_of(FEATURE_TOKENS)}",
         bad=["err4"],
