@@ -22,7 +22,7 @@ from env.conditions import (
     single,
 )
 from env.observations import BASE_SETS, check_obs_set, is_paper_layout, split_obs
-from env.params import MODEL_VERSION
+from env.params import MODEL_VERSION, get_preset
 from env.params import PRESETS as MODEL_PRESETS
 from env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
 from pipelines.errors import InputError
@@ -165,6 +165,8 @@ class TrialSpec:
     checkpoints: int = 10
     seed: int = 0
     query_mode: str | None = None  # None: the model preset's training query mode
+    # The class of multi_axis training queries (env.queries): easy, the recipe's, or harder.
+    train_query_class: str = "easy"
     hyperparams: dict[str, Any] = field(default_factory=dict)
     action_noise: NoiseSpec | None = None  # None: the algorithm's default
     eval: EvalSpec = field(default_factory=EvalSpec)
@@ -205,6 +207,13 @@ class TrialSpec:
         self.training  # noqa: B018 - validates train_severity
         if self.query_mode is not None:
             _one_of("query_mode", self.query_mode, TRAIN_QUERY_MODES)
+        _one_of("train_query_class", self.train_query_class, QUERY_CLASSES)
+        mode = self.query_mode or get_preset(self.model).train_query_mode
+        if self.train_query_class != "easy" and mode != "multi_axis":
+            raise InputError(
+                f"train_query_class: {self.train_query_class!r} shapes multi_axis training queries; "
+                f"this trial's query_mode is {mode!r} (expected query_mode: multi_axis)"
+            )
         object.__setattr__(self, "eval", from_mapping(EvalSpec, self.eval, "eval"))
         if self.action_noise is not None:
             noise = from_mapping(NoiseSpec, self.action_noise, "action_noise")
@@ -288,6 +297,8 @@ class TrialSpec:
             d.pop("overshoot_penalty")
         if self.reward == "tracking":  # the reward every trial had before
             d.pop("reward")
+        if self.train_query_class == "easy":  # the training queries every trial had before
+            d.pop("train_query_class")
         if not self.action_rate_penalty:
             d.pop("action_rate_penalty")
         if self.train_mixture is None:
@@ -314,6 +325,7 @@ class TrialSpec:
                 "checkpoints",
                 "seed",
                 "query_mode",
+                "train_query_class",
                 "hyperparams",
                 "action_noise",
                 "study",

@@ -97,6 +97,7 @@ def make_env(spec: TrialSpec) -> gym.Env:
         condition=spec.training,
         model=spec.model,
         query_mode=spec.query_mode,
+        query_class=spec.train_query_class,
         overshoot_penalty=spec.overshoot_penalty,
         action_rate_penalty=spec.action_rate_penalty,
         reward_model=reward,

@@ -16,6 +16,7 @@ action_noise: {td3: {kind: normal, sigma: 0.1}}
 model: paper
 backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
 query_mode: null           # the model preset's training queries
+train_query_class: easy    # the class of multi_axis training queries (easy, medium, hard)
 overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (env.reward)
 reward: tracking           # or stl: the attitude spec's clause margins at every step (stl.reward)
 action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
@@ -217,6 +218,7 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
             "checkpoints",
             "model",
             "query_mode",
+            "train_query_class",
             "backend",
             "overshoot_penalty",
             "reward",

@@ -194,6 +194,14 @@ FIELDS: tuple[GridField, ...] = (
         bad="hard",
     ),
     GridField(
+        "train_query_class",
+        "text",
+        "The class of `multi_axis` training queries (the evaluation's classes: amplitudes, plateaus, steps).",
+        _default(TrialSpec, "train_query_class"),
+        _one_of(QUERY_CLASSES),
+        bad="extreme",
+    ),
+    GridField(
         "backend",
         "text",
         "`sb3` (torch) or `sbx` (SB3's JAX twin, the `sbx` extra: about 5x faster on this CPU).",

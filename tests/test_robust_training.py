@@ -67,6 +67,27 @@ def test_what_a_trial_observes_and_trains_under_are_part_of_its_id():
     assert json.loads(d.canonical())["wind_window"] >= 2  # wind-trained: the window's version
 
 
+def test_the_training_query_class_is_part_of_the_id_and_shapes_the_training_queries():
+    from pipelines.train import make_env
+
+    easy = TrialSpec(algo="td3", query_mode="multi_axis")
+    medium = TrialSpec(algo="td3", query_mode="multi_axis", train_query_class="medium")
+    assert easy.trial_id == TrialSpec(algo="td3", query_mode="multi_axis", train_query_class="easy").trial_id
+    assert medium.trial_id != easy.trial_id and "train_query_class" not in json.loads(easy.canonical())
+
+    def largest_step(spec: TrialSpec) -> float:
+        env = make_env(spec).unwrapped
+        env.reset(seed=3)
+        steps = []
+        for _ in range(40):
+            env.reset()
+            steps.append(np.abs(np.diff(env._query, axis=0)).max())
+        return max(steps)
+
+    # easy plateaus move by at most 0.3 rad/s, medium ones by up to 0.6 (env.queries)
+    assert largest_step(easy) <= 0.3 + 1e-9 < largest_step(medium) <= 0.6 + 1e-9
+
+
 def test_a_stored_legacy_spec_reads_as_the_paper_layout_with_its_id():
     legacy = TrialSpec(algo="sac", obs="err3+paper", train_condition="motor_failure")
     stored = json.loads(legacy.canonical())
@@ -249,6 +270,8 @@ def test_bad_training_distributions_name_the_field(entry, message):
             r"obs: 'err3\+stack2\+stack3' names two frame stacks; expected one stackK",
         ),
         ({"train_condition": "mixture"}, r"train_mixture: expected a mapping"),
+        ({"train_query_class": "extreme"}, r"train_query_class: unknown value 'extreme'; expected one of"),
+        ({"train_query_class": "medium"}, r"train_query_class: 'medium' shapes multi_axis training queries"),
         ({"train_mixture": {"wind": 1}}, r"train_mixture: given, but train_condition is not 'mixture'"),
     ],
 )
