@@ -109,6 +109,7 @@ VARIANTS: dict[str, dict] = {
 # ceiling equals the altitude loop's cap, so the loss binds exactly when the thrust is at its
 # cap: the thrust feature tells a policy when its commands on motor 1 are lost.
 FAILURE_EVAL = {"eval": {"queries": 50, "test_conditions": ["nominal", "motor_failure"]}}
+MEDIUM_EVAL = {"eval": {"queries": 50, "query_class": "medium", "test_conditions": ["nominal"]}}
 VARIANTS |= {
     "nominal (tested under failure)": FAILURE_EVAL,
     "failure, err3": {"train_condition": "motor_failure", **FAILURE_EVAL},
@@ -122,6 +123,14 @@ VARIANTS |= {
         "obs": "err3+failure+thrust",
         **hyper(gamma=0.9),
         **FAILURE_EVAL,
+    },
+    # medium queries (larger, shorter plateaus): where PID2's OK overshoot leads the recipe's
+    "nominal (tested on medium)": MEDIUM_EVAL,
+    "nominal, medium training queries (tested on medium)": {"train_query_class": "medium", **MEDIUM_EVAL},
+    "nominal, medium training queries, overshoot 4 (tested on medium)": {
+        "train_query_class": "medium",
+        "overshoot_penalty": 4.0,
+        **MEDIUM_EVAL,
     },
     "failure, err3+failure+thrust+cmd": {
         "train_condition": "motor_failure",
