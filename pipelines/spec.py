@@ -246,6 +246,9 @@ class TrialSpec:
         penalty = self.overshoot_penalty
         if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
             raise InputError(f"overshoot_penalty: expected a weight >= 0, got {penalty!r}")
+        # 2 and 2.0 are one weight, and one trial id
+        object.__setattr__(self, "overshoot_penalty", float(penalty))
+        object.__setattr__(self, "action_rate_penalty", float(rate))
         if not isinstance(self.hyperparams, dict):
             raise InputError(f"hyperparams: expected a mapping, got {self.hyperparams!r}")
 

@@ -43,8 +43,9 @@ import yaml
 
 from env.conditions import parse_training_entries
 from env.observations import split_obs
+from env.queries import QUERY_CLASSES
 from pipelines.errors import InputError, input_errors
-from pipelines.spec import ALGORITHMS, BASELINES, EvalSpec, NoiseSpec, TrialSpec, from_mapping
+from pipelines.spec import ALGORITHMS, BASELINES, REWARDS, EvalSpec, NoiseSpec, TrialSpec, from_mapping
 from sweep.grid_fields import DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
 
 # The keys the parser accepts, from the field table the grid reference is generated from.
@@ -174,10 +175,27 @@ def _expand_block(axes: Any, path: str) -> list[dict]:
     for i, s in enumerate(_list(seeds, f"{path}.seed")):
         if not (isinstance(s, int) and not isinstance(s, bool)):
             raise GridError(f"{path}.seed[{i}]: expected an integer, got {s!r}")
+    shaping = [[(key, v) for v in _shaping_axis(axes, key, path)] for key in SHAPING_AXES if key in axes]
     return [
-        dict(algo=a, layers=ly, obs=o, seed=s, **c)
-        for a, ly, o, c, s in itertools.product(algos, layers, obs, conds, seeds)
+        dict(algo=a, layers=ly, obs=o, seed=s, **c, **dict(shape))
+        for a, ly, o, c, s, *shape in itertools.product(algos, layers, obs, conds, seeds, *shaping)
     ]
+
+
+# Training fields that may be axes of a block as well as top-level keys (one place or the other).
+SHAPING_AXES = ("reward", "overshoot_penalty", "train_query_class")
+
+
+def _shaping_axis(axes: dict, key: str, path: str) -> list:
+    values = _list(axes[key], f"{path}.{key}")
+    if key == "reward":
+        return _choices(values, f"{path}.reward", REWARDS, "reward")
+    if key == "train_query_class":
+        return _choices(values, f"{path}.train_query_class", QUERY_CLASSES, "query class")
+    for i, v in enumerate(values):
+        if not (isinstance(v, int | float) and not isinstance(v, bool) and v >= 0):
+            raise GridError(f"{path}.{key}[{i}]: expected a weight >= 0, got {v!r}")
+    return values
 
 
 def parse_grid(data: Any, source: str = "grid") -> Grid:
@@ -195,7 +213,11 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
     blocks = _list(data["axes"], "axes") if isinstance(data["axes"], list) else [data["axes"]]
     points = []
     for i, block in enumerate(blocks):
-        points += _expand_block(block, "axes" if not isinstance(data["axes"], list) else f"axes[{i}]")
+        path = "axes" if not isinstance(data["axes"], list) else f"axes[{i}]"
+        points += _expand_block(block, path)
+        for key in SHAPING_AXES:
+            if isinstance(block, dict) and key in block and key in data:
+                raise GridError(f"{path}.{key}: also given at the top level; expected it in one place")
 
     try:
         ev = from_mapping(EvalSpec, data.get("eval") or {}, "eval")

@@ -124,6 +124,32 @@ FIELDS: tuple[GridField, ...] = (
     ),
     GridField("axes.seed", "list of integers", "Training seeds.", "[0]", bad=[1.5]),
     GridField(
+        "axes.reward",
+        "list of texts",
+        "The top-level `reward` as an axis of this block (one place or the other): e.g. "
+        "`[tracking, stl]` compares the rewards on the same seeds.",
+        "the top level's",
+        _one_of(REWARDS),
+        bad=["sparse"],
+    ),
+    GridField(
+        "axes.overshoot_penalty",
+        "list of numbers",
+        "The top-level `overshoot_penalty` as an axis of this block.",
+        "the top level's",
+        "≥ 0",
+        bad=[-1],
+    ),
+    GridField(
+        "axes.train_query_class",
+        "list of texts",
+        "The top-level `train_query_class` as an axis of this block.",
+        "the top level's",
+        _one_of(QUERY_CLASSES),
+        bad=["extreme"],
+        context={"query_mode": "multi_axis"},
+    ),
+    GridField(
         "total_steps",
         "integer, or mapping by algorithm",
         "Environment steps per trial, e.g. `{sac: 120000, td3: 240000}`.",

@@ -88,6 +88,24 @@ def test_the_training_query_class_is_part_of_the_id_and_shapes_the_training_quer
     assert largest_step(easy) <= 0.3 + 1e-9 < largest_step(medium) <= 0.6 + 1e-9
 
 
+def test_reward_shaping_fields_are_axes_too_and_keep_the_ids_of_the_top_level_spelling():
+    rewards = load_grid(ROOT / "grids" / "rewards.yaml")
+    robust = load_grid(ROOT / "grids" / "robust.yaml")
+    assert sorted((t.reward, t.overshoot_penalty) for t in rewards.trials) == sorted(
+        [("tracking", 0.0)] * 5 + [("tracking", 2.0)] * 5 + [("stl", 0.0)] * 5
+    )
+    # the recipe's shaping, spelled as an axis, is robust.yaml's nominal recipe, trial for trial
+    shaped = {t.trial_id for t in rewards.trials if t.overshoot_penalty == 2.0}
+    assert shaped == {t.trial_id for t in robust.trials if t.train_condition == "nominal"}
+    base = {"name": "r", "axes": {"algo": ["td3"], "overshoot_penalty": [2]}, "query_mode": "multi_axis"}
+    top = {**base, "axes": {"algo": ["td3"]}, "overshoot_penalty": 2.0}
+    assert parse_grid(base).trials[0].trial_id == parse_grid(top).trials[0].trial_id  # 2 and 2.0 alike
+    with pytest.raises(GridError, match=r"^axes.overshoot_penalty: also given at the top level"):
+        parse_grid({**base, "overshoot_penalty": 1.0})
+    with pytest.raises(GridError, match=r"^axes.reward\[0\]: unknown reward 'sparse'"):
+        parse_grid({**base, "axes": {"algo": ["td3"], "reward": ["sparse"]}})
+
+
 def test_a_stored_legacy_spec_reads_as_the_paper_layout_with_its_id():
     legacy = TrialSpec(algo="sac", obs="err3+paper", train_condition="motor_failure")
     stored = json.loads(legacy.canonical())
