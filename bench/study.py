@@ -49,7 +49,7 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import numpy as np  # noqa: E402
 
-from dashboards.tables import build_report  # noqa: E402
+from dashboards.tables import build_report, select_best  # noqa: E402
 from env.conditions import Condition  # noqa: E402
 from pipelines import schema as S  # noqa: E402
 from pipelines.database import open_readonly  # noqa: E402
@@ -142,9 +142,11 @@ def main() -> None:
         correction = model_share[len(whole.trials)] / model_share[len(grid.trials)]
         report = build_report(out)
         quality = {}
-        for row in report.tables.get("pids_and_best_networks", []):
-            if row["trial_id"] not in ours:
-                continue
+        table = report.tables.get("pids_and_best_networks", [])
+        bests = [row for row in table if row["trial_id"] in ours]
+        pid2 = next((row for row in table if row["controller"].lower().startswith("pid2")), None)
+        overall = select_best(bests, pid2)[0] if bests else None  # the report's rule, on validation
+        for row in bests:
             spec = ours[row["trial_id"]]
             stored = {
                 "trial_id": row["trial_id"],
@@ -154,6 +156,7 @@ def main() -> None:
             test = on_test_queries(out, stored, Condition("nominal"), args.test_seed)
             quality[spec.algo] = {
                 "controller": row["controller"],
+                "selected_overall": row is overall,
                 "test": [round(test[c], 2) for c in OK],
                 "paper_best": PAPER_BEST.get(spec.algo),
                 "at_or_above_paper": (
@@ -179,6 +182,15 @@ def main() -> None:
         "dry_run_expected_cpu_hours": priced.expected_cpu_hours,
         "dry_run_upper_bound_cpu_hours": priced.cpu_hours,
         "best_per_algorithm_on_test_queries": quality,
+        # the sample's best network by the report's rule, against both of the paper's best rows
+        "best_overall_at_or_above_paper_sac_and_ddpg": next(
+            (
+                all(t >= p for row in PAPER_BEST.values() for t, p in zip(q["test"], row, strict=True))
+                for q in quality.values()
+                if q["selected_overall"]
+            ),
+            None,
+        ),
     }
     print(json.dumps(result))
 
