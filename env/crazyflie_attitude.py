@@ -21,6 +21,11 @@ training episode is a window at a random time of a 20 s gust schedule, so that i
 gusts as often as an evaluation episode does (the ``paper`` sampler rests 1-3 s before its
 first gust, longer than a 1 s training episode).
 
+### Allocation
+``allocation``: how the commands reach the motors (:mod:`env.allocation`): ``mixer``, the
+original platform's; or ``desaturate``, which gives the moment that a capped motor 1 cannot
+make to the other three motors (it changes nothing while motor 1 is below its ceiling).
+
 ### Reward
 ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
 (:func:`env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
@@ -51,6 +56,7 @@ import gymnasium as gym
 import numpy as np
 from numba import njit
 
+from env.allocation import ALLOCATION_CODES, check_allocation, desaturate_row
 from env.conditions import (
     KINDS,
     Condition,
@@ -61,7 +67,7 @@ from env.conditions import (
     single,
 )
 from env.errors import InputError
-from env.kernels import advance_batch
+from env.kernels import PWM_MAX, advance_batch
 from env.observations import (
     CHECK_HIGH,
     CHECK_LOW,
@@ -107,12 +113,15 @@ def _train_step(
     obs,
     cmd,
     flags,
+    allocate,
     rec,
     rec_cmd,
 ):
-    """One control step of one quadcopter: altitude loop, 3 RK4 steps, reward, observation.
+    """One control step of one quadcopter: altitude loop, allocation, 3 RK4 steps, reward,
+    observation.
 
-    flags [2] (bool, in/out): alive, left bounds; returns the reward."""
+    flags [2] (bool, in/out): alive, left bounds; ``allocate``: the allocation's code
+    (env.allocation: 0 the mixer as is, 1 desaturate); returns the reward."""
     altitude_pid_kernel(state[:, 0], alt[0:1], alt[1:2], 2, CONTROL_DT, THRUST_MAX, thrust)
     cmd[0, 0] = thrust[0]
     change = 0.0  # |a_t - a_{t-1}|_1 of the normalised commands
@@ -121,6 +130,8 @@ def _train_step(
         change += abs(new - prev_cmd[0, a])
         prev_cmd[0, a] = new
         cmd[0, 1 + a] = new * scale[a]
+    if allocate == 1:
+        desaturate_row(cmd, 0, factor[0], P[PWM_MAX])
     thrust[0] = thrust[0] / THRUST_MAX
     end = np.empty(1, dtype=np.int64)
     advance_batch(
@@ -181,8 +192,11 @@ class CrazyflieAttitudeEnv(gym.Env):
         overshoot_penalty: float = 0.0,
         action_rate_penalty: float = 0.0,
         reward_model: EpisodeReward | None = None,
+        allocation: str = "mixer",
     ):
         self.preset = get_preset(model)
+        self.allocation = check_allocation(allocation)
+        self._allocate = ALLOCATION_CODES[self.allocation]
         self.obs_set = check_obs_set(obs_set, model)
         if isinstance(condition, TrainingDistribution):
             self.training = condition
@@ -300,6 +314,7 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._obs,
             self._cmd,
             self._flags,
+            self._allocate,
             *_NO_RECORD,
         )
         if self.reward_model is not None:  # the sample after the step: its rates, its query

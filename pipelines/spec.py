@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
+from env.allocation import ALLOCATIONS
 from env.conditions import (
     CONDITIONS,
     WIND_WINDOW_VERSION,
@@ -186,6 +187,9 @@ class TrialSpec:
     reward: str = "tracking"
     # The reward's action-rate weight (env.reward; 0: none): c |a_t - a_(t-1)|_1 per step.
     action_rate_penalty: float = 0.0
+    # How the commands reach the motors (env.allocation), in training and evaluation alike:
+    # the vehicle's, so a baseline flies with it too.
+    allocation: str = "mixer"
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
@@ -208,6 +212,7 @@ class TrialSpec:
         if self.query_mode is not None:
             _one_of("query_mode", self.query_mode, TRAIN_QUERY_MODES)
         _one_of("train_query_class", self.train_query_class, QUERY_CLASSES)
+        _one_of("allocation", self.allocation, ALLOCATIONS)
         mode = self.query_mode or get_preset(self.model).train_query_mode
         if self.train_query_class != "easy" and mode != "multi_axis":
             raise InputError(
@@ -304,6 +309,8 @@ class TrialSpec:
             d.pop("train_query_class")
         if not self.action_rate_penalty:
             d.pop("action_rate_penalty")
+        if self.allocation == "mixer":  # the mixer every trial flew before
+            d.pop("allocation")
         if self.train_mixture is None:
             d.pop("train_mixture")
         else:

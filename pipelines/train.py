@@ -101,6 +101,7 @@ def make_env(spec: TrialSpec) -> gym.Env:
         overshoot_penalty=spec.overshoot_penalty,
         action_rate_penalty=spec.action_rate_penalty,
         reward_model=reward,
+        allocation=spec.allocation,
     )
     return with_frame_stack(env)
 

@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numba
 import pyarrow.parquet as pq
 
+from env.allocation import Allocated
 from env.conditions import Condition
 from env.controllers import Controller
 from env.params import get_preset
@@ -59,12 +60,21 @@ def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
     return root, root / "checkpoints"
 
 
+def flying(spec: TrialSpec, controller: Controller) -> Controller:
+    """``controller`` on the trial's vehicle: its commands through the trial's allocation."""
+    if spec.allocation == "mixer":
+        return controller
+    return Allocated(controller, spec.allocation, get_preset(spec.model).params.pwm_max)
+
+
 def checkpoint_controller(out: Path, spec: TrialSpec, step: int) -> Controller:
-    """The controller of a stored trial's checkpoint (a PID baseline has only itself)."""
+    """The controller of a stored trial's checkpoint (a PID baseline has only itself), on
+    the trial's vehicle."""
     if spec.is_baseline:
-        return controller_for(spec.algo)
+        return flying(spec, controller_for(spec.algo))
     _, ckpt = trial_paths(out, spec)
-    return controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition, spec.model)
+    policy = controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition, spec.model)
+    return flying(spec, policy)
 
 
 DONE = ("completed", "stopped")  # states a sweep does not run again
@@ -179,8 +189,8 @@ def evaluate_checkpoint(
     return by_condition
 
 
-def _policy_controller(spec: TrialSpec, model) -> PolicyController:
-    return PolicyController(policy_of(model), spec.obs, spec.train_condition, model=spec.model)
+def _policy_controller(spec: TrialSpec, model) -> Controller:
+    return flying(spec, PolicyController(policy_of(model), spec.obs, spec.train_condition, model=spec.model))
 
 
 def run_trial(
@@ -230,7 +240,8 @@ def run_trial(
     total, sps, n_ckpt, trained = earlier, 0.0, 0, 0
     try:
         if spec.is_baseline:
-            evaluate_checkpoint(spec, out, 0, make_controller(spec.algo), report, wants_trace(0))
+            baseline = flying(spec, make_controller(spec.algo))
+            evaluate_checkpoint(spec, out, 0, baseline, report, wants_trace(0))
             n_ckpt = 1
         else:
             done = R.evaluated_steps(out, spec.trial_id)
@@ -306,7 +317,8 @@ def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
         label = condition.label(get_preset(spec.model))
         pid2 = None
         if not spec.is_baseline:
-            pid2 = evaluate_controller(make_controller("pid2"), spec.eval, condition, spec.model).metrics
+            reference = flying(spec, make_controller("pid2"))
+            pid2 = evaluate_controller(reference, spec.eval, condition, spec.model).metrics
         for step, metrics in admitted(stored, label, pid2, spec.is_baseline, RULE):
             key = (
                 spec.trial_id,
@@ -327,7 +339,7 @@ def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
                 spec.model,
                 horizon_s=spec.eval.horizon_s,
             )
-            ctl = make_controller(spec.algo) if spec.is_baseline else checkpoint_controller(out, spec, step)
+            ctl = checkpoint_controller(out, spec, step)
             res = falsify(ctl, space, fs.budget, fs.optimizer, fs.seed, fs.objective, spec.eval.stl_preset)
             per_clause = res.worst_margins.min(axis=0)
             about = {"controller": spec.algo if spec.is_baseline else f"{spec.trial_id}@{step}"}

@@ -20,6 +20,7 @@ train_query_class: easy    # the class of multi_axis training queries (easy, med
 overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (env.reward)
 reward: tracking           # or stl: the attitude spec's clause margins at every step (stl.reward)
 action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
+allocation: mixer          # or desaturate: a capped motor 1's share made by the others (env.allocation)
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
@@ -245,6 +246,7 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
             "overshoot_penalty",
             "reward",
             "action_rate_penalty",
+            "allocation",
         )
         if k in data
     }
@@ -279,7 +281,8 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
     for i, b in enumerate(data.get("baselines") or []):
         if b not in BASELINES:
             raise GridError(f"baselines[{i}]: unknown baseline {b!r}; expected one of {', '.join(BASELINES)}")
-        baselines.append(_trial({"algo": b, "model": data.get("model", "paper"), "eval": ev}))
+        vehicle = {k: data[k] for k in ("model", "allocation") if k in data}
+        baselines.append(_trial({"algo": b, **vehicle, "eval": ev}))
     res = data.get("resources") or {}
     if not isinstance(res, dict):
         raise GridError(f"resources: expected a mapping, got {res!r}")

@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, NamedTuple
 
+from env.allocation import ALLOCATIONS
 from env.conditions import CONDITIONS
 from env.observations import BASE_SETS, FEATURE_TOKENS
 from env.params import PRESETS
@@ -258,6 +259,15 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "action_rate_penalty"),
         "≥ 0",
         bad=-1,
+    ),
+    GridField(
+        "allocation",
+        "text",
+        "How the commands reach the motors, for every trial and baseline (the vehicle's): `mixer`, the "
+        "original platform's; `desaturate`, a capped motor 1's share of the moment made by the other three.",
+        _default(TrialSpec, "allocation"),
+        _one_of(ALLOCATIONS),
+        bad="ideal",
     ),
     GridField(
         "eval", "mapping", "How every checkpoint is judged (the same seeded queries for all).", "{}", bad=3
