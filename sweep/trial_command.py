@@ -110,6 +110,9 @@ def evaluate_command(
     stl_preset: str = typer.Option("published", help="published or paper-text"),
     obs: str | None = typer.Option(None, help="observation set of a checkpoint (default: its trial's)"),
     train_condition: str | None = typer.Option(None, help="condition the checkpoint was trained under"),
+    allocation: str | None = typer.Option(
+        None, help="mixer or desaturate: how the commands reach the motors (default: the trial's, else mixer)"
+    ),
     query_file: Path | None = typer.Option(
         None, help="replay one episode: a worst case written by sweep falsify (its own condition)"
     ),
@@ -121,7 +124,7 @@ def evaluate_command(
     from pipelines import schema as S
     from pipelines.evaluate import evaluate_once
 
-    ctl = resolve_controller(controller, obs, train_condition, model)
+    ctl = resolve_controller(controller, obs, train_condition, model, allocation)
     if query_file is not None:
         return _replay(ctl, controller, query_file, stl_preset, as_json, t0)
     ev = evaluate_once(
@@ -163,9 +166,13 @@ def evaluate_command(
     typer.echo("  " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
 
 
-def resolve_controller(source: str, obs: str | None, train_condition: str | None, model: str):
+def resolve_controller(
+    source: str, obs: str | None, train_condition: str | None, model: str, allocation: str | None = None
+):
     """``pid1``, ``pid2`` or a checkpoint zip as a controller; a checkpoint's observation set,
-    training condition and model come from its trial unless given."""
+    training condition, model and allocation come from its trial unless given."""
+    from env.allocation import Allocated, check_allocation
+    from env.params import get_preset
     from pipelines.evaluate import controller_for
     from pipelines.spec import BASELINES
     from pipelines.trial import spec_of_checkpoint
@@ -173,7 +180,10 @@ def resolve_controller(source: str, obs: str | None, train_condition: str | None
     trained = None if source in BASELINES else spec_of_checkpoint(Path(source))
     obs_set = obs or (trained.obs if trained else "err3")
     obs_condition = train_condition or (trained.train_condition if trained else "nominal")
-    return controller_for(source, obs_set, obs_condition, trained.model if trained else model)
+    model = trained.model if trained else model
+    allocation = check_allocation(allocation or (trained.allocation if trained else "mixer"), "--allocation")
+    ctl = controller_for(source, obs_set, obs_condition, model)
+    return ctl if allocation == "mixer" else Allocated(ctl, allocation, get_preset(model).params.pwm_max)
 
 
 def _replay(ctl, source: str, path: Path, stl_preset: str, as_json: bool, t0: float) -> None:

@@ -46,6 +46,14 @@ def test_evaluate_pid_json_is_deterministic():
     assert a == b and 0 <= a["ok_rise"] <= 100
 
 
+def test_evaluate_flies_the_given_allocation():
+    args = ["evaluate", "--controller", "pid2", "--condition", "motor_failure", "--queries", "5", "--json"]
+    plain = json.loads(runner.invoke(app, args).output)["metrics"]
+    mixer = json.loads(runner.invoke(app, [*args, "--allocation", "mixer"]).output)["metrics"]
+    desaturated = json.loads(runner.invoke(app, [*args, "--allocation", "desaturate"]).output)["metrics"]
+    assert plain == mixer != desaturated  # motor 1 saturates in these episodes; the allocation acts
+
+
 def test_trial_bad_input(tmp_path):
     cases = [
         (["train", "--algo", "sax", "--out", str(tmp_path)], "algo: unknown value 'sax'"),
@@ -54,6 +62,10 @@ def test_trial_bad_input(tmp_path):
         (["evaluate", "--controller", "pid3"], "controller pid3: no such file"),
         (["evaluate", "--controller", "pid2", "--condition", "rain"], "unknown value 'rain'"),
         (["ingest", str(tmp_path / "nothing")], "no results directory"),
+        (
+            ["evaluate", "--controller", "pid2", "--allocation", "ideal"],
+            "--allocation: unknown allocation 'ideal'",
+        ),
     ]
     for args, message in cases:
         result = runner.invoke(app, args)
