@@ -25,8 +25,9 @@ goes with the square of its speed), are then exactly the commanded ones, for 4s 
 all, as long as the other three motors stay within their range (they do at the default
 loss: the loop's cap leaves them 13,107 PWM of headroom). A healthy motor 1 (``factor`` 1)
 never saturates below the loop's cap plus the largest commands, so ``desaturate`` changes
-nothing nominal or under wind. It is what a flight stack's mixer does (PX4's desaturation), given the fault: like the
-``+failure`` observation, it assumes the loss is known.
+nothing nominal or under wind. It is what a flight stack's mixer does (PX4's
+desaturation), given the fault: like the ``+failure`` observation, it assumes the loss is
+known.
 """
 
 from __future__ import annotations
