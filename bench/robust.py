@@ -14,10 +14,12 @@ comes per axis (roll, pitch, yaw), with the share of samples where the altitude 
 and motor 1 were at their caps. The last line is one JSON object.
 
 Usage: ``python bench/robust.py [--json] [--grid grids/robust.yaml] [--seeds N] [--out DIR]
-[--workers W] [--test-seed 1000] [--query-class easy] [--curves N]``. ``--out`` keeps (and
+[--workers W] [--test-seed 1000] [--query-class easy] [--curves N] [--fly ALLOCATION]``. ``--out`` keeps (and
 resumes) the sweep; ``--query-class medium`` judges the same checkpoints on harder test
 queries; ``--curves N`` also tests every selected checkpoint at N severities from 0 to 1.5x
-the default of each condition (the severity curves).
+the default of each condition (the severity curves); ``--fly desaturate`` tests the same
+checkpoints and PIDs with another allocation than they were trained with (a what-if,
+flagged in the output).
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from pipelines import schema as S  # noqa: E402
 from pipelines.database import read_rows  # noqa: E402
 from pipelines.evaluate import evaluate_controller  # noqa: E402
 from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import checkpoint_controller  # noqa: E402
+from pipelines.trial import checkpoint_controller, flying  # noqa: E402
 from stl.observers import (  # noqa: E402
     OFFSET_VIOLATIONS,
     OVERSHOOT_VIOLATIONS,
@@ -117,6 +119,9 @@ def main() -> None:
     parser.add_argument(
         "--curves", type=int, default=0, help="also test at N severities from 0 to 1.5x the default"
     )
+    parser.add_argument(
+        "--fly", default=None, help="test every checkpoint and PID with this allocation instead (what-if)"
+    )
     args = parser.parse_args()
     data = yaml.safe_load(args.grid.read_text())
     if args.seeds:
@@ -157,7 +162,8 @@ def main() -> None:
             entry = recipes.setdefault(label, {"seeds": [], "by_condition": {}, "cpu_s": []})
             entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
             entry["cpu_s"].append(mine[0]["train_cpu_s"])
-            controller = checkpoint_controller(out, spec, step)
+            flown = dataclasses.replace(spec, allocation=args.fly, identity=trial_id) if args.fly else spec
+            controller = checkpoint_controller(out, flown, step)
             for cond in conditions:
                 ev = dataclasses.replace(
                     spec.eval, eval_seed=args.test_seed, query_class=args.query_class or spec.eval.query_class
@@ -174,7 +180,10 @@ def main() -> None:
         for cond in conditions:
             label_c = cond.label(_preset(spec0))
             for name in ("pid2", "pid1"):
-                evaluation = evaluate_controller(make_controller(name), test_eval, cond, spec0.model)
+                vehicle = dataclasses.replace(spec0, allocation=args.fly or spec0.allocation)
+                evaluation = evaluate_controller(
+                    flying(vehicle, make_controller(name)), test_eval, cond, spec0.model
+                )
                 episodes.setdefault(label_c, []).append(evaluation.episodes)
                 if name == "pid2":
                     pid2[label_c] = judged(evaluation.metrics)
@@ -183,6 +192,8 @@ def main() -> None:
         "test_seed": args.test_seed,
         "query_class": test_eval.query_class,
         "selection": "highest validation STL score averaged over the recipe's training conditions",
+        "allocation": args.fly or spec0.allocation,
+        "flown_instead_of_trained": bool(args.fly and args.fly != spec0.allocation),
         "pid2": {c: {SHORT.get(k, k): round(v, 2) for k, v in m.items()} for c, m in pid2.items()},
         "ceiling": {
             c: {SHORT.get(k, k): round(v, 2) for k, v in ceiling(e).items()} for c, e in episodes.items()
