@@ -126,6 +126,11 @@ def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
     return row.get("status", ""), int(row.get("attempts") or 0)
 
 
+def previous_started(out: Path, trial_id: str):
+    """When the latest earlier run of a trial started (None if it never ran)."""
+    return _stored_row(out, trial_id).get("started_at")
+
+
 def previous_train_time(out: Path, trial_id: str) -> TrainTime:
     """The training time earlier runs of a trial recorded (up to their last checkpoint)."""
     row = _stored_row(out, trial_id)

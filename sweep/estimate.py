@@ -43,11 +43,19 @@ from sweep.grid import Grid
 
 
 def asha_expected_share(
-    n_trials: int, grace: int, reduction: int, checkpoints: int, samples: int | None = None, seed: int = 0
+    n_trials: int,
+    grace: int,
+    reduction: int,
+    checkpoints: int,
+    samples: int | None = None,
+    seed: int = 0,
+    prior: int = 0,
 ) -> float:
     """The expected share of the learned trials' checkpoints that ASHA lets them reach (the
     module docstring's model), over ``samples`` seeded random arrival orders (default: enough
-    for 64,000 trials in all, a standard error near 0.001)."""
+    for 64,000 trials in all, a standard error near 0.001). ``prior``: trials that arrived
+    before these (a re-run replays its done trials to the scheduler first): they fill the
+    rungs, and only the ``n_trials`` after them are counted."""
     if n_trials <= 0:
         return 1.0
     samples = samples or max(200, 64_000 // n_trials)
@@ -60,14 +68,15 @@ def asha_expected_share(
     total = 0
     for _ in range(samples):
         recorded: dict[int, list[float]] = {r: [] for r in rungs}
-        for score in rng.random(n_trials):
+        for i, score in enumerate(rng.random(prior + n_trials)):
             reached = checkpoints
             for r in rungs:
                 bisect.insort(recorded[r], score)
                 if score < _quantile(recorded[r], q):
                     reached = r
                     break
-            total += reached
+            if i >= prior:
+                total += reached
     return total / (samples * n_trials * checkpoints)
 
 
@@ -225,8 +234,11 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
         ]
         if learned:
             checkpoints = int(statistics.median(spec.checkpoints for spec, _ in learned))
+            # a re-run replays the done learned trials to the scheduler first (sweep.orchestrate)
+            replayed = sum(1 for t in grid.trials if rows.get(t.trial_id, {}).get("status") in DONE)
+            prior = replayed if grid.tune.search == "none" else 0
             share = asha_expected_share(
-                len(learned), grid.tune.grace_period, grid.tune.reduction_factor, checkpoints
+                len(learned), grid.tune.grace_period, grid.tune.reduction_factor, checkpoints, prior=prior
             )
             expected = (total_s - sum(s for _, s in learned) * (1.0 - share)) / 3600.0
     return Estimate(

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from pipelines.database import DatabaseBusy, db_path, ingest
 from pipelines.spec import TrialSpec
-from pipelines.trial import DONE, mark_stopped, previous_status, run_trial, stored_reports
+from pipelines.trial import DONE, mark_stopped, previous_started, previous_status, run_trial, stored_reports
 from sweep.grid import Grid, TuneSpec
 from sweep.ownership import own_out_dir
 from sweep.status import eta_minutes, write_plan
@@ -274,6 +274,7 @@ def _progress_callback(
     mean_steps: float,
     echo: Callable[[str], None],
     live: LiveView | None = None,
+    replayed: frozenset[str] = frozenset(),
 ):
     from ray.tune import Callback
 
@@ -334,6 +335,8 @@ def _progress_callback(
                 echo(f"{self.summary()} | {event}")
 
         def on_trial_start(self, iteration, trials, trial, **info):
+            if self.replaying(trial):
+                return
             self.running.add(trial.trial_id)
             if trial.config.get("search"):
                 self.searched[spec_of_config(trial.config).trial_id] = None
@@ -342,7 +345,14 @@ def _progress_callback(
             self.total_steps[trial.trial_id] = 0 if spec["algo"].startswith("pid") else spec["total_steps"]
             self.line(f"started {trial.config['trial']['algo']}")
 
+        def replaying(self, trial) -> bool:
+            """A done trial replaying its stored checkpoints to the scheduler: counted done
+            already, its rows in the database already."""
+            return trial.config["trial"].get("identity") in replayed
+
         def on_trial_result(self, iteration, trials, trial, result, **info):
+            if self.replaying(trial):
+                return
             score = result.get("stl_score")
             name = f"{trial.config['trial']['algo']} {result.get('quadsweep_trial', '')}"
             if score is not None and score == score and (self.best is None or score > self.best[0]):
@@ -368,6 +378,8 @@ def _progress_callback(
                 pass
 
         def on_trial_complete(self, iteration, trials, trial, **info):
+            if self.replaying(trial):
+                return
             # Ended before its last step: the scheduler stopped it.
             steps = int((trial.last_result or {}).get("checkpoint_step", 0))
             if self.total_steps.get(trial.trial_id, 0) > steps:
@@ -378,6 +390,8 @@ def _progress_callback(
                 self._finished(trial, "completed")
 
         def on_trial_error(self, iteration, trials, trial, **info):
+            if self.replaying(trial):
+                return
             self._finished(trial, "failed")
 
         def _finished(self, trial, how: str) -> None:
@@ -426,6 +440,12 @@ def _run_owned(
     pending = [s for s in specs if trial_state(out, s) not in DONE]
     skipped = len(specs) - len(pending)
     echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed) -> {out}")
+    replays = scheduler_replays(grid, out, pending)
+    if replays:
+        echo(
+            f"replaying {len(replays)} done trials to the {grid.tune.scheduler} scheduler first "
+            "(its rungs as in one run)"
+        )
     # The trials known before Tune runs: with a search, a learned point is a template whose
     # trials the search proposes (they are counted as they start).
     known = [s for s in specs if s.is_baseline or grid.tune.search == "none"]
@@ -454,9 +474,10 @@ def _run_owned(
                 + (f" ({address})" if address else "")
             )
             write_plan(out, grid.name, plan, concurrency)
-            progress = _progress_callback(out, total, skipped, mean_steps, echo, live)
+            replayed = frozenset(s.trial_id for s in replays)
+            progress = _progress_callback(out, total, skipped, mean_steps, echo, live, replayed)
             stamp = time.strftime("%Y%m%d-%H%M%S")
-            for i, (trials, space, samples) in enumerate(_tune_runs(grid, pending)):
+            for i, (trials, space, samples) in enumerate(_tune_runs(grid, pending, replays)):
                 tuner = tune.Tuner(
                     tune.with_resources(_trainable, {"cpu": cpus}),
                     param_space={"trial": trials, "search": space, "out": str(out), "cpus": cpus},
@@ -488,13 +509,28 @@ def _run_owned(
     )
 
 
-def _tune_runs(grid: Grid, pending: list[TrialSpec]) -> list[tuple[object, dict, int]]:
+def scheduler_replays(grid: Grid, out: Path, pending: list[TrialSpec]) -> list[TrialSpec]:
+    """The done learned trials a re-run replays to its scheduler before the pending ones, in
+    the order they first started: their stored checkpoints fill the rungs as they did the
+    first time, so the trials left meet the same competition as in one uninterrupted run
+    (without them, the first trials left at each rung would pass almost unopposed). None
+    without a scheduler, with a search (its own replay), or when nothing is left to run."""
+    if grid.tune.scheduler == "none" or grid.tune.search != "none" or not pending:
+        return []
+    done = [s for s in grid.trials if trial_state(out, s) in DONE]
+    return sorted(done, key=lambda s: (str(previous_started(out, s.trial_id)), s.trial_id))
+
+
+def _tune_runs(
+    grid: Grid, pending: list[TrialSpec], replays: list[TrialSpec] = ()
+) -> list[tuple[object, dict, int]]:
     """The Tune runs of a sweep, as (trial or grid_search of trials, search space, samples).
 
-    Without a search: one run over the pending points (the driver's trial_id travels with each
-    spec: workers never recompute it). With one: the pending baselines, then one seeded search
-    per grid point (Ray Tune's searchers do not mix with grid_search); every point runs, and
-    its done trials replay their results, so the same seed proposes the same values."""
+    Without a search: one run over the pending points, after the scheduler's replays
+    (:func:`scheduler_replays`; the driver's trial_id travels with each spec: workers never
+    recompute it). With one: the pending baselines, then one seeded search per grid point
+    (Ray Tune's searchers do not mix with grid_search); every point runs, and its done trials
+    replay their results, so the same seed proposes the same values."""
     from ray import tune
 
     from sweep.grid import search_domain
@@ -503,7 +539,10 @@ def _tune_runs(grid: Grid, pending: list[TrialSpec]) -> list[tuple[object, dict,
         return tune.grid_search([{**s.to_dict(), "identity": s.trial_id} for s in specs])
 
     if grid.tune.search == "none":
-        return [(grid_search(scheduling_order(grid.tune, pending)), {}, 1)]
+        ordered = scheduling_order(grid.tune, pending)
+        baselines = [s for s in ordered if s.is_baseline]
+        learned = [s for s in ordered if not s.is_baseline]
+        return [(grid_search([*baselines, *replays, *learned]), {}, 1)]
     runs = []
     baselines = [s for s in pending if s.is_baseline]
     if baselines:

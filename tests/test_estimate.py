@@ -32,6 +32,18 @@ def test_two_trials_one_rung_by_hand(checkpoints):
     assert asha_expected_share(2, 1, 2, checkpoints, samples=40_000) == pytest.approx(expected, abs=0.01)
 
 
+@pytest.mark.parametrize("checkpoints", [4, 10])
+def test_a_trial_after_a_replayed_one_by_hand(checkpoints):
+    """A re-run replays a done trial to the scheduler first: the one trial left is the second
+    arrival of the two-trial case above, at rung 1 with probability 1/2 or else to the end."""
+    rungs = [r for r in (1, 2, 4, 8) if r < checkpoints]
+    expected = (0.5 * rungs[0] + 0.5 * checkpoints) / checkpoints
+    share = asha_expected_share(1, 1, 2, checkpoints, samples=40_000, prior=1)
+    assert share == pytest.approx(expected, abs=0.01)
+    # filled rungs let fewer through than empty ones
+    assert asha_expected_share(276, 1, 4, 16, prior=44) < asha_expected_share(276, 1, 4, 16)
+
+
 def test_the_model_reproduces_the_pruning_benchmarks_replay():
     # bench/pruning.py's grid: 16 trials, grace 1, reduction 4, 18 checkpoints; its 200-order
     # replay of real learning curves measured a median share of 0.305 (README)

@@ -619,6 +619,24 @@ def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
     assert dry.exit_code == 0, dry.output
     assert f"completed {states['completed']}, stopped {states['stopped']}" in dry.output
     assert "training steps left: 0\n" in dry.output
+    # The grid grows by two seeds: the re-run replays the four done trials to ASHA first (its
+    # rungs as in one run), trains the new two, and changes nothing that was done.
+    before = dict(db_rows(out, "SELECT trial_id, status FROM trials"))
+    grown = tiny_grid(
+        tmp_path,
+        axes={"algo": ["td3"], "layers": [[8]], "seed": [0, 1, 2, 3, 4, 5]},
+        total_steps=900,
+        checkpoints=3,
+        query_mode="multi_axis",
+        tune={"scheduler": "asha", "grace_period": 1, "reduction_factor": 2},
+    )
+    rerun = subprocess.run(sweep_cmd(grown, out), capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert "replaying 4 done trials to the asha scheduler first" in rerun.stdout
+    after = dict(db_rows(out, "SELECT trial_id, status FROM trials"))
+    assert len(after) == 7 and {k: after[k] for k in before} == before
+    newest = max((out / "ray_results").iterdir(), key=lambda d: d.stat().st_mtime)
+    assert len([d for d in newest.iterdir() if d.is_dir() and d.name.startswith("_trainable")]) == 6
 
 
 def test_ray_sockets_fit_below_the_temp_dir_for_out_dirs_of_any_length():
