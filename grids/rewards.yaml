@@ -5,8 +5,10 @@
 # - the recipe's shaping of it: going past the target costs 3x (overshoot_penalty 2), the
 #   trials of grids/robust.yaml's nominal recipe (the same ids: gamma 0.9 there too);
 # - reward: stl, the attitude spec's clause margins at every step (stl.reward).
-# Each judged under nominal, motor failure and wind on fresh test queries.
+# Each judged under nominal, motor failure and wind on fresh test queries, on robust.yaml's
+# vehicle (allocation: desaturate).
 name: rewards
+allocation: desaturate
 axes:
   - algo: [td3]
     layers: [[64, 64]]

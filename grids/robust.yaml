@@ -10,9 +10,14 @@
 #   drive the vehicle beyond the commands' authority, and a critic that learns from those
 #   episodes learns a worse controller for every other one (60k steps, OK sum under wind
 #   265 against 220 trained at 3 m/s, and 292 nominal against 265).
-# Seeds 0-4 for the nominal- and wind-trained recipes (the issue's five); the mixture has
-# one seed so far.
+# - allocation: desaturate, the vehicle's mixer giving a capped motor 1's share of the moment
+#   to the other three (env.allocation): with it every controller under motor failure does
+#   as it does nominal (PID2 234.2 against 192.0 on the plain mixer; docs/recipes.md). No
+#   training buys that: a 1 s training episode never brings the altitude loop to its cap, so
+#   training "under motor failure" never meets the failure (0.0% of its steps).
+# Seeds 0-4 for every recipe (the issue's five).
 name: robust
+allocation: desaturate
 axes:
   - algo: [td3]
     layers: [[64, 64]]
@@ -29,7 +34,7 @@ axes:
     obs: [err3+wind+failure]
     train_condition:
       - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
-    seed: [0]
+    seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
 model: paper

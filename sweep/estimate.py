@@ -234,13 +234,24 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
         ]
         if learned:
             checkpoints = int(statistics.median(spec.checkpoints for spec, _ in learned))
-            # a re-run replays the done learned trials to the scheduler first (sweep.orchestrate)
-            replayed = sum(1 for t in grid.trials if rows.get(t.trial_id, {}).get("status") in DONE)
-            prior = replayed if grid.tune.search == "none" else 0
-            share = asha_expected_share(
-                len(learned), grid.tune.grace_period, grid.tune.reduction_factor, checkpoints, prior=prior
-            )
-            expected = (total_s - sum(s for _, s in learned) * (1.0 - share)) / 3600.0
+            tune = grid.tune
+            by_bracket: dict[tuple, list[float]] = {}  # one scheduler per bracket (tune.brackets)
+            for spec, seconds in learned:
+                by_bracket.setdefault(tune.bracket_of(spec), []).append(seconds)
+            saved, learned_s = 0.0, sum(s for _, s in learned)
+            for key, seconds in by_bracket.items():
+                # a re-run replays the bracket's done trials to its scheduler first
+                prior = sum(
+                    1
+                    for t in grid.trials
+                    if tune.bracket_of(t) == key and rows.get(t.trial_id, {}).get("status") in DONE
+                )
+                part = asha_expected_share(
+                    len(seconds), tune.grace_period, tune.reduction_factor, checkpoints, prior=prior
+                )
+                saved += sum(seconds) * (1.0 - part)
+            share = 1.0 - saved / learned_s if learned_s > 0 else 1.0
+            expected = (total_s - saved) / 3600.0
     return Estimate(
         counts,
         sum(steps for _, steps, _ in left),

@@ -47,7 +47,7 @@ from env.observations import split_obs
 from env.queries import QUERY_CLASSES
 from pipelines.errors import InputError, input_errors
 from pipelines.spec import ALGORITHMS, BASELINES, REWARDS, EvalSpec, NoiseSpec, TrialSpec, from_mapping
-from sweep.grid_fields import DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
+from sweep.grid_fields import BRACKET_FIELDS, DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
 
 # The keys the parser accepts, from the field table the grid reference is generated from.
 TOP = tuple(f.path for f in FIELDS if "." not in f.path)
@@ -85,6 +85,12 @@ class TuneSpec:
     # Of the search's sampler (the same seed proposes the same values) and, under a scheduler,
     # of the order the trials start in (sweep.orchestrate.scheduling_order).
     seed: int = 0
+    # Trial fields whose every value gets a scheduler of its own (e.g. algo, train_condition):
+    # trials compete only within their bracket, so a slow starter is judged against its peers.
+    brackets: tuple[str, ...] = ()
+
+    def bracket_of(self, spec: TrialSpec) -> tuple:
+        return tuple(str(getattr(spec, name)) for name in self.brackets)
 
     @property
     def study(self) -> str:
@@ -93,6 +99,8 @@ class TuneSpec:
             return ""
         text = f"{self.scheduler}:{self.grace_period}:{self.reduction_factor}:{self.metric}:{self.mode}"
         text += f":{self.seed}"  # the order trials start in decides what a scheduler stops
+        if self.brackets:  # who competes with whom
+            text += ":brackets=" + ",".join(self.brackets)
         if self.search != "none":
             text += f":{self.search}:{self.num_samples}"
         return hashlib.sha256(text.encode()).hexdigest()[:8]
@@ -371,7 +379,19 @@ def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
     for key in block:
         if key not in known:
             raise GridError(f"tune.{key}: unknown; expected one of {', '.join(known)}")
-    spec = TuneSpec(**block)
+    brackets = block.get("brackets", [])
+    if (
+        not isinstance(brackets, list)
+        or any(b not in BRACKET_FIELDS for b in brackets)
+        or len(set(brackets)) < len(brackets)
+    ):
+        raise GridError(
+            f"tune.brackets: expected a list of distinct trial fields among {', '.join(BRACKET_FIELDS)}, "
+            f"got {brackets!r}"
+        )
+    spec = TuneSpec(**{**block, "brackets": tuple(brackets)})
+    if spec.brackets and (spec.scheduler == "none" or spec.search != "none"):
+        raise GridError("tune.brackets: needs a scheduler (asha or median) and no search")
     if spec.search not in SEARCHES:
         raise GridError(f"tune.search: unknown value {spec.search!r}; expected one of {', '.join(SEARCHES)}")
     for key, low in (("num_samples", 1), ("seed", 0)):

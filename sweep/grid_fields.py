@@ -69,6 +69,7 @@ def _one_of(values) -> str:
 SCHEDULERS = ("none", "asha", "median")
 SEARCHES = ("none", "optuna")
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
+BRACKET_FIELDS = ("algo", "train_condition", "obs", "backend")
 
 FIELDS: tuple[GridField, ...] = (
     GridField("name", "text", "The sweep's name: the default out dir is `runs/<name>`.", bad="a/b"),
@@ -432,6 +433,17 @@ FIELDS: tuple[GridField, ...] = (
         "Seed of the sampler and of the order trials start in (which decides what a scheduler stops).",
         "0",
         bad=-1,
+    ),
+    GridField(
+        "tune.brackets",
+        "list of trial fields",
+        "A scheduler of its own for every value of these fields, e.g. `[algo, train_condition]`: "
+        "trials compete only within their bracket (a slow-starting algorithm against its peers, "
+        "not against the fastest one), one bracket after another.",
+        "[] (one scheduler for all)",
+        _one_of(BRACKET_FIELDS),
+        bad=["width"],
+        context={"tune.scheduler": "asha"},
     ),
 )
 

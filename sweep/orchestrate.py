@@ -513,11 +513,13 @@ def scheduler_replays(grid: Grid, out: Path, pending: list[TrialSpec]) -> list[T
     """The done learned trials a re-run replays to its scheduler before the pending ones, in
     the order they first started: their stored checkpoints fill the rungs as they did the
     first time, so the trials left meet the same competition as in one uninterrupted run
-    (without them, the first trials left at each rung would pass almost unopposed). None
-    without a scheduler, with a search (its own replay), or when nothing is left to run."""
-    if grid.tune.scheduler == "none" or grid.tune.search != "none" or not pending:
+    (without them, the first trials left at each rung would pass almost unopposed). Only
+    those of brackets with trials left; none without a scheduler or with a search (its own
+    replay)."""
+    if grid.tune.scheduler == "none" or grid.tune.search != "none":
         return []
-    done = [s for s in grid.trials if trial_state(out, s) in DONE]
+    left = {grid.tune.bracket_of(s) for s in pending if not s.is_baseline}  # brackets to run
+    done = [s for s in grid.trials if grid.tune.bracket_of(s) in left and trial_state(out, s) in DONE]
     return sorted(done, key=lambda s: (str(previous_started(out, s.trial_id)), s.trial_id))
 
 
@@ -542,7 +544,16 @@ def _tune_runs(
         ordered = scheduling_order(grid.tune, pending)
         baselines = [s for s in ordered if s.is_baseline]
         learned = [s for s in ordered if not s.is_baseline]
-        return [(grid_search([*baselines, *replays, *learned]), {}, 1)]
+        # One Tune run (one scheduler) per bracket with trials left, its replays first; one
+        # bracket by default. The pending baselines go with the first.
+        left = {grid.tune.bracket_of(s) for s in learned}
+        brackets: dict[tuple, list[TrialSpec]] = {}
+        for spec in [*replays, *learned]:
+            if grid.tune.bracket_of(spec) in left:
+                brackets.setdefault(grid.tune.bracket_of(spec), []).append(spec)
+        runs = list(brackets.values()) or [[]]
+        runs[0] = [*baselines, *runs[0]]
+        return [(grid_search(trials), {}, 1) for trials in runs if trials]
     runs = []
     baselines = [s for s in pending if s.is_baseline]
     if baselines:

@@ -12,7 +12,7 @@ from pipelines import results as R
 from pipelines.clock import TrainTime
 from pipelines.trial import _trial_row
 from sweep.estimate import asha_expected_share, estimate, estimate_lines
-from sweep.grid import parse_grid
+from sweep.grid import GridError, parse_grid
 
 
 def test_one_trial_or_no_rung_trains_everything():
@@ -115,3 +115,45 @@ def test_paper_fast_is_the_papers_grid_with_one_scheduler_over_every_budget():
         spec = next(t for t in fast.trials if t.algo == algo)
         row = {"stl_score": 50.0}
         assert tune_metrics(spec, 4 * spec.checkpoint_every, {"nominal": row}, 0.0, {})[CLOCK] == 4
+
+
+def test_brackets_give_each_group_a_scheduler_of_its_own_and_are_priced_so(tmp_path):
+    from sweep.orchestrate import _tune_runs
+
+    data = {
+        "name": "brackets",
+        "axes": {"algo": ["td3", "sac"], "layers": [[8]], "seed": list(range(3))},
+        "total_steps": 3000,
+        "checkpoints": 6,
+        "eval": {"queries": 2, "horizon_s": 2.0},
+        "baselines": ["pid2"],
+        "tune": {"scheduler": "asha", "grace_period": 1, "reduction_factor": 2, "brackets": ["algo"]},
+        "resources": {"workers": 2, "cpus_per_trial": 1},
+    }
+    grid = parse_grid(data)
+    assert grid.tune.study != parse_grid({**data, "tune": {**data["tune"], "brackets": []}}).tune.study
+    runs = _tune_runs(grid, list(grid.all_trials))
+    members = [[t["algo"] for t in trials["grid_search"]] for trials, _, _ in runs]
+    assert sorted(map(sorted, members)) == [["pid2", "sac", "sac", "sac"], ["td3", "td3", "td3"]] or sorted(
+        map(sorted, members)
+    ) == [["pid2", "td3", "td3", "td3"], ["sac", "sac", "sac"]]
+    assert members[0][0] == "pid2"  # the baselines go with the first bracket
+    out = tmp_path / "out"
+    now = datetime(2026, 1, 1)
+    for algo in ("td3", "sac"):  # rates from the history: 600 steps per CPU-second each
+        done = parse_grid(
+            {**data, "name": "other", "tune": {}, "axes": {**data["axes"], "algo": [algo], "seed": [99]}}
+        )
+        spec = done.trials[0]
+        R.write_trial(out, _trial_row(spec, "completed", "", now, now, TrainTime(5.0, 5.0), 600.0, 1))
+        R.write_atomic(
+            pa.table({"checkpoint_step": [3000], "simulate_s": [0.5], "stl_s": [0.1]}),
+            R.trial_dir(out, spec.trial_id) / "evaluations_3000.parquet",
+        )
+    est = estimate(grid, out)
+    per_trial = 3000 / 600.0 + 6 * 0.6
+    share = asha_expected_share(3, 1, 2, 6)  # each bracket: three trials, its own rungs
+    assert est.expected_cpu_hours == pytest.approx((6 * per_trial * share + 0.6) / 3600)
+    assert share > asha_expected_share(6, 1, 2, 6)  # two brackets of 3 let more through than one of 6
+    with pytest.raises(GridError, match=r"^tune.brackets: needs a scheduler"):
+        parse_grid({**data, "tune": {"brackets": ["algo"]}})
