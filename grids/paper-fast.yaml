@@ -11,6 +11,11 @@
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.11 of their
 #   checkpoints (sweep.estimate); the stopped trials keep their evaluated checkpoints.
+# - brackets [algo, train_condition]: an ASHA per algorithm and training condition. One ASHA
+#   over all of them (the first sampled run, docs/bill.md) compared SAC and DDPG at the same
+#   checkpoint with TD3 and PPO, which learn faster early, and stopped nearly all of them at
+#   the first rung: the study could no longer compare algorithms. Brackets let more through
+#   (the dry run, with the sample's rates: 10.8 CPU-hours expected against 6.5 + 1.6 spent).
 # - 16 checkpoints instead of 30: each is evaluated under three conditions, and ASHA's rungs
 #   (1, 4) stay where they were.
 # - the `paper` model and the paper's layouts (err3+paper) for the failure- and wind-trained
@@ -50,5 +55,5 @@ eval:
   stl_preset: published
   eval_seed: 0
 baselines: [pid1, pid2]
-tune: {scheduler: asha, grace_period: 1, reduction_factor: 4, seed: 0}
+tune: {scheduler: asha, grace_period: 1, reduction_factor: 4, seed: 0, brackets: [algo, train_condition]}
 resources: {cpus_per_trial: 1}
