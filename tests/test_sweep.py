@@ -663,7 +663,7 @@ def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path):
     assert result.exit_code == 0, result.output
     assert "trials: 3 (new 3, completed 0, stopped 0, to resume 0, failed 0)" in result.output
     assert "training steps left: 600" in result.output  # two TD3 seeds of 300 steps
-    assert re.search(r"td3 \(sb3\): \d+ steps/s per trial \(measured here on 8\)", result.output)
+    assert re.search(r"td3 \(sb3\): \d+ steps per CPU-second \(measured here on 8\)", result.output)
     assert re.search(
         r"estimate: [\d.,]+ CPU-hours; [\d.,]+ h of wall time on 2 concurrent trials", result.output
     )
