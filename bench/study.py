@@ -16,10 +16,11 @@ whole grid would cost.
   over the sampled configurations (seeded). That is the raw figure, and an upper one: Tune's
   ASHA is asynchronous and lets the first trials at a rung through, a larger share of a
   small population (``sweep.estimate.asha_expected_share``: 0.233 of the checkpoints for 44
-  trials, 0.174 for 320, grace 1, reduction 4, 16 checkpoints). The sample's measured
-  share is printed beside the model's for its size (the check of the model), and the
-  corrected projection scales the learned trials' cost by the model's share for the whole
-  grid over its share for the sample (assumed, as the dry run's is).
+  trials, 0.174 for 320, grace 1, reduction 4, 16 checkpoints; with ``tune.brackets``, per
+  bracket). The sample's measured share is printed beside the model's for its size (the
+  check of the model), and the corrected projection scales each stratum's cost by the
+  model's share for its bracket in the whole grid over its share in the sample (assumed, as
+  the dry run's is).
 - **Quality.** Each algorithm's best checkpoint by the report's rule (validation queries,
   nominal), measured on fresh test queries (``--test-seed``), beside the paper's best rows.
 - **The dry run.** ``sweep run grids/paper-fast.yaml --dry-run``'s expected bill, priced
@@ -82,15 +83,44 @@ def sample(grid: Grid, fraction: int, seed: int) -> tuple[Grid, dict[tuple[str, 
     return dataclasses.replace(grid, trials=tuple(kept)), {k: len(v) for k, v in strata.items()}
 
 
-def projection(costs: dict[tuple[str, str], list[float]], sizes: dict, seed: int, reps: int = 2000):
-    """The whole grid's cost (the stratified mean times each stratum's size) and its 95%
-    stratified-bootstrap interval."""
-    point = sum(np.mean(costs[k]) * sizes[k] for k in costs)
+def projection(
+    costs: dict[tuple[str, str], list[float]],
+    sizes: dict,
+    seed: int,
+    scale: dict | None = None,
+    reps: int = 2000,
+):
+    """The whole grid's cost (the stratified mean times each stratum's size, times its
+    ``scale``) and its 95% stratified-bootstrap interval."""
+    scale = scale or {}
+    weight = {k: sizes[k] * scale.get(k, 1.0) for k in costs}
+    point = sum(np.mean(costs[k]) * weight[k] for k in costs)
     rng = np.random.default_rng(seed)
     draws = [
-        sum(np.mean(rng.choice(costs[k], size=len(costs[k]))) * sizes[k] for k in costs) for _ in range(reps)
+        sum(np.mean(rng.choice(costs[k], size=len(costs[k]))) * weight[k] for k in costs) for _ in range(reps)
     ]
     return point, float(np.quantile(draws, 0.025)), float(np.quantile(draws, 0.975))
+
+
+def population_correction(whole: Grid, sample: Grid) -> tuple[dict, dict]:
+    """Per stratum, the model's ASHA share for its bracket in the whole grid over its share
+    for the same bracket in the sample (one bracket of everything without tune.brackets),
+    and those shares by bracket: (whole, sampled)."""
+    tune = whole.tune
+    checkpoints = whole.trials[0].checkpoints
+
+    def shares(grid: Grid) -> dict:
+        sizes: dict = {}
+        for t in grid.trials:
+            sizes[tune.bracket_of(t)] = sizes.get(tune.bracket_of(t), 0) + 1
+        return {
+            b: asha_expected_share(n, tune.grace_period, tune.reduction_factor, checkpoints)
+            for b, n in sizes.items()
+        }
+
+    big, small = shares(whole), shares(sample)
+    first = {stratum(t): tune.bracket_of(t) for t in sample.trials}
+    return {k: big[b] / small[b] for k, b in first.items()}, {"whole": big, "sample": small}
 
 
 def main() -> None:
@@ -134,12 +164,8 @@ def main() -> None:
             )
         point, low, high = projection(costs, sizes, args.seed)
         reached = [len(evaluated_steps(out, t)) / ours[t].checkpoints for t in trials]
-        tune = whole.tune
-        model_share = {
-            n: asha_expected_share(n, tune.grace_period, tune.reduction_factor, whole.trials[0].checkpoints)
-            for n in (len(grid.trials), len(whole.trials))
-        }
-        correction = model_share[len(whole.trials)] / model_share[len(grid.trials)]
+        correction, model_share = population_correction(whole, grid)
+        corrected = projection(costs, sizes, args.seed, correction)
         report = build_report(out)
         quality = {}
         table = report.tables.get("pids_and_best_networks", [])
@@ -176,9 +202,10 @@ def main() -> None:
         "wall_s": round(wall, 1),
         "projected_cpu_hours": [round(point / 3600, 2), round(low / 3600, 2), round(high / 3600, 2)],
         "sample_share_measured": round(float(np.mean(reached)), 3),
-        "sample_share_model": round(model_share[len(grid.trials)], 3),
-        "grid_share_model": round(model_share[len(whole.trials)], 3),
-        "projected_cpu_hours_corrected": [round(v * correction / 3600, 2) for v in (point, low, high)],
+        # the model's shares per bracket ("" without brackets), in the sample and the whole grid
+        "sample_share_model": {"/".join(b): round(v, 3) for b, v in model_share["sample"].items()},
+        "grid_share_model": {"/".join(b): round(v, 3) for b, v in model_share["whole"].items()},
+        "projected_cpu_hours_corrected": [round(v / 3600, 2) for v in corrected],
         "dry_run_expected_cpu_hours": priced.expected_cpu_hours,
         "dry_run_upper_bound_cpu_hours": priced.cpu_hours,
         "best_per_algorithm_on_test_queries": quality,
