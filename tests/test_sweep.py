@@ -639,6 +639,32 @@ def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
     assert len([d for d in newest.iterdir() if d.is_dir() and d.name.startswith("_trainable")]) == 6
 
 
+def test_brackets_run_one_scheduler_per_bracket_in_one_sweep(tmp_path):
+    grid = tiny_grid(
+        tmp_path,
+        axes={"algo": ["td3", "sac"], "layers": [[8]], "seed": [0, 1]},
+        hyperparams={
+            "td3": {"learning_starts": 50, "batch_size": 32},
+            "sac": {"learning_starts": 50, "batch_size": 32},
+        },
+        total_steps=600,
+        checkpoints=3,
+        query_mode="multi_axis",
+        tune={"scheduler": "asha", "grace_period": 1, "reduction_factor": 2, "brackets": ["algo"]},
+        resources={"workers": 2},
+    )
+    out = tmp_path / "out"
+    result = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    states = dict(db_rows(out, "SELECT status, count(*) FROM trials GROUP BY 1"))
+    assert states.get("completed", 0) + states.get("stopped", 0) == 5, states
+    runs = sorted((out / "ray_results").iterdir())
+    sizes = sorted(
+        len([d for d in r.iterdir() if d.is_dir() and d.name.startswith("_trainable")]) for r in runs
+    )
+    assert sizes == [2, 3]  # a Tune run (an ASHA) per algorithm; the PID goes with the first
+
+
 def test_ray_sockets_fit_below_the_temp_dir_for_out_dirs_of_any_length():
     """A run's out dir of any length gives Ray a temp dir whose longest socket path (a 7-digit
     pid, today's session name) fits Unix's 107 bytes."""
