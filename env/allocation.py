@@ -65,6 +65,16 @@ def check_allocation(name: object, field: str = "allocation") -> str:
     return name  # type: ignore[return-value]
 
 
+def fly(controller, allocation: str, model: str):
+    """``controller`` on a vehicle of ``model`` whose commands go through ``allocation``
+    (itself on the plain mixer)."""
+    from env.params import get_preset
+
+    if check_allocation(allocation) == "mixer":
+        return controller
+    return Allocated(controller, allocation, get_preset(model).params.pwm_max)
+
+
 class Allocated:
     """A controller whose commands go through an allocation before the motors (the batch
     evaluation's twin of the env's ``allocation``)."""

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numba
 import pyarrow.parquet as pq
 
-from env.allocation import Allocated
+from env.allocation import fly
 from env.conditions import Condition
 from env.controllers import Controller
 from env.params import get_preset
@@ -62,9 +62,7 @@ def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
 
 def flying(spec: TrialSpec, controller: Controller) -> Controller:
     """``controller`` on the trial's vehicle: its commands through the trial's allocation."""
-    if spec.allocation == "mixer":
-        return controller
-    return Allocated(controller, spec.allocation, get_preset(spec.model).params.pwm_max)
+    return fly(controller, spec.allocation, spec.model)
 
 
 def checkpoint_controller(out: Path, spec: TrialSpec, step: int) -> Controller:

@@ -544,13 +544,12 @@ def _tune_runs(
         ordered = scheduling_order(grid.tune, pending)
         baselines = [s for s in ordered if s.is_baseline]
         learned = [s for s in ordered if not s.is_baseline]
-        # One Tune run (one scheduler) per bracket with trials left, its replays first; one
-        # bracket by default. The pending baselines go with the first.
-        left = {grid.tune.bracket_of(s) for s in learned}
+        # One Tune run (one scheduler) per bracket, its replays first (only brackets with
+        # trials left have any: scheduler_replays); one bracket by default. The pending
+        # baselines go with the first.
         brackets: dict[tuple, list[TrialSpec]] = {}
         for spec in [*replays, *learned]:
-            if grid.tune.bracket_of(spec) in left:
-                brackets.setdefault(grid.tune.bracket_of(spec), []).append(spec)
+            brackets.setdefault(grid.tune.bracket_of(spec), []).append(spec)
         runs = list(brackets.values()) or [[]]
         runs[0] = [*baselines, *runs[0]]
         return [(grid_search(trials), {}, 1) for trials in runs if trials]

@@ -171,8 +171,7 @@ def resolve_controller(
 ):
     """``pid1``, ``pid2`` or a checkpoint zip as a controller; a checkpoint's observation set,
     training condition, model and allocation come from its trial unless given."""
-    from env.allocation import Allocated, check_allocation
-    from env.params import get_preset
+    from env.allocation import check_allocation, fly
     from pipelines.evaluate import controller_for
     from pipelines.spec import BASELINES
     from pipelines.trial import spec_of_checkpoint
@@ -182,8 +181,7 @@ def resolve_controller(
     obs_condition = train_condition or (trained.train_condition if trained else "nominal")
     model = trained.model if trained else model
     allocation = check_allocation(allocation or (trained.allocation if trained else "mixer"), "--allocation")
-    ctl = controller_for(source, obs_set, obs_condition, model)
-    return ctl if allocation == "mixer" else Allocated(ctl, allocation, get_preset(model).params.pwm_max)
+    return fly(controller_for(source, obs_set, obs_condition, model), allocation, model)
 
 
 def _replay(ctl, source: str, path: Path, stl_preset: str, as_json: bool, t0: float) -> None:
