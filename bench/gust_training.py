@@ -132,6 +132,36 @@ VARIANTS |= {
         "overshoot_penalty": 4.0,
         **MEDIUM_EVAL,
     },
+    "nominal, medium training queries, err3+cmd+stack3 (tested on medium)": {
+        "train_query_class": "medium",
+        "obs": "err3+cmd+stack3",
+        **MEDIUM_EVAL,
+    },
+    "nominal, medium training queries, rates_err6 (tested on medium)": {
+        "train_query_class": "medium",
+        "obs": "rates_err6",
+        **MEDIUM_EVAL,
+    },
+    "nominal, medium training queries, gamma 0.9 (tested on medium)": {
+        "train_query_class": "medium",
+        **hyper(gamma=0.9),
+        **MEDIUM_EVAL,
+    },
+    "nominal, err3+cmd+stack3 (tested on medium)": {"obs": "err3+cmd+stack3", **MEDIUM_EVAL},
+    "nominal, medium training queries, reward stl (tested on medium)": {
+        "train_query_class": "medium",
+        "reward": "stl",
+        "overshoot_penalty": 0.0,
+        **MEDIUM_EVAL,
+    },
+    "nominal, hard training queries (tested on medium)": {"train_query_class": "hard", **MEDIUM_EVAL},
+    "nominal, action rate 0.1 (tested on medium)": {"action_rate_penalty": 0.1, **MEDIUM_EVAL},
+    "nominal, medium training queries, action rate 0.1 (tested on medium)": {
+        "train_query_class": "medium",
+        "action_rate_penalty": 0.1,
+        **MEDIUM_EVAL,
+    },
+    "nominal, overshoot 8 (tested on medium)": {"overshoot_penalty": 8.0, **MEDIUM_EVAL},
     "failure, err3+failure+thrust+cmd": {
         "train_condition": "motor_failure",
         "obs": "err3+failure+thrust+cmd",
