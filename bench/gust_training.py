@@ -162,6 +162,15 @@ VARIANTS |= {
         **MEDIUM_EVAL,
     },
     "nominal, overshoot 8 (tested on medium)": {"overshoot_penalty": 8.0, **MEDIUM_EVAL},
+    "nominal, action rate 0.3 (tested on medium)": {"action_rate_penalty": 0.3, **MEDIUM_EVAL},
+    "nominal, action rate 1 (tested on medium)": {"action_rate_penalty": 1.0, **MEDIUM_EVAL},
+    # the robust recipe (gamma 0.9) at its full budget, with the one lever that helped at 60k
+    "nominal, gamma 0.9, action rate 0.1, 240k (tested on medium)": {
+        "action_rate_penalty": 0.1,
+        **hyper(gamma=0.9),
+        "total_steps": 240000,
+        **MEDIUM_EVAL,
+    },
     "failure, err3+failure+thrust+cmd": {
         "train_condition": "motor_failure",
         "obs": "err3+failure+thrust+cmd",
