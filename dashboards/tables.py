@@ -269,10 +269,24 @@ def recipe_key(row: dict) -> str:
     return json.dumps(spec, sort_keys=True)
 
 
+# Reward fields a label names when a recipe sets them (their canonical spec omits defaults):
+# recipes that differ only in their reward are otherwise told apart by the hash alone.
+LABELLED_REWARD_FIELDS = (
+    ("reward", "reward"),
+    ("overshoot_penalty", "overshoot"),
+    ("action_rate_penalty", "action rate"),
+)
+
+
 def recipe_label(row: dict) -> str:
     label = f"{row['algo']} {row['layers']} {row['obs']}"
     if row["train_condition"] != "nominal":
         label += f" trained {row['train_condition']}"
+    spec = json.loads(row["spec_json"])
+    for key, name in LABELLED_REWARD_FIELDS:
+        value = spec.get(key)
+        if value not in (None, 0, "tracking"):
+            label += f" {name} {value:g}" if isinstance(value, float) else f" {name} {value}"
     return f"{label} [{hashlib.sha256(recipe_key(row).encode()).hexdigest()[:6]}]"
 
 

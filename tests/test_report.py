@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from dashboards.hiplot_app import create_app, experiment_uri
 from dashboards.report import render_md, write_report
-from dashboards.tables import RULE, SELECTION_RULE, build_report, select_best
+from dashboards.tables import RULE, SELECTION_RULE, build_report, recipe_label, select_best
 from env.conditions import default_severity
 from env.params import get_preset
 from pipelines import results as R
@@ -373,3 +373,18 @@ def test_test_seed_reevaluates_the_selected_checkpoints(real_db):
     assert [r["ok_rise"] for r in a] != [r["ok_rise"] for r in b]
     assert any("test seed 123" in n for n in fresh.notes)
     assert all(not math.isnan(r["avg_offset"]) for r in b if r["controller"] == "pid2")
+
+
+def test_recipes_that_differ_only_in_their_reward_have_labels_that_say_so():
+    """The reward is part of a recipe's readable label, not only of its hash."""
+
+    def label(**kw) -> str:
+        spec = TrialSpec(algo="td3", eval=EVAL, **kw)
+        row = {"algo": "td3", "layers": spec.layers_text(), "obs": spec.obs, "train_condition": "nominal"}
+        return recipe_label({**row, "spec_json": spec.canonical()})
+
+    paper, shaped, stl = label(), label(overshoot_penalty=2.0), label(reward="stl")
+    assert paper.startswith("td3 64x64 err3 [")
+    assert shaped.startswith("td3 64x64 err3 overshoot 2 [")
+    assert stl.startswith("td3 64x64 err3 reward stl [")
+    assert len({paper, shaped, stl}) == 3
