@@ -261,12 +261,16 @@ def build_report(
     return report
 
 
-def recipe_key(row: dict) -> str:
-    """A trial's spec without its seed: the trials that differ only by seed share it."""
+def _recipe_spec(row: dict) -> dict:
     spec = json.loads(row["spec_json"])
     for key in ("seed", "identity"):
         spec.pop(key, None)
-    return json.dumps(spec, sort_keys=True)
+    return spec
+
+
+def recipe_key(row: dict) -> str:
+    """A trial's spec without its seed: the trials that differ only by seed share it."""
+    return json.dumps(_recipe_spec(row), sort_keys=True)
 
 
 # Reward fields a label names when a recipe sets them (their canonical spec omits defaults):
@@ -282,12 +286,13 @@ def recipe_label(row: dict) -> str:
     label = f"{row['algo']} {row['layers']} {row['obs']}"
     if row["train_condition"] != "nominal":
         label += f" trained {row['train_condition']}"
-    spec = json.loads(row["spec_json"])
+    spec = _recipe_spec(row)
     for key, name in LABELLED_REWARD_FIELDS:
         value = spec.get(key)
         if value not in (None, 0, "tracking"):
             label += f" {name} {value:g}" if isinstance(value, float) else f" {name} {value}"
-    return f"{label} [{hashlib.sha256(recipe_key(row).encode()).hexdigest()[:6]}]"
+    key = json.dumps(spec, sort_keys=True)
+    return f"{label} [{hashlib.sha256(key.encode()).hexdigest()[:6]}]"
 
 
 def seed_spread(selected: list[dict], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> list[dict]:

@@ -35,6 +35,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from env.controllers import Controller
+from env.params import get_preset
+
 ALLOCATIONS: tuple[str, ...] = ("mixer", "desaturate")
 ALLOCATION_CODES = {name: i for i, name in enumerate(ALLOCATIONS)}
 
@@ -65,11 +68,9 @@ def check_allocation(name: object, field: str = "allocation") -> str:
     return name  # type: ignore[return-value]
 
 
-def fly(controller, allocation: str, model: str):
+def fly(controller: Controller, allocation: str, model: str) -> Controller:
     """``controller`` on a vehicle of ``model`` whose commands go through ``allocation``
     (itself on the plain mixer)."""
-    from env.params import get_preset
-
     if check_allocation(allocation) == "mixer":
         return controller
     return Allocated(controller, allocation, get_preset(model).params.pwm_max)
