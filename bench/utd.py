@@ -9,9 +9,9 @@ batch of 256): gradient steps per env step 1, 1/2, 1/4 (``gradient_steps`` 8, 4,
 same seeds in one sweep's out dir (their trial ids differ by their hyperparameters), so
 their CPU-seconds are measured side by side on the same machine.
 
-Usage: ``python bench/utd.py [--json] [--algo td3 --algo sac] [--seeds 5] [--out DIR]
-[--workers 2] [--test-seed 1000]``; the last line is one JSON object: per algorithm and
-setting, the median [min, max] and IQM of the three OK columns and chatter on test queries,
+Usage: ``python bench/utd.py [--json] [--algo td3 --algo sac] [--setting "1/4 @ 256" ...]
+[--seeds 5] [--out DIR] [--workers 2] [--test-seed 1000]``; the last line is one JSON object:
+per algorithm and setting, the median [min, max] and IQM of the three OK columns and chatter on test queries,
 and the median and total ``train_cpu_s`` per seed.
 """
 
@@ -66,6 +66,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
     parser.add_argument("--algo", action="append", default=None, help="td3, sac (default: both)")
+    parser.add_argument(
+        "--setting",
+        action="append",
+        default=None,
+        choices=[label for label, _, _ in SETTINGS],
+        help="only these settings (default: all)",
+    )
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--test-seed", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=None, help="keep (and resume) the sweeps here")
@@ -77,6 +84,8 @@ def main() -> None:
         for algo in args.algo or ["td3", "sac"]:
             rows = {}
             for label, gradient_steps, batch in SETTINGS:
+                if args.setting and label not in args.setting:
+                    continue
                 grid = parse_grid(setting_grid(algo, args.seeds, gradient_steps, batch, args.workers))
                 run_sweep(grid, out, echo=lambda _: None)
                 ours = {t.trial_id for t in grid.trials}
