@@ -4,9 +4,14 @@
 # - the recipe's budgets (grids/paper-level.yaml, bench/quality.py: each algorithm's median
 #   seed at the paper's best level on 64x64) instead of 3M steps: 12-21x fewer steps. A
 #   narrower or shallower network may need more; ASHA stops the ones that lag.
-# - SBX with 8 updates every 8 steps (docs/bill.md, "SBX against SB3"): the same updates
-#   per step as SB3's defaults, 3-5x the steps/s. The update-to-data trade-off (fewer updates
-#   per step, smaller batches) is not measured yet: this grid keeps one update per step.
+# - SBX with updates batched every 8 steps (docs/bill.md, "SBX against SB3"): 3-5x the
+#   steps/s of SB3's one update per step.
+# - updates per env step, from bench/utd.py (docs/bill.md, "The update-to-data trade-off";
+#   5 seeds, test queries, against the recipe's target 97 / 98 / 96): TD3 at 1/2
+#   (gradient_steps 4 of 8), the cheapest that keeps the target, 0.68 of the training CPU
+#   of 1 update per step for 2.9 OK-sum points (1/4 misses OK offset by 0.01). SAC keeps 1:
+#   at 1/2 it misses OK offset (96.89). DDPG keeps 1, unmeasured: at 1 it already misses
+#   the target's OK offset by 0.4.
 # - multi-axis queries, overshoot_penalty 2, lr 1e-3, Gaussian noise 0.1: the recipe.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.11 of their
@@ -41,7 +46,7 @@ backend: sbx
 query_mode: multi_axis
 overshoot_penalty: 2.0
 hyperparams:
-  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 4}
   ddpg: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
   sac: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
   ppo: {learning_rate: 0.0003}
