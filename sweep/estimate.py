@@ -10,8 +10,10 @@ checkpoint over their ``train_cpu_s``), else from short training runs measured h
 and backend in the grid (an upper bound of the cost of its smaller ones). The evaluation of
 a checkpoint under one test condition costs the median ``simulate_s + stl_s`` of the
 history, else one PID2 evaluation timed here (a network's inference makes it somewhat
-dearer). The wall time assumes each trial keeps its CPUs busy and the trials pack perfectly
-onto the concurrent slots: a lower bound.
+dearer). What is measured here is kept for this machine (:mod:`sweep.machine_rates`): a
+later dry run of the same work prices it from the same figure, not from a new few seconds
+of a drifting machine, unless told to ``--remeasure``. The wall time assumes each trial
+keeps its CPUs busy and the trials pack perfectly onto the concurrent slots: a lower bound.
 
 With a scheduler, every trial trained to the end is an upper bound. Under ASHA the dry run
 also gives an expected figure: the upper bound's learned-trial seconds times the share of
@@ -39,6 +41,7 @@ from typing import NamedTuple
 import numpy as np
 
 from pipelines.spec import TrialSpec
+from sweep import machine_rates
 from sweep.grid import Grid
 
 
@@ -181,8 +184,10 @@ def _pid_eval_seconds(grid: Grid) -> float:
     return time.perf_counter() - t0
 
 
-def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
-    """The cost of running ``grid`` into ``out`` from where it stands."""
+def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool = False) -> Estimate:
+    """The cost of running ``grid`` into ``out`` from where it stands. Rates and evaluation
+    seconds measured here are kept for this machine (sweep.machine_rates) and reused by later
+    dry runs unless ``remeasure``."""
     from pipelines.results import evaluated_steps
     from pipelines.trial import DONE
 
@@ -212,11 +217,22 @@ def estimate(grid: Grid, out: Path, workers: int | None = None) -> Estimate:
             (s for s, _, _ in left if (s.algo, s.backend) == key),
             key=lambda s: (sum(s.layers), len(s.layers)),
         )
-        rates[key] = (measure_rate(largest), f"measured here on {largest.layers_text()}")
+        rates[key] = machine_rates.measured(
+            machine_rates.training_key(largest),
+            f"measured here on {largest.layers_text()}",
+            lambda spec=largest: measure_rate(spec),
+            remeasure,
+        )
     if history_evals:
         eval_s = (statistics.median(history_evals), "this out dir's history")
     elif left:
-        eval_s = (_pid_eval_seconds(grid), "a PID2 evaluation timed here")
+        first = (grid.trials or grid.baselines)[0]
+        eval_s = machine_rates.measured(
+            machine_rates.evaluation_key(first),
+            "a PID2 evaluation timed here",
+            lambda: _pid_eval_seconds(grid),
+            remeasure,
+        )
     else:
         eval_s = (0.0, "nothing left")
     cpus = grid.resources.cpus_per_trial

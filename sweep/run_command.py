@@ -21,6 +21,9 @@ def run(
     dry_run: bool = typer.Option(
         False, "--dry-run", help="print the trials, steps, CPU-hours and wall time; start nothing"
     ),
+    remeasure: bool = typer.Option(
+        False, "--remeasure", help="with --dry-run: time the rates again, not this machine's kept ones"
+    ),
 ) -> None:
     """Train and evaluate every point of a grid; resume where a previous run stopped."""
     from sweep.grid import load_grid
@@ -29,10 +32,12 @@ def run(
     out = out or Path("runs") / grid.name
     if workers is not None and workers <= 0:
         raise InputError(f"--workers: expected a positive number, got {workers}")
+    if remeasure and not dry_run:
+        raise InputError("--remeasure: expected together with --dry-run (it re-times the dry run's rates)")
     if dry_run:
         from sweep.estimate import estimate, estimate_lines
 
-        typer.echo("\n".join(estimate_lines(grid, estimate(grid, out, workers))))
+        typer.echo("\n".join(estimate_lines(grid, estimate(grid, out, workers, remeasure))))
         return
     from sweep.orchestrate import run_sweep
 

@@ -28,6 +28,21 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.xdist_group("ray"))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _own_rate_cache(tmp_path_factory):
+    """The dry run keeps what it measures for the machine (sweep.machine_rates): the tests
+    keep theirs in a directory of their own, never in the user's cache."""
+    import os
+
+    before = os.environ.get("QUADSWEEP_CACHE_DIR")
+    os.environ["QUADSWEEP_CACHE_DIR"] = str(tmp_path_factory.mktemp("rate_cache"))
+    yield
+    if before is None:
+        os.environ.pop("QUADSWEEP_CACHE_DIR", None)
+    else:
+        os.environ["QUADSWEEP_CACHE_DIR"] = before
+
+
 @pytest.fixture(scope="session")
 def tiny_sweep_db(tmp_path_factory) -> Path:
     """An experiment database from real tiny trials: both PIDs and a TD3 with 2 checkpoints,

@@ -157,3 +157,43 @@ def test_brackets_give_each_group_a_scheduler_of_its_own_and_are_priced_so(tmp_p
     assert share > asha_expected_share(6, 1, 2, 6)  # two brackets of 3 let more through than one of 6
     with pytest.raises(GridError, match=r"^tune.brackets: needs a scheduler"):
         parse_grid({**data, "tune": {"brackets": ["algo"]}})
+
+
+def test_a_kept_rate_is_keyed_by_the_work_and_prices_the_dry_run_exactly(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from sweep import machine_rates
+
+    monkeypatch.setenv("QUADSWEEP_CACHE_DIR", str(tmp_path / "cache"))
+    data = {
+        "name": "kept",
+        "axes": {"algo": ["td3"], "layers": [[8]], "seed": [0, 1]},
+        "total_steps": 3000,
+        "checkpoints": 3,
+        "eval": {"queries": 2, "horizon_s": 2.0},
+    }
+    grid = parse_grid(data)
+    spec = grid.trials[0]
+    key = machine_rates.training_key(spec)
+    # the same work whatever its seed, budget or judging; another network, algorithm,
+    # backend or hyperparameter is other work
+    assert key == machine_rates.training_key(replace(spec, seed=7, total_steps=9, checkpoints=1))
+    assert key == machine_rates.training_key(grid.trials[1])
+    for other in (
+        replace(spec, layers=(16,)),
+        replace(spec, algo="sac"),
+        replace(spec, backend="sbx"),
+        replace(spec, hyperparams={"batch_size": 64}),
+    ):
+        assert machine_rates.training_key(other) != key
+    assert machine_rates.evaluation_key(spec) != key
+    machine_rates.keep(key, 600.0, "measured here on 8")
+    machine_rates.keep(machine_rates.evaluation_key(spec), 0.5, "a PID2 evaluation timed here")
+    est = estimate(grid, tmp_path / "out")
+    assert est.rates[("td3", "sb3")][0] == 600.0 and "kept" in est.rates[("td3", "sb3")][1]
+    assert est.eval_s[0] == 0.5
+    assert est.cpu_hours == pytest.approx(2 * (3000 / 600.0 + 3 * 0.5) / 3600)
+    assert not (tmp_path / "out").exists()
+    # an unreadable cache is measured again, not an error
+    machine_rates.cache_file().write_text("{not json")
+    assert machine_rates.kept(key) is None

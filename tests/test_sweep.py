@@ -683,9 +683,11 @@ def test_ray_sockets_fit_below_the_temp_dir_for_out_dirs_of_any_length():
         shutil.rmtree(root)
 
 
-def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path):
+def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv("QUADSWEEP_CACHE_DIR", str(tmp_path / "cache"))
     grid, out = tiny_grid(tmp_path), tmp_path / "out"
-    result = runner.invoke(app, ["run", str(grid), "--out", str(out), "--dry-run", "--workers", "2"])
+    command = ["run", str(grid), "--out", str(out), "--dry-run", "--workers", "2"]
+    result = runner.invoke(app, command)
     assert result.exit_code == 0, result.output
     assert "trials: 3 (new 3, completed 0, stopped 0, to resume 0, failed 0)" in result.output
     assert "training steps left: 600" in result.output  # two TD3 seeds of 300 steps
@@ -694,6 +696,17 @@ def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path):
         r"estimate: [\d.,]+ CPU-hours; [\d.,]+ h of wall time on 2 concurrent trials", result.output
     )
     assert not out.exists()  # no .ray, no plan, nothing
+    # Again: the machine's kept rate and evaluation time price it, to the digit.
+    again = runner.invoke(app, command)
+    assert again.exit_code == 0, again.output
+    assert re.search(r"\(measured here on 8, \d{4}-\d\d-\d\d \d\d:\d\d UTC, kept: --remeasure", again.output)
+    estimate_line = next(line for line in result.output.splitlines() if line.startswith("estimate:"))
+    assert estimate_line in again.output.splitlines()
+    fresh = runner.invoke(app, [*command, "--remeasure"])
+    assert fresh.exit_code == 0 and "(measured here on 8)" in fresh.output and "kept" not in fresh.output
+    assert not out.exists()
+    alone = runner.invoke(app, ["run", str(grid), "--out", str(out), "--remeasure"])
+    assert alone.exit_code != 0 and "--remeasure: expected together with --dry-run" in alone.output
 
 
 @pytest.mark.parametrize(
