@@ -12,6 +12,11 @@
 #   of 1 update per step for 2.9 OK-sum points (1/4 misses OK offset by 0.01). SAC keeps 1:
 #   at 1/2 it misses OK offset (96.89). DDPG keeps 1, unmeasured: at 1 it already misses
 #   the target's OK offset by 0.4.
+# - the batch, from the same benchmark's batch axis (docs/bill.md, "The batch axis"): SAC at
+#   128, which keeps the target (97.47 / 98.34 / 99.00) at 0.86 of batch 256's training CPU
+#   in one run; at 64 it misses it (rise 96.66, offset 97.63). TD3 keeps SBX's 256: batch
+#   128 keeps the target too, at 0.76 of 256 in its run, but half the updates cost 0.68 in
+#   theirs; the two together were not measured. The bracketed sample below ran SAC at 256.
 # - multi-axis queries, overshoot_penalty 2, lr 1e-3, Gaussian noise 0.1: the recipe.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.11 of their
@@ -49,7 +54,7 @@ overshoot_penalty: 2.0
 hyperparams:
   td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 4}
   ddpg: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
-  sac: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+  sac: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8, batch_size: 128}
   ppo: {learning_rate: 0.0003}
 action_noise:
   td3: {kind: normal, sigma: 0.1}
