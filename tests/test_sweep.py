@@ -25,6 +25,7 @@ from typer.testing import CliRunner
 
 from sweep.cli import app
 from sweep.grid import GridError, load_grid, parse_grid
+from sweep.ownership import live_owner
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -234,6 +235,17 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
     proc = start_sweep(grid, out)
     deadline = time.time() + 240
     try:
+        # A second sweep on the live out dir is refused at once, naming the owner: tried as
+        # soon as the first has claimed it (after its first trial, a loaded machine could
+        # let the tiny sweep finish before the second command has started).
+        while time.time() < deadline and live_owner(out) is None:
+            assert proc.poll() is None, proc.stdout.read()
+            time.sleep(0.2)
+        t0 = time.time()
+        second = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=60)
+        assert time.time() - t0 < 30 and second.returncode == 2, second.stdout + second.stderr
+        (line,) = second.stderr.strip().splitlines()
+        assert f"host {socket.gethostname()} pid " in line and "already running" in line
         while time.time() < deadline:  # wait for the first trial to complete
             done = (
                 [p for p in (out / "results").glob("*/trial.parquet") if b"completed" in p.read_bytes()]
@@ -246,12 +258,6 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
             time.sleep(0.5)
         else:
             pytest.fail("no trial completed within 240 s")
-        # A second sweep on the live out dir is refused at once, naming the owner.
-        t0 = time.time()
-        second = subprocess.run(sweep_cmd(grid, out), capture_output=True, text=True, timeout=60)
-        assert time.time() - t0 < 30 and second.returncode == 2, second.stdout + second.stderr
-        (line,) = second.stderr.strip().splitlines()
-        assert f"host {socket.gethostname()} pid " in line and "already running" in line
         live = json.loads(status_json_of(out))
         assert live["owner"] is not None and live["counts"]["completed"] >= 1
     finally:
