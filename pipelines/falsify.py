@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -70,6 +69,7 @@ from env.queries import (
 )
 from env.rollout import Disturbances, Trace, rollout
 from pipelines.errors import InputError
+from pipelines.results import write_text_atomic
 from stl.observers import CLAUSES, plateau_margins, worst_plateau_start
 
 OPTIMIZERS = ("cma", "random")
@@ -397,11 +397,7 @@ def worst_case_dict(space: SearchSpace, cand: Candidate, **about) -> dict:
 
 def write_worst_case(path: Path, data: dict) -> None:
     """Written to a temporary name and renamed: a reader never sees half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
 def _array(data: dict, key: str, shape: tuple[int | None, ...], field: str) -> np.ndarray:

@@ -68,6 +68,16 @@ def write_atomic(table: pa.Table, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def write_text_atomic(path: Path, text: str) -> None:
+    """Text written to a temporary name (this process's) and renamed: a reader never sees
+    half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def trial_dir(out: Path, trial_id: str) -> Path:
     return Path(out) / "results" / trial_id
 

@@ -37,12 +37,6 @@ CURVES = "tensorboard"  # the training curves' directory in a trial's directory
 ERROR_LOG = "error.log"  # a failed run's full traceback, in the trial's directory
 
 
-def _write_atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 class TrialResult(NamedTuple):
     trial_id: str
     status: str
@@ -283,7 +277,7 @@ def run_trial(
 
 def _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors) -> TrialResult:
     R.remove_checkpoint_rows(out, spec.trial_id)
-    _write_atomic_text(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
+    R.write_text_atomic(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
     detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
     R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
     if raise_errors:

@@ -173,10 +173,10 @@ def measure_rate(spec: TrialSpec, steps: int | None = None, warmup: int | None =
     return steps / min(b - a for a, b in itertools.pairwise(clock))
 
 
-def _pid_eval_seconds(grid: Grid) -> float:
+def _pid_eval_seconds(spec: TrialSpec) -> float:
+    """One PID2 evaluation of ``spec``'s first test condition, in seconds (after a compile)."""
     from pipelines.evaluate import controller_for, evaluate_controller
 
-    spec = (grid.trials or grid.baselines)[0]
     ctl = controller_for("pid2")
     evaluate_controller(ctl, spec.eval, spec.eval.test_conditions[0], spec.model)  # compile
     t0 = time.perf_counter()
@@ -230,7 +230,7 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
         eval_s = machine_rates.measured(
             machine_rates.evaluation_key(first),
             "a PID2 evaluation timed here",
-            lambda: _pid_eval_seconds(grid),
+            lambda: _pid_eval_seconds(first),
             remeasure,
         )
     else:

@@ -10,7 +10,7 @@ One JSON file, ``$QUADSWEEP_CACHE_DIR/rates.json`` (default
 ``${XDG_CACHE_HOME:-~/.cache}/quadsweep``), an object of entries:
 
 | key | the sha256 (16 hex) of the machine, the package, model and SBX recipe versions, and the work |
-| value | ``{"value": float, "what": str, "measured_at": ISO-8601 UTC}`` |
+| value | ``{"value": float, "what": str, "measured_at": "YYYY-MM-DD HH:MM UTC"}`` |
 
 The machine is its host name, CPU model and CPU count; the work is what costs the time: for a
 training rate the trial spec without its seed, budget, checkpoints and evaluation; for an
@@ -21,6 +21,7 @@ runs at once may each measure, and the last to write keeps its figure.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -29,12 +30,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from pipelines.results import write_text_atomic
 from pipelines.spec import MODEL_VERSION, SBX_RECIPE, TrialSpec, package_version
 
 
 class Kept(NamedTuple):
     value: float
-    measured_at: str  # ISO-8601 UTC, to the minute
+    measured_at: str  # YYYY-MM-DD HH:MM UTC
 
 
 def cache_file() -> Path:
@@ -45,6 +47,7 @@ def cache_file() -> Path:
     return Path(base) / "quadsweep" / "rates.json"
 
 
+@functools.cache  # read once per process, not once per key
 def _machine() -> str:
     cpu = ""
     try:
@@ -95,14 +98,10 @@ def kept(key: str) -> Kept | None:
 
 def keep(key: str, value: float, what: str) -> Kept:
     """Record a measurement (a temporary file renamed over the old one)."""
-    path = cache_file()
-    path.parent.mkdir(parents=True, exist_ok=True)
     data = _read()
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     data[key] = {"value": value, "what": what, "measured_at": stamp}
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True))
-    tmp.replace(path)
+    write_text_atomic(cache_file(), json.dumps(data, indent=1, sort_keys=True))
     return Kept(value, stamp)
 
 
