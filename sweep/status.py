@@ -11,12 +11,12 @@ with no row yet is ``pending``.
 from __future__ import annotations
 
 import json
-import os
 from datetime import UTC
 from pathlib import Path
 from typing import NamedTuple
 
 from pipelines.errors import InputError
+from pipelines.results import write_text_atomic
 
 PLAN_NAME = "sweep.json"
 STATES = ("completed", "stopped", "running", "interrupted", "failed", "pending")
@@ -49,9 +49,9 @@ class SweepStatus(NamedTuple):
 
 def write_plan(out: Path, name: str, trials: list[dict], workers: int) -> None:
     """The sweep's plan (its trials, their total steps, the workers), for ``sweep status``."""
-    tmp = out / f".{PLAN_NAME}.tmp"
-    tmp.write_text(json.dumps({"name": name, "workers": workers, "trials": trials}, indent=1))
-    os.replace(tmp, out / PLAN_NAME)
+    write_text_atomic(
+        out / PLAN_NAME, json.dumps({"name": name, "workers": workers, "trials": trials}, indent=1)
+    )
 
 
 def eta_minutes(remaining_running: float, pending_steps: float, total_rate: float) -> float | None:
