@@ -44,7 +44,8 @@ from sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the level, nominal
-COLUMNS = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT, S.CHATTER)
+OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
+COLUMNS = (*OK, S.CHATTER)
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", S.CHATTER: "chatter"}
 
 
@@ -192,6 +193,9 @@ def main() -> None:
         }
         for cond, cols in raw.items():
             summary[cond] = {SHORT[c]: _rounded(v) for c, v in cols.items()}
+            # each seed's three OK columns summed, then spread: bench/utd.py's OK sum
+            sums = [sum(r[c] for c in OK) for r in entry["by_condition"][cond]]
+            summary[cond]["ok_sum"] = _rounded(spread(sums))
         if entry["trained"] == "nominal" and "nominal" in raw:
             med = raw["nominal"]  # judged before rounding
             summary["reaches_target"] = all(med[c]["median"] >= t for c, t in TARGET.items())

@@ -16,8 +16,14 @@
 #   128, which keeps the target (97.47 / 98.34 / 99.00) at 0.86 of batch 256's training CPU
 #   in one run; at 64 it misses it (rise 96.66, offset 97.63). TD3 keeps SBX's 256: batch
 #   128 keeps the target too, at 0.76 of 256 in its run, but half the updates cost 0.68 in
-#   theirs; the two together were not measured. The bracketed sample below ran SAC at 256.
-# - multi-axis queries, overshoot_penalty 2, lr 1e-3, Gaussian noise 0.1: the recipe.
+#   theirs; the two together were not measured. The first bracketed sample ran SAC at
+#   256 and penalty 2.
+# - multi-axis queries, lr 1e-3, Gaussian noise 0.1: the recipe.
+# - overshoot_penalty 1 for the nominal TD3 and SAC trials, 2 (the recipe's) for the rest
+#   (docs/bill.md, "The overshoot penalty"; grids/penalty-td3.yaml, grids/penalty-1.yaml):
+#   TD3 at 1/2 update per step reaches a median OK sum of 297.6 at 1 against 295.0 at 2;
+#   SAC's medians rise on every column (98.66 / 99.36 / 99.31 against 97.47 / 98.34 /
+#   99.00) for the same median OK sum. DDPG, PPO and the robust trials are not measured at 1.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.11 of their
 #   checkpoints (sweep.estimate); the stopped trials keep their evaluated checkpoints.
@@ -33,24 +39,32 @@
 #   trials, as grids/paper.yaml has them.
 name: paper-fast
 axes:
-  - algo: [sac, td3, ddpg, ppo]
+  - algo: [sac, td3]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]
     obs: [err3, rates_err6, rates_err_thrust7]
     train_condition: [nominal]
+    overshoot_penalty: [1.0]   # measured better than 2 for these two (grids/penalty-*.yaml)
+    seed: [0]
+  - algo: [ddpg, ppo]
+    depths: [1, 2, 3, 4]
+    widths: [4, 8, 16, 32, 64]
+    obs: [err3, rates_err6, rates_err_thrust7]
+    train_condition: [nominal]
+    overshoot_penalty: [2.0]   # the recipe's; 1 not measured for these
     seed: [0]
   - algo: [sac, ddpg]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]
     obs: [err3+paper]
     train_condition: [motor_failure, wind]
+    overshoot_penalty: [2.0]
     seed: [0]
 total_steps: {td3: 240000, ddpg: 240000, sac: 192000, ppo: 640000}
 checkpoints: 16
 model: paper
 backend: sbx
 query_mode: multi_axis
-overshoot_penalty: 2.0
 hyperparams:
   td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 4}
   ddpg: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
