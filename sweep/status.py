@@ -163,18 +163,20 @@ def status_lines(status: SweepStatus) -> list[str]:
     counts = status.counts()
     where = f"running ({status.owner})" if status.owner else "no sweep running"
     eta = f", ETA {status.eta_min:.1f} min" if status.eta_min is not None else ""
+    shown = [t for t in status.trials if t.state != "pending"]
+    # as wide as the longest network shown (64x64x64x64 is 11 characters), and two spaces
+    width = max([len("layers"), *(len(t.layers or "-") for t in shown)]) + 2
     lines = [
         f"{status.name}: {where}; " + ", ".join(f"{n} {s}" for s, n in counts.items() if n) + eta,
-        f"{'trial':<13}{'algo':<6}{'layers':<10}{'state':<13}{'checkpoint':>16}{'stl_score':>11}{'steps/s':>9}",
+        f"{'trial':<13}{'algo':<6}{'layers':<{width}}{'state':<13}{'checkpoint':>16}{'stl_score':>11}{'steps/s':>9}",
     ]
-    for t in status.trials:
-        if t.state == "pending":
-            continue
+    for t in shown:
         ckpt = "-" if t.last_step is None else f"{t.last_step}/{t.total_steps}" if t.total_steps else "0"
         score = "-" if t.stl_score is None else f"{t.stl_score:.1f}"
         rate = "-" if not t.steps_per_s else f"{t.steps_per_s:.0f}"
+        layers = t.layers or "-"
         lines.append(
-            f"{t.trial_id:<13}{t.algo:<6}{t.layers or '-':<10}{t.state:<13}{ckpt:>16}{score:>11}{rate:>9}"
+            f"{t.trial_id:<13}{t.algo:<6}{layers:<{width}}{t.state:<13}{ckpt:>16}{score:>11}{rate:>9}"
         )
         if t.error:
             lines.append(f"    error: {t.error.splitlines()[-1]}")
