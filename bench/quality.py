@@ -44,7 +44,7 @@ from sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the level, nominal
-OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
+OK = S.OK_COLUMNS
 COLUMNS = (*OK, S.CHATTER)
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", S.CHATTER: "chatter"}
 

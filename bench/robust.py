@@ -33,7 +33,7 @@ import tempfile
 from pathlib import Path
 
 import yaml
-from quality import spread  # noqa: I001 (this folder's helper, before it leaves the path)
+from quality import OK, spread  # noqa: I001 (this folder's helper, before it leaves the path)
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
@@ -59,7 +59,6 @@ from sweep.grid import parse_grid  # noqa: E402
 from sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", "ok_sum": "ok_sum"}
 
 

@@ -44,7 +44,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from quality import ROOT, on_test_queries  # noqa: I001 (this folder's helper, before it leaves the path)
+from quality import OK, ROOT, on_test_queries  # noqa: I001 (this folder's helper, before it leaves the path)
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
@@ -52,7 +52,6 @@ import numpy as np  # noqa: E402
 
 from dashboards.tables import build_report, select_best  # noqa: E402
 from env.conditions import Condition  # noqa: E402
-from pipelines import schema as S  # noqa: E402
 from pipelines.database import open_readonly  # noqa: E402
 from pipelines.results import evaluated_steps  # noqa: E402
 from sweep.estimate import asha_expected_share, estimate  # noqa: E402
@@ -62,7 +61,6 @@ from sweep.orchestrate import run_sweep  # noqa: E402
 GRID = ROOT / "grids" / "paper-fast.yaml"
 # The paper's best rows (selected on its test queries; published-tables.md), OK rise / offset / overshoot.
 PAPER_BEST = {"sac": (97.35, 99.54, 96.55), "ddpg": (99.05, 98.59, 98.21)}
-OK = (S.OK_RISE, S.OK_OFFSET, S.OK_OVERSHOOT)
 
 
 def stratum(spec) -> tuple[str, str]:

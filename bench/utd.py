@@ -24,7 +24,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from quality import COLUMNS, ROOT, SHORT, load, on_test_queries, spread  # noqa: I001 (this folder's helper, before it leaves the path)
+from quality import COLUMNS, OK, ROOT, SHORT, load, on_test_queries, spread  # noqa: I001 (this folder's helper, before it leaves the path)
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
@@ -121,9 +121,7 @@ def main() -> None:
                         }
                         for c in COLUMNS
                     },
-                    "ok_sum_median": round(
-                        statistics.median(sum(m[c] for c in COLUMNS[:3]) for m in metrics), 2
-                    ),
+                    "ok_sum_median": round(statistics.median(sum(m[c] for c in OK) for m in metrics), 2),
                 }
                 if not args.json:
                     print(algo, label, json.dumps(rows[label]), flush=True)

@@ -15,6 +15,7 @@ SCHEMA_VERSION = 6
 
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
+OK_COLUMNS = (OK_RISE, OK_OFFSET, OK_OVERSHOOT)  # the three OK percentages, in the paper's order
 METRICS = TABLE_COLUMNS
 METRIC_HEADERS = (  # the paper's column titles, in METRICS order
     "OK rise",
@@ -36,7 +37,7 @@ TABLE_HEADERS = (*METRIC_HEADERS, "chatter")
 TOTAL_PLATEAUS = "n_plateaus"  # a checkpoint's stable plateaus: the sum of n_stable_plateaus
 # The three OK columns of each axis alone (p roll, q pitch, r yaw): ok_rise_p, ..., ok_overshoot_r.
 AXIS_NAMES = {"p": "roll", "q": "pitch", "r": "yaw"}
-AXIS_OK = tuple(f"{ok}_{a}" for ok in (OK_RISE, OK_OFFSET, OK_OVERSHOOT) for a in AXIS_NAMES)
+AXIS_OK = tuple(f"{ok}_{a}" for ok in OK_COLUMNS for a in AXIS_NAMES)
 AXIS_OK_HEADERS = tuple(f"{h} {n}" for h in METRIC_HEADERS[:3] for n in AXIS_NAMES.values())
 # What the physics left the controller, % of an evaluation's samples: the altitude loop's
 # thrust at its cap (THRUST_MAX); motor 1's mixed command above its PWM ceiling (the
@@ -176,7 +177,7 @@ TABLES = {
 # built from this, and a test fails for a column without an entry.
 _AXIS_OK_TEXT = {
     f"{ok}_{a}": f"{h} of the {n} axis alone (%)"
-    for ok, h in zip((OK_RISE, OK_OFFSET, OK_OVERSHOOT), METRIC_HEADERS[:3], strict=True)
+    for ok, h in zip(OK_COLUMNS, METRIC_HEADERS[:3], strict=True)
     for a, n in AXIS_NAMES.items()
 }
 DESCRIPTIONS: dict[str, str] = {
