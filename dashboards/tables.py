@@ -273,12 +273,13 @@ def recipe_key(row: dict) -> str:
     return json.dumps(_recipe_spec(row), sort_keys=True)
 
 
-# Reward fields a label names when a recipe sets them (their canonical spec omits defaults):
-# recipes that differ only in their reward are otherwise told apart by the hash alone.
-LABELLED_REWARD_FIELDS = (
+# Training fields a label names when a recipe sets them (their canonical spec omits defaults):
+# recipes that differ only in their reward or schedule are otherwise told apart by the hash alone.
+LABELLED_FIELDS = (
     ("reward", "reward"),
     ("overshoot_penalty", "overshoot"),
     ("action_rate_penalty", "action rate"),
+    ("lr_schedule", "lr"),
 )
 
 
@@ -287,7 +288,7 @@ def recipe_label(row: dict) -> str:
     if row["train_condition"] != "nominal":
         label += f" trained {row['train_condition']}"
     spec = _recipe_spec(row)
-    for key, name in LABELLED_REWARD_FIELDS:
+    for key, name in LABELLED_FIELDS:
         value = spec.get(key)
         if value not in (None, 0, "tracking"):
             label += f" {name} {value:g}" if isinstance(value, float) else f" {name} {value}"

@@ -57,7 +57,7 @@ def policy_of(model):
     One forward pass per call for the whole batch. It skips ``predict``'s per-call checks:
     our action space is Box(-1, 1), where SB3's (un)scaling is the identity and the
     controller clips to it anyway. An SBX policy is a jitted JAX function: its ``predict``."""
-    if type(model).__module__.startswith("sbx."):
+    if type(model.policy).__module__.startswith("sbx."):  # (the model may be a subclass of ours)
         return lambda obs: model.policy.predict(obs, deterministic=True)[0]
     import torch
 

@@ -39,6 +39,8 @@ SBX_RECIPE = 2
 OBS_LAYOUT = 2
 BASELINES = ("pid1", "pid2")
 REWARDS = ("tracking", "stl")
+# How the learning rate moves over a trial (pipelines.schedules): constant, or linear to 0.
+LR_SCHEDULES = ("constant", "linear")
 NOISE_KINDS = ("normal", "ou", "none")
 # Action noise by default for the deterministic-policy algorithms: TD3 does not explore
 # without it (the original ran TD3 with none); DDPG gets the original's OU noise.
@@ -190,6 +192,9 @@ class TrialSpec:
     # How the commands reach the motors (env.allocation), in training and evaluation alike:
     # the vehicle's, so a baseline flies with it too.
     allocation: str = "mixer"
+    # The learning rate over the trial's steps (pipelines.schedules): constant (SB3's), or
+    # linear from the hyperparameters' rate to 0 at total_steps.
+    lr_schedule: str = "constant"
 
     def __post_init__(self) -> None:
         _one_of("algo", self.algo, ALGORITHMS + BASELINES)
@@ -236,6 +241,7 @@ class TrialSpec:
                 f"total_steps: {self.total_steps} is not divisible into {self.checkpoints} checkpoints"
             )
         _one_of("reward", self.reward, REWARDS)
+        _one_of("lr_schedule", self.lr_schedule, LR_SCHEDULES)
         if self.reward == "stl" and self.overshoot_penalty:
             raise InputError(
                 f"overshoot_penalty: {self.overshoot_penalty!r} shapes the tracking reward; "
@@ -311,6 +317,8 @@ class TrialSpec:
             d.pop("action_rate_penalty")
         if self.allocation == "mixer":  # the mixer every trial flew before
             d.pop("allocation")
+        if self.lr_schedule == "constant":  # the learning rate every trial had before
+            d.pop("lr_schedule")
         if self.train_mixture is None:
             d.pop("train_mixture")
         else:
@@ -343,6 +351,7 @@ class TrialSpec:
                 "overshoot_penalty",
                 "reward",
                 "action_rate_penalty",
+                "lr_schedule",
             ):
                 d.pop(key, None)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)

@@ -23,6 +23,7 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 from env.crazyflie_attitude import CrazyflieAttitudeEnv, with_frame_stack
 from pipelines.clock import NO_TIME, TrainTime, clocks
 from pipelines.errors import InputError
+from pipelines.schedules import learning_rate, sbx_scheduled_classes
 from pipelines.spec import TrialSpec
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
@@ -40,7 +41,9 @@ def algo_classes(backend: str = "sb3") -> dict[str, type[BaseAlgorithm]]:
         import sbx
     except ImportError:
         raise InputError(SBX_MISSING) from None
-    return {"sac": sbx.SAC, "td3": sbx.TD3, "ddpg": sbx.DDPG, "ppo": sbx.PPO}
+    # SBX's own TD3 and DDPG ignore a learning-rate schedule; these follow it (a constant
+    # rate trains as SBX's classes do, and their checkpoints load into these).
+    return {"sac": sbx.SAC, "ppo": sbx.PPO, **sbx_scheduled_classes()}
 
 
 def sb3_defaults_for(backend: str, algo: str) -> dict[str, Any]:
@@ -52,11 +55,17 @@ def sb3_defaults_for(backend: str, algo: str) -> dict[str, Any]:
         return {}
     ours = inspect.signature(ALGO_CLASSES[algo].__init__).parameters
     theirs = inspect.signature(algo_classes(backend)[algo].__init__).parameters
-    return {
+    defaults = {
         name: p.default
         for name, p in ours.items()
         if name in theirs and p.default is not p.empty and p.default != theirs[name].default
     }
+    # SBX's DDPG gives its critic a rate of its own (1e-3) where SB3's trains both networks at
+    # learning_rate: None makes SBX's critic follow the actor's rate and its schedule.
+    qf = theirs.get("qf_learning_rate")
+    if qf is not None and qf.default is not None and "qf_learning_rate" not in ours:
+        defaults["qf_learning_rate"] = None
+    return defaults
 
 
 def _relu(backend: str):
@@ -126,10 +135,16 @@ def build_model(spec: TrialSpec, env) -> BaseAlgorithm:
     # A fresh dict each time: SB3's off-policy algorithms mutate the policy_kwargs they get.
     policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": _relu(spec.backend)}
     kwargs = {**sb3_defaults_for(spec.backend, spec.algo), "gamma": 0.99, **spec.hyperparams}
+    cls = algo_classes(spec.backend)[spec.algo]
+    if spec.lr_schedule != "constant":
+        rate = kwargs.get(
+            "learning_rate", inspect.signature(cls.__init__).parameters["learning_rate"].default
+        )
+        kwargs["learning_rate"] = learning_rate(spec.lr_schedule, rate)
     noise = action_noise(spec)
     if noise is not None:
         kwargs["action_noise"] = noise
-    return algo_classes(spec.backend)[spec.algo](
+    return cls(
         "MlpPolicy", env, policy_kwargs=policy_kwargs, seed=spec.seed, device="cpu", verbose=0, **kwargs
     )
 

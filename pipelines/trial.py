@@ -278,7 +278,11 @@ def run_trial(
 def _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors) -> TrialResult:
     R.remove_checkpoint_rows(out, spec.trial_id)
     R.write_text_atomic(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
-    detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+    # The exception's own text, without the notes a library appends (JAX adds a paragraph on
+    # its traceback filtering, which would be all `sweep status` shows); error.log has them.
+    summary = traceback.TracebackException.from_exception(exc)
+    summary.__notes__ = None
+    detail = "".join(summary.format_exception_only()).strip()
     R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
     if raise_errors:
         raise exc

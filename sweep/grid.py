@@ -21,6 +21,7 @@ overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w t
 reward: tracking           # or stl: the attitude spec's clause margins at every step (stl.reward)
 action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
 allocation: mixer          # or desaturate: a capped motor 1's share made by the others (env.allocation)
+lr_schedule: constant      # or linear: the learning rate falls to 0 at total_steps (pipelines.schedules)
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
@@ -46,7 +47,16 @@ from env.conditions import parse_training_entries
 from env.observations import split_obs
 from env.queries import QUERY_CLASSES
 from pipelines.errors import InputError, input_errors
-from pipelines.spec import ALGORITHMS, BASELINES, REWARDS, EvalSpec, NoiseSpec, TrialSpec, from_mapping
+from pipelines.spec import (
+    ALGORITHMS,
+    BASELINES,
+    LR_SCHEDULES,
+    REWARDS,
+    EvalSpec,
+    NoiseSpec,
+    TrialSpec,
+    from_mapping,
+)
 from sweep.grid_fields import BRACKET_FIELDS, DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
 
 # The keys the parser accepts, from the field table the grid reference is generated from.
@@ -192,7 +202,7 @@ def _expand_block(axes: Any, path: str) -> list[dict]:
 
 
 # Training fields that may be axes of a block as well as top-level keys (one place or the other).
-SHAPING_AXES = ("reward", "overshoot_penalty", "train_query_class")
+SHAPING_AXES = ("reward", "overshoot_penalty", "train_query_class", "lr_schedule")
 
 
 def _shaping_axis(axes: dict, key: str, path: str) -> list:
@@ -201,6 +211,8 @@ def _shaping_axis(axes: dict, key: str, path: str) -> list:
         return _choices(values, f"{path}.reward", REWARDS, "reward")
     if key == "train_query_class":
         return _choices(values, f"{path}.train_query_class", QUERY_CLASSES, "query class")
+    if key == "lr_schedule":
+        return _choices(values, f"{path}.lr_schedule", LR_SCHEDULES, "learning-rate schedule")
     for i, v in enumerate(values):
         if not (isinstance(v, int | float) and not isinstance(v, bool) and v >= 0):
             raise GridError(f"{path}.{key}[{i}]: expected a weight >= 0, got {v!r}")
@@ -255,6 +267,7 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
             "reward",
             "action_rate_penalty",
             "allocation",
+            "lr_schedule",
         )
         if k in data
     }

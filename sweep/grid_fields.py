@@ -29,6 +29,7 @@ from pipelines.spec import (
     ALGORITHMS,
     BACKENDS,
     BASELINES,
+    LR_SCHEDULES,
     NOISE_KINDS,
     REWARDS,
     EvalSpec,
@@ -141,6 +142,14 @@ FIELDS: tuple[GridField, ...] = (
         "the top level's",
         "≥ 0",
         bad=[-1],
+    ),
+    GridField(
+        "axes.lr_schedule",
+        "list of texts",
+        "The top-level `lr_schedule` as an axis of this block.",
+        "the top level's",
+        _one_of(LR_SCHEDULES),
+        bad=["cosine"],
     ),
     GridField(
         "axes.train_query_class",
@@ -269,6 +278,15 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "allocation"),
         _one_of(ALLOCATIONS),
         bad="ideal",
+    ),
+    GridField(
+        "lr_schedule",
+        "text",
+        "The learning rate over a trial's steps: `constant`; `linear`, from the hyperparameters' "
+        "`learning_rate` (or the algorithm's default) to 0 at `total_steps`, on either backend.",
+        _default(TrialSpec, "lr_schedule"),
+        _one_of(LR_SCHEDULES),
+        bad="cosine",
     ),
     GridField(
         "eval", "mapping", "How every checkpoint is judged (the same seeded queries for all).", "{}", bad=3

@@ -201,6 +201,69 @@ def test_sbx_trains_with_sb3s_defaults_and_the_grids_values_over_them(algo):
     assert hyperparameters(backend="sbx", hyperparams=chosen) == hyperparameters(hyperparams=chosen)
 
 
+def learning_rates(model) -> tuple[float, float]:
+    """The actor's and the critic's learning rate a model trains with now (either backend)."""
+    policy = model.policy
+    if hasattr(policy, "actor_state"):  # SBX: the rate injected into each optimizer's state
+        return tuple(
+            float(s.opt_state.hyperparams["learning_rate"]) for s in (policy.actor_state, policy.qf_state)
+        )
+    return model.actor.optimizer.param_groups[0]["lr"], model.critic.optimizer.param_groups[0]["lr"]
+
+
+@pytest.mark.parametrize(
+    ("backend", "algo"), [("sb3", "td3"), ("sbx", "td3"), ("sbx", "ddpg"), ("sbx", "sac")]
+)
+def test_a_linear_learning_rate_falls_to_zero_through_a_resume(tmp_path, backend, algo):
+    from pipelines.train import train
+
+    hyper = {**TINY[algo], "learning_rate": 1e-3}
+    spec = tiny_spec(
+        algo, total_steps=300, checkpoints=3, backend=backend, hyperparams=hyper, lr_schedule="linear"
+    )
+    assert (
+        spec.trial_id
+        != tiny_spec(algo, total_steps=300, checkpoints=3, backend=backend, hyperparams=hyper).trial_id
+    )
+    seen = {}
+
+    def killed_at_200(step, model, trained):
+        seen[step] = learning_rates(model)
+        if step == 200:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(spec, tmp_path, killed_at_200)
+    train(spec, tmp_path, killed_at_200)  # resumes from checkpoint 200 to 300
+    # The last update before checkpoint s ran at step s - 1 (SB3 trains after each step): on
+    # one line from 1e-3 to 0 at step 300, the resumed run continuing it, not restarting it.
+    expected = {s: 1e-3 * (1 - (s - 1) / 300) for s in (100, 200, 300)}
+    assert seen.keys() == expected.keys()
+    for s, rate in expected.items():
+        assert seen[s] == pytest.approx((rate, rate), rel=1e-5)
+
+
+@pytest.mark.parametrize("backend", ["sb3", "sbx"])
+def test_a_constant_learning_rate_trains_as_before_and_keeps_its_trial_id(tmp_path, backend):
+    from pipelines.train import train
+
+    spec = tiny_spec("td3", total_steps=200, checkpoints=2, backend=backend)
+    assert "lr_schedule" not in spec.canonical()  # the ids every trial had before the field
+    same = tiny_spec("td3", total_steps=200, checkpoints=2, backend=backend, lr_schedule="constant")
+    assert spec.trial_id == same.trial_id
+    seen = {}
+
+    def rates(step, model, trained):
+        if backend == "sbx":  # SBX's own plain Adam, its rate fixed inside: nothing injected
+            seen[step] = model.learning_rate, hasattr(model.policy.actor_state.opt_state, "hyperparams")
+        else:
+            seen[step] = learning_rates(model)
+
+    train(spec, tmp_path, rates)
+    expected = (1e-3, False) if backend == "sbx" else (1e-3, 1e-3)
+    assert seen == {100: expected, 200: expected}
+
+
 def test_the_sbx_backend_without_its_extra_is_one_clear_error(monkeypatch):
     import sys
 
@@ -214,3 +277,19 @@ def test_the_sbx_backend_without_its_extra_is_one_clear_error(monkeypatch):
         parse_grid(grid)
     with pytest.raises(ValueError, match="backend: unknown value 'jax'; expected one of sb3, sbx"):
         TrialSpec(algo="td3", backend="jax")
+
+
+def test_a_failed_trials_error_is_its_exceptions_text_without_a_librarys_notes(tmp_path, monkeypatch):
+    import pipelines.trial as trial_module
+
+    def broken(*args, **kwargs):
+        exc = TypeError("a jitted function got a torch.Tensor")
+        exc.add_note("For simplicity, JAX has removed its internal frames from the traceback.")
+        raise exc
+
+    monkeypatch.setattr(trial_module, "evaluate_checkpoint", broken)
+    result = run_trial(tiny_spec("td3"), tmp_path)
+    assert result.status == "failed"
+    assert result.error == "TypeError: a jitted function got a torch.Tensor"  # what `sweep status` shows
+    root, _ = trial_paths(tmp_path, tiny_spec("td3"))
+    assert "JAX has removed" in (root / "error.log").read_text()  # the note, with the traceback

@@ -103,6 +103,20 @@ def test_quickstart_grid_parses_and_expands_to_the_recipe():
     assert quick.resources.workers == 2
 
 
+def test_lr_schedule_is_a_top_level_field_or_an_axis_of_a_block():
+    top = parse_grid({"name": "g", "axes": {"algo": ["td3", "sac"]}, "lr_schedule": "linear"})
+    assert [t.lr_schedule for t in top.trials] == ["linear", "linear"]
+    blocks = parse_grid(
+        {"name": "g", "axes": [{"algo": ["td3"], "lr_schedule": ["constant", "linear"]}, {"algo": ["sac"]}]}
+    )
+    assert [(t.algo, t.lr_schedule) for t in blocks.trials] == [
+        ("td3", "constant"),
+        ("td3", "linear"),
+        ("sac", "constant"),
+    ]
+    assert len({t.trial_id for t in blocks.trials}) == 3
+
+
 @pytest.mark.parametrize(
     "grid, message",
     [
@@ -153,6 +167,14 @@ def test_quickstart_grid_parses_and_expands_to_the_recipe():
         (
             {"name": "g", "axes": {"algo": ["sac"]}, "overshoot_penalty": -1},
             "overshoot_penalty: expected a weight >= 0, got -1",
+        ),
+        (
+            {"name": "g", "axes": {"algo": ["sac"]}, "lr_schedule": "cosine"},
+            "lr_schedule: unknown value 'cosine'; expected one of constant, linear",
+        ),
+        (
+            {"name": "g", "axes": [{"algo": ["sac"], "lr_schedule": ["linear", "cosine"]}]},
+            "axes[0].lr_schedule[1]: unknown learning-rate schedule 'cosine'; expected one of constant",
         ),
     ],
 )
