@@ -24,6 +24,11 @@
 #   TD3 at 1/2 update per step reaches a median OK sum of 297.6 at 1 against 295.0 at 2;
 #   SAC's medians rise on every column (98.66 / 99.36 / 99.31 against 97.47 / 98.34 /
 #   99.00) for the same median OK sum. DDPG, PPO and the robust trials are not measured at 1.
+# - lr_schedule linear (the rate falls from 1e-3 to 0 at the last step) for the nominal SAC
+#   trials (docs/bill.md, "The learning-rate schedule"; grids/lr-linear.yaml): SAC's median
+#   OK sum 298.4 against 295.3 at a constant rate, its weakest seed above that median. TD3
+#   keeps the constant rate: linear traded 1.5 points of OK overshoot for rise and offset
+#   (297.1 against 297.6). The others are not measured with it.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.11 of their
 #   checkpoints (sweep.estimate); the stopped trials keep their evaluated checkpoints.
@@ -39,13 +44,21 @@
 #   trials, as grids/paper.yaml has them.
 name: paper-fast
 axes:
-  - algo: [sac, td3]
+  - algo: [sac]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]
     obs: [err3, rates_err6, rates_err_thrust7]
     train_condition: [nominal]
-    overshoot_penalty: [1.0]   # measured better than 2 for these two (grids/penalty-*.yaml)
+    overshoot_penalty: [1.0]   # measured better than 2 for SAC and TD3 (grids/penalty-*.yaml)
+    lr_schedule: [linear]      # measured better than constant for SAC (grids/lr-linear.yaml)
     seed: [0]
+  - algo: [td3]
+    depths: [1, 2, 3, 4]
+    widths: [4, 8, 16, 32, 64]
+    obs: [err3, rates_err6, rates_err_thrust7]
+    train_condition: [nominal]
+    overshoot_penalty: [1.0]
+    seed: [0]                  # a constant rate: linear was no better for TD3 (grids/lr-linear.yaml)
   - algo: [ddpg, ppo]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]
