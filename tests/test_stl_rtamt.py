@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from stl.fast import evaluate_fast
@@ -67,13 +67,20 @@ values = st.lists(st.integers(-4, 4).map(lambda v: v / 2), min_size=12, max_size
 
 @settings(max_examples=80, deadline=None)
 @given(f=formulas(), x=values, y=values)
+@example(  # a horizon (13) longer than the trace (12): no sample to compare, not the last 11
+    f=("G[3,6](G[3,6](G[0,1]((x + x) < x)))", "always[3,6](always[3,6](always[0,1]((x + x) < x)))", 13),
+    x=[0.0] * 12,
+    y=[0.0] * 12,
+)
 def test_robustness_agrees_with_rtamt(f, x, y):
     ours_text, rtamt_text, horizon = f
     x, y = np.array(x), np.array(y)
     batch = TraceBatch(np.arange(len(x), dtype=float), {"x": x, "y": y})
     ours = evaluate_fast(parse_formula(ours_text), batch, robust=True)[0]
     theirs = rtamt_robustness(rtamt_text, x, y)
-    inside = len(x) - horizon
+    # The samples whose whole window lies inside the trace (none when the formula's horizon
+    # is longer than the trace: a negative count would slice from the end instead).
+    inside = max(0, len(x) - horizon)
     np.testing.assert_allclose(ours[:inside], theirs[:inside], rtol=1e-12, atol=1e-12)
 
 
