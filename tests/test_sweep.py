@@ -61,6 +61,11 @@ def test_grid_expansion_counts_and_stable_ids():
     assert [(t.algo, t.total_steps) for t in both.trials] == [("sac", 1000), ("td3", 3000)]
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "grids").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_grid_parses_and_has_trials(path):
+    assert load_grid(path).trials
+
+
 def test_quality_grids_parse_and_expand():
     level = load_grid(ROOT / "grids" / "paper-level.yaml")
     nominal = [t for t in level.trials if t.train_condition == "nominal"]
