@@ -1,4 +1,5 @@
-"""Learning-rate schedules, one trial field (``lr_schedule``) on either backend.
+"""Learning-rate schedules, one trial field (``lr_schedule``, its values in
+``pipelines.spec.LR_SCHEDULES``) on either backend.
 
 | ``lr_schedule`` | learning rate at step t of a trial of T steps |
 |---|---|
@@ -17,10 +18,6 @@ from __future__ import annotations
 import functools
 
 from stable_baselines3.common.utils import LinearSchedule
-
-from pipelines.spec import LR_SCHEDULES
-
-__all__ = ["LR_SCHEDULES", "learning_rate", "sbx_scheduled_classes"]
 
 
 def learning_rate(schedule: str, rate: float) -> float | LinearSchedule:
