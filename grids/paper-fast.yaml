@@ -28,7 +28,9 @@
 #   trials (docs/bill.md, "The learning-rate schedule"; grids/lr-linear.yaml): SAC's median
 #   OK sum 298.4 against 295.3 at a constant rate, its weakest seed above that median. TD3
 #   keeps the constant rate: linear traded 1.5 points of OK overshoot for rise and offset
-#   (297.1 against 297.6). The others are not measured with it.
+#   (297.1 against 297.6). PPO too (its rate falls from 3e-4; grids/lr-ppo.yaml, docs/bill.md,
+#   "The learning-rate schedule"): median OK sum 296.7 against 295.0, every column up. DDPG and
+#   the robust trials are not measured with it.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.11 of their
 #   checkpoints (sweep.estimate); the stopped trials keep their evaluated checkpoints.
@@ -59,12 +61,20 @@ axes:
     train_condition: [nominal]
     overshoot_penalty: [1.0]
     seed: [0]                  # a constant rate: linear was no better for TD3 (grids/lr-linear.yaml)
-  - algo: [ddpg, ppo]
+  - algo: [ddpg]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]
     obs: [err3, rates_err6, rates_err_thrust7]
     train_condition: [nominal]
-    overshoot_penalty: [2.0]   # the recipe's; 1 not measured for these
+    overshoot_penalty: [2.0]   # the recipe's; 1 not measured for DDPG
+    seed: [0]
+  - algo: [ppo]
+    depths: [1, 2, 3, 4]
+    widths: [4, 8, 16, 32, 64]
+    obs: [err3, rates_err6, rates_err_thrust7]
+    train_condition: [nominal]
+    overshoot_penalty: [2.0]   # the recipe's; 1 not measured for PPO
+    lr_schedule: [linear]      # measured better than constant for PPO (grids/lr-ppo.yaml)
     seed: [0]
   - algo: [sac, ddpg]
     depths: [1, 2, 3, 4]
