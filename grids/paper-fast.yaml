@@ -32,8 +32,9 @@
 #   "The learning-rate schedule"): median OK sum 296.7 against 295.0, every column up. DDPG and
 #   the robust trials are not measured with it.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
-#   corner of the grid): the dry run expects the learned trials at about 0.11 of their
-#   checkpoints (sweep.estimate); the stopped trials keep their evaluated checkpoints.
+#   corner of the grid): the dry run expects the learned trials at about 0.24 of their
+#   checkpoints (sweep.estimate, per bracket); the stopped trials keep their evaluated
+#   checkpoints.
 # - brackets [algo, train_condition]: an ASHA per algorithm and training condition. One ASHA
 #   over all of them (the first sampled run, docs/bill.md) compared SAC and DDPG at the same
 #   checkpoint with TD3 and PPO, which learn faster early, and stopped nearly all of them at
