@@ -57,7 +57,8 @@ def policy_of(model):
     One forward pass per call for the whole batch. It skips ``predict``'s per-call checks:
     our action space is Box(-1, 1), where SB3's (un)scaling is the identity and the
     controller clips to it anyway. An SBX policy is a jitted JAX function: its ``predict``."""
-    if type(model.policy).__module__.startswith("sbx."):  # (the model may be a subclass of ours)
+    # (the model's and its policy's classes may be subclasses of SBX's: pipelines.sbx_rollout)
+    if any(c.__module__.startswith("sbx.") for c in type(model.policy).__mro__):
         return lambda obs: model.policy.predict(obs, deterministic=True)[0]
     import torch
 
@@ -71,6 +72,9 @@ def policy_of(model):
     return act
 
 
+FAST_SBX_MODULE = "pipelines.sbx_rollout"  # SBX's policies with a cheaper step (sbx extra)
+
+
 def algo_of_zip(path: Path) -> tuple[str, str]:
     """(backend, algorithm) that saved a zip (DDPG zips read as TD3: same policy class)."""
     try:
@@ -79,6 +83,11 @@ def algo_of_zip(path: Path) -> tuple[str, str]:
         module = data["policy_class"]["__module__"]
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as exc:
         raise InputError(f"controller {path}: not a Stable-Baselines3 zip ({exc})") from None
+    if module == FAST_SBX_MODULE:  # its classes name their algorithm (``algo``)
+        algo = data["policy_class"].get("algo")
+        if algo not in _MODULE_ALGOS.values():
+            raise InputError(f"controller {path}: unsupported policy class from {module}")
+        return "sbx", algo
     parts = module.split(".")
     if len(parts) < 2 or parts[0] not in ("stable_baselines3", "sbx") or parts[1] not in _MODULE_ALGOS:
         raise InputError(f"controller {path}: unsupported policy class from {module}")

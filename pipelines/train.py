@@ -33,8 +33,10 @@ SBX_MISSING = (
 )
 
 
-def algo_classes(backend: str = "sb3") -> dict[str, type[BaseAlgorithm]]:
-    """The algorithm classes of a backend: SB3 on torch, or SBX (same API, on JAX)."""
+def algo_classes(backend: str = "sb3", fast: bool = True) -> dict[str, type[BaseAlgorithm]]:
+    """The algorithm classes of a backend: SB3 on torch, or SBX (same API, on JAX). SBX's
+    build ``pipelines.sbx_rollout``'s policies, whose env step is cheaper for the same
+    numbers; ``fast=False``: SBX's own policies, the reference they are tested against."""
     if backend == "sb3":
         return ALGO_CLASSES
     try:
@@ -43,7 +45,12 @@ def algo_classes(backend: str = "sb3") -> dict[str, type[BaseAlgorithm]]:
         raise InputError(SBX_MISSING) from None
     # SBX's own TD3 and DDPG ignore a learning-rate schedule; these follow it (a constant
     # rate trains as SBX's classes do, and their checkpoints load into these).
-    return {"sac": sbx.SAC, "ppo": sbx.PPO, **sbx_scheduled_classes()}
+    classes = {"sac": sbx.SAC, "ppo": sbx.PPO, **sbx_scheduled_classes()}
+    if not fast:
+        return classes
+    from pipelines.sbx_rollout import with_fast_policy
+
+    return {algo: with_fast_policy(algo, cls) for algo, cls in classes.items()}
 
 
 def sb3_defaults_for(backend: str, algo: str) -> dict[str, Any]:
@@ -128,14 +135,15 @@ def check_hyperparams(spec: TrialSpec) -> None:
             )
 
 
-def build_model(spec: TrialSpec, env) -> BaseAlgorithm:
+def build_model(spec: TrialSpec, env, fast: bool = True) -> BaseAlgorithm:
     """A fresh model: ReLU MLP of spec.layers, gamma 0.99, SB3's defaults otherwise (on
-    either backend), the grid's hyperparameters over them."""
+    either backend), the grid's hyperparameters over them (``fast``: as
+    :func:`algo_classes`)."""
     check_hyperparams(spec)
     # A fresh dict each time: SB3's off-policy algorithms mutate the policy_kwargs they get.
     policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": _relu(spec.backend)}
     kwargs = {**sb3_defaults_for(spec.backend, spec.algo), "gamma": 0.99, **spec.hyperparams}
-    cls = algo_classes(spec.backend)[spec.algo]
+    cls = algo_classes(spec.backend, fast)[spec.algo]
     if spec.lr_schedule != "constant":
         rate = kwargs.get(
             "learning_rate", inspect.signature(cls.__init__).parameters["learning_rate"].default

@@ -1,0 +1,77 @@
+"""The fast SBX policies (``pipelines.sbx_rollout``) against SBX's own: the same training run
+to the bit, for every algorithm, seed and schedule; and a checkpoint that loads back into
+the fast policy."""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_pipelines import TINY, tiny_spec
+
+from pipelines.evaluate import algo_of_zip
+from pipelines.train import algo_classes, build_model, make_env
+
+pytest.importorskip("sbx")
+
+
+def trained(spec, fast: bool):
+    model = build_model(spec, make_env(spec), fast=fast)
+    model.learn(spec.total_steps)
+    return model
+
+
+def parameters(model) -> dict[str, np.ndarray]:
+    policy = model.policy
+    states = {"actor": policy.actor_state}
+    for name in ("qf_state", "vf_state"):
+        if hasattr(policy, name):
+            states[name] = getattr(policy, name)
+    return {
+        f"{name}/{jax.tree_util.keystr(path)}": np.asarray(leaf)
+        for name, state in states.items()
+        for path, leaf in jax.tree_util.tree_leaves_with_path(state.params)
+    }
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    algo=st.sampled_from(["ppo", "sac", "td3", "ddpg"]),
+    seed=st.integers(0, 2**16),
+    schedule=st.sampled_from(["constant", "linear"]),
+)
+def test_the_fast_policy_trains_as_sbx_does_to_the_bit(algo, seed, schedule):
+    hyper = {**TINY[algo], "learning_rate": 1e-3}
+    spec = tiny_spec(algo, backend="sbx", seed=seed, hyperparams=hyper, lr_schedule=schedule)
+    fast, reference = trained(spec, fast=True), trained(spec, fast=False)
+    assert type(fast.policy).__name__.startswith("Fast")
+    assert not type(reference.policy).__name__.startswith("Fast")
+    ours, theirs = parameters(fast), parameters(reference)
+    assert ours.keys() == theirs.keys() and len(ours) > 0
+    for name, value in theirs.items():
+        np.testing.assert_array_equal(ours[name], value, err_msg=name)
+    observations = np.stack([make_env(spec).observation_space.sample() for _ in range(8)])
+    for deterministic in (True, False):
+        if not deterministic:  # the same key draws the same sample
+            fast.policy.key = reference.policy.key = jax.random.PRNGKey(seed)
+        np.testing.assert_array_equal(
+            fast.predict(observations, deterministic=deterministic)[0],
+            reference.predict(observations, deterministic=deterministic)[0],
+        )
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_a_fast_checkpoint_loads_back_into_the_fast_policy(tmp_path, algo):
+    spec = tiny_spec(algo, backend="sbx")
+    model = trained(spec, fast=True)
+    model.save(tmp_path / "model.zip")
+    assert algo_of_zip(tmp_path / "model.zip") == ("sbx", algo)  # what `sweep evaluate` reads
+    loaded = algo_classes("sbx")[algo].load(tmp_path / "model.zip", device="cpu")
+    assert type(loaded.policy) is type(model.policy)
+    observations = np.stack([make_env(spec).observation_space.sample() for _ in range(4)])
+    np.testing.assert_array_equal(
+        loaded.predict(observations, deterministic=True)[0],
+        model.predict(observations, deterministic=True)[0],
+    )
