@@ -39,10 +39,9 @@
 #   over all of them (the first sampled run, docs/bill.md) compared SAC and DDPG at the same
 #   checkpoint with TD3 and PPO, which learn faster early, and stopped nearly all of them at
 #   the first rung: the study could no longer compare algorithms. Brackets let more through
-#   (the bracketed sample of this grid, docs/bill.md: 11.32 CPU-hours projected for the whole
-#   grid with the population correction, 21.87 raw, on a VM at about half its earlier speed
-#   for the PPO trials; 9.22 and 17.96 before PPO's linear rate; the dry run, priced before
-#   it, 8.56).
+#   (the bracketed sample of this grid, trained afresh in one stretch, docs/bill.md: 7.71
+#   CPU-hours [5.54, 9.96] projected for the whole grid with the population correction,
+#   15.05 raw; the dry run with fresh rates after it 7.87-8.69).
 # - 16 checkpoints instead of 30: each is evaluated under three conditions, and ASHA's rungs
 #   (1, 4) stay where they were.
 # - the `paper` model and the paper's layouts (err3+paper) for the failure- and wind-trained
