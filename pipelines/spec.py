@@ -34,6 +34,10 @@ BACKENDS = ("sb3", "sbx")  # Stable-Baselines3 on torch (default), or SBX, its J
 # Part of an SBX trial's identity: bump it when what an SBX trial trains with changes.
 # 2: SB3's defaults where SBX's differ (TD3's and DDPG's learning rate; pipelines.train).
 SBX_RECIPE = 2
+# Not part of a trial's identity: what an SBX step costs, for the dry run's kept rates
+# (sweep.machine_rates). Bump it when the cost changes and the numbers do not.
+# 2: pipelines.sbx_rollout's cheaper env step (the same training to the bit).
+SBX_STEP_COST = 2
 # In a stored spec: a base set under a disturbance observes no feature (2), where before
 # observation sets named their features it observed the paper's (TrialSpec.from_stored).
 OBS_LAYOUT = 2

@@ -9,7 +9,7 @@ machine, and the dry run says when it was taken.
 One JSON file, ``$QUADSWEEP_CACHE_DIR/rates.json`` (default
 ``${XDG_CACHE_HOME:-~/.cache}/quadsweep``), an object of entries:
 
-| key | the sha256 (16 hex) of the machine, the package, model and SBX recipe versions, and the work |
+| key | the sha256 (16 hex) of the machine, the package, model, SBX recipe and step versions, and the work |
 | value | ``{"value": float, "what": str, "measured_at": "YYYY-MM-DD HH:MM UTC"}`` |
 
 The machine is its host name, CPU model and CPU count; the work is what costs the time: for a
@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from pipelines.results import write_text_atomic
-from pipelines.spec import MODEL_VERSION, SBX_RECIPE, TrialSpec, package_version
+from pipelines.spec import MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, TrialSpec, package_version
 
 
 class Kept(NamedTuple):
@@ -62,7 +62,9 @@ def _machine() -> str:
 
 def _key(kind: str, work: Any) -> str:
     text = json.dumps(
-        [kind, _machine(), package_version(), MODEL_VERSION, SBX_RECIPE, work], sort_keys=True, default=str
+        [kind, _machine(), package_version(), MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, work],
+        sort_keys=True,
+        default=str,
     )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

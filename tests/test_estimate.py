@@ -189,6 +189,11 @@ def test_a_kept_rate_is_keyed_by_the_work_and_prices_the_dry_run_exactly(tmp_pat
         replace(spec, hyperparams={"batch_size": 64}),
     ):
         assert machine_rates.training_key(other) != key
+    # a step of another cost (the same numbers, so the same trial ids) is measured again
+    step = machine_rates.SBX_STEP_COST
+    monkeypatch.setattr(machine_rates, "SBX_STEP_COST", step + 1)
+    assert machine_rates.training_key(spec) != key
+    monkeypatch.setattr(machine_rates, "SBX_STEP_COST", step)
     assert machine_rates.evaluation_key(spec) != key
     machine_rates.keep(key, 600.0, "measured here on 8")
     machine_rates.keep(machine_rates.evaluation_key(spec), 0.5, "a PID2 evaluation timed here")
