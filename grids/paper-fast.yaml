@@ -19,7 +19,7 @@
 #   theirs; the two together were not measured. The first bracketed sample ran SAC at
 #   256 and penalty 2.
 # - multi-axis queries, lr 1e-3, Gaussian noise 0.1: the recipe.
-# - overshoot_penalty 1 for the nominal TD3 and SAC trials, 2 (the recipe's) for the rest
+# - overshoot_penalty 1 for the nominal SAC trials, 1.5 for TD3's, 2 (the recipe's) for the rest
 #   (docs/bill.md, "The overshoot penalty"; grids/penalty-td3.yaml, grids/penalty-1.yaml):
 #   TD3 at 1/2 update per step reaches a median OK sum of 297.6 at 1 against 295.0 at 2;
 #   SAC's medians rise on every column (98.66 / 99.36 / 99.31 against 97.47 / 98.34 /
@@ -27,8 +27,10 @@
 # - lr_schedule linear (the rate falls from 1e-3 to 0 at the last step) for the nominal SAC
 #   trials (docs/bill.md, "The learning-rate schedule"; grids/lr-linear.yaml): SAC's median
 #   OK sum 298.4 against 295.3 at a constant rate, its weakest seed above that median. TD3
-#   keeps the constant rate: linear traded 1.5 points of OK overshoot for rise and offset
-#   (297.1 against 297.6). PPO too (its rate falls from 3e-4; grids/lr-ppo.yaml, docs/bill.md,
+#   at penalty 1 traded 1.5 points of OK overshoot for rise and offset (297.1 against 297.6);
+#   at penalty 1.5 with the falling rate (grids/td3-linear-penalty.yaml) it keeps them and
+#   gets the overshoot back: median 99.19 / 99.71 / 99.14, OK sum 297.9 [296.7, 298.3], so the
+#   nominal TD3 trials train at linear and 1.5. PPO too (its rate falls from 3e-4; grids/lr-ppo.yaml, docs/bill.md,
 #   "The learning-rate schedule"): median OK sum 296.7 against 295.0, every column up. DDPG and
 #   the robust trials are not measured with it.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
@@ -61,8 +63,9 @@ axes:
     widths: [4, 8, 16, 32, 64]
     obs: [err3, rates_err6, rates_err_thrust7]
     train_condition: [nominal]
-    overshoot_penalty: [1.0]
-    seed: [0]                  # a constant rate: linear was no better for TD3 (grids/lr-linear.yaml)
+    overshoot_penalty: [1.5]   # with the falling rate (grids/td3-linear-penalty.yaml)
+    lr_schedule: [linear]
+    seed: [0]
   - algo: [ddpg]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]

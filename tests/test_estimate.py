@@ -108,9 +108,11 @@ def test_paper_fast_is_the_papers_grid_with_one_scheduler_over_every_budget():
         "ppo": 640000,
     }
     assert fast.tune.scheduler == "asha" and {t.backend for t in fast.trials} == {"sbx"}
-    # the measured choices (docs/bill.md): a falling learning rate for the nominal SAC and PPO trials
+    # the measured choices (docs/bill.md): a falling learning rate for the nominal SAC, TD3 and
+    # PPO trials, and TD3's overshoot penalty of 1.5 beside it
     linear = {(t.algo, t.train_condition) for t in fast.trials if t.lr_schedule == "linear"}
-    assert linear == {("sac", "nominal"), ("ppo", "nominal")}
+    assert linear == {("sac", "nominal"), ("td3", "nominal"), ("ppo", "nominal")}
+    assert {t.overshoot_penalty for t in fast.trials if t.algo == "td3"} == {1.5}
     # ASHA's clock is the checkpoint's number: PPO's 4th checkpoint and SAC's meet at rung 4
     scheduler = make_scheduler(fast.tune, fast.trials[0].checkpoints)
     assert scheduler._time_attr == CLOCK and scheduler._max_t == 16
