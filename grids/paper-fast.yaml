@@ -41,9 +41,10 @@
 #   over all of them (the first sampled run, docs/bill.md) compared SAC and DDPG at the same
 #   checkpoint with TD3 and PPO, which learn faster early, and stopped nearly all of them at
 #   the first rung: the study could no longer compare algorithms. Brackets let more through
-#   (the bracketed sample of this grid, trained afresh in one stretch, docs/bill.md: 7.71
-#   CPU-hours [5.54, 9.96] projected for the whole grid with the population correction,
-#   15.05 raw; the dry run with fresh rates after it 7.87-8.69).
+#   (the bracketed sample of this grid, docs/bill.md: 7.59 CPU-hours [5.45, 9.84] projected
+#   for the whole grid with the population correction, 14.82 raw; the dry run priced it at
+#   8.48 before the run; its best, TD3 32x32x32 err3, 99.13 / 99.72 / 99.60 on test queries,
+#   at or above both of the paper's best rows).
 # - 16 checkpoints instead of 30: each is evaluated under three conditions, and ASHA's rungs
 #   (1, 4) stay where they were.
 # - the `paper` model and the paper's layouts (err3+paper) for the failure- and wind-trained
