@@ -9,7 +9,7 @@ machine, and the dry run says when it was taken.
 One JSON file, ``$QUADSWEEP_CACHE_DIR/rates.json`` (default
 ``${XDG_CACHE_HOME:-~/.cache}/quadsweep``), an object of entries:
 
-| key | the sha256 (16 hex) of the machine, the package, model, SBX recipe and step versions, and the work |
+| key | the sha256 (16 hex) of the machine, versions (package, model, SBX recipe, step, method), the work |
 | value | ``{"value": float, "what": str, "measured_at": "YYYY-MM-DD HH:MM UTC"}`` |
 
 The machine is its host name, CPU model and CPU count; the work is what costs the time: for a
@@ -32,6 +32,10 @@ from typing import Any, NamedTuple
 
 from pipelines.results import write_text_atomic
 from pipelines.spec import MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, TrialSpec, package_version
+
+# How a rate is measured (sweep.estimate.measure_rate): 2, with every thread bound to one CPU
+# as a one-CPU trial runs; before, unbound, the idle core billed 1.4-1.7x the CPU per step.
+RATE_METHOD = 2
 
 
 class Kept(NamedTuple):
@@ -62,7 +66,7 @@ def _machine() -> str:
 
 def _key(kind: str, work: Any) -> str:
     text = json.dumps(
-        [kind, _machine(), package_version(), MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, work],
+        [kind, _machine(), package_version(), MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, RATE_METHOD, work],
         sort_keys=True,
         default=str,
     )

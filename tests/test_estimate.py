@@ -192,10 +192,11 @@ def test_a_kept_rate_is_keyed_by_the_work_and_prices_the_dry_run_exactly(tmp_pat
     ):
         assert machine_rates.training_key(other) != key
     # a step of another cost (the same numbers, so the same trial ids) is measured again
-    step = machine_rates.SBX_STEP_COST
-    monkeypatch.setattr(machine_rates, "SBX_STEP_COST", step + 1)
-    assert machine_rates.training_key(spec) != key
-    monkeypatch.setattr(machine_rates, "SBX_STEP_COST", step)
+    for version in ("SBX_STEP_COST", "RATE_METHOD"):  # a cheaper step, or another way of timing it
+        was = getattr(machine_rates, version)
+        monkeypatch.setattr(machine_rates, version, was + 1)
+        assert machine_rates.training_key(spec) != key
+        monkeypatch.setattr(machine_rates, version, was)
     assert machine_rates.evaluation_key(spec) != key
     machine_rates.keep(key, 600.0, "measured here on 8")
     machine_rates.keep(machine_rates.evaluation_key(spec), 0.5, "a PID2 evaluation timed here")
@@ -207,3 +208,27 @@ def test_a_kept_rate_is_keyed_by_the_work_and_prices_the_dry_run_exactly(tmp_pat
     # an unreadable cache is measured again, not an error
     machine_rates.cache_file().write_text("{not json")
     assert machine_rates.kept(key) is None
+
+
+def test_a_rate_is_measured_with_every_thread_on_one_cpu_and_the_binding_given_back():
+    import os
+    import threading
+
+    from sweep.estimate import on_one_cpu
+
+    allowed = os.sched_getaffinity(0)
+    if len(allowed) < 2:
+        pytest.skip("one CPU: nothing to bind")
+    seen: dict[str, set[int]] = {}
+    before = threading.Thread(target=lambda: (started.wait(), seen.update(old=os.sched_getaffinity(0))))
+    started = threading.Event()
+    before.start()  # a pool thread that exists before the binding, as JAX's do
+    with on_one_cpu():
+        seen["main"] = os.sched_getaffinity(0)
+        started.set()
+        before.join()
+        inside = threading.Thread(target=lambda: seen.update(new=os.sched_getaffinity(0)))
+        inside.start()
+        inside.join()
+    assert seen == {"main": {min(allowed)}, "old": {min(allowed)}, "new": {min(allowed)}}
+    assert os.sched_getaffinity(0) == allowed
