@@ -30,9 +30,9 @@
 #   at penalty 1 traded 1.5 points of OK overshoot for rise and offset (297.1 against 297.6);
 #   at penalty 1.5 with the falling rate (grids/td3-linear-penalty.yaml) it keeps them and
 #   gets the overshoot back: median 99.19 / 99.71 / 99.14, OK sum 297.9 [296.7, 298.3], so the
-#   nominal TD3 trials train at linear and 1.5. PPO too (its rate falls from 3e-4; grids/lr-ppo.yaml, docs/bill.md,
-#   "The learning-rate schedule"): median OK sum 296.7 against 295.0, every column up. DDPG and
-#   the robust trials are not measured with it.
+#   nominal TD3 trials train at linear and 1.5. PPO too (its rate falls from 3e-4;
+#   grids/lr-ppo.yaml, docs/bill.md, "The learning-rate schedule"): median OK sum 296.7
+#   against 295.0, every column up. DDPG and the robust trials are not measured with it.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.24 of their
 #   checkpoints (sweep.estimate, per bracket); the stopped trials keep their evaluated

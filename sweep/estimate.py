@@ -138,9 +138,9 @@ def on_one_cpu():
     """Every thread of this process bound to one of its CPUs while the block runs, and back to
     what it had after. A trial of one CPU shares the machine with the others, so the threads
     of JAX's and torch's pools have no idle core to spin on; measured alone on an idle
-    machine, they do and bill it (TD3 32x32x32 on this 2-core VM: 1,250-1,580 us of CPU per
-    step unbound, 903 bound, 912 in a sweep's trial). Threads started inside inherit the
-    binding; all are given back the old set on leaving. Where the OS cannot bind, a no-op."""
+    machine, they do and bill it (``bench/rate_binding.py``; docs/bill.md, "The dry run").
+    Threads started inside inherit the binding; all are given back the old set on leaving.
+    Where the OS cannot bind, a no-op."""
     if not hasattr(os, "sched_setaffinity"):
         yield
         return
@@ -158,11 +158,13 @@ def on_one_cpu():
         bind(allowed)
 
 
-def measure_rate(spec: TrialSpec, steps: int | None = None, warmup: int | None = None) -> float:
+def measure_rate(
+    spec: TrialSpec, steps: int | None = None, warmup: int | None = None, bind: bool = True
+) -> float:
     """Training steps per CPU-second of ``spec``'s algorithm, backend and hyperparameters on
-    this machine, on one thread and one CPU (:func:`on_one_cpu`) as a trial of one CPU runs:
-    the best of ``WINDOWS``
-    consecutive windows of ``steps`` steps, from ``warmup`` steps after learning starts (the
+    this machine, on one thread and (``bind``) one CPU (:func:`on_one_cpu`) as a trial of one
+    CPU runs: the best of ``WINDOWS`` consecutive windows of ``steps`` steps, from ``warmup``
+    steps after learning starts (the
     first updates compile SBX's JAX functions: not the rate of a long run). The best window,
     not the mean: what the machine's other work adds is noise on top of the cost, never below
     it. Defaults: an off-policy algorithm windows of 1,000 steps after 300; PPO windows of one
@@ -195,7 +197,7 @@ def measure_rate(spec: TrialSpec, steps: int | None = None, warmup: int | None =
                 marks[self.num_timesteps] = time.process_time()
             return self.num_timesteps < max(marks)
 
-    with on_one_cpu():
+    with on_one_cpu() if bind else contextlib.nullcontext():
         model.learn(total_timesteps=max(marks) + max(rollout, 1), callback=Clock(), progress_bar=False)
     clock = [marks[k] for k in sorted(marks)]
     return steps / min(b - a for a, b in itertools.pairwise(clock))

@@ -34,7 +34,7 @@ from pipelines.results import write_text_atomic
 from pipelines.spec import MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, TrialSpec, package_version
 
 # How a rate is measured (sweep.estimate.measure_rate): 2, with every thread bound to one CPU
-# as a one-CPU trial runs; before, unbound, the idle core billed 1.4-1.7x the CPU per step.
+# as a one-CPU trial runs; before, unbound, the idle core was billed too (bench/rate_binding.py).
 RATE_METHOD = 2
 
 

@@ -220,8 +220,8 @@ def test_a_rate_is_measured_with_every_thread_on_one_cpu_and_the_binding_given_b
     if len(allowed) < 2:
         pytest.skip("one CPU: nothing to bind")
     seen: dict[str, set[int]] = {}
-    before = threading.Thread(target=lambda: (started.wait(), seen.update(old=os.sched_getaffinity(0))))
     started = threading.Event()
+    before = threading.Thread(target=lambda: (started.wait(), seen.update(old=os.sched_getaffinity(0))))
     before.start()  # a pool thread that exists before the binding, as JAX's do
     with on_one_cpu():
         seen["main"] = os.sched_getaffinity(0)
