@@ -42,7 +42,7 @@ run: $(STAMP)
 
 # The reference pages from the code, then the site (strict: a broken link fails).
 docs: $(STAMP)
-	$(PY) -m sweep.reference_docs docs
+	$(PY) -m quadsweep.cli.reference_docs docs
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
 
 clean:

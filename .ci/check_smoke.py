@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import sys
 
-from pipelines.database import open_readonly
-from sweep.grid import load_grid
+from quadsweep.store.database import open_readonly
+from quadsweep.sweep.grid import load_grid
 
 
 def main(out: str, grid_file: str = "grids/smoke.yaml") -> None:

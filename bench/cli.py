@@ -17,7 +17,7 @@ from pathlib import Path
 
 from common import report
 
-SWEEP = [sys.executable, "-m", "sweep.cli"]
+SWEEP = [sys.executable, "-m", "quadsweep"]
 
 
 def cold_start(cmd: list[str], repeats: int = 5) -> float:

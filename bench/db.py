@@ -38,12 +38,12 @@ import pyarrow as pa  # noqa: E402
 import pyarrow.compute as pc  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 
-from dashboards.hiplot_app import build_experiment, dashboard_rows  # noqa: E402
-from dashboards.report import write_report  # noqa: E402
-from pipelines import results as R  # noqa: E402
-from pipelines.database import db_path, ingest  # noqa: E402
-from pipelines.spec import EvalSpec, TrialSpec  # noqa: E402
-from pipelines.trial import run_trial  # noqa: E402
+from quadsweep.dashboards.hiplot_app import build_experiment, dashboard_rows  # noqa: E402
+from quadsweep.dashboards.report import write_report  # noqa: E402
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec  # noqa: E402
+from quadsweep.pipeline.trial import run_trial  # noqa: E402
+from quadsweep.store import results as R  # noqa: E402
+from quadsweep.store.database import db_path, ingest  # noqa: E402
 
 CONDITIONS = ("nominal", "motor_failure")
 

@@ -7,27 +7,21 @@ Usage: ``python bench/env.py [--json]``; the last line is one JSON object.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
-from common import best_of, report  # noqa: I001 (this folder's helper, before it leaves the path)
+import gymnasium as gym
+import numpy as np
+from common import best_of, report
 
-# This script is named like the package it measures: keep its folder off the import path.
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-
-import env  # noqa: E402
-from env import reference  # noqa: E402
-from env.params import get_preset  # noqa: E402
-from env.pid import PIDController  # noqa: E402
-from env.queries import sample_queries  # noqa: E402
-from env.rollout import rollout, sample_disturbances  # noqa: E402
+from quadsweep.env import ENV_ID, reference
+from quadsweep.env.params import get_preset
+from quadsweep.env.pid import PIDController
+from quadsweep.env.queries import sample_queries
+from quadsweep.env.rollout import rollout, sample_disturbances
 
 
 def step_us(n_steps: int = 30000, condition: str = "nominal") -> float:
-    e = gym.make(env.ENV_ID, condition=condition).unwrapped
+    e = gym.make(ENV_ID, condition=condition).unwrapped
     e.reset(seed=0)
     action = np.zeros(3, dtype=np.float32)
     for _ in range(100):  # JIT compile outside the timing

@@ -16,9 +16,9 @@ from common import best_of, report  # noqa: I001 (this folder's helper, before i
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-from pipelines.evaluate import evaluate_controller, load_policy  # noqa: E402
-from pipelines.spec import EvalSpec, TrialSpec  # noqa: E402
-from pipelines.train import build_model, make_env  # noqa: E402
+from quadsweep.pipeline.evaluate import evaluate_controller, load_policy  # noqa: E402
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec  # noqa: E402
+from quadsweep.pipeline.train import build_model, make_env  # noqa: E402
 
 
 def main() -> None:

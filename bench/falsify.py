@@ -34,12 +34,10 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import numpy as np  # noqa: E402
 
-from env.pid import make_controller  # noqa: E402
-from pipelines import schema as S  # noqa: E402
-from pipelines.coupling import coupling_metrics  # noqa: E402
-from pipelines.database import read_rows  # noqa: E402
-from pipelines.evaluate import evaluate_once  # noqa: E402
-from pipelines.falsify import (  # noqa: E402
+from quadsweep.env.pid import make_controller  # noqa: E402
+from quadsweep.pipeline.coupling import coupling_metrics  # noqa: E402
+from quadsweep.pipeline.evaluate import evaluate_once  # noqa: E402
+from quadsweep.pipeline.falsify import (  # noqa: E402
     falsify,
     objective_of,
     replay,
@@ -47,10 +45,12 @@ from pipelines.falsify import (  # noqa: E402
     worst_case_dict,
     write_worst_case,
 )
-from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import checkpoint_controller, run_trial, stored_reports  # noqa: E402
-from stl.observers import CLAUSES, plateau_margins  # noqa: E402
-from sweep.grid import load_grid  # noqa: E402
+from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
+from quadsweep.pipeline.trial import checkpoint_controller, run_trial, stored_reports  # noqa: E402
+from quadsweep.stl.observers import CLAUSES, plateau_margins  # noqa: E402
+from quadsweep.store import schema as S  # noqa: E402
+from quadsweep.store.database import read_rows  # noqa: E402
+from quadsweep.sweep.grid import load_grid  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONDITIONS = ("nominal", "wind")
@@ -185,8 +185,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None, help="keep the trained network here")
     parser.add_argument("--coupling-only", action="store_true", help="only the --sweep coupling study")
     args = parser.parse_args()
-    from pipelines.evaluate import controller_for
-    from pipelines.trial import spec_of_checkpoint
+    from quadsweep.pipeline.evaluate import controller_for
+    from quadsweep.pipeline.trial import spec_of_checkpoint
 
     result: dict = {"budget": args.budget, "seeds": args.seeds}
     with tempfile.TemporaryDirectory(prefix="qs-falsify-", dir="/tmp") as tmp:

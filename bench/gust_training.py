@@ -22,9 +22,9 @@ from pathlib import Path
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 
-from pipelines.results import read_evaluations  # noqa: E402
-from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import run_trial  # noqa: E402
+from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
+from quadsweep.pipeline.trial import run_trial  # noqa: E402
+from quadsweep.store.results import read_evaluations  # noqa: E402
 
 RECIPE = {
     "algo": "td3",

@@ -54,14 +54,14 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import duckdb  # noqa: E402
 
-from pipelines import schema as S  # noqa: E402
-from pipelines.database import open_readonly  # noqa: E402
-from pipelines.evaluate import evaluate_controller  # noqa: E402
-from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import checkpoint_controller  # noqa: E402
-from sweep.estimate import estimate  # noqa: E402
-from sweep.grid import Grid, load_grid, parse_grid  # noqa: E402
-from sweep.orchestrate import make_scheduler, run_sweep, scheduling_order, tune_metrics  # noqa: E402
+from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
+from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
+from quadsweep.pipeline.trial import checkpoint_controller  # noqa: E402
+from quadsweep.store import schema as S  # noqa: E402
+from quadsweep.store.database import open_readonly  # noqa: E402
+from quadsweep.sweep.estimate import estimate  # noqa: E402
+from quadsweep.sweep.grid import Grid, load_grid, parse_grid  # noqa: E402
+from quadsweep.sweep.orchestrate import make_scheduler, run_sweep, scheduling_order, tune_metrics  # noqa: E402
 
 TEST_SEED = 1000
 PAPER_GRID = Path(__file__).resolve().parent.parent / "grids" / "paper.yaml"

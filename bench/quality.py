@@ -31,16 +31,16 @@ import yaml
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-from dashboards.tables import build_report  # noqa: E402
-from env.conditions import Condition  # noqa: E402
-from pipelines import schema as S  # noqa: E402
-from pipelines.database import open_readonly  # noqa: E402
-from pipelines.evaluate import evaluate_controller  # noqa: E402
-from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.train import OFF_POLICY  # noqa: E402
-from pipelines.trial import checkpoint_controller  # noqa: E402
-from sweep.grid import parse_grid  # noqa: E402
-from sweep.orchestrate import run_sweep  # noqa: E402
+from quadsweep.dashboards.tables import build_report  # noqa: E402
+from quadsweep.env.conditions import Condition  # noqa: E402
+from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
+from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
+from quadsweep.pipeline.train import OFF_POLICY  # noqa: E402
+from quadsweep.pipeline.trial import checkpoint_controller  # noqa: E402
+from quadsweep.store import schema as S  # noqa: E402
+from quadsweep.store.database import open_readonly  # noqa: E402
+from quadsweep.sweep.grid import parse_grid  # noqa: E402
+from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the issue's level, nominal
@@ -106,7 +106,7 @@ def on_test_queries(out: Path, row: dict, condition: Condition, seed: int) -> di
 def spread(values: list[float]) -> dict:
     """The paper's median [min, max] over seeds, and rliable's IQM with its 95% stratified-
     bootstrap CI (dashboards.statistics: the report's own, seeded)."""
-    from dashboards.statistics import iqm_ci
+    from quadsweep.dashboards.statistics import iqm_ci
 
     iqm, lo, hi = iqm_ci(values)
     return {

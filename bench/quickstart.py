@@ -21,8 +21,8 @@ from pathlib import Path
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-from dashboards.tables import RULE, build_report  # noqa: E402
-from pipelines import schema as S  # noqa: E402
+from quadsweep.dashboards.tables import RULE, build_report  # noqa: E402
+from quadsweep.store import schema as S  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = Path(sys.executable).parent / "sweep"

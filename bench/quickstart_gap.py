@@ -3,7 +3,8 @@ queries, Gaussian noise 0.1, 30,000 steps, nominal) trained with the code of a g
 tree, on several seeds, and its final checkpoint judged on the validation queries (eval seed
 0) and on fresh test queries (``--test-seed``).
 
-``--tree DIR`` runs another checkout's code (``git worktree add DIR 306f943``): its packages
+``--tree DIR`` runs another checkout's code (``git worktree add DIR COMMIT``; a tree with
+the ``quadsweep`` namespace): its packages
 go first on ``sys.path``, and only APIs that both trees share are used (``TrialSpec``,
 ``run_trial``, ``trial_paths``, the per-checkpoint Parquet files, ``controller_for``,
 ``evaluate_controller``). Each seed is
@@ -52,12 +53,12 @@ def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
 
     import pyarrow.parquet as pq
 
-    import pipelines
-    from pipelines.evaluate import controller_for, evaluate_controller
-    from pipelines.spec import TrialSpec
-    from pipelines.trial import run_trial, trial_paths
+    import quadsweep
+    from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
+    from quadsweep.pipeline.spec import TrialSpec
+    from quadsweep.pipeline.trial import run_trial, trial_paths
 
-    source = str(Path(pipelines.__file__).resolve().parents[1])
+    source = str(Path(quadsweep.__file__).resolve().parents[1])
     rows = []
     for seed in range(seeds):
         spec = TrialSpec.from_dict(trial_fields(seed))
@@ -68,7 +69,7 @@ def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
         if path.exists():  # a tree from before trials were compacted when they end
             val = pq.read_table(path).to_pylist()[0]
         else:
-            from pipelines.results import read_evaluations
+            from quadsweep.store.results import read_evaluations
 
             val = next(r for r in read_evaluations(out, spec.trial_id) if r["checkpoint_step"] == step)
         test_spec = dataclasses.replace(spec.eval, eval_seed=test_seed)
@@ -92,8 +93,8 @@ def rejudge(run: dict, out: Path, test_seed: int) -> dict:
     common judge compares their training."""
     import dataclasses
 
-    from pipelines.evaluate import controller_for, evaluate_controller
-    from pipelines.spec import TrialSpec
+    from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
+    from quadsweep.pipeline.spec import TrialSpec
 
     rows = []
     for entry in run["runs"]:

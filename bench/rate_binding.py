@@ -21,8 +21,8 @@ from common import report  # noqa: I001 (this folder's helper, before it leaves 
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-from sweep.estimate import measure_rate  # noqa: E402
-from sweep.grid import load_grid  # noqa: E402
+from quadsweep.sweep.estimate import measure_rate  # noqa: E402
+from quadsweep.sweep.grid import load_grid  # noqa: E402
 
 GRID = "grids/paper-fast.yaml"
 ALGOS = ("ppo", "sac", "td3", "ddpg")

@@ -39,24 +39,24 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import numpy as np  # noqa: E402
 
-from dashboards.tables import recipe_label  # noqa: E402
-from env.conditions import Condition  # noqa: E402
-from env.params import get_preset  # noqa: E402
-from env.pid import make_controller  # noqa: E402
-from pipelines import schema as S  # noqa: E402
-from pipelines.database import read_rows  # noqa: E402
-from pipelines.evaluate import evaluate_controller  # noqa: E402
-from pipelines.spec import TrialSpec  # noqa: E402
-from pipelines.trial import checkpoint_controller, flying  # noqa: E402
-from stl.observers import (  # noqa: E402
+from quadsweep.dashboards.tables import recipe_label  # noqa: E402
+from quadsweep.env.conditions import Condition  # noqa: E402
+from quadsweep.env.params import get_preset  # noqa: E402
+from quadsweep.env.pid import make_controller  # noqa: E402
+from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
+from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
+from quadsweep.pipeline.trial import checkpoint_controller, flying  # noqa: E402
+from quadsweep.stl.observers import (  # noqa: E402
     OFFSET_VIOLATIONS,
     OVERSHOOT_VIOLATIONS,
     RISING_NOT_REACHED,
     RISING_REACHED,
     table_columns,
 )
-from sweep.grid import parse_grid  # noqa: E402
-from sweep.orchestrate import run_sweep  # noqa: E402
+from quadsweep.store import schema as S  # noqa: E402
+from quadsweep.store.database import read_rows  # noqa: E402
+from quadsweep.sweep.grid import parse_grid  # noqa: E402
+from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", "ok_sum": "ok_sum"}

@@ -29,8 +29,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from stable_baselines3.common.logger import Logger  # noqa: E402
 
-from pipelines.train import build_model, make_env  # noqa: E402
-from sweep.grid import load_grid  # noqa: E402
+from quadsweep.pipeline.train import build_model, make_env  # noqa: E402
+from quadsweep.sweep.grid import load_grid  # noqa: E402
 
 GRID = "grids/paper-fast.yaml"
 ALGOS = ("ppo", "sac", "td3", "ddpg")

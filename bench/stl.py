@@ -18,14 +18,14 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import numpy as np  # noqa: E402
 
-from env.pid import PIDController  # noqa: E402
-from env.queries import sample_queries  # noqa: E402
-from env.rollout import rollout  # noqa: E402
-from stl.fast import CompiledSpec  # noqa: E402
-from stl.observers import SPEC_PATH, observe, observer_params  # noqa: E402
-from stl.parser import load_spec, parse_formula  # noqa: E402
-from stl.reference import evaluate_reference  # noqa: E402
-from stl.signals import TraceBatch  # noqa: E402
+from quadsweep.env.pid import PIDController  # noqa: E402
+from quadsweep.env.queries import sample_queries  # noqa: E402
+from quadsweep.env.rollout import rollout  # noqa: E402
+from quadsweep.stl.fast import CompiledSpec  # noqa: E402
+from quadsweep.stl.observers import SPEC_PATH, observe, observer_params  # noqa: E402
+from quadsweep.stl.parser import load_spec, parse_formula  # noqa: E402
+from quadsweep.stl.reference import evaluate_reference  # noqa: E402
+from quadsweep.stl.signals import TraceBatch  # noqa: E402
 
 GF_OURS = "G[25,50](abs(x - q) < 0.02) & F[0,50](abs(x - q) < 0.01)"
 GF_RTAMT = "always[25,50](abs(x - q) < 0.02) and eventually[0,50](abs(x - q) < 0.01)"

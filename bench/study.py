@@ -50,13 +50,13 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import numpy as np  # noqa: E402
 
-from dashboards.tables import build_report, select_best  # noqa: E402
-from env.conditions import Condition  # noqa: E402
-from pipelines.database import open_readonly  # noqa: E402
-from pipelines.results import evaluated_steps  # noqa: E402
-from sweep.estimate import asha_expected_share, estimate  # noqa: E402
-from sweep.grid import Grid, load_grid  # noqa: E402
-from sweep.orchestrate import run_sweep  # noqa: E402
+from quadsweep.dashboards.tables import build_report, select_best  # noqa: E402
+from quadsweep.env.conditions import Condition  # noqa: E402
+from quadsweep.store.database import open_readonly  # noqa: E402
+from quadsweep.store.results import evaluated_steps  # noqa: E402
+from quadsweep.sweep.estimate import asha_expected_share, estimate  # noqa: E402
+from quadsweep.sweep.grid import Grid, load_grid  # noqa: E402
+from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
 
 GRID = ROOT / "grids" / "paper-fast.yaml"
 # The paper's best rows (selected on its test queries; published-tables.md), OK rise / offset / overshoot.

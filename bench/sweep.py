@@ -17,9 +17,9 @@ from common import report  # noqa: I001 (this folder's helper, before it leaves 
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-from pipelines.database import ingest, open_readonly  # noqa: E402
-from sweep.grid import parse_grid  # noqa: E402
-from sweep.orchestrate import ray_runtime, run_sweep  # noqa: E402
+from quadsweep.store.database import ingest, open_readonly  # noqa: E402
+from quadsweep.sweep.grid import parse_grid  # noqa: E402
+from quadsweep.sweep.orchestrate import ray_runtime, run_sweep  # noqa: E402
 
 
 def grid(name: str, steps: int, seeds: int, queries: int) -> dict:

@@ -20,7 +20,7 @@ import torch  # noqa: E402
 from stable_baselines3 import SAC  # noqa: E402
 from stable_baselines3.common.logger import Logger  # noqa: E402
 
-from env.crazyflie_attitude import CrazyflieAttitudeEnv  # noqa: E402
+from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv  # noqa: E402
 
 
 class ZeroCostEnv(gym.Env):

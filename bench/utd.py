@@ -28,11 +28,11 @@ from quality import COLUMNS, OK, ROOT, SHORT, load, on_test_queries, spread  # n
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-from dashboards.tables import build_report  # noqa: E402
-from env.conditions import Condition  # noqa: E402
-from pipelines.database import open_readonly  # noqa: E402
-from sweep.grid import parse_grid  # noqa: E402
-from sweep.orchestrate import run_sweep  # noqa: E402
+from quadsweep.dashboards.tables import build_report  # noqa: E402
+from quadsweep.env.conditions import Condition  # noqa: E402
+from quadsweep.store.database import open_readonly  # noqa: E402
+from quadsweep.sweep.grid import parse_grid  # noqa: E402
+from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
 
 TRAIN_FREQ = 8
 # (label, gradient_steps per TRAIN_FREQ env steps, batch size), the cheapest first: a run

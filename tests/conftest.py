@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-GOLDEN = SHARED / "golden" / "trajectory_cp_6"
+DATA = Path(__file__).resolve().parent / "data"  # test data, with its provenance (data/README.md)
+GOLDEN = DATA / "golden" / "trajectory_cp_6"
 
 
 def free_port() -> int:
@@ -47,9 +47,9 @@ def _own_rate_cache(tmp_path_factory):
 def tiny_sweep_db(tmp_path_factory) -> Path:
     """An experiment database from real tiny trials: both PIDs and a TD3 with 2 checkpoints,
     each tested nominal and under motor failure on 3 short queries."""
-    from pipelines.database import ingest
-    from pipelines.spec import EvalSpec, TrialSpec
-    from pipelines.trial import run_trial
+    from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+    from quadsweep.pipeline.trial import run_trial
+    from quadsweep.store.database import ingest
 
     out = tmp_path_factory.mktemp("tiny_sweep")
     ev = EvalSpec(queries=3, test_conditions=("nominal", "motor_failure"), horizon_s=2.0)
@@ -69,6 +69,4 @@ def tiny_sweep_db(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def golden_dir() -> Path:
-    if not GOLDEN.exists():
-        pytest.skip(f"golden trace not found at {GOLDEN}")
     return GOLDEN

@@ -7,8 +7,8 @@ import math
 import numpy as np
 from hypothesis import strategies as st
 
-from stl import ast as A
-from stl.signals import TraceBatch
+from quadsweep.stl import ast as A
+from quadsweep.stl.signals import TraceBatch
 
 offsets = st.sampled_from([-0.3, -0.1, 0.0, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0]) | st.floats(-1, 1)
 

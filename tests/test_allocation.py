@@ -10,17 +10,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import env
-from env.allocation import Allocated, desaturate
-from env.params import CMD_LIMITS, THRUST_MAX, get_preset
-from env.pid import PIDController
-from env.policy import PolicyController
-from env.queries import n_control_steps, sample_queries
-from env.reference import rotor_pwm
-from env.rollout import rollout, sample_disturbances
-from pipelines.errors import input_errors
-from pipelines.spec import TrialSpec
-from sweep.grid import parse_grid
+from quadsweep.env import ENV_ID
+from quadsweep.env.allocation import Allocated, desaturate
+from quadsweep.env.params import CMD_LIMITS, THRUST_MAX, get_preset
+from quadsweep.env.pid import PIDController
+from quadsweep.env.policy import PolicyController
+from quadsweep.env.queries import n_control_steps, sample_queries
+from quadsweep.env.reference import rotor_pwm
+from quadsweep.env.rollout import rollout, sample_disturbances
+from quadsweep.errors import input_errors
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.sweep.grid import parse_grid
 
 PARAMS = get_preset("paper").params
 
@@ -80,7 +80,7 @@ def _env_states(allocation: str, seed: int):
     """One 3 s episode of the env under the default motor failure: every state after a control
     step, the initial state, motor 1's factor and the query."""
     e = gym.make(
-        env.ENV_ID, obs_set="err3", condition="motor_failure", episode_s=3.0, allocation=allocation
+        ENV_ID, obs_set="err3", condition="motor_failure", episode_s=3.0, allocation=allocation
     ).unwrapped
     obs, _ = e.reset(seed=seed)
     policy = WobblingPolicy()
@@ -133,4 +133,4 @@ def test_the_allocation_is_the_vehicles_part_of_every_id_and_bad_names_are_refus
     ):
         parse_grid({"name": "a", "axes": {"algo": ["td3"]}, "allocation": "ideal"})
     with pytest.raises(input_errors(), match=r"^allocation: unknown allocation 'ideal'"):
-        gym.make(env.ENV_ID, allocation="ideal")
+        gym.make(ENV_ID, allocation="ideal")

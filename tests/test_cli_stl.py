@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from sweep.cli import app
+from quadsweep.cli.app import app
 
 runner = CliRunner()
 
@@ -120,7 +120,7 @@ def test_bad_input_is_one_line_without_traceback(tmp_path, tiny_trace, args, mes
 
 def test_console_script_exit_code_and_stderr(tiny_trace):
     proc = subprocess.run(
-        [sys.executable, "-m", "sweep.cli", "stl", "eval", "F[2,1](x > 0)", "--trace", str(tiny_trace)],
+        [sys.executable, "-m", "quadsweep", "stl", "eval", "F[2,1](x > 0)", "--trace", str(tiny_trace)],
         capture_output=True,
         text=True,
         check=False,

@@ -7,8 +7,8 @@ import json
 import duckdb
 from typer.testing import CliRunner
 
-from pipelines.schema import TABLE_METRICS
-from sweep.cli import app
+from quadsweep.cli.app import app
+from quadsweep.store.schema import TABLE_METRICS
 
 runner = CliRunner()
 
@@ -74,13 +74,13 @@ def test_trial_bad_input(tmp_path):
 
 
 def test_a_bug_keeps_its_traceback_while_bad_input_is_one_line(monkeypatch):
-    import pipelines.evaluate
-    import pipelines.trial  # noqa: F401 - bound to the real function before the patch, not after
+    import quadsweep.pipeline.evaluate
+    import quadsweep.pipeline.trial  # noqa: F401 - bound to the real function before the patch, not after
 
     def broken(*args, **kwargs):
         raise ValueError("operands could not be broadcast together")  # numpy's kind of error
 
-    monkeypatch.setattr(pipelines.evaluate, "evaluate_controller", broken)
+    monkeypatch.setattr(quadsweep.pipeline.evaluate, "evaluate_controller", broken)
     result = runner.invoke(app, ["evaluate", "--controller", "pid2", "--queries", "2"])
     assert result.exit_code == 1 and isinstance(result.exception, ValueError)
     assert "broadcast" in str(result.exception)

@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import pipelines.spec as spec_module
-from env.conditions import Condition, check_severity, parse_conditions
-from env.crazyflie_attitude import CrazyflieAttitudeEnv
-from env.params import get_preset
-from env.pid import PIDController
-from env.queries import sample_queries
-from env.rollout import rollout, sample_disturbances
-from pipelines.evaluate import evaluate_pid
-from pipelines.spec import EvalSpec, TrialSpec
-from sweep.grid import GridError, load_grid, parse_grid
+import quadsweep.pipeline.spec as spec_module
+from quadsweep.env.conditions import Condition, check_severity, parse_conditions
+from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
+from quadsweep.env.params import get_preset
+from quadsweep.env.pid import PIDController
+from quadsweep.env.queries import sample_queries
+from quadsweep.env.rollout import rollout, sample_disturbances
+from quadsweep.pipeline.evaluate import evaluate_pid
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+from quadsweep.sweep.grid import GridError, load_grid, parse_grid
 
 OK = ("ok_rise", "ok_offset", "ok_overshoot")
 SEED = 3  # the calibration was chosen on seeds 7 and 11; the tests check it elsewhere

@@ -43,7 +43,7 @@ def test_parallel_plot_shows_every_row(tiny_sweep_db, tmp_path):
     assert n_rows == 2 * 2 + 2 * 2
     port = free_port()
     server = subprocess.Popen(
-        [sys.executable, "-m", "sweep.cli", "dashboard", str(sweep_db), "--port", str(port)],
+        [sys.executable, "-m", "quadsweep", "dashboard", str(sweep_db), "--port", str(port)],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,

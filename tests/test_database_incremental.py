@@ -15,9 +15,9 @@ import pyarrow.parquet as pq
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pipelines import results as R
-from pipelines import schema as S
-from pipelines.database import ingest, open_readonly
+from quadsweep.store import results as R
+from quadsweep.store import schema as S
+from quadsweep.store.database import ingest, open_readonly
 
 TABLES = ("trials", "hyperparams", "evaluations", "episodes", "falsification")
 
@@ -104,7 +104,7 @@ class Tree:
         )
         row.update(zip(key, (self.d.name, 1000, "nominal", 0.0, "cma", 10, 0), strict=True))
         row.update(objective="all", worst_robustness=value)
-        from pipelines.results import arrow_schema
+        from quadsweep.store.results import arrow_schema
 
         _write(
             pa.Table.from_pylist([row], schema=arrow_schema(S.FALSIFICATION)),
@@ -172,7 +172,7 @@ def test_a_settled_trial_is_skipped_by_its_directory_and_a_new_checkpoint_is_not
 
 
 def test_a_rebuild_holds_the_same_rows_and_a_reader_never_blocks_it(tmp_path, tiny_sweep_db):
-    from pipelines.database import db_path, rebuild
+    from quadsweep.store.database import db_path, rebuild
 
     shutil.copytree(tiny_sweep_db / "results", tmp_path / "results")
     ingest(tmp_path)

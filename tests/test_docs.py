@@ -26,7 +26,7 @@ import pytest
 import yaml
 from conftest import free_port
 
-from sweep.reference_docs import field_error, stale
+from quadsweep.cli.reference_docs import field_error, stale
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -45,9 +45,9 @@ def test_generated_reference_pages_are_current():
 
 
 def test_every_grid_key_is_described_and_its_bad_example_is_refused_by_name():
-    from pipelines.spec import EvalSpec, FalsifySpec, NoiseSpec
-    from sweep.grid import AXES, TOP, Resources, TuneSpec
-    from sweep.grid_fields import FIELDS, NO_BAD
+    from quadsweep.pipeline.spec import EvalSpec, FalsifySpec, NoiseSpec
+    from quadsweep.sweep.grid import AXES, TOP, Resources, TuneSpec
+    from quadsweep.sweep.grid_fields import FIELDS, NO_BAD
 
     paths = {f.path for f in FIELDS}
     nested = {
@@ -72,8 +72,8 @@ def test_every_grid_key_is_described_and_its_bad_example_is_refused_by_name():
 
 
 def test_every_column_table_and_preset_parameter_is_described():
-    from env.params import PARAM_DOCS, PRESETS
-    from pipelines import schema as S
+    from quadsweep.env.params import PARAM_DOCS, PRESETS
+    from quadsweep.store import schema as S
 
     for table, (columns, _key) in S.TABLES.items():
         assert S.TABLE_DOCS[table].strip()
@@ -86,7 +86,7 @@ def test_every_column_table_and_preset_parameter_is_described():
 
 
 def test_every_grid_in_the_readme_and_docs_parses():
-    from sweep.grid import parse_grid
+    from quadsweep.sweep.grid import parse_grid
 
     grids = [
         (page, yaml.safe_load(body))

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from env.crazyflie_attitude import CrazyflieAttitudeEnv
-from pipelines.spec import TrialSpec
-from pipelines.train import build_model, make_env
+from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.train import build_model, make_env
 
 EPISODES = 12
 

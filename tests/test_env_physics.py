@@ -10,10 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from env import reference as ref
-from env.kernels import advance_batch
-from env.observations import CHECK_HIGH, CHECK_LOW
-from env.params import PRESETS, CrazyflieParams, check_failure_factor, get_preset, pack
+from quadsweep.env import reference as ref
+from quadsweep.env.kernels import advance_batch
+from quadsweep.env.observations import CHECK_HIGH, CHECK_LOW
+from quadsweep.env.params import PRESETS, CrazyflieParams, check_failure_factor, get_preset, pack
 
 PAPER = PRESETS["paper"].params
 

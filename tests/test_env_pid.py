@@ -7,12 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from env import reference as ref
-from env.controllers import ControlInput
-from env.params import CMD_LIMITS
-from env.pid import RATE_GAINS, PIDController, make_controller
-from env.queries import n_control_steps
-from env.rollout import rollout, sample_disturbances
+from quadsweep.env import reference as ref
+from quadsweep.env.controllers import ControlInput
+from quadsweep.env.params import CMD_LIMITS
+from quadsweep.env.pid import RATE_GAINS, PIDController, make_controller
+from quadsweep.env.queries import n_control_steps
+from quadsweep.env.rollout import rollout, sample_disturbances
 
 
 @settings(max_examples=50, deadline=None)
@@ -73,7 +73,7 @@ def test_roll_rate_step_response(preset, pid1_range, pid2_range):
 
 
 def test_pid1_altitude_loop_is_unstable_as_in_the_original():
-    from env.queries import sample_queries
+    from quadsweep.env.queries import sample_queries
 
     q = sample_queries(0, 20)
     tr = rollout(PIDController("pid1"), q, preset="original", seed=0)
@@ -89,8 +89,8 @@ def test_unknown_pid_is_rejected():
 
 @pytest.mark.parametrize("name, condition", [("pid1", "motor_failure"), ("pid2", "wind")])
 def test_compiled_rollout_matches_reference_rollout(name, condition):
-    from env.params import get_preset
-    from env.queries import sample_queries
+    from quadsweep.env.params import get_preset
+    from quadsweep.env.queries import sample_queries
 
     q = sample_queries(5, 2, horizon=1.0)
     dist = sample_disturbances(9, 2, condition, "paper", 1.0)

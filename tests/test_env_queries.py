@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from env.queries import (
+from quadsweep.env.queries import (
     CONTROL_DT,
     QUERY_CLASSES,
     n_control_steps,

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import env
-from env.controllers import Controller
-from env.observations import (
+from quadsweep.env import ENV_ID
+from quadsweep.env.controllers import Controller
+from quadsweep.env.observations import (
     INTEGRAL_GAIN,
     INTEGRAL_MAX,
     OBS_SETS,
@@ -18,11 +18,11 @@ from env.observations import (
     observation_bounds,
     observation_layout,
 )
-from env.pid import PIDController
-from env.policy import PolicyController
-from env.queries import n_control_steps, sample_queries
-from env.reward import plateau_directions
-from env.rollout import rollout, sample_disturbances
+from quadsweep.env.pid import PIDController
+from quadsweep.env.policy import PolicyController
+from quadsweep.env.queries import n_control_steps, sample_queries
+from quadsweep.env.reward import plateau_directions
+from quadsweep.env.rollout import rollout, sample_disturbances
 
 
 def linear_policy(obs: np.ndarray) -> np.ndarray:
@@ -85,7 +85,7 @@ def test_leaving_the_bounds_is_flagged():
 
 
 def test_policy_controller_in_rollout_agrees_with_gym_env():
-    e = gym.make(env.ENV_ID, obs_set="err3").unwrapped
+    e = gym.make(ENV_ID, obs_set="err3").unwrapped
     obs, _ = e.reset(seed=11)
     n = n_control_steps(1.0)
     query = e._query[:n][None]
@@ -113,7 +113,7 @@ def test_controllers_satisfy_the_protocol():
 @pytest.mark.parametrize("condition", ["nominal", "motor_failure", "wind"])
 @pytest.mark.parametrize("features", ["", "+paper", "+wind+failure", "+gust"])
 def test_env_checker_and_observation_sizes(obs_set, condition, features):
-    e = gym.make(env.ENV_ID, obs_set=obs_set + features, condition=condition).unwrapped
+    e = gym.make(ENV_ID, obs_set=obs_set + features, condition=condition).unwrapped
     check_env(e, skip_render_check=True)
     paper = {"nominal": 0, "motor_failure": 1, "wind": 7}[condition]
     extra = {"": 0, "+paper": paper, "+wind+failure": 4, "+gust": 4}[features]
@@ -150,7 +150,7 @@ def test_observation_contents():
 
 def test_same_seed_same_episode():
     def run(seed):
-        e = gym.make(env.ENV_ID, obs_set="rates_err6", condition="wind").unwrapped
+        e = gym.make(ENV_ID, obs_set="rates_err6", condition="wind").unwrapped
         obs, _ = e.reset(seed=seed)
         out = [obs]
         for _ in range(34):
@@ -165,7 +165,7 @@ def test_same_seed_same_episode():
 
 
 def test_reward_truncation_and_termination():
-    e = gym.make(env.ENV_ID).unwrapped
+    e = gym.make(ENV_ID).unwrapped
     e.reset(seed=0)
     steps, truncated, rewards = 0, False, []
     while not truncated:
@@ -189,7 +189,7 @@ def test_plateau_directions_follow_the_last_step():
 
 @pytest.mark.parametrize("penalty", [0.0, 2.0])
 def test_overshoot_penalty_is_the_shaped_l1_error(penalty):
-    e = gym.make(env.ENV_ID, query_mode="multi_axis", overshoot_penalty=penalty).unwrapped
+    e = gym.make(ENV_ID, query_mode="multi_axis", overshoot_penalty=penalty).unwrapped
     e.reset(seed=5)
     direction = plateau_directions(e._query, e._state[0, 7:10])
     past = []
@@ -207,7 +207,7 @@ def test_overshoot_penalty_is_the_shaped_l1_error(penalty):
 
 
 def test_reward_is_the_scaled_l1_error():
-    e = gym.make(env.ENV_ID).unwrapped
+    e = gym.make(ENV_ID).unwrapped
     e.reset(seed=2)
     q = e._query[0].copy()
     _, r, *_ = e.step(np.zeros(3, dtype=np.float32))
@@ -216,13 +216,13 @@ def test_reward_is_the_scaled_l1_error():
 
 def test_bad_env_arguments_name_the_parameter():
     with pytest.raises(ValueError, match="obs_set: unknown observation set 'err4'"):
-        gym.make(env.ENV_ID, obs_set="err4")
+        gym.make(ENV_ID, obs_set="err4")
     with pytest.raises(ValueError, match="condition: unknown value 'rain'"):
-        gym.make(env.ENV_ID, condition="rain")
+        gym.make(ENV_ID, condition="rain")
     with pytest.raises(ValueError, match="model preset: unknown value 'x'"):
-        gym.make(env.ENV_ID, model="x")
+        gym.make(ENV_ID, model="x")
     with pytest.raises(ValueError, match="query_mode: unknown value 'y'"):
-        gym.make(env.ENV_ID, query_mode="y")
+        gym.make(ENV_ID, query_mode="y")
     with pytest.raises(ValueError, match=r"queries: expected shape \[N, 667, 3\]"):
         rollout(PIDController("pid2"), np.zeros((3, 100, 3)))
 
@@ -276,7 +276,7 @@ def _env_episode_errors_and_obs(e, seed: int, action):
 
 @pytest.mark.parametrize("action", [(0.0, 0.0, 0.0), (1.0, -1.0, 1.0)])
 def test_integrated_error_observation_matches_the_plain_reference(action):
-    e = gym.make(env.ENV_ID, obs_set="err_int6").unwrapped
+    e = gym.make(ENV_ID, obs_set="err_int6").unwrapped
     act = np.array(action, dtype=np.float32)
     for seed in (3, 4):  # the second episode starts from zero again
         errors, seen = _env_episode_errors_and_obs(e, seed, act)

@@ -8,11 +8,11 @@ from datetime import datetime
 import pyarrow as pa
 import pytest
 
-from pipelines import results as R
-from pipelines.clock import TrainTime
-from pipelines.trial import _trial_row
-from sweep.estimate import asha_expected_share, estimate, estimate_lines
-from sweep.grid import GridError, parse_grid
+from quadsweep.pipeline.clock import TrainTime
+from quadsweep.pipeline.trial import _trial_row
+from quadsweep.store import results as R
+from quadsweep.sweep.estimate import asha_expected_share, estimate, estimate_lines
+from quadsweep.sweep.grid import GridError, parse_grid
 
 
 def test_one_trial_or_no_rung_trains_everything():
@@ -90,8 +90,8 @@ def test_the_dry_run_prices_asha_as_documented(tmp_path):
 def test_paper_fast_is_the_papers_grid_with_one_scheduler_over_every_budget():
     from pathlib import Path
 
-    from sweep.grid import load_grid
-    from sweep.orchestrate import CLOCK, make_scheduler, tune_metrics
+    from quadsweep.sweep.grid import load_grid
+    from quadsweep.sweep.orchestrate import CLOCK, make_scheduler, tune_metrics
 
     root = Path(__file__).resolve().parents[1] / "grids"
     paper, fast = load_grid(root / "paper.yaml"), load_grid(root / "paper-fast.yaml")
@@ -123,7 +123,7 @@ def test_paper_fast_is_the_papers_grid_with_one_scheduler_over_every_budget():
 
 
 def test_brackets_give_each_group_a_scheduler_of_its_own_and_are_priced_so(tmp_path):
-    from sweep.orchestrate import _tune_runs
+    from quadsweep.sweep.orchestrate import _tune_runs
 
     data = {
         "name": "brackets",
@@ -167,7 +167,7 @@ def test_brackets_give_each_group_a_scheduler_of_its_own_and_are_priced_so(tmp_p
 def test_a_kept_rate_is_keyed_by_the_work_and_prices_the_dry_run_exactly(tmp_path, monkeypatch):
     from dataclasses import replace
 
-    from sweep import machine_rates
+    from quadsweep.sweep import machine_rates
 
     monkeypatch.setenv("QUADSWEEP_CACHE_DIR", str(tmp_path / "cache"))
     data = {
@@ -214,7 +214,7 @@ def test_a_rate_is_measured_with_every_thread_on_one_cpu_and_the_binding_given_b
     import os
     import threading
 
-    from sweep.estimate import on_one_cpu
+    from quadsweep.sweep.estimate import on_one_cpu
 
     allowed = os.sched_getaffinity(0)
     if len(allowed) < 2:

@@ -14,11 +14,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from env.controllers import ControlInput
-from env.disturbances import GUST_SHAPES, gust_unit_dims, gusts_from_unit
-from env.params import CMD_LIMITS
-from env.pid import make_controller
-from env.queries import (
+from quadsweep.env.controllers import ControlInput
+from quadsweep.env.disturbances import GUST_SHAPES, gust_unit_dims, gusts_from_unit
+from quadsweep.env.params import CMD_LIMITS
+from quadsweep.env.pid import make_controller
+from quadsweep.env.queries import (
     INTEGRAL_LIMIT,
     axis_breakpoints_from_unit,
     get_query_class,
@@ -26,9 +26,9 @@ from env.queries import (
     sample_axis_breakpoints,
     unit_dims,
 )
-from pipelines.coupling import coupling_metrics, pair_responses, probe_queries
-from pipelines.evaluate import evaluate_once
-from pipelines.falsify import (
+from quadsweep.pipeline.coupling import coupling_metrics, pair_responses, probe_queries
+from quadsweep.pipeline.evaluate import evaluate_once
+from quadsweep.pipeline.falsify import (
     CmaSearch,
     RandomSearch,
     decode,
@@ -40,9 +40,9 @@ from pipelines.falsify import (
     worst_case_dict,
     write_worst_case,
 )
-from stl.observers import plateau_margins, plateau_margins_reference
+from quadsweep.stl.observers import plateau_margins, plateau_margins_reference
 
-SWEEP = [sys.executable, "-m", "sweep.cli"]
+SWEEP = [sys.executable, "-m", "quadsweep"]
 EASY = get_query_class("easy")
 
 
@@ -323,9 +323,9 @@ def test_the_probe_steps_one_axis_at_a_time():
 
 
 def test_the_admitted_checkpoints_are_the_ones_the_report_rule_admits():
-    from pipelines import schema as S
-    from pipelines.selection import RULE
-    from pipelines.trial import admitted
+    from quadsweep.pipeline.selection import RULE
+    from quadsweep.pipeline.trial import admitted
+    from quadsweep.store import schema as S
 
     pid2 = {S.OK_RISE: 72.0, S.OK_OFFSET: 61.0, S.OK_OVERSHOOT: 100.0, S.CHATTER: 0.085}
 
@@ -395,7 +395,7 @@ def test_a_sweep_with_eval_falsify_stores_and_reports_the_worst_cases(tmp_path):
 
 
 def test_eval_falsify_is_checked_and_leaves_other_trial_ids_alone():
-    from pipelines.spec import EvalSpec, TrialSpec
+    from quadsweep.pipeline.spec import EvalSpec, TrialSpec
 
     plain = TrialSpec(algo="td3", eval=EvalSpec())
     assert "falsify" not in plain.canonical()
@@ -412,7 +412,7 @@ def test_result_files_without_the_coupling_columns_still_ingest(tmp_path, tiny_s
 
     import pyarrow.parquet as pq
 
-    from pipelines.database import ingest, read_rows
+    from quadsweep.store.database import ingest, read_rows
 
     out = tmp_path / "old"
     shutil.copytree(tiny_sweep_db / "results", out / "results")

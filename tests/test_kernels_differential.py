@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from env.disturbances import (
+from quadsweep.env.disturbances import (
     GustSchedule,
     sample_gusts,
     wind_features,
@@ -19,8 +19,8 @@ from env.disturbances import (
     wind_velocity,
     wind_velocity_reference,
 )
-from env.observations import BASE_SETS, build_observation, observation_layout, observation_reference
-from stl.observers import _statistics
+from quadsweep.env.observations import BASE_SETS, build_observation, observation_layout, observation_reference
+from quadsweep.stl.observers import _statistics
 
 finite = st.floats(-20, 20, allow_nan=False)
 

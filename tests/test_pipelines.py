@@ -11,12 +11,12 @@ import duckdb
 import numpy as np
 import pytest
 
-from pipelines import schema as S
-from pipelines.database import ingest, open_readonly
-from pipelines.evaluate import evaluate_controller, load_policy
-from pipelines.spec import EvalSpec, TrialSpec
-from pipelines.train import checkpoints_in
-from pipelines.trial import previous_train_time, run_trial, trial_paths
+from quadsweep.pipeline.evaluate import evaluate_controller, load_policy
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+from quadsweep.pipeline.train import checkpoints_in
+from quadsweep.pipeline.trial import previous_train_time, run_trial, trial_paths
+from quadsweep.store import schema as S
+from quadsweep.store.database import ingest, open_readonly
 
 EVAL = EvalSpec(queries=4, test_conditions=("nominal", "motor_failure"), horizon_s=2.0)
 TINY = {
@@ -67,22 +67,23 @@ def test_trial_trains_checkpoints_evaluates_and_writes_rows(tmp_path, algo):
     for score, mean in scores:
         assert score == pytest.approx(mean)
     con.close()
-    # the checkpoint is a real SB3 model: it reloads and evaluates to the same numbers
+    # the checkpoint's actor, read back without unpickling, evaluates to the same figures to the bit
     policy = load_policy(ckpt / "step_200.zip", "err3")
     again = evaluate_controller(policy, EVAL, "nominal", "paper").metrics
     con = duckdb.connect(str(tmp_path / "sweep.duckdb"), read_only=True)
     stored = con.execute(
-        "SELECT ok_overshoot, chatter FROM evaluations WHERE checkpoint_step = 200 "
-        "AND test_condition = 'nominal'"
+        "SELECT ok_rise, ok_offset, ok_overshoot, chatter, mean_reward FROM evaluations "
+        "WHERE checkpoint_step = 200 AND test_condition = 'nominal'"
     ).fetchall()[0]
     con.close()
-    np.testing.assert_allclose([again["ok_overshoot"], again["chatter"]], stored, equal_nan=True)
+    names = ("ok_rise", "ok_offset", "ok_overshoot", "chatter", "mean_reward")
+    np.testing.assert_array_equal([again[k] for k in names], stored)
 
 
 def killed_after_checkpoint(monkeypatch, at: int):
     """Make a trial stop as a kill would, right after checkpoint ``at`` is saved; returns the
     function that undoes it."""
-    import pipelines.trial as trial_module
+    import quadsweep.pipeline.trial as trial_module
 
     real = trial_module.evaluate_checkpoint
 
@@ -140,7 +141,7 @@ def test_resume_is_deterministic_given_where_it_was_killed(tmp_path, monkeypatch
 
 
 def test_a_crash_between_the_pairs_renames_resumes_from_the_previous_pair(tmp_path, monkeypatch):
-    import pipelines.train as train_module
+    import quadsweep.pipeline.train as train_module
 
     spec = tiny_spec("sac", total_steps=200, checkpoints=2)
     _, ckpt = trial_paths(tmp_path, spec)
@@ -166,7 +167,7 @@ def test_a_crash_between_the_pairs_renames_resumes_from_the_previous_pair(tmp_pa
 def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeypatch, algo):
     from typer.testing import CliRunner
 
-    from sweep.cli import app
+    from quadsweep.cli.app import app
 
     spec = tiny_spec(algo, total_steps=300, checkpoints=3, backend="sbx")
     assert spec.trial_id != tiny_spec(algo, total_steps=300, checkpoints=3).trial_id  # another trial
@@ -187,7 +188,7 @@ def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeyp
 
 @pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo"])
 def test_sbx_trains_with_sb3s_defaults_and_the_grids_values_over_them(algo):
-    from pipelines.train import build_model, make_env
+    from quadsweep.pipeline.train import build_model, make_env
 
     def hyperparameters(**kw):
         spec = tiny_spec(algo, **kw)
@@ -215,7 +216,7 @@ def learning_rates(model) -> tuple[float, float]:
     ("backend", "algo"), [("sb3", "td3"), ("sbx", "td3"), ("sbx", "ddpg"), ("sbx", "sac")]
 )
 def test_a_linear_learning_rate_falls_to_zero_through_a_resume(tmp_path, backend, algo):
-    from pipelines.train import train
+    from quadsweep.pipeline.train import train
 
     hyper = {**TINY[algo], "learning_rate": 1e-3}
     spec = tiny_spec(
@@ -245,7 +246,7 @@ def test_a_linear_learning_rate_falls_to_zero_through_a_resume(tmp_path, backend
 
 @pytest.mark.parametrize("backend", ["sb3", "sbx"])
 def test_a_constant_learning_rate_trains_as_before_and_keeps_its_trial_id(tmp_path, backend):
-    from pipelines.train import train
+    from quadsweep.pipeline.train import train
 
     spec = tiny_spec("td3", total_steps=200, checkpoints=2, backend=backend)
     assert "lr_schedule" not in spec.canonical()  # the ids every trial had before the field
@@ -267,7 +268,7 @@ def test_a_constant_learning_rate_trains_as_before_and_keeps_its_trial_id(tmp_pa
 def test_the_sbx_backend_without_its_extra_is_one_clear_error(monkeypatch):
     import sys
 
-    from sweep.grid import GridError, parse_grid
+    from quadsweep.sweep.grid import GridError, parse_grid
 
     monkeypatch.setitem(sys.modules, "sbx", None)  # as if the extra were not installed
     grid = {"name": "g", "axes": {"algo": ["td3"]}, "total_steps": 300, "checkpoints": 3, "backend": "sbx"}
@@ -280,7 +281,7 @@ def test_the_sbx_backend_without_its_extra_is_one_clear_error(monkeypatch):
 
 
 def test_a_failed_trials_error_is_its_exceptions_text_without_a_librarys_notes(tmp_path, monkeypatch):
-    import pipelines.trial as trial_module
+    import quadsweep.pipeline.trial as trial_module
 
     def broken(*args, **kwargs):
         exc = TypeError("a jitted function got a torch.Tensor")

@@ -12,19 +12,19 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from dashboards.hiplot_app import create_app, experiment_uri
-from dashboards.report import render_md, write_report
-from dashboards.tables import RULE, SELECTION_RULE, build_report, recipe_label, select_best
-from env.conditions import default_severity
-from env.params import get_preset
-from pipelines import results as R
-from pipelines import schema as S
-from pipelines.clock import TrainTime
-from pipelines.database import ingest
-from pipelines.selection import OK
-from pipelines.spec import EvalSpec, TrialSpec
-from pipelines.trial import _trial_row as trial_row
-from sweep.cli import app
+from quadsweep.cli.app import app
+from quadsweep.dashboards.hiplot_app import create_app, experiment_uri
+from quadsweep.dashboards.report import render_md, write_report
+from quadsweep.dashboards.tables import RULE, SELECTION_RULE, build_report, recipe_label, select_best
+from quadsweep.env.conditions import default_severity
+from quadsweep.env.params import get_preset
+from quadsweep.pipeline.clock import TrainTime
+from quadsweep.pipeline.selection import OK
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+from quadsweep.pipeline.trial import _trial_row as trial_row
+from quadsweep.store import results as R
+from quadsweep.store import schema as S
+from quadsweep.store.database import ingest
 
 runner = CliRunner()
 EVAL = EvalSpec(queries=3, test_conditions=("nominal", "motor_failure"), horizon_s=2.0)
@@ -150,30 +150,31 @@ def test_json_csv_md_formats(known_db):
     assert "pid2 (published),nominal,0.0,70.52,0.52,100.0" in published
 
 
-def test_published_rows_are_the_papers(golden_dir):
-    from dashboards.published import PUBLISHED_PID_ROWS
+def test_the_published_data_file_holds_every_table_of_the_paper():
+    from quadsweep.dashboards.published import PUBLISHED_PID_ROWS, published
 
-    text = (golden_dir.parents[1] / "reference" / "published-tables.md").read_text()
-    for (pid, cond), values in PUBLISHED_PID_ROWS.items():
-        label = pid if cond == "nominal" else f"{cond.replace('_', ' ')} / {pid}"
-        line = next(x for x in text.splitlines() if x.startswith(f"| {label} |"))
-        cells = [float(c) for c in line.strip("|").split("|")[1:]]
-        assert cells == list(values), (pid, cond)
-
-
-def _published_nominal_rows(golden_dir) -> dict[str, dict]:
-    text = (golden_dir.parents[1] / "reference" / "published-tables.md").read_text()
-    table = text.split("## PIDs and best networks, nominal")[1].split("##")[0]
-    rows = {}
-    for line in table.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 10 and cells[0] not in ("controller", "---"):
-            rows[cells[0]] = dict(zip(S.METRICS, map(float, cells[1:]), strict=True))
-    return rows
+    data = published()
+    tables, columns = data["tables"], data["columns"]
+    assert columns == list(S.METRICS) and "published-tables.md" in data["source"]
+    paper = {"pidnnnominal", "perfsaciterations", "influencedim", "architectures_iterations"}
+    paper.add("robustnonnominal")
+    paper |= {f"{c}nonnom{t}" for c in ("fail", "wind") for t in ("nonnom", "nom")}
+    assert set(tables) | set(data["not_given"]) == paper and not set(tables) & set(data["not_given"])
+    for label, rows in tables.items():
+        width = 3 if label in data["partial"] else 9
+        assert rows and all(sum(c in r for c in columns) == width for r in rows), label
+    assert PUBLISHED_PID_ROWS[("pid2", "nominal")][:3] == (70.52, 0.52, 100.0)
+    assert PUBLISHED_PID_ROWS[("pid1", "motor_failure")][-1] == 70.45
 
 
-def test_selection_rule_admits_the_papers_sac_and_ddpg(golden_dir):
-    rows = _published_nominal_rows(golden_dir)
+def _published_nominal_rows() -> dict[str, dict]:
+    from quadsweep.dashboards.published import published_rows
+
+    return {r["controller"]: {m: r[m] for m in S.METRICS} for r in published_rows("pidnnnominal")}
+
+
+def test_selection_rule_admits_the_papers_sac_and_ddpg():
+    rows = _published_nominal_rows()
     assert set(rows) == {"pid2", "pid1", "sac", "ddpg", "ppo", "td3"}
     pid2 = rows["pid2"]
     admitted = {name for name, r in rows.items() if name not in ("pid1", "pid2") and RULE.admits(r, pid2)}
@@ -248,8 +249,8 @@ def test_seed_spread_of_each_seeds_selected_checkpoint(tmp_path):
 
 
 def test_probability_of_improvement_between_recipes_on_the_same_seeds(tmp_path):
-    from dashboards.statistics import probability_of_improvement
-    from dashboards.tables import probability_table
+    from quadsweep.dashboards.statistics import probability_of_improvement
+    from quadsweep.dashboards.tables import probability_table
 
     assert probability_of_improvement([3.0, 4.0, 5.0], [1.0, 2.0, 2.5]) == 1.0  # dominates
     assert probability_of_improvement([1.0, 2.0, 3.0], [1.0, 2.0, 3.0]) == 0.5  # identical
@@ -336,8 +337,8 @@ def test_dashboard_refuses_any_other_uri(real_db, uri):
 def test_report_formats_in_help_are_the_library_formats():
     from typing import get_args
 
-    from dashboards.report import FORMATS
-    from sweep.report_command import ReportFormat
+    from quadsweep.cli.report import ReportFormat
+    from quadsweep.dashboards.report import FORMATS
 
     assert get_args(ReportFormat) == FORMATS
 

@@ -6,42 +6,17 @@ another code version)."""
 from __future__ import annotations
 
 import pytest
-from conftest import SHARED
 
-from pipelines.evaluate import evaluate_pid
-from stl.observers import TABLE_COLUMNS
-
-PUBLISHED = SHARED / "reference" / "published-tables.md"
-
-
-def published_rows() -> dict[tuple[str, str], list[float]]:
-    """(condition, controller) -> the nine published columns, from the nominal and
-    robustness tables of published-tables.md."""
-    rows = {}
-    section = None
-    for line in PUBLISHED.read_text().splitlines():
-        if line.startswith("## "):
-            section = line
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) != 10 or not cells[1].replace(".", "").isdigit():
-            continue
-        name = cells[0]
-        if "PIDs and best networks" in (section or ""):
-            key = ("nominal", name)
-        elif "/" in name:
-            cond, ctl = (s.strip() for s in name.split("/"))
-            key = ({"motor failure": "motor_failure"}.get(cond, cond), ctl)
-        else:
-            continue
-        rows[key] = [float(c) for c in cells[1:]]
-    return rows
+from quadsweep.dashboards.published import published_rows
+from quadsweep.pipeline.evaluate import evaluate_pid
+from quadsweep.stl.observers import TABLE_COLUMNS
 
 
 @pytest.fixture(scope="module")
-def published():
-    if not PUBLISHED.exists():
-        pytest.skip("shared/reference/published-tables.md not found")
-    return published_rows()
+def published() -> dict[tuple[str, str], list[float]]:
+    """(condition, controller) -> the nine published columns (the package's data file)."""
+    rows = published_rows("pidnnnominal") + published_rows("robustnonnominal")
+    return {(r["tested_under"], r["controller"]): [r[c] for c in TABLE_COLUMNS] for r in rows}
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -11,21 +11,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from env.conditions import SeverityRange, parse_mixture, single
-from env.crazyflie_attitude import CrazyflieAttitudeEnv
-from env.observations import (
+from quadsweep.env.conditions import SeverityRange, parse_mixture, single
+from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
+from quadsweep.env.observations import (
     _CODE_BOUNDS,
     TOKENS,
     observation_layout,
     observation_reference,
 )
-from env.params import SUBSTEPS, THRUST_MAX, get_preset
-from env.pid import PIDController
-from env.queries import sample_queries
-from env.rollout import rollout
-from pipelines.errors import input_errors
-from pipelines.spec import TrialSpec
-from sweep.grid import GridError, load_grid, parse_grid
+from quadsweep.env.params import SUBSTEPS, THRUST_MAX, get_preset
+from quadsweep.env.pid import PIDController
+from quadsweep.env.queries import sample_queries
+from quadsweep.env.rollout import rollout
+from quadsweep.errors import input_errors
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.sweep.grid import GridError, load_grid, parse_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,7 +68,7 @@ def test_what_a_trial_observes_and_trains_under_are_part_of_its_id():
 
 
 def test_the_training_query_class_is_part_of_the_id_and_shapes_the_training_queries():
-    from pipelines.train import make_env
+    from quadsweep.pipeline.train import make_env
 
     easy = TrialSpec(algo="td3", query_mode="multi_axis")
     medium = TrialSpec(algo="td3", query_mode="multi_axis", train_query_class="medium")
@@ -324,7 +324,7 @@ def _episode(e, **reset) -> tuple[list[np.ndarray], np.ndarray]:
 
 
 def test_frame_stack_is_reset_every_episode_and_is_gymnasiums_in_the_env():
-    from env.crazyflie_attitude import with_frame_stack
+    from quadsweep.env.crazyflie_attitude import with_frame_stack
 
     e = with_frame_stack(CrazyflieAttitudeEnv(obs_set="err3+cmd+stack4", condition="wind"))
     assert e.observation_space.shape == (4 * 6,)
@@ -336,9 +336,9 @@ def test_frame_stack_is_reset_every_episode_and_is_gymnasiums_in_the_env():
 
 
 def test_frame_stack_and_commands_are_built_identically_in_the_env_and_the_batch_evaluation():
-    from env.crazyflie_attitude import with_frame_stack
-    from env.policy import PolicyController
-    from env.rollout import sample_disturbances
+    from quadsweep.env.crazyflie_attitude import with_frame_stack
+    from quadsweep.env.policy import PolicyController
+    from quadsweep.env.rollout import sample_disturbances
 
     obs_set = "err3+wind+cmd+stack3"
     base = CrazyflieAttitudeEnv(obs_set=obs_set, condition="wind", episode_s=4.0)
@@ -366,8 +366,8 @@ def test_frame_stack_and_commands_are_built_identically_in_the_env_and_the_batch
 
 
 def test_per_axis_columns_make_up_the_whole_and_saturation_is_measured():
-    from pipelines import schema as S
-    from pipelines.evaluate import evaluate_once
+    from quadsweep.pipeline.evaluate import evaluate_once
+    from quadsweep.store import schema as S
 
     nominal = evaluate_once(PIDController("pid2"), 30, "nominal", "paper", seed=2)
     failure = evaluate_once(PIDController("pid2"), 30, "motor_failure", "paper", seed=2)
@@ -393,11 +393,11 @@ def test_the_stl_reward_is_the_specs_robustness_over_a_recorded_episode():
     the robustness of F[0,T] reached; each step's reward is the documented mean."""
     import math
 
-    from stl.fast import CompiledSpec
-    from stl.observers import SPEC_PATH, observer_params
-    from stl.parser import load_spec
-    from stl.reward import StlReward
-    from stl.signals import TraceBatch
+    from quadsweep.stl.fast import CompiledSpec
+    from quadsweep.stl.observers import SPEC_PATH, observer_params
+    from quadsweep.stl.parser import load_spec
+    from quadsweep.stl.reward import StlReward
+    from quadsweep.stl.signals import TraceBatch
 
     reward = StlReward("published")
     e = CrazyflieAttitudeEnv(query_mode="multi_axis", reward_model=reward, episode_s=3.0)
@@ -460,7 +460,7 @@ def test_reward_stl_is_a_trial_field_with_an_id_of_its_own():
         TrialSpec(algo="td3", reward="rtamt")
     with pytest.raises(input_errors(), match="overshoot_penalty: 2.0 shapes the tracking reward"):
         TrialSpec(algo="td3", reward="stl", overshoot_penalty=2.0)
-    from pipelines.train import make_env
+    from quadsweep.pipeline.train import make_env
 
     env = make_env(b)
     assert env.reward_model is not None

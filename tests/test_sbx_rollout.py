@@ -11,8 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_pipelines import TINY, tiny_spec
 
-from pipelines.evaluate import algo_of_zip
-from pipelines.train import algo_classes, build_model, make_env
+from quadsweep.pipeline.checkpoint import algo_of_zip
+from quadsweep.pipeline.train import algo_classes, build_model, make_env
 
 pytest.importorskip("sbx")
 

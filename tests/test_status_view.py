@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sweep.status import SweepStatus, TrialStatus, status_lines
+from quadsweep.sweep.status import SweepStatus, TrialStatus, status_lines
 
 
 def trial(trial_id: str, layers: str, state: str) -> TrialStatus:

@@ -7,9 +7,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from stl_strategies import nodes, traces
 
-from stl.fast import CompiledSpec, Windows, evaluate_fast
-from stl.reference import evaluate_reference
-from stl.signals import TraceBatch
+from quadsweep.stl.fast import CompiledSpec, Windows, evaluate_fast
+from quadsweep.stl.reference import evaluate_reference
+from quadsweep.stl.signals import TraceBatch
 
 SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -42,7 +42,7 @@ def test_uniform_window_arithmetic_equals_binary_search(batch, offset):
 @settings(max_examples=100, deadline=None)
 @given(node=nodes(), batch=traces(uniform=True), robust=st.booleans())
 def test_uniform_fast_path_equals_general_path(node, batch, robust):
-    import stl.fast as fast
+    import quadsweep.stl.fast as fast
 
     spec = CompiledSpec({"v": node}, robust)
     quick = spec.evaluate(batch)["v"]
@@ -69,8 +69,8 @@ def test_shared_subexpressions_give_the_same_values_as_separate_runs(a, b, batch
 
 
 def test_compiled_spec_shares_common_subexpressions():
-    from stl import machine
-    from stl.parser import parse_formula
+    from quadsweep.stl import machine
+    from quadsweep.stl.parser import parse_formula
 
     spec = CompiledSpec(
         {"p": parse_formula("On[0,1] Max (x - y) > 0"), "q": parse_formula("On[0,1] Max (x - y)")},
@@ -83,8 +83,8 @@ def test_compiled_spec_shares_common_subexpressions():
 
 
 def test_constant_folding_removes_constant_arithmetic():
-    from stl import machine
-    from stl.parser import parse_formula
+    from quadsweep.stl import machine
+    from quadsweep.stl.parser import parse_formula
 
     spec = CompiledSpec({"p": parse_formula("x > (2 * 3 - 1) / 5 + On[0,1] Max 4")})
     assert list(spec.code[:, 0]).count(machine.CONST) == 1
@@ -95,7 +95,7 @@ def test_constant_folding_removes_constant_arithmetic():
 def test_signed_zeros_are_not_shared_as_one_constant():
     """Found by hypothesis: 0.0 == -0.0 in Python, so a compiler sharing equal subexpressions
     by value once gave 0.5 / -0.0 (-inf) to a spec that divided by +0.0 (+inf)."""
-    from stl import ast as A
+    from quadsweep.stl import ast as A
 
     zero_neg = A.Ite(A.BoolConst(True), A.Apply("neg", (A.Const(0.0),)), A.Const(0.0))
     a = A.Apply("+", (A.Signal("x"), zero_neg))

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from stl.observers import PRESETS, STAT_NAMES, observe, observer_params, table_columns
-from sweep.tracefile import read_trace_file, resample_query_breakpoints
+from quadsweep.cli.tracefile import read_trace_file, resample_query_breakpoints
+from quadsweep.stl.observers import PRESETS, STAT_NAMES, observe, observer_params, table_columns
 
 
 def golden_case(golden_dir, key):

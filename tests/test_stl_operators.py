@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from stl.fast import evaluate_fast
-from stl.parser import parse_formula
-from stl.reference import evaluate_reference
-from stl.signals import TraceBatch
+from quadsweep.stl.fast import evaluate_fast
+from quadsweep.stl.parser import parse_formula
+from quadsweep.stl.reference import evaluate_reference
+from quadsweep.stl.signals import TraceBatch
 
 INF = math.inf
 X = [1.0, 3.0, 2.0, 5.0]

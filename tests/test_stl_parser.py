@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from stl import ast as A
-from stl.parser import SpecError, parse_formula, parse_spec
+from quadsweep.stl import ast as A
+from quadsweep.stl.parser import SpecError, parse_formula, parse_spec
 
 x, y = A.Signal("x"), A.Signal("y")
 

@@ -11,9 +11,9 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from stl.fast import evaluate_fast
-from stl.parser import parse_formula
-from stl.signals import TraceBatch
+from quadsweep.stl.fast import evaluate_fast
+from quadsweep.stl.parser import parse_formula
+from quadsweep.stl.signals import TraceBatch
 
 rtamt = pytest.importorskip("rtamt")
 

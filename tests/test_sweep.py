@@ -23,9 +23,9 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from sweep.cli import app
-from sweep.grid import GridError, load_grid, parse_grid
-from sweep.ownership import live_owner
+from quadsweep.cli.app import app
+from quadsweep.sweep.grid import GridError, load_grid, parse_grid
+from quadsweep.sweep.ownership import live_owner
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -223,7 +223,7 @@ def tiny_grid(tmp_path: Path, **extra) -> Path:
 
 
 def sweep_cmd(grid: Path, out: Path, *args: str) -> list[str]:
-    return [sys.executable, "-m", "sweep.cli", "run", str(grid), "--out", str(out), *args]
+    return [sys.executable, "-m", "quadsweep", "run", str(grid), "--out", str(out), *args]
 
 
 def status_json_of(out: Path) -> str:
@@ -639,7 +639,7 @@ def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
         "SELECT bool_and(train_wall_s > 0 AND train_cpu_s > 0 AND steps_per_s > 0) FROM trials "
         "WHERE algo = 'td3'",
     ) == [(True,)]
-    from sweep.estimate import _history
+    from quadsweep.sweep.estimate import _history
 
     assert set(_history(out)[0]) == {("td3", "sb3")}
     report = runner.invoke(app, ["report", str(out), "--format", "json"])
@@ -701,7 +701,7 @@ def test_brackets_run_one_scheduler_per_bracket_in_one_sweep(tmp_path):
 def test_ray_sockets_fit_below_the_temp_dir_for_out_dirs_of_any_length():
     """A run's out dir of any length gives Ray a temp dir whose longest socket path (a 7-digit
     pid, today's session name) fits Unix's 107 bytes."""
-    from sweep.orchestrate import _fold_temp_dir, _temp_dir
+    from quadsweep.sweep.orchestrate import _fold_temp_dir, _temp_dir
 
     session = time.strftime("session_%Y-%m-%d_%H-%M-%S_") + "123456_4194304"
     root = Path(tempfile.mkdtemp(prefix="qs-", dir="/tmp"))
@@ -777,7 +777,7 @@ def test_a_tune_block_is_another_study_with_trials_of_its_own():
 
 
 def test_under_a_scheduler_trials_start_in_a_seeded_shuffle_of_the_grid():
-    from sweep.orchestrate import scheduling_order
+    from quadsweep.sweep.orchestrate import scheduling_order
 
     base = {
         "name": "g",
@@ -837,7 +837,7 @@ def test_an_optuna_search_is_seeded_filterable_and_resumable(tmp_path):
     assert db_rows(a, "SELECT count(*) FROM hyperparams WHERE name = 'learning_rate' AND value < 1e-3") == [
         (3,)
     ]
-    from dashboards.hiplot_app import dashboard_rows
+    from quadsweep.dashboards.hiplot_app import dashboard_rows
 
     rows, hp_columns = dashboard_rows(a)
     assert "hp.learning_rate" in hp_columns and {r["hp.learning_rate"] for r in rows} == set(first)
@@ -888,8 +888,8 @@ def test_bad_searches_name_the_field(hyper, tune, message):
 
 
 def test_the_best_so_far_metric_is_a_running_maximum():
-    from pipelines.spec import TrialSpec
-    from sweep.orchestrate import tune_metrics
+    from quadsweep.pipeline.spec import TrialSpec
+    from quadsweep.sweep.orchestrate import tune_metrics
 
     spec, best = TrialSpec(algo="td3", total_steps=300, checkpoints=3), {}
     reports = [

@@ -1,0 +1,44 @@
+"""``sweep status DIR [--json] [--watch]``: where a sweep stands, read from disk alone."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import typer
+
+from quadsweep.cli.errors import reports_bad_input
+from quadsweep.errors import InputError
+
+
+@reports_bad_input
+def status(
+    out_dir: Path = typer.Argument(..., help="a sweep's (or a trial's) output directory"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    watch: bool = typer.Option(False, "--watch", help="refresh every --every seconds until Ctrl-C"),
+    every: float = typer.Option(2.0, help="refresh period of --watch (s)"),
+) -> None:
+    """Trials by state; the running ones with their last checkpoint, stl_score and steps/s; the ETA."""
+    from quadsweep.sweep.status import read_status, status_json, status_lines
+
+    if every <= 0:
+        raise InputError(f"--every: expected a positive period, got {every}")
+    if as_json:
+        typer.echo(json.dumps(status_json(read_status(out_dir))))
+        return
+    if not watch:
+        typer.echo("\n".join(status_lines(read_status(out_dir))))
+        return
+    from rich.console import Console
+    from rich.live import Live
+    from rich.text import Text
+
+    console = Console()
+    with Live(console=console, auto_refresh=False) as live:
+        try:
+            while True:
+                live.update(Text("\n".join(status_lines(read_status(out_dir)))), refresh=True)
+                time.sleep(every)
+        except KeyboardInterrupt:
+            pass

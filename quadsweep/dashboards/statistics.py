@@ -1,0 +1,82 @@
+"""Seed statistics through rliable (Agarwal et al., "Deep RL at the Edge of the Statistical
+Precipice", NeurIPS 2021), the field's reference: the interquartile mean with stratified-
+bootstrap confidence intervals, performance profiles and the probability of improvement.
+
+Each statistic here is rliable's own, called on a score matrix of shape [runs, tasks] with
+one task (one OK column under one test condition); the bootstrap draws come from a seeded
+``RandomState``, so a report is reproducible.
+
+| statistic | rliable | on |
+|---|---|---|
+| IQM and its CI | ``library.get_interval_estimates`` of ``metrics.aggregate_iqm`` | a recipe's seeds |
+| probability of improvement | ``metrics.probability_of_improvement`` | two recipes' seeds |
+| performance profile | ``library.create_performance_profile`` | every (seed, checkpoint) of an algorithm |
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import NamedTuple
+
+import numpy as np
+
+from quadsweep.errors import InputError
+
+
+class Bootstrap(NamedTuple):
+    """How confidence intervals are drawn: level in (0, 1), resamples, seed."""
+
+    level: float = 0.95
+    reps: int = 2000
+    seed: int = 0
+
+
+def check_bootstrap(level: float, reps: int, seed: int = 0) -> Bootstrap:
+    if isinstance(level, bool) or not isinstance(level, int | float) or not 0 < level < 1:
+        raise InputError(f"--ci: {level!r} is not a confidence level; expected a number in (0, 1), e.g. 0.95")
+    if isinstance(reps, bool) or not isinstance(reps, int) or reps <= 0:
+        raise InputError(f"--bootstrap: {reps!r} resamples; expected a positive integer, e.g. 2000")
+    return Bootstrap(float(level), reps, int(seed))
+
+
+DEFAULT_BOOTSTRAP = Bootstrap()
+
+
+def iqm_ci(values: list[float], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> tuple[float, float, float]:
+    """(IQM, CI low, CI high) of one column's values over seeds; NaN if any is missing."""
+    from rliable import library, metrics
+
+    scores = np.asarray(values, dtype=np.float64)
+    if scores.size == 0 or not np.all(np.isfinite(scores)):
+        return math.nan, math.nan, math.nan
+    matrix = {"x": scores[:, None]}
+    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable hands it
+        warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
+        point, interval = library.get_interval_estimates(
+            matrix,
+            lambda s: np.array([metrics.aggregate_iqm(s)]),
+            reps=boot.reps,
+            confidence_interval_size=boot.level,
+            random_state=np.random.RandomState(boot.seed),
+        )
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+def probability_of_improvement(x: list[float], y: list[float]) -> float:
+    """P(X > Y): that a run of recipe X scores above a run of recipe Y (ties count half)."""
+    from rliable import metrics
+
+    a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if a.size == 0 or b.size == 0 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return math.nan
+    return float(metrics.probability_of_improvement(a[:, None], b[:, None]))
+
+
+def performance_profiles(scores: dict[str, list[float]], taus: np.ndarray) -> dict[str, np.ndarray]:
+    """For each name, the fraction of its runs scoring above each tau."""
+    from rliable import library
+
+    matrices = {k: np.asarray(v, dtype=np.float64)[:, None] for k, v in scores.items() if v}
+    profiles, _ = library.create_performance_profile(matrices, taus)
+    return {k: np.asarray(v) for k, v in profiles.items()}

@@ -1,0 +1,339 @@
+"""Gymnasium environment for learning the attitude-rate controller of a Crazyflie 2.0.
+
+### Action space
+``Box(-1, 1, (3,), float32)``: normalised (cmd_phi, cmd_theta, cmd_psi), scaled by
+(400, 400, 1000) PWM. Thrust comes from PID2's altitude loop (target z = 0).
+
+### Observation space
+``Box(float32)``: the observation set's features (:mod:`env.observations`), a base set
+(``err3``: e; ``rates_err6``: rates and e; ``rates_err_thrust7``: plus the previous
+normalised thrust; ``err_int6``: e and its integral over the episode, clipped), with
+``e = query - rate``, then any disturbance features (``+wind``: the air velocity the drag
+sees; ``+gust``: the announced gust; ``+failure``: motor 1's loss; ``+paper``: the paper's
+layout of the training condition), each with a documented scale, clipped to its bounds.
+What a policy observes does not depend on what it is trained under.
+
+### Training condition
+``condition``: a condition name (``severity`` None: the model preset's default; a number;
+or ``{uniform: [low, high]}`` drawn per episode), or a
+:class:`env.conditions.TrainingDistribution` (a mixture drawn per episode). Under wind, a
+training episode is a window at a random time of a 20 s gust schedule, so that it meets
+gusts as often as an evaluation episode does (the ``paper`` sampler rests 1-3 s before its
+first gust, longer than a 1 s training episode).
+
+### Allocation
+``allocation``: how the commands reach the motors (:mod:`env.allocation`): ``mixer``, the
+original platform's; or ``desaturate``, which gives the moment that a capped motor 1 cannot
+make to the other three motors (it changes nothing while motor 1 is below its ceiling).
+
+### Reward
+``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
+(:func:`env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
+target on the current plateau's step costs 1 + w times as much (:mod:`env.reward`); with
+``action_rate_penalty`` c > 0, every step's change of the normalised commands costs
+``c |a_t - a_(t-1)|_1`` rad/s of error (a_(-1) = 0), against bang-bang policies. A
+``reward_model`` (:class:`env.reward.EpisodeReward`, e.g. the STL reward of
+``stl.reward``) replaces it; -1 when an episode terminates early either way.
+
+### Starting state
+z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0, then the
+condition's disturbances (:func:`env.conditions.sample_episode`, shared with the batch
+rollout), then a new training query (``query_mode``: ``original``, ``paper`` or
+``multi_axis``), all from ``self.np_random``. ``reset(seed=s, options={"episode": i})``
+draws the disturbances of episode i of an evaluation seeded s instead.
+
+### Episode end
+Truncated after the episode length (1 s = 34 control steps). Terminated early when the
+rates or velocities leave their params1 bounds, z < -1000, or the state becomes non-finite
+(``info["out_of_bounds"]``, ``info["nonfinite"]``). Euler angles never end an episode.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numba import njit
+
+from quadsweep.env.allocation import ALLOCATION_CODES, check_allocation, desaturate_row
+from quadsweep.env.conditions import (
+    KINDS,
+    Condition,
+    SeverityRange,
+    TrainingDistribution,
+    episode_rng,
+    sample_episode,
+    single,
+)
+from quadsweep.env.errors import InputError
+from quadsweep.env.kernels import PWM_MAX, advance_batch
+from quadsweep.env.observations import (
+    CHECK_HIGH,
+    CHECK_LOW,
+    check_obs_set,
+    integrate_error,
+    observation_kernel,
+    observation_layout,
+)
+from quadsweep.env.params import CMD_LIMITS, CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
+from quadsweep.env.pid import altitude_pid_kernel
+from quadsweep.env.queries import n_control_steps, sample_training_query
+from quadsweep.env.reward import EpisodeReward, overshoot_error, plateau_directions, tracking_reward
+
+_NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
+WIND_SCHEDULE_S = 20.0  # a wind training episode is a window of a schedule this long
+
+
+@njit(cache=True)
+def _train_step(
+    state,
+    action,
+    scale,
+    query,
+    direction,
+    penalty,
+    rate_penalty,
+    next_query,
+    next_gust,
+    next_wind,
+    ground,
+    prev_cmd,
+    alt,
+    thrust,
+    integral,
+    factor,
+    aero,
+    wind,
+    j0,
+    P,
+    codes,
+    obs_low,
+    obs_high,
+    obs,
+    cmd,
+    flags,
+    allocate,
+    rec,
+    rec_cmd,
+):
+    """One control step of one quadcopter: altitude loop, allocation, 3 RK4 steps, reward,
+    observation.
+
+    flags [2] (bool, in/out): alive, left bounds; ``allocate``: the allocation's code
+    (env.allocation: 0 the mixer as is, 1 desaturate); returns the reward."""
+    altitude_pid_kernel(state[:, 0], alt[0:1], alt[1:2], 2, CONTROL_DT, THRUST_MAX, thrust)
+    cmd[0, 0] = thrust[0]
+    change = 0.0  # |a_t - a_{t-1}|_1 of the normalised commands
+    for a in range(3):
+        new = min(max(action[a], -1.0), 1.0)
+        change += abs(new - prev_cmd[0, a])
+        prev_cmd[0, a] = new
+        cmd[0, 1 + a] = new * scale[a]
+    if allocate == 1:
+        desaturate_row(cmd, 0, factor[0], P[PWM_MAX])
+    thrust[0] = thrust[0] / THRUST_MAX
+    end = np.empty(1, dtype=np.int64)
+    advance_batch(
+        state,
+        cmd,
+        factor,
+        aero,
+        wind,
+        j0,
+        SUBSTEPS,
+        SIM_DT,
+        P,
+        CHECK_LOW,
+        CHECK_HIGH,
+        rec,
+        rec_cmd,
+        flags[0:1],
+        end,
+        flags[1:2],
+    )
+    err = 0.0
+    for a in range(3):
+        err += abs(query[a] - state[0, 7 + a])
+    if penalty > 0.0:
+        err += penalty * overshoot_error(state[0, 7:10], query, direction)
+    err += rate_penalty * change
+    integrate_error(state, next_query, integral)
+    observation_kernel(
+        state,
+        next_query,
+        thrust,
+        integral,
+        factor,
+        next_gust,
+        next_wind,
+        ground,
+        prev_cmd,
+        codes,
+        obs_low,
+        obs_high,
+        obs,
+    )
+    return tracking_reward(err)
+
+
+class CrazyflieAttitudeEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        obs_set: str = "err3",
+        condition: str | TrainingDistribution = "nominal",
+        model: str = "paper",
+        severity: float | dict | None = None,
+        query_mode: str | None = None,
+        query_class: str = "easy",
+        episode_s: float = 1.0,
+        overshoot_penalty: float = 0.0,
+        action_rate_penalty: float = 0.0,
+        reward_model: EpisodeReward | None = None,
+        allocation: str = "mixer",
+    ):
+        self.preset = get_preset(model)
+        self.allocation = check_allocation(allocation)
+        self._allocate = ALLOCATION_CODES[self.allocation]
+        self.obs_set = check_obs_set(obs_set, model)
+        if isinstance(condition, TrainingDistribution):
+            self.training = condition
+        else:
+            self.training = single(condition, severity, "severity")
+        self.condition = "mixture" if self.training.is_mixture else self.training.members[0].name
+        # The severity of a fixed condition (None when drawn per episode).
+        first = self.training.members[0]
+        drawn = self.training.is_mixture or isinstance(first.severity, SeverityRange)
+        self.severity = None if drawn else Condition(first.name, first.severity).resolved(self.preset)
+        self.query_mode = query_mode or self.preset.train_query_mode
+        self.query_class = query_class
+        self.episode_s = float(episode_s)
+        self.overshoot_penalty = float(overshoot_penalty)
+        self.action_rate_penalty = float(action_rate_penalty)
+        if not self.action_rate_penalty >= 0:
+            raise InputError(f"action_rate_penalty: expected a weight >= 0, got {action_rate_penalty!r}")
+        self.reward_model = reward_model  # None: the tracking reward (env.reward)
+        if not self.overshoot_penalty >= 0:
+            raise InputError(f"overshoot_penalty: expected a weight >= 0, got {overshoot_penalty!r}")
+        if not self.episode_s > 0:
+            raise InputError(f"episode_s: expected a positive duration, got {episode_s!r}")
+        sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
+        self._n_steps = n_control_steps(self.episode_s)
+        self._window_steps = max(n_control_steps(WIND_SCHEDULE_S) - self._n_steps, 1)
+        self._P = pack(self.preset.params)
+        self._ground = float(self.preset.params.drag_ground_velocity)
+        self.layout = observation_layout(obs_set, self.condition)
+        # One frame; with_frame_stack() wraps the env in Gymnasium's stack for stackK layouts.
+        self.observation_space = gym.spaces.Box(self.layout.low, self.layout.high, dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
+        self._scale = np.asarray(CMD_LIMITS)
+        self._obs = np.zeros((1, self.layout.frame_dim), dtype=np.float32)
+        self._prev_cmd = np.zeros((1, 3))  # the previous normalised attitude command
+        self._cmd = np.zeros((1, 4))
+        self._alt = np.zeros(2)  # altitude loop: integral, previous error
+        self._thrust = np.zeros(1)
+        self._integral = np.zeros((1, 3))  # the integrated error, reset every episode
+        self._flags = np.ones(2, dtype=np.bool_)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        episode = (options or {}).get("episode")
+        rng = self.np_random if episode is None else episode_rng(0 if seed is None else seed, episode)
+        name, severity = self.training.draw(rng, self.preset)
+        # Under wind, training episodes start at a random time of a longer gust schedule;
+        # an evaluation episode (options["episode"]) starts at its beginning.
+        offset = int(rng.integers(self._window_steps)) if name == "wind" and episode is None else 0
+        n_ctl = offset + self._n_steps + 1  # one control row past the end, for the last observation
+        dist = sample_episode(rng, name, severity, self.preset, n_ctl, n_ctl * SUBSTEPS)
+        self._state = dist.initial_state[None, :].copy()
+        self._factor = np.array([dist.failure_factor])
+        self._wind = np.ascontiguousarray(dist.wind[None, offset * SUBSTEPS :])
+        self._gust = np.ascontiguousarray(dist.features[offset:])
+        self._aero = KINDS[name].aero
+        query = sample_training_query(self.np_random, self.query_mode, self.episode_s, self.query_class)
+        if name == "motor_failure" and self.preset.failure_zero_yaw_query:
+            query[:, 2] = 0.0
+        self._query = np.concatenate([query, query[-1:]])
+        self._direction = plateau_directions(self._query, self._state[0, 7:10])
+        if self.reward_model is not None:
+            self.reward_model.reset(self._query, CONTROL_DT)
+        self._k = 0
+        self._flags[:] = (True, False)
+        self._alt[:] = 0.0
+        self._thrust[0] = 0.0
+        self._integral[:] = 0.0
+        self._prev_cmd[:] = 0.0
+        integrate_error(self._state, self._query[0:1], self._integral)
+        observation_kernel(
+            self._state,
+            self._query[0:1],
+            self._thrust,
+            self._integral,
+            self._factor,
+            self._gust[0:1],
+            self._wind[:, 0],
+            self._ground,
+            self._prev_cmd,
+            self.layout.codes,
+            self.layout.low,
+            self.layout.high,
+            self._obs,
+        )
+        info = {"failure_factor": float(self._factor[0]), "condition": name, "severity": severity}
+        return self._obs[0].copy(), info
+
+    def step(self, action):
+        k = self._k
+        j = (k + 1) * SUBSTEPS
+        reward = _train_step(
+            self._state,
+            np.asarray(action, dtype=np.float64),
+            self._scale,
+            self._query[k],
+            self._direction[k],
+            self.overshoot_penalty,
+            self.action_rate_penalty,
+            self._query[k + 1 : k + 2],
+            self._gust[k + 1 : k + 2],
+            self._wind[:, j],
+            self._ground,
+            self._prev_cmd,
+            self._alt,
+            self._thrust,
+            self._integral,
+            self._factor,
+            self._aero,
+            self._wind,
+            k * SUBSTEPS,
+            self._P,
+            self.layout.codes,
+            self.layout.low,
+            self.layout.high,
+            self._obs,
+            self._cmd,
+            self._flags,
+            self._allocate,
+            *_NO_RECORD,
+        )
+        if self.reward_model is not None:  # the sample after the step: its rates, its query
+            reward = self.reward_model(k + 1, self._state[0, 7:10], self._query[k + 1])
+        self._k = k + 1
+        nonfinite = not self._flags[0]
+        oob = bool(self._flags[1])
+        terminated = nonfinite or oob
+        truncated = (not terminated) and self._k >= self._n_steps
+        info = {"out_of_bounds": oob, "nonfinite": nonfinite, "t": self._k * CONTROL_DT}
+        return self._obs[0].copy(), (-1.0 if terminated else reward), terminated, truncated, info
+
+
+def with_frame_stack(env: CrazyflieAttitudeEnv) -> gym.Env:
+    """The env as a policy with a ``stackK`` layout sees it: Gymnasium's frame stack (padded
+    with the episode's first frame), flattened; the env itself when K is 1."""
+    k = env.layout.stack
+    if k == 1:
+        return env
+    from gymnasium.wrappers import FlattenObservation, FrameStackObservation
+
+    return FlattenObservation(FrameStackObservation(env, k, padding_type="reset"))

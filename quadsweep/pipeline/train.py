@@ -1,0 +1,285 @@
+"""Training with Stable-Baselines3: model construction, checkpoints, resume, and training
+curves: SB3's episode reward and losses plus each checkpoint's evaluation, as TensorBoard
+event files under the trial's ``tensorboard/`` directory."""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import DDPG, PPO, SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger, configure
+from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv, with_frame_stack
+from quadsweep.errors import InputError
+from quadsweep.pipeline.checkpoint import actor_of_model, add_entries, old_module_paths
+from quadsweep.pipeline.clock import NO_TIME, TrainTime, clocks
+from quadsweep.pipeline.schedules import learning_rate, sbx_scheduled_classes
+from quadsweep.pipeline.spec import TrialSpec
+
+ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
+SBX_MISSING = (
+    "backend: 'sbx' needs the optional sbx extra (SBX and JAX): pip install -e '.[sbx]' "
+    "(make install installs it)"
+)
+
+
+def algo_classes(backend: str = "sb3", fast: bool = True) -> dict[str, type[BaseAlgorithm]]:
+    """The algorithm classes of a backend: SB3 on torch, or SBX (same API, on JAX). SBX's
+    build ``pipelines.sbx_rollout``'s policies, whose env step is cheaper for the same
+    numbers; ``fast=False``: SBX's own policies, the reference they are tested against."""
+    if backend == "sb3":
+        return ALGO_CLASSES
+    try:
+        import sbx
+    except ImportError:
+        raise InputError(SBX_MISSING) from None
+    # SBX's own TD3 and DDPG ignore a learning-rate schedule; these follow it (a constant
+    # rate trains as SBX's classes do, and their checkpoints load into these).
+    classes = {"sac": sbx.SAC, "ppo": sbx.PPO, **sbx_scheduled_classes()}
+    if not fast:
+        return classes
+    from quadsweep.pipeline.sbx_rollout import with_fast_policy
+
+    return {algo: with_fast_policy(algo, cls) for algo, cls in classes.items()}
+
+
+def sb3_defaults_for(backend: str, algo: str) -> dict[str, Any]:
+    """SB3's constructor defaults where the backend's class sets another: ``backend`` changes
+    the framework, not the recipe. SBX's TD3 and DDPG default to a learning rate of 3e-4
+    where SB3's use 1e-3, which alone cost TD3 8 points of the mean OK at 45,000 steps
+    (bench/quality.py). Read from both signatures, so a release that moves one is followed."""
+    if backend == "sb3":
+        return {}
+    ours = inspect.signature(ALGO_CLASSES[algo].__init__).parameters
+    theirs = inspect.signature(algo_classes(backend)[algo].__init__).parameters
+    defaults = {
+        name: p.default
+        for name, p in ours.items()
+        if name in theirs and p.default is not p.empty and p.default != theirs[name].default
+    }
+    # SBX's DDPG gives its critic a rate of its own (1e-3) where SB3's trains both networks at
+    # learning_rate: None makes SBX's critic follow the actor's rate and its schedule.
+    qf = theirs.get("qf_learning_rate")
+    if qf is not None and qf.default is not None and "qf_learning_rate" not in ours:
+        defaults["qf_learning_rate"] = None
+    return defaults
+
+
+def _relu(backend: str):
+    if backend == "sb3":
+        return torch.nn.ReLU
+    import flax.linen
+
+    return flax.linen.relu
+
+
+OFF_POLICY = ("sac", "td3", "ddpg")
+_CHECKPOINT = re.compile(r"step_(\d+)\.zip$")
+_BUFFER = re.compile(r"replay_buffer_(\d+)\.pkl$")
+
+
+def buffer_path(directory: Path, step: int) -> Path:
+    """The replay buffer that goes with checkpoint ``step`` (off-policy algorithms)."""
+    return directory / f"replay_buffer_{step}.pkl"
+
+
+def resume_seed(seed: int, step: int) -> int:
+    """The seed a trial resumed at ``step`` continues with: the same for every resume from
+    that checkpoint (resuming is deterministic), though not the stream an uninterrupted run
+    would have drawn from there (SB3 saves no generator state)."""
+    return int(np.random.SeedSequence([seed, step]).generate_state(1)[0])
+
+
+def make_env(spec: TrialSpec) -> gym.Env:
+    """The training env of a trial (frame-stacked for a ``stackK`` observation set; with the
+    attitude spec's reward for ``reward: stl``, judged by the evaluation's STL preset)."""
+    reward = None
+    if spec.reward == "stl":
+        from quadsweep.stl.reward import StlReward
+
+        reward = StlReward(spec.eval.stl_preset)
+    env = CrazyflieAttitudeEnv(
+        obs_set=spec.obs,
+        condition=spec.training,
+        model=spec.model,
+        query_mode=spec.query_mode,
+        query_class=spec.train_query_class,
+        overshoot_penalty=spec.overshoot_penalty,
+        action_rate_penalty=spec.action_rate_penalty,
+        reward_model=reward,
+        allocation=spec.allocation,
+    )
+    return with_frame_stack(env)
+
+
+def check_hyperparams(spec: TrialSpec) -> None:
+    """Unknown hyperparameters are reported before any training starts."""
+    cls = algo_classes(spec.backend)[spec.algo]
+    accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
+    managed = {"policy_kwargs", "seed", "device", "action_noise", "verbose"}
+    for key in spec.hyperparams:
+        if key not in accepted or key in managed:
+            raise InputError(
+                f"hyperparams.{spec.algo}.{key}: unknown or managed by quadsweep; "
+                f"expected one of {', '.join(sorted(accepted - managed))}"
+            )
+
+
+def build_model(spec: TrialSpec, env, fast: bool = True) -> BaseAlgorithm:
+    """A fresh model: ReLU MLP of spec.layers, gamma 0.99, SB3's defaults otherwise (on
+    either backend), the grid's hyperparameters over them (``fast``: as
+    :func:`algo_classes`)."""
+    check_hyperparams(spec)
+    # A fresh dict each time: SB3's off-policy algorithms mutate the policy_kwargs they get.
+    policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": _relu(spec.backend)}
+    kwargs = {**sb3_defaults_for(spec.backend, spec.algo), "gamma": 0.99, **spec.hyperparams}
+    cls = algo_classes(spec.backend, fast)[spec.algo]
+    if spec.lr_schedule != "constant":
+        rate = kwargs.get(
+            "learning_rate", inspect.signature(cls.__init__).parameters["learning_rate"].default
+        )
+        kwargs["learning_rate"] = learning_rate(spec.lr_schedule, rate)
+    noise = action_noise(spec)
+    if noise is not None:
+        kwargs["action_noise"] = noise
+    return cls(
+        "MlpPolicy", env, policy_kwargs=policy_kwargs, seed=spec.seed, device="cpu", verbose=0, **kwargs
+    )
+
+
+def action_noise(spec: TrialSpec):
+    noise = spec.noise
+    if noise is None:
+        return None
+    mean, sigma = np.zeros(3), noise.sigma * np.ones(3)
+    if noise.kind == "ou":
+        return OrnsteinUhlenbeckActionNoise(mean, sigma)
+    return NormalActionNoise(mean, sigma)
+
+
+def checkpoints_in(directory: Path) -> dict[int, Path]:
+    """Saved checkpoints by training step."""
+    if not directory.is_dir():
+        return {}
+    found = {}
+    for path in directory.iterdir():
+        m = _CHECKPOINT.search(path.name)
+        if m:
+            found[int(m.group(1))] = path
+    return dict(sorted(found.items()))
+
+
+def save_checkpoint(model: BaseAlgorithm, directory: Path, step: int, spec: TrialSpec) -> Path:
+    """The model (with its actor's weights in a safe form: :mod:`quadsweep.pipeline.checkpoint`)
+    and (off-policy) its replay buffer, as one atomic pair.
+
+    Both are written under temporary names; the buffer is renamed first, the zip last: the
+    zip's rename is the commit, so a zip on disk always has its own step's buffer beside it.
+    Then the older buffers go (only the latest is kept; older zips stay, for evaluation)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    final = directory / f"step_{step}.zip"
+    tmp = directory / f".step_{step}.tmp.zip"
+    model.save(tmp)
+    add_entries(tmp, actor_of_model(model, spec.algo), spec.algo, spec.backend, json.loads(spec.canonical()))
+    if spec.algo in OFF_POLICY:
+        buf_tmp = directory / f".replay_buffer_{step}.tmp.pkl"
+        model.save_replay_buffer(buf_tmp)
+        os.replace(buf_tmp, buffer_path(directory, step))
+    os.replace(tmp, final)
+    _keep_only_buffer(directory, step)
+    return final
+
+
+def _keep_only_buffer(directory: Path, step: int) -> None:
+    """Remove every replay buffer but ``step``'s (a crash can leave one of an uncommitted step)."""
+    for path in directory.iterdir():
+        m = _BUFFER.search(path.name)
+        if m and int(m.group(1)) != step:
+            path.unlink(missing_ok=True)
+
+
+# on_checkpoint(step, model, trained) -> {condition label: evaluation metrics}, logged as
+# eval/...; trained: this call's training time up to the checkpoint.
+OnCheckpoint = Callable[[int, BaseAlgorithm, TrainTime], dict[str, dict[str, float]] | None]
+CURVE_METRICS = ("stl_score", "ok_rise", "ok_offset", "ok_overshoot", "chatter")
+
+
+class _Checkpointing(BaseCallback):
+    """Every ``every`` steps: save, then hand the model to ``on_checkpoint`` and log its
+    evaluation beside SB3's own curves."""
+
+    def __init__(self, spec: TrialSpec, directory: Path, on_checkpoint: OnCheckpoint):
+        super().__init__()
+        self.spec, self.directory, self.on_checkpoint = spec, directory, on_checkpoint
+        self.started = clocks()
+        self.outside = NO_TIME  # spent saving and evaluating, not training
+
+    def trained(self) -> TrainTime:
+        return clocks().minus(self.started).minus(self.outside)
+
+    def _on_step(self) -> bool:
+        step = self.num_timesteps
+        if step % self.spec.checkpoint_every == 0 and step <= self.spec.total_steps:
+            t0 = clocks()
+            trained = self.trained()
+            save_checkpoint(self.model, self.directory, step, self.spec)
+            for label, metrics in (self.on_checkpoint(step, self.model, trained) or {}).items():
+                for name in CURVE_METRICS:
+                    self.logger.record(f"eval/{name}/{label}", metrics[name])
+            self.logger.dump(step)
+            self.outside = self.outside.plus(clocks().minus(t0))
+        return True
+
+
+def train(
+    spec: TrialSpec,
+    directory: Path,
+    on_checkpoint: OnCheckpoint,
+    threads: int = 1,
+    curves: Path | None = None,
+) -> tuple[TrainTime, int]:
+    """Train (or resume from the last checkpoint in ``directory``) up to spec.total_steps;
+    with ``curves``, write TensorBoard event files there (a resumed run adds a file).
+
+    Returns (training time excluding checkpoint work, steps trained in this call)."""
+    torch.set_num_threads(max(1, threads))
+    env = make_env(spec)
+    done = checkpoints_in(directory)
+    if done:
+        last = max(done)
+        with old_module_paths():  # the sweep's own file: SB3's loader (it unpickles)
+            model = algo_classes(spec.backend)[spec.algo].load(done[last], env=env, device="cpu")
+        if spec.algo in OFF_POLICY:
+            buffer = buffer_path(directory, last)
+            if not buffer.exists():
+                raise RuntimeError(f"{done[last]}: its replay buffer {buffer.name} is missing; cannot resume")
+            model.load_replay_buffer(buffer)
+            _keep_only_buffer(directory, last)
+        model.action_noise = action_noise(spec)
+        model.set_random_seed(resume_seed(spec.seed, last))
+    else:
+        last = 0
+        model = build_model(spec, env)
+    remaining = spec.total_steps - last
+    if remaining <= 0:
+        return NO_TIME, 0
+    # A logger of our own either way: SB3's default one makes an empty SB3-<date> folder in
+    # the system temp dir at every learn().
+    model.set_logger(configure(str(curves), ["tensorboard"]) if curves is not None else Logger(None, []))
+    callback = _Checkpointing(spec, directory, on_checkpoint)
+    model.learn(
+        total_timesteps=remaining, callback=callback, reset_num_timesteps=not done, progress_bar=False
+    )
+    return callback.trained(), remaining

@@ -1,0 +1,360 @@
+"""One trial of a sweep: train, checkpoint, evaluate every checkpoint under every test
+condition, write the rows. PID baselines are trials with a single checkpoint (step 0)."""
+
+from __future__ import annotations
+
+import json
+import os
+import traceback
+from collections.abc import Callable, Collection
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import NamedTuple
+
+import numba
+import pyarrow.parquet as pq
+
+from quadsweep.env.allocation import fly
+from quadsweep.env.conditions import Condition
+from quadsweep.env.controllers import Controller
+from quadsweep.env.params import get_preset
+from quadsweep.env.pid import make_controller
+from quadsweep.env.policy import PolicyController
+from quadsweep.pipeline.checkpoint import actor_of_model
+from quadsweep.pipeline.clock import NO_TIME, TrainTime
+from quadsweep.pipeline.coupling import coupling_metrics
+from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
+from quadsweep.pipeline.spec import TrialSpec, package_version
+from quadsweep.store import results as R
+from quadsweep.store import schema as S
+
+# Called after each evaluated checkpoint with (step, {condition label: metrics}), where the
+# label is the condition's name at its default severity, ``wind@1.5`` at another; the sweep
+# reports these to Ray Tune.
+Reporter = Callable[[int, dict[str, dict[str, float]]], None]
+
+
+CURVES = "tensorboard"  # the training curves' directory in a trial's directory
+ERROR_LOG = "error.log"  # a failed run's full traceback, in the trial's directory
+
+
+class TrialResult(NamedTuple):
+    trial_id: str
+    status: str
+    error: str
+    checkpoints: int
+    train_wall_s: float
+    train_cpu_s: float
+    steps_per_s: float
+    trained_steps: int  # in this call: less than total_steps when it resumed
+
+
+def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
+    """(trial directory, checkpoint directory) under ``<out>/trials/<trial_id>``."""
+    root = Path(out) / "trials" / spec.trial_id
+    return root, root / "checkpoints"
+
+
+def flying(spec: TrialSpec, controller: Controller) -> Controller:
+    """``controller`` on the trial's vehicle: its commands through the trial's allocation."""
+    return fly(controller, spec.allocation, spec.model)
+
+
+def checkpoint_controller(out: Path, spec: TrialSpec, step: int) -> Controller:
+    """The controller of a stored trial's checkpoint (a PID baseline has only itself), on
+    the trial's vehicle."""
+    if spec.is_baseline:
+        return flying(spec, controller_for(spec.algo))
+    _, ckpt = trial_paths(out, spec)
+    policy = controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition, spec.model)
+    return flying(spec, policy)
+
+
+DONE = ("completed", "stopped")  # states a sweep does not run again
+
+
+def mark_stopped(out: Path, trial_id: str) -> None:
+    """Record that the sweep's scheduler stopped a running trial early: its evaluated
+    checkpoints stay (they are candidates like any other), and a re-run does not train it on."""
+    row = _stored_row(out, trial_id)
+    if row["status"] == "running":  # not if it completed (or failed) meanwhile
+        R.compact(out, trial_id)
+        R.write_trial(out, {**row, "status": "stopped", "finished_at": _now()})
+
+
+def stored_reports(out: Path, spec: TrialSpec) -> list[tuple[int, dict[str, dict]]]:
+    """The (step, {condition label: metrics}) a finished trial reported, from its files, in
+    step order: what the sweep replays to a search or scheduler instead of training again."""
+    preset = get_preset(spec.model)
+    by_step: dict[int, dict[str, dict]] = {}
+    for row in R.read_evaluations(out, spec.trial_id):
+        name = row["test_condition"]
+        label = Condition(name, None if name == "nominal" else row[S.SEVERITY]).label(preset)
+        by_step.setdefault(row["checkpoint_step"], {})[label] = row
+    return sorted(by_step.items())
+
+
+def spec_of_checkpoint(path: Path) -> TrialSpec | None:
+    """The spec of the trial a checkpoint zip of :func:`trial_paths` belongs to; None for a
+    zip outside a trial directory."""
+    spec_file = Path(path).resolve().parent.parent / "spec.json"
+    if not spec_file.is_file():
+        return None
+    return TrialSpec.from_stored(json.loads(spec_file.read_text()))
+
+
+def _now() -> datetime:
+    return datetime.now(UTC).replace(tzinfo=None)
+
+
+def _stored_row(out: Path, trial_id: str) -> dict:
+    """The trial's row as its last run wrote it; {} if it never ran."""
+    path = R.trial_dir(out, trial_id) / "trial.parquet"
+    return pq.read_table(path).to_pylist()[0] if path.exists() else {}
+
+
+def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
+    """(status, attempts) recorded by earlier runs of a trial; ("", 0) if none."""
+    row = _stored_row(out, trial_id)
+    return row.get("status", ""), int(row.get("attempts") or 0)
+
+
+def previous_started(out: Path, trial_id: str):
+    """When the latest earlier run of a trial started (None if it never ran)."""
+    return _stored_row(out, trial_id).get("started_at")
+
+
+def previous_train_time(out: Path, trial_id: str) -> TrainTime:
+    """The training time earlier runs of a trial recorded (up to their last checkpoint)."""
+    row = _stored_row(out, trial_id)
+    return TrainTime(float(row.get("train_wall_s") or 0.0), float(row.get("train_cpu_s") or 0.0))
+
+
+def _trial_row(
+    spec: TrialSpec, status: str, error: str, started, finished, trained: TrainTime, sps, attempts: int
+) -> dict:
+    return {
+        "trial_id": spec.trial_id,
+        "algo": spec.algo,
+        "layers": spec.layers_text(),
+        "n_layers": 0 if spec.is_baseline else len(spec.layers),
+        "width": 0 if spec.is_baseline else max(spec.layers),
+        "obs": spec.obs,
+        "train_condition": spec.train_condition,
+        "train_severity": spec.train_severity_value(),
+        "model": spec.model,
+        "seed": spec.seed,
+        "total_steps": 0 if spec.is_baseline else spec.total_steps,
+        "checkpoints": 1 if spec.is_baseline else spec.checkpoints,
+        "status": status,
+        "error": error,
+        "attempts": attempts,
+        "started_at": started,
+        "finished_at": finished,
+        "train_wall_s": trained.wall_s,
+        "train_cpu_s": trained.cpu_s,
+        "steps_per_s": sps,
+        "spec_json": spec.canonical(),
+        "package_version": package_version(),
+    }
+
+
+def evaluate_checkpoint(
+    spec: TrialSpec,
+    out: Path,
+    step: int,
+    controller: Controller,
+    report: Reporter | None = None,
+    save_trace: bool = False,
+) -> dict[str, dict[str, float]]:
+    """Evaluate one checkpoint under every test condition and write its rows (and, if asked,
+    its traces under ``<out>/traces/``)."""
+    evaluations, episodes, by_condition = [], [], {}
+    preset = get_preset(spec.model)
+    coupling = coupling_metrics(controller, spec.eval.query_class, spec.model)  # once: nominal probes
+    for condition in spec.eval.test_conditions:
+        ev = evaluate_controller(controller, spec.eval, condition, spec.model, coupling)
+        label = condition.label(preset)
+        if save_trace:
+            R.write_atomic(R.trace_table(ev.trace), R.trace_path(out, spec.trial_id, step, label))
+        key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": condition.name}
+        evaluations.append({**key, **ev.metrics})
+        episodes.append({**key, S.SEVERITY: ev.metrics[S.SEVERITY], **ev.episodes})
+        by_condition[label] = ev.metrics
+    R.write_checkpoint(out, spec.trial_id, step, evaluations, episodes)
+    if report is not None:
+        report(step, by_condition)
+    return by_condition
+
+
+def _policy_controller(spec: TrialSpec, model) -> Controller:
+    actor = actor_of_model(model, spec.algo)
+    return flying(spec, PolicyController(actor, spec.obs, spec.train_condition, model=spec.model))
+
+
+def run_trial(
+    spec: TrialSpec,
+    out: str | Path,
+    threads: int = 1,
+    report: Reporter | None = None,
+    raise_errors: bool = False,
+    save_traces: Collection[int] | str = (),
+    curves: bool = True,
+) -> TrialResult:
+    """Run (or resume) a trial; a trial that raises is recorded as failed, with no metric rows.
+
+    ``save_traces``: checkpoint steps whose evaluation traces are written, or ``"all"``;
+    ``curves``: training curves as TensorBoard event files under ``trials/<id>/tensorboard``."""
+    out = Path(out)
+    if not spec.is_baseline:
+        from quadsweep.pipeline.train import check_hyperparams, checkpoints_in, train
+
+        check_hyperparams(spec)  # bad input fails before anything is written
+    # The trial's CPU budget binds the STL kernels' threads as well as torch's.
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    # torch's optimizers create an (empty) inductor cache dir, in the system temp dir unless
+    # told otherwise: keep it under the out dir.
+    os.environ.setdefault("TORCHINDUCTOR_CACHE_DIR", str(out.resolve() / ".cache" / "torchinductor"))
+    if spec.backend == "sbx":  # JAX sizes its thread pools when it starts: bind them first
+        os.environ.setdefault(
+            "XLA_FLAGS",
+            f"--xla_cpu_multi_thread_eigen={'false' if threads == 1 else 'true'} "
+            f"intra_op_parallelism_threads={max(1, threads)}",
+        )
+
+    def wants_trace(step: int) -> bool:
+        return save_traces == "all" or step in save_traces
+
+    root, ckpt_dir = trial_paths(out, spec)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "spec.json").write_text(json.dumps(json.loads(spec.canonical()), indent=2))
+    started = _now()
+    attempts = previous_status(out, spec.trial_id)[1] + 1
+    # Training time behind the stored checkpoints, over every call: a resumed trial adds to
+    # what the earlier calls recorded at their last checkpoint.
+    first_step = 0 if spec.is_baseline else max(checkpoints_in(ckpt_dir), default=0)
+    earlier = previous_train_time(out, spec.trial_id) if first_step else NO_TIME
+    R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier, 0.0, attempts))
+    R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
+    total, sps, n_ckpt, trained = earlier, 0.0, 0, 0
+    try:
+        if spec.is_baseline:
+            baseline = flying(spec, make_controller(spec.algo))
+            evaluate_checkpoint(spec, out, 0, baseline, report, wants_trace(0))
+            n_ckpt = 1
+        else:
+            done = R.evaluated_steps(out, spec.trial_id)
+            for step in checkpoints_in(ckpt_dir):  # saved, not yet evaluated
+                if step not in done:
+                    ctl = checkpoint_controller(out, spec, step)
+                    evaluate_checkpoint(spec, out, step, ctl, report, wants_trace(step))
+
+            def on_checkpoint(step, model, this_call: TrainTime):
+                # Recorded before the evaluation reports it: a scheduler may stop the trial at
+                # the report, and a stopped (or failing) trial keeps what it cost.
+                nonlocal total, sps
+                total = earlier.plus(this_call)
+                sps = (step - first_step) / this_call.wall_s if this_call.wall_s > 0 else 0.0
+                R.write_trial(out, _trial_row(spec, "running", "", started, None, total, sps, attempts))
+                return evaluate_checkpoint(
+                    spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
+                )
+
+            curves_dir = root / CURVES if curves else None
+            this_call, trained = train(spec, ckpt_dir, on_checkpoint, threads, curves_dir)
+            sps = trained / this_call.wall_s if this_call.wall_s > 0 else 0.0
+            total = earlier.plus(this_call)
+            n_ckpt = len(checkpoints_in(ckpt_dir))
+        if spec.eval.falsify is not None:
+            falsify_admitted(spec, out)
+    except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
+        return _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors)
+    R.compact(out, spec.trial_id)  # an ended trial's rows in one file per kind (pipelines.results)
+    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts))
+    return TrialResult(spec.trial_id, "completed", "", n_ckpt, total.wall_s, total.cpu_s, sps, trained)
+
+
+def _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors) -> TrialResult:
+    R.remove_checkpoint_rows(out, spec.trial_id)
+    R.write_text_atomic(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
+    # The exception's own text, without the notes a library appends (JAX adds a paragraph on
+    # its traceback filtering, which would be all `sweep status` shows); error.log has them.
+    summary = traceback.TracebackException.from_exception(exc)
+    summary.__notes__ = None
+    detail = "".join(summary.format_exception_only()).strip()
+    R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
+    if raise_errors:
+        raise exc
+    return TrialResult(spec.trial_id, "failed", detail, 0, total.wall_s, total.cpu_s, sps, trained)
+
+
+def admitted(
+    stored: list[tuple[int, dict[str, dict]]], label: str, pid2: dict | None, is_baseline: bool, rule
+) -> list[tuple[int, dict]]:
+    """(step, metrics) of the stored checkpoints that ``rule`` admits against PID2's metrics
+    under the test condition ``label`` (a PID's one checkpoint always)."""
+    out = []
+    for step, by_condition in stored:
+        metrics = by_condition.get(label)
+        if metrics is not None and (is_baseline or rule.admits(metrics, pid2)):
+            out.append((step, metrics))
+    return out
+
+
+def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
+    """``eval.falsify``: search the worst case of each checkpoint that the report's rule
+    admits against PID2 under a test condition (a PID: its one checkpoint), under that
+    condition; rows already stored are kept, so a resumed trial searches only what is left."""
+    from quadsweep.pipeline.falsify import falsify, search_space, worst_case_dict
+    from quadsweep.pipeline.selection import RULE
+    from quadsweep.stl.observers import CLAUSES
+
+    fs = spec.eval.falsify
+    rows = R.read_falsification(out, spec.trial_id)
+    done = {tuple(r[k] for k in S.FALSIFICATION_KEY) for r in rows}
+    stored = stored_reports(out, spec)
+    for condition in spec.eval.test_conditions:
+        label = condition.label(get_preset(spec.model))
+        pid2 = None
+        if not spec.is_baseline:
+            reference = flying(spec, make_controller("pid2"))
+            pid2 = evaluate_controller(reference, spec.eval, condition, spec.model).metrics
+        for step, metrics in admitted(stored, label, pid2, spec.is_baseline, RULE):
+            key = (
+                spec.trial_id,
+                step,
+                condition.name,
+                metrics[S.SEVERITY],
+                fs.optimizer,
+                fs.budget,
+                fs.seed,
+                fs.objective,
+            )
+            if key in done:
+                continue
+            space = search_space(
+                spec.eval.query_class,
+                condition.name,
+                condition.severity,
+                spec.model,
+                horizon_s=spec.eval.horizon_s,
+            )
+            ctl = checkpoint_controller(out, spec, step)
+            res = falsify(ctl, space, fs.budget, fs.optimizer, fs.seed, fs.objective, spec.eval.stl_preset)
+            per_clause = res.worst_margins.min(axis=0)
+            about = {"controller": spec.algo if spec.is_baseline else f"{spec.trial_id}@{step}"}
+            rows.append(
+                {
+                    **dict(zip(S.FALSIFICATION_KEY, key, strict=True)),
+                    S.WORST_ROBUSTNESS: res.worst_value,
+                    **{f"worst_{c}": float(v) for c, v in zip(CLAUSES, per_clause, strict=True)},
+                    "worst_axis": "pqr"[res.worst_axis],
+                    "worst_clause": CLAUSES[res.worst_clause],
+                    "tried": res.tried,
+                    "violating": res.violating,
+                    "search_s": res.search_s,
+                    "worst_case_json": json.dumps(worst_case_dict(space, res.worst, **about)),
+                }
+            )
+            R.write_falsification(out, spec.trial_id, rows)  # after each search: resumable
+    return rows

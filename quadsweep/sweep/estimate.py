@@ -1,0 +1,339 @@
+"""What a sweep will cost before it runs (``sweep run --dry-run``): its trials by state, the
+training steps left, the CPU-hours and the wall time. Starts no Ray and trains no trial.
+
+Rates, in training steps per CPU-second of one trial (the process's clock, every thread: what
+a trial's ``train_cpu_s`` bills, and unlike wall time blind to other processes on the
+machine), come per algorithm and backend from the out dir's own history (the median of its
+completed and stopped trials of that algorithm and backend: the steps of their last
+checkpoint over their ``train_cpu_s``), else from short training runs measured here
+(:func:`measure_rate`: the best of three windows) on the largest network of that algorithm
+and backend in the grid (an upper bound of the cost of its smaller ones). The evaluation of
+a checkpoint under one test condition costs the median ``simulate_s + stl_s`` of the
+history, else one PID2 evaluation timed here (a network's inference makes it somewhat
+dearer). What is measured here is kept for this machine (:mod:`sweep.machine_rates`): a
+later dry run of the same work prices it from the same figure, not from a new few seconds
+of a drifting machine, unless told to ``--remeasure``. The wall time assumes each trial
+keeps its CPUs busy and the trials pack perfectly onto the concurrent slots: a lower bound.
+
+With a scheduler, every trial trained to the end is an upper bound. Under ASHA the dry run
+also gives an expected figure: the upper bound's learned-trial seconds times the share of
+checkpoints that ASHA lets the trials reach, :func:`asha_expected_share`, assumed from a
+model of its promotions, not measured: the trials arrive in a random order (the sweep
+shuffles them) with scores whose ranks hold from rung to rung, and at each rung
+``grace * reduction^k`` below the last checkpoint a trial goes on when its score is at
+least the ``1 - 1/reduction`` quantile of those recorded at that rung so far, itself
+included (Ray Tune's rule), which lets the first trials through. On ``bench/pruning.py``'s
+16-trial grid (grace 1, reduction 4, 18 checkpoints) the model gives 0.306, where that
+benchmark's 200-order replay of real learning curves measured a median of 0.305. The
+median stopping rule has no such model: its figure stays the upper bound.
+"""
+
+from __future__ import annotations
+
+import bisect
+import contextlib
+import itertools
+import os
+import statistics
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.sweep import machine_rates
+from quadsweep.sweep.grid import Grid
+
+
+def asha_expected_share(
+    n_trials: int,
+    grace: int,
+    reduction: int,
+    checkpoints: int,
+    samples: int | None = None,
+    seed: int = 0,
+    prior: int = 0,
+) -> float:
+    """The expected share of the learned trials' checkpoints that ASHA lets them reach (the
+    module docstring's model), over ``samples`` seeded random arrival orders (default: enough
+    for 64,000 trials in all, a standard error near 0.001). ``prior``: trials that arrived
+    before these (a re-run replays its done trials to the scheduler first): they fill the
+    rungs, and only the ``n_trials`` after them are counted."""
+    if n_trials <= 0:
+        return 1.0
+    samples = samples or max(200, 64_000 // n_trials)
+    rungs, r = [], grace
+    while r < checkpoints:
+        rungs.append(r)
+        r *= reduction
+    rng = np.random.default_rng(seed)
+    q = 1.0 - 1.0 / reduction
+    total = 0
+    for _ in range(samples):
+        recorded: dict[int, list[float]] = {r: [] for r in rungs}
+        for i, score in enumerate(rng.random(prior + n_trials)):
+            reached = checkpoints
+            for r in rungs:
+                bisect.insort(recorded[r], score)
+                if score < _quantile(recorded[r], q):
+                    reached = r
+                    break
+            if i >= prior:
+                total += reached
+    return total / (samples * n_trials * checkpoints)
+
+
+def _quantile(ordered: list[float], q: float) -> float:
+    """numpy's default (linear) percentile of a sorted list."""
+    pos = q * (len(ordered) - 1)
+    lo = int(pos)
+    hi = min(lo + 1, len(ordered) - 1)
+    return ordered[lo] + (ordered[hi] - ordered[lo]) * (pos - lo)
+
+
+class Estimate(NamedTuple):
+    counts: dict[str, int]  # new, completed, stopped, to_resume, failed
+    steps_left: int
+    rates: dict[tuple[str, str], tuple[float, str]]  # (algo, backend) -> (steps/s, its source)
+    eval_s: tuple[float, str]  # one checkpoint under one test condition
+    cpu_hours: float
+    wall_hours: float
+    concurrency: int
+    cpus_per_trial: int
+    expected_cpu_hours: float | None = None  # under ASHA: the model's expected bill
+    asha_share: float | None = None
+
+
+def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float], dict[str, dict]]:
+    """Steps per CPU-second of finished trials per (algo, backend), evaluation seconds, every
+    trial's row."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from quadsweep.store.results import read_metric_table
+
+    rates: dict[tuple[str, str], list[float]] = {}
+    evals: list[float] = []
+    rows: dict[str, dict] = {}
+    for path in sorted((out / "results").glob("*/trial.parquet")):
+        row = pq.read_table(path).to_pylist()[0]
+        rows[row["trial_id"]] = row
+        table = read_metric_table(path.parent, "evaluations", ["checkpoint_step", "simulate_s", "stl_s"])
+        records = table.to_pylist() if table is not None else []
+        evals += [r["simulate_s"] + r["stl_s"] for r in records]
+        trained = max((r["checkpoint_step"] for r in records), default=0)
+        if row["status"] in ("completed", "stopped") and trained and (row.get("train_cpu_s") or 0) > 0:
+            backend = json.loads(row["spec_json"]).get("backend", "sb3")
+            rates.setdefault((row["algo"], backend), []).append(trained / row["train_cpu_s"])
+    return rates, evals, rows
+
+
+WINDOWS = 3
+
+
+@contextlib.contextmanager
+def on_one_cpu():
+    """Every thread of this process bound to one of its CPUs while the block runs, and back to
+    what it had after. A trial of one CPU shares the machine with the others, so the threads
+    of JAX's and torch's pools have no idle core to spin on; measured alone on an idle
+    machine, they do and bill it (``bench/rate_binding.py``; docs/bill.md, "The dry run").
+    Threads started inside inherit the binding; all are given back the old set on leaving.
+    Where the OS cannot bind, a no-op."""
+    if not hasattr(os, "sched_setaffinity"):
+        yield
+        return
+    allowed = os.sched_getaffinity(0)
+
+    def bind(cpus: set[int]) -> None:
+        for tid in os.listdir("/proc/self/task"):
+            with contextlib.suppress(OSError):  # a thread that ended meanwhile
+                os.sched_setaffinity(int(tid), cpus)
+
+    bind({min(allowed)})
+    try:
+        yield
+    finally:
+        bind(allowed)
+
+
+def measure_rate(
+    spec: TrialSpec, steps: int | None = None, warmup: int | None = None, bind: bool = True
+) -> float:
+    """Training steps per CPU-second of ``spec``'s algorithm, backend and hyperparameters on
+    this machine, on one thread and (``bind``) one CPU (:func:`on_one_cpu`) as a trial of one
+    CPU runs: the best of ``WINDOWS`` consecutive windows of ``steps`` steps, from ``warmup``
+    steps after learning starts (the
+    first updates compile SBX's JAX functions: not the rate of a long run). The best window,
+    not the mean: what the machine's other work adds is noise on top of the cost, never below
+    it. Defaults: an off-policy algorithm windows of 1,000 steps after 300; PPO windows of one
+    rollout of ``n_steps`` (so each holds exactly one update) after its first rollout and
+    update (the first update compiles)."""
+    os.environ.setdefault(  # as pipelines.trial binds a one-CPU trial, before JAX starts
+        "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    )
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
+
+    from quadsweep.pipeline.train import build_model, make_env
+
+    torch.set_num_threads(1)
+    model = build_model(spec, make_env(spec))
+    model.set_logger(Logger(None, []))
+    start = int(getattr(model, "learning_starts", 0))
+    # on-policy (PPO): its rollout length; off-policy models' n_steps are n-step returns
+    rollout = int(model.n_steps) * int(getattr(model, "n_envs", 1) or 1) if spec.algo == "ppo" else 0
+    if warmup is None:
+        warmup = rollout + 1 if rollout else 300
+    if steps is None:
+        steps = rollout if rollout else 1000
+    marks = {start + warmup + k * steps: 0.0 for k in range(WINDOWS + 1)}
+
+    class Clock(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps in marks:
+                marks[self.num_timesteps] = time.process_time()
+            return self.num_timesteps < max(marks)
+
+    with on_one_cpu() if bind else contextlib.nullcontext():
+        model.learn(total_timesteps=max(marks) + max(rollout, 1), callback=Clock(), progress_bar=False)
+    clock = [marks[k] for k in sorted(marks)]
+    return steps / min(b - a for a, b in itertools.pairwise(clock))
+
+
+def _pid_eval_seconds(spec: TrialSpec) -> float:
+    """One PID2 evaluation of ``spec``'s first test condition, in seconds (after a compile)."""
+    from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
+
+    ctl = controller_for("pid2")
+    evaluate_controller(ctl, spec.eval, spec.eval.test_conditions[0], spec.model)  # compile
+    t0 = time.perf_counter()
+    evaluate_controller(ctl, spec.eval, spec.eval.test_conditions[0], spec.model)
+    return time.perf_counter() - t0
+
+
+def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool = False) -> Estimate:
+    """The cost of running ``grid`` into ``out`` from where it stands. Rates and evaluation
+    seconds measured here are kept for this machine (sweep.machine_rates) and reused by later
+    dry runs unless ``remeasure``."""
+    from quadsweep.pipeline.trial import DONE
+    from quadsweep.store.results import evaluated_steps
+
+    history_rates, history_evals, rows = _history(Path(out))
+    counts = {"new": 0, "completed": 0, "stopped": 0, "to_resume": 0, "failed": 0}
+    left: list[tuple[TrialSpec, int, int]] = []  # (spec, steps left, evaluations left)
+    for spec in grid.all_trials:
+        row = rows.get(spec.trial_id)
+        status = row["status"] if row else None
+        if status in DONE:
+            counts[status] += 1
+            continue
+        counts["new" if row is None else "failed" if status == "failed" else "to_resume"] += 1
+        conditions = len(spec.eval.test_conditions)
+        if spec.is_baseline:
+            left.append((spec, 0, conditions))
+            continue
+        done = evaluated_steps(out, spec.trial_id) if row is not None and status != "failed" else set()
+        last = max(done, default=0)
+        left.append((spec, spec.total_steps - last, (spec.checkpoints - len(done)) * conditions))
+    rates: dict[tuple[str, str], tuple[float, str]] = {}
+    for key in sorted({(spec.algo, spec.backend) for spec, _, _ in left if not spec.is_baseline}):
+        if key in history_rates:
+            rates[key] = (statistics.median(history_rates[key]), "this out dir's history")
+            continue
+        largest = max(
+            (s for s, _, _ in left if (s.algo, s.backend) == key),
+            key=lambda s: (sum(s.layers), len(s.layers)),
+        )
+        rates[key] = machine_rates.measured(
+            machine_rates.training_key(largest),
+            f"measured here on {largest.layers_text()}",
+            lambda spec=largest: measure_rate(spec),
+            remeasure,
+        )
+    if history_evals:
+        eval_s = (statistics.median(history_evals), "this out dir's history")
+    elif left:
+        first = (grid.trials or grid.baselines)[0]
+        eval_s = machine_rates.measured(
+            machine_rates.evaluation_key(first),
+            "a PID2 evaluation timed here",
+            lambda: _pid_eval_seconds(first),
+            remeasure,
+        )
+    else:
+        eval_s = (0.0, "nothing left")
+    cpus = grid.resources.cpus_per_trial
+    concurrency = workers or grid.resources.workers or max(1, (os.cpu_count() or 1) // cpus)
+    # CPU-seconds per trial: training at its measured rate, and its evaluations
+    trial_seconds = [
+        (0.0 if spec.is_baseline else steps / rates[spec.algo, spec.backend][0]) + n_evals * eval_s[0]
+        for spec, steps, n_evals in left
+    ]
+    total_s = sum(trial_seconds)
+    expected, share = None, None
+    if grid.tune.scheduler == "asha":
+        learned = [
+            (spec, s) for (spec, _, _), s in zip(left, trial_seconds, strict=True) if not spec.is_baseline
+        ]
+        if learned:
+            checkpoints = int(statistics.median(spec.checkpoints for spec, _ in learned))
+            tune = grid.tune
+            by_bracket: dict[tuple, list[float]] = {}  # one scheduler per bracket (tune.brackets)
+            for spec, seconds in learned:
+                by_bracket.setdefault(tune.bracket_of(spec), []).append(seconds)
+            saved, learned_s = 0.0, sum(s for _, s in learned)
+            for key, seconds in by_bracket.items():
+                # a re-run replays the bracket's done trials to its scheduler first
+                prior = sum(
+                    1
+                    for t in grid.trials
+                    if tune.bracket_of(t) == key and rows.get(t.trial_id, {}).get("status") in DONE
+                )
+                part = asha_expected_share(
+                    len(seconds), tune.grace_period, tune.reduction_factor, checkpoints, prior=prior
+                )
+                saved += sum(seconds) * (1.0 - part)
+            share = 1.0 - saved / learned_s if learned_s > 0 else 1.0
+            expected = (total_s - saved) / 3600.0
+    return Estimate(
+        counts,
+        sum(steps for _, steps, _ in left),
+        rates,
+        eval_s,
+        cpu_hours=total_s / 3600.0,
+        wall_hours=total_s / cpus / concurrency / 3600.0,
+        concurrency=concurrency,
+        cpus_per_trial=cpus,
+        expected_cpu_hours=expected,
+        asha_share=share,
+    )
+
+
+def estimate_lines(grid: Grid, est: Estimate) -> list[str]:
+    c = est.counts
+    lines = [
+        f"sweep {grid.name} (dry run: no Ray started, nothing trained)",
+        f"trials: {sum(c.values())} (new {c['new']}, completed {c['completed']}, stopped {c['stopped']}, "
+        f"to resume {c['to_resume']}, failed {c['failed']})",
+        f"training steps left: {est.steps_left:,}",
+    ]
+    for (algo, backend), (rate, source) in sorted(est.rates.items()):
+        lines.append(f"  {algo} ({backend}): {rate:.0f} steps per CPU-second ({source})")
+    lines.append(f"  evaluation: {est.eval_s[0]:.2f} s per checkpoint and test condition ({est.eval_s[1]})")
+    bound = (
+        " (an upper bound: the scheduler stops some trials early)" if grid.tune.scheduler != "none" else ""
+    )
+    lines.append(
+        f"estimate: {est.cpu_hours:,.2f} CPU-hours{bound}; {est.wall_hours:,.2f} h of wall time on "
+        f"{est.concurrency} concurrent trials of {est.cpus_per_trial} CPU(s) (perfect packing: a lower bound)"
+    )
+    if est.expected_cpu_hours is not None:
+        lines.append(
+            f"expected under ASHA: {est.expected_cpu_hours:,.2f} CPU-hours: the learned trials at "
+            f"{est.asha_share:.3f} of their checkpoints (assumed, from a model of ASHA's promotions "
+            f"in a random order, sweep.estimate; the rates above are measured)"
+        )
+    return lines

@@ -1,0 +1,475 @@
+"""grid.yaml: a validated description of a sweep, expanded into trial specs.
+
+```yaml
+name: smoke
+axes:                      # a mapping, or a list of mappings (their union)
+  algo: [sac, td3]
+  layers: [[16, 16]]       # or: depths: [1, 2] and widths: [4, 8]
+  obs: [err3]              # a base set, then +features: err3+wind+failure (env.observations)
+  train_condition: [nominal]   # or wind, wind@2.0, {wind: [1.5, 3.0]}: severities (env.conditions);
+      # {wind: {uniform: [0, 3]}}: drawn per episode; {mixture: {nominal: 0.5, wind: 0.5}}
+  seed: [0]
+total_steps: 2000          # or by algorithm, {sac: 2000, td3: 4000}: one wall budget, two speeds
+checkpoints: 2
+hyperparams: {sac: {learning_starts: 100}}
+action_noise: {td3: {kind: normal, sigma: 0.1}}
+model: paper
+backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
+query_mode: null           # the model preset's training queries
+train_query_class: easy    # the class of multi_axis training queries (easy, medium, hard)
+overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (env.reward)
+reward: tracking           # or stl: the attitude spec's clause margins at every step (stl.reward)
+action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
+allocation: mixer          # or desaturate: a capped motor 1's share made by the others (env.allocation)
+lr_schedule: constant      # or linear: the learning rate falls to 0 at total_steps (pipelines.schedules)
+eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
+       stl_preset: published, eval_seed: 0}
+baselines: [pid1, pid2]    # evaluated once, no training
+resources: {workers: 2, cpus_per_trial: 1}
+tune: {scheduler: asha, grace_period: 1, reduction_factor: 2}   # early stopping (TuneSpec)
+```
+
+Errors name the YAML path of the offending key, e.g.
+``axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from quadsweep.env.conditions import parse_training_entries
+from quadsweep.env.observations import split_obs
+from quadsweep.env.queries import QUERY_CLASSES
+from quadsweep.errors import InputError, input_errors
+from quadsweep.pipeline.spec import (
+    ALGORITHMS,
+    BASELINES,
+    LR_SCHEDULES,
+    REWARDS,
+    EvalSpec,
+    NoiseSpec,
+    TrialSpec,
+    from_mapping,
+)
+from quadsweep.sweep.grid_fields import BRACKET_FIELDS, DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
+
+# The keys the parser accepts, from the field table the grid reference is generated from.
+TOP = tuple(f.path for f in FIELDS if "." not in f.path)
+AXES = tuple(f.path.removeprefix("axes.") for f in FIELDS if f.path.startswith("axes."))
+
+
+class GridError(InputError):
+    """A malformed grid; the message starts with the YAML path of the offending key."""
+
+
+@dataclass(frozen=True)
+class Resources:
+    workers: int | None = None  # None: the number of CPUs
+    cpus_per_trial: int = 1
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """Early stopping with Ray Tune's own schedulers (grid.yaml's ``tune:`` block).
+
+    ``grace_period`` counts checkpoints a trial runs before it may be stopped (Tune's clock is
+    the checkpoint's number, so a resumed trial keeps its place and algorithms of different
+    step budgets share the rungs); ``reduction_factor``: ASHA keeps
+    the best 1/reduction_factor at each rung; ``metric`` is any ``stl_score/<test condition>``
+    the trials report (the latest checkpoint's) or ``stl_score_best/<test condition>`` (the
+    trial's best so far, what the report selects on), ``mode`` max or min."""
+
+    scheduler: str = "none"
+    grace_period: int = 1
+    reduction_factor: int = 2
+    metric: str = "stl_score/nominal"
+    mode: str = "max"
+    search: str = "none"  # optuna: sample the hyperparameter distributions, num_samples per point
+    num_samples: int = 1
+    # Of the search's sampler (the same seed proposes the same values) and, under a scheduler,
+    # of the order the trials start in (sweep.orchestrate.scheduling_order).
+    seed: int = 0
+    # Trial fields whose every value gets a scheduler of its own (e.g. algo, train_condition):
+    # trials compete only within their bracket, so a slow starter is judged against its peers.
+    brackets: tuple[str, ...] = ()
+
+    def bracket_of(self, spec: TrialSpec) -> tuple:
+        return tuple(str(getattr(spec, name)) for name in self.brackets)
+
+    @property
+    def study(self) -> str:
+        """The trials' study key: "" without a scheduler or search, else a hash of this block."""
+        if self.scheduler == "none" and self.search == "none":
+            return ""
+        text = f"{self.scheduler}:{self.grace_period}:{self.reduction_factor}:{self.metric}:{self.mode}"
+        text += f":{self.seed}"  # the order trials start in decides what a scheduler stops
+        if self.brackets:  # who competes with whom
+            text += ":brackets=" + ",".join(self.brackets)
+        if self.search != "none":
+            text += f":{self.search}:{self.num_samples}"
+        return hashlib.sha256(text.encode()).hexdigest()[:8]
+
+
+@dataclass(frozen=True)
+class Grid:
+    name: str
+    trials: tuple[TrialSpec, ...]
+    baselines: tuple[TrialSpec, ...]
+    resources: Resources = field(default_factory=Resources)
+    tune: TuneSpec = field(default_factory=TuneSpec)
+    # algo -> hyperparameter -> (distribution, its arguments): what tune.search samples
+    search_space: dict[str, dict[str, tuple[str, list]]] = field(default_factory=dict)
+
+    @property
+    def all_trials(self) -> tuple[TrialSpec, ...]:
+        return self.baselines + self.trials
+
+
+def _list(value: Any, path: str) -> list:
+    if not isinstance(value, list) or not value:
+        raise GridError(f"{path}: expected a non-empty list, got {value!r}")
+    return value
+
+
+def _choices(values: list, path: str, allowed, what: str) -> list:
+    for i, v in enumerate(values):
+        if v not in allowed:
+            raise GridError(f"{path}[{i}]: unknown {what} {v!r}; expected one of {', '.join(allowed)}")
+    return values
+
+
+def _positive_ints(values: list, path: str) -> list[int]:
+    for i, v in enumerate(values):
+        if not (isinstance(v, int) and not isinstance(v, bool) and v > 0):
+            raise GridError(f"{path}[{i}]: expected a positive integer, got {v!r}")
+    return values
+
+
+def _layer_lists(axes: dict, path: str) -> list[tuple[int, ...]]:
+    if "layers" in axes and ("depths" in axes or "widths" in axes):
+        raise GridError(f"{path}: give either layers or depths and widths, not both")
+    if "layers" in axes:
+        out = []
+        for i, layers in enumerate(_list(axes["layers"], f"{path}.layers")):
+            out.append(tuple(_positive_ints(_list(layers, f"{path}.layers[{i}]"), f"{path}.layers[{i}]")))
+        return out
+    if "depths" in axes or "widths" in axes:
+        if not ("depths" in axes and "widths" in axes):
+            raise GridError(f"{path}: depths and widths go together")
+        depths = _positive_ints(_list(axes["depths"], f"{path}.depths"), f"{path}.depths")
+        widths = _positive_ints(_list(axes["widths"], f"{path}.widths"), f"{path}.widths")
+        return [(w,) * d for d in depths for w in widths]
+    return [(64, 64)]
+
+
+def _expand_block(axes: Any, path: str) -> list[dict]:
+    if not isinstance(axes, dict):
+        raise GridError(f"{path}: expected a mapping of axes, got {axes!r}")
+    for key in axes:
+        if key not in AXES:
+            raise GridError(f"{path}.{key}: unknown axis; expected one of {', '.join(AXES)}")
+    if "algo" not in axes:
+        raise GridError(f"{path}.algo: missing; expected a list of algorithms")
+    algos = _choices(_list(axes["algo"], f"{path}.algo"), f"{path}.algo", ALGORITHMS, "algorithm")
+    layers = _layer_lists(axes, path)
+    obs = _list(axes.get("obs", ["err3"]), f"{path}.obs")
+    for i, o in enumerate(obs):
+        try:
+            split_obs(o, f"{path}.obs[{i}]")
+        except input_errors() as exc:
+            raise GridError(str(exc)) from None
+    conds = []
+    for i, entry in enumerate(_list(axes.get("train_condition", ["nominal"]), f"{path}.train_condition")):
+        try:
+            conds += parse_training_entries(entry, f"{path}.train_condition[{i}]")
+        except input_errors() as exc:
+            raise GridError(str(exc)) from None
+    seeds = axes.get("seed", [0])
+    for i, s in enumerate(_list(seeds, f"{path}.seed")):
+        if not (isinstance(s, int) and not isinstance(s, bool)):
+            raise GridError(f"{path}.seed[{i}]: expected an integer, got {s!r}")
+    shaping = [[(key, v) for v in _shaping_axis(axes, key, path)] for key in SHAPING_AXES if key in axes]
+    return [
+        dict(algo=a, layers=ly, obs=o, seed=s, **c, **dict(shape))
+        for a, ly, o, c, s, *shape in itertools.product(algos, layers, obs, conds, seeds, *shaping)
+    ]
+
+
+# Training fields that may be axes of a block as well as top-level keys (one place or the other).
+SHAPING_AXES = ("reward", "overshoot_penalty", "train_query_class", "lr_schedule")
+
+
+def _shaping_axis(axes: dict, key: str, path: str) -> list:
+    values = _list(axes[key], f"{path}.{key}")
+    if key == "reward":
+        return _choices(values, f"{path}.reward", REWARDS, "reward")
+    if key == "train_query_class":
+        return _choices(values, f"{path}.train_query_class", QUERY_CLASSES, "query class")
+    if key == "lr_schedule":
+        return _choices(values, f"{path}.lr_schedule", LR_SCHEDULES, "learning-rate schedule")
+    for i, v in enumerate(values):
+        if not (isinstance(v, int | float) and not isinstance(v, bool) and v >= 0):
+            raise GridError(f"{path}.{key}[{i}]: expected a weight >= 0, got {v!r}")
+    return values
+
+
+def parse_grid(data: Any, source: str = "grid") -> Grid:
+    """Validate a grid mapping and expand it into trial specs (baselines first)."""
+    if not isinstance(data, dict):
+        raise GridError(f"{source}: expected a mapping at the top level")
+    for key in data:
+        if key not in TOP:
+            raise GridError(f"{key}: unknown key; expected one of {', '.join(TOP)}")
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip() or "/" in name:
+        raise GridError(f"name: expected a non-empty name without '/', got {name!r}")
+    if "axes" not in data:
+        raise GridError("axes: missing; expected the algorithms, layers, ... to sweep")
+    blocks = _list(data["axes"], "axes") if isinstance(data["axes"], list) else [data["axes"]]
+    points = []
+    for i, block in enumerate(blocks):
+        path = "axes" if not isinstance(data["axes"], list) else f"axes[{i}]"
+        points += _expand_block(block, path)
+        for key in SHAPING_AXES:
+            if isinstance(block, dict) and key in block and key in data:
+                raise GridError(f"{path}.{key}: also given at the top level; expected it in one place")
+
+    try:
+        ev = from_mapping(EvalSpec, data.get("eval") or {}, "eval")
+    except input_errors() as exc:
+        raise GridError(str(exc)) from None
+    hyper = data.get("hyperparams") or {}
+    noise = data.get("action_noise") or {}
+    for key, mapping in (("hyperparams", hyper), ("action_noise", noise)):
+        if not isinstance(mapping, dict):
+            raise GridError(f"{key}: expected a mapping by algorithm, got {mapping!r}")
+        for algo in mapping:
+            if algo not in ALGORITHMS:
+                raise GridError(f"{key}.{algo}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
+            if not isinstance(mapping[algo], dict):
+                raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
+    hyper, space = _split_distributions(hyper)
+    common = {
+        k: data[k]
+        for k in (
+            "checkpoints",
+            "model",
+            "query_mode",
+            "train_query_class",
+            "backend",
+            "overshoot_penalty",
+            "reward",
+            "action_rate_penalty",
+            "allocation",
+            "lr_schedule",
+        )
+        if k in data
+    }
+    steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p["algo"] for p in points})
+    tune_spec = _tune(data.get("tune"), data, ev)
+    if any(space.values()) and tune_spec.search == "none":
+        algo, name = next((a, n) for a, d in space.items() for n in d)
+        raise GridError(
+            f"hyperparams.{algo}.{name}: a distribution needs a search (tune: {{search: optuna}})"
+        )
+    if tune_spec.search != "none" and not any(space.values()):
+        raise GridError(f"tune.search: {tune_spec.search} needs at least one hyperparameter distribution")
+    trials = []
+    for point in points:
+        algo = point["algo"]
+        # A searched hyperparameter's name and type are checked like the others' (with a value
+        # from its range), before anything runs.
+        probe = {**hyper.get(algo, {}), **{k: d[1][0] for k, d in space.get(algo, {}).items()}}
+        _trial({**point, **common, "total_steps": steps[algo], "eval": ev, "hyperparams": probe})
+        kw = {
+            **point,
+            **common,
+            "total_steps": steps[algo],
+            "eval": ev,
+            "hyperparams": dict(hyper.get(algo, {})),
+            "study": tune_spec.study,
+        }
+        if algo in noise:
+            kw["action_noise"] = _noise(noise[algo], f"action_noise.{algo}")
+        trials.append(_trial(kw))
+    baselines = []
+    for i, b in enumerate(data.get("baselines") or []):
+        if b not in BASELINES:
+            raise GridError(f"baselines[{i}]: unknown baseline {b!r}; expected one of {', '.join(BASELINES)}")
+        vehicle = {k: data[k] for k in ("model", "allocation") if k in data}
+        baselines.append(_trial({"algo": b, **vehicle, "eval": ev}))
+    res = data.get("resources") or {}
+    if not isinstance(res, dict):
+        raise GridError(f"resources: expected a mapping, got {res!r}")
+    for key in res:
+        if key not in ("workers", "cpus_per_trial"):
+            raise GridError(f"resources.{key}: unknown; expected workers or cpus_per_trial")
+    for key in ("workers", "cpus_per_trial"):
+        v = res.get(key)
+        if v is not None and not (isinstance(v, int) and v > 0):
+            raise GridError(f"resources.{key}: expected a positive integer, got {v!r}")
+    ids = [t.trial_id for t in baselines + trials]
+    if len(set(ids)) != len(ids):
+        raise GridError("axes: the grid repeats a point (two trials with the same trial_id)")
+    return Grid(
+        name,
+        tuple(trials),
+        tuple(baselines),
+        Resources(res.get("workers"), res.get("cpus_per_trial", 1)),
+        tune_spec,
+        space,
+    )
+
+
+def _steps_by_algo(value: Any, algos: set[str]) -> dict[str, Any]:
+    """``total_steps``: one number for every algorithm, or a mapping by algorithm."""
+    if not isinstance(value, dict):
+        return {a: value for a in algos}
+    for algo in value:
+        if algo not in ALGORITHMS:
+            raise GridError(f"total_steps.{algo}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
+    missing = sorted(algos - set(value))
+    if missing:
+        raise GridError(f"total_steps.{missing[0]}: missing; the axes train {missing[0]}")
+    return dict(value)
+
+
+def _split_distributions(hyper: dict) -> tuple[dict, dict]:
+    """Hyperparameters into fixed values and the distributions ``{kind: args}`` to search."""
+    fixed: dict[str, dict] = {}
+    space: dict[str, dict[str, tuple[str, list]]] = {}
+    for algo, params in hyper.items():
+        for name, value in params.items():
+            path = f"hyperparams.{algo}.{name}"
+            kind = next(iter(value)) if isinstance(value, dict) and len(value) == 1 else None
+            if kind is None:
+                fixed.setdefault(algo, {})[name] = value
+                continue
+            if kind not in DISTRIBUTIONS:
+                raise GridError(
+                    f"{path}: unknown distribution {kind!r}; expected one of {', '.join(DISTRIBUTIONS)}"
+                )
+            args = value[kind]
+            if kind == "choice":
+                if not isinstance(args, list) or not args:
+                    raise GridError(f"{path}.choice: expected a non-empty list of values, got {args!r}")
+            else:
+                numbers = isinstance(args, list) and all(
+                    isinstance(a, int | float) and not isinstance(a, bool) for a in args
+                )
+                if not (
+                    numbers and len(args) == 2 and args[0] < args[1] and (kind != "loguniform" or args[0] > 0)
+                ):
+                    low = " and low > 0" if kind == "loguniform" else ""
+                    raise GridError(f"{path}.{kind}: expected [low, high] with low < high{low}, got {args!r}")
+            space.setdefault(algo, {})[name] = (kind, list(args))
+    return fixed, space
+
+
+def search_domain(distribution: tuple[str, list]):
+    """The Ray Tune domain of a grid distribution."""
+    from ray import tune
+
+    kind, args = distribution
+    if kind == "choice":
+        return tune.choice(args)
+    return {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint}[kind](*args)
+
+
+def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
+    """The ``tune:`` block, checked against the grid's checkpoints and reported metrics."""
+    if block is None:
+        return TuneSpec()
+    if not isinstance(block, dict):
+        raise GridError(f"tune: expected a mapping, got {block!r}")
+    known = tuple(f.path.removeprefix("tune.") for f in FIELDS if f.path.startswith("tune."))
+    for key in block:
+        if key not in known:
+            raise GridError(f"tune.{key}: unknown; expected one of {', '.join(known)}")
+    brackets = block.get("brackets", [])
+    if (
+        not isinstance(brackets, list)
+        or any(b not in BRACKET_FIELDS for b in brackets)
+        or len(set(brackets)) < len(brackets)
+    ):
+        raise GridError(
+            f"tune.brackets: expected a list of distinct trial fields among {', '.join(BRACKET_FIELDS)}, "
+            f"got {brackets!r}"
+        )
+    spec = TuneSpec(**{**block, "brackets": tuple(brackets)})
+    if spec.brackets and (spec.scheduler == "none" or spec.search != "none"):
+        raise GridError("tune.brackets: needs a scheduler (asha or median) and no search")
+    if spec.search not in SEARCHES:
+        raise GridError(f"tune.search: unknown value {spec.search!r}; expected one of {', '.join(SEARCHES)}")
+    for key, low in (("num_samples", 1), ("seed", 0)):
+        value = getattr(spec, key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise GridError(f"tune.{key}: expected an integer >= {low}, got {value!r}")
+    if spec.scheduler not in SCHEDULERS:
+        raise GridError(
+            f"tune.scheduler: unknown value {spec.scheduler!r}; expected one of {', '.join(SCHEDULERS)}"
+        )
+    for key in ("grace_period", "reduction_factor"):
+        value = getattr(spec, key)
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int)
+            or value < (2 if key == "reduction_factor" else 1)
+        ):
+            low = "an integer >= 2" if key == "reduction_factor" else "a positive integer"
+            raise GridError(f"tune.{key}: expected {low}, got {value!r}")
+    checkpoints = data.get("checkpoints", TrialSpec.checkpoints)
+    if spec.grace_period > checkpoints:
+        raise GridError(
+            f"tune.grace_period: {spec.grace_period} checkpoints is longer than the trials' {checkpoints}"
+        )
+    from quadsweep.env.params import get_preset
+
+    preset = get_preset(data.get("model", "paper"))
+    labels = [c.label(preset) for c in ev.test_conditions]
+    metrics = [f"{kind}/{label}" for kind in ("stl_score", "stl_score_best") for label in labels]
+    if spec.metric not in metrics:
+        raise GridError(f"tune.metric: {spec.metric!r} is not reported; expected one of {', '.join(metrics)}")
+    if spec.mode not in ("max", "min"):
+        raise GridError(f"tune.mode: unknown value {spec.mode!r}; expected max or min")
+    return spec
+
+
+def _noise(value: Any, path: str) -> NoiseSpec:
+    try:
+        return from_mapping(NoiseSpec, value, path)
+    except input_errors() as exc:
+        # NoiseSpec names its own fields action_noise.<field>: the grid's path has the algorithm
+        message = str(exc)
+        if message.startswith("action_noise."):
+            message = f"{path}.{message.removeprefix('action_noise.')}"
+        raise GridError(message) from None
+
+
+def _trial(kw: dict) -> TrialSpec:
+    try:
+        spec = TrialSpec(**kw)
+        if not spec.is_baseline:
+            from quadsweep.pipeline.train import check_hyperparams  # SB3's signatures: imports torch
+
+            check_hyperparams(spec)
+        return spec
+    except input_errors() as exc:
+        raise GridError(str(exc)) from None
+
+
+def load_grid(path: str | Path) -> Grid:
+    path = Path(path)
+    if not path.is_file():
+        raise GridError(f"{path}: no such grid file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise GridError(f"{path}: not valid YAML ({exc})") from None
+    return parse_grid(data, str(path))

@@ -1,0 +1,639 @@
+"""Run a grid on Ray Tune: an embedded local Ray by default, or an existing cluster.
+
+Each Tune trial runs one pipelines trial (which resumes from its own checkpoints), reports
+every evaluated checkpoint's metrics with ``tune.report``, and is retried by
+``FailureConfig``. The driver owns the out dir for the run, is the database's only writer
+(it ingests after every evaluated checkpoint and at the end), and watches the runtime
+(:class:`RuntimeWatchdog`). Trials already completed in the out dir (by trial_id) are
+skipped.
+"""
+
+from __future__ import annotations
+
+import _thread
+import hashlib
+import logging
+import os
+import random
+import secrets
+import shutil
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
+
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.trial import (
+    DONE,
+    mark_stopped,
+    previous_started,
+    previous_status,
+    run_trial,
+    stored_reports,
+)
+from quadsweep.store.database import DatabaseBusy, db_path, ingest
+from quadsweep.sweep.grid import Grid, TuneSpec
+from quadsweep.sweep.ownership import own_out_dir
+from quadsweep.sweep.status import eta_minutes, write_plan
+
+if TYPE_CHECKING:
+    from quadsweep.sweep.live import LiveView
+
+QUIET_ENV = {
+    "RAY_USAGE_STATS_ENABLED": "0",
+    "RAY_AIR_NEW_OUTPUT": "0",
+    "RAY_CHDIR_TO_TRIAL_DIR": "0",
+    "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
+}
+# Ray's Unix sockets live at <temp dir>/session_<date>_<time>_<usec>_<pid>/sockets/<name> and
+# must fit in 107 bytes; the longest name is plasma_store, the longest pid has 7 digits.
+_SOCKET_SUFFIX = len("/session_2026-12-14_10-45-48_796820_4194304/sockets/plasma_store")
+_SOCKET_ROOM = 107 - _SOCKET_SUFFIX
+
+
+class SweepSummary(NamedTuple):
+    total: int
+    completed: int
+    stopped: int  # early, by the scheduler
+    failed: int
+    skipped: int
+    database: Path
+
+    @property
+    def ok(self) -> bool:
+        return self.completed + self.stopped == self.total
+
+
+def spec_of_config(config: dict) -> TrialSpec:
+    """A Tune trial's spec: the grid point, with the values a search sampled (if any) among
+    its hyperparameters. A searched trial's id is its content hash, like any other."""
+    data = dict(config["trial"])
+    if config.get("search"):
+        data["hyperparams"] = {**data.get("hyperparams", {}), **config["search"]}
+    return TrialSpec.from_dict(data)
+
+
+CLOCK = "checkpoint_index"  # the schedulers' time: a checkpoint's number within its trial
+
+
+def tune_metrics(spec: TrialSpec, step: int, by_condition: dict, rate: float, best: dict) -> dict:
+    """What a checkpoint reports to Tune: the first condition's numbers, ``stl_score/<label>``
+    per test condition, and ``stl_score_best/<label>``, the trial's best so far (``best`` is
+    updated): the report selects a trial's best checkpoint, so a scheduler may rank on it.
+
+    A NaN score (no row saw a plateau: the worst controller) is reported as -inf. Tune's
+    schedulers compare with ``<``, so a NaN would pass every cutoff, and Optuna fails a
+    trial whose value is NaN; the database keeps the NaN."""
+    first = next(iter(by_condition.values()))
+    metrics = {k: v for k, v in first.items() if isinstance(v, int | float)}
+    for condition, m in by_condition.items():
+        score = m["stl_score"] if m["stl_score"] == m["stl_score"] else float("-inf")
+        metrics[f"stl_score/{condition}"] = score
+        best[condition] = max(best.get(condition, float("-inf")), score)
+        metrics[f"stl_score_best/{condition}"] = best[condition]
+    metrics.update(checkpoint_step=step, quadsweep_trial=spec.trial_id, steps_per_s=rate)
+    metrics[CLOCK] = 0 if spec.is_baseline else step // spec.checkpoint_every
+    return metrics
+
+
+def _trainable(config: dict) -> None:
+    """One Tune trial: a pipelines trial, reporting each evaluated checkpoint. A trial done
+    already (a re-run, a search replaying its study) reports its stored checkpoints instead."""
+    from ray import tune
+
+    spec = spec_of_config(config)
+    out = Path(config["out"])
+    best: dict[str, float] = {}
+    stored = stored_reports(out, spec)
+    if previous_status(out, spec.trial_id)[0] in DONE:
+        for step, by_condition in stored:
+            tune.report(tune_metrics(spec, step, by_condition, 0.0, best))
+        return
+    for _, by_condition in stored:  # a resumed trial's best so far includes its earlier checkpoints
+        tune_metrics(spec, 0, by_condition, 0.0, best)
+    t0 = time.perf_counter()
+
+    def report(step: int, by_condition: dict) -> None:
+        metrics = tune_metrics(spec, step, by_condition, step / max(time.perf_counter() - t0, 1e-9), best)
+        if not spec.is_baseline and step >= spec.total_steps:
+            last.append(metrics)  # reported once the trial's row is written (see below)
+            return
+        # Metrics only: the trial resumes from its own checkpoints, so a copy kept by Tune
+        # would be read by nothing.
+        tune.report(metrics)
+
+    # A scheduler stops a trial at the report of its last step (max_t): that report comes
+    # after run_trial has recorded the trial as completed, never before.
+    last: list[dict] = []
+    run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
+    if last:
+        tune.report(last[-1])
+
+
+def trial_state(out: Path, spec: TrialSpec) -> str:
+    return previous_status(out, spec.trial_id)[0]
+
+
+def _auth_token(out: Path) -> Path:
+    """The embedded cluster's token, under the out dir: authentication stays on, and the
+    user's home directory is not touched."""
+    token = out / ".ray-auth" / "token"
+    if not token.exists():
+        token.parent.mkdir(parents=True, exist_ok=True)
+        token.write_text(secrets.token_hex(32))
+        token.chmod(0o600)
+    return token
+
+
+def _temp_dir(out: Path) -> Path:
+    """Ray's temp dir (sessions, logs) at ``<out>/.ray``; when that path is too long for
+    Ray's Unix sockets, a short dir under the system temp dir (named after the out dir),
+    linked from there for the run and folded back by :func:`_fold_temp_dir` after it."""
+    temp = out / ".ray"
+    if len(str(temp)) <= _SOCKET_ROOM:
+        return temp
+    short = Path(tempfile.gettempdir()) / f"qs-{hashlib.sha1(str(out).encode()).hexdigest()[:8]}"
+    short.mkdir(exist_ok=True)
+    if temp.is_dir() and not temp.is_symlink():  # sessions folded back by an earlier run
+        temp.rename(out / f".ray-{time.strftime('%Y%m%d-%H%M%S')}")
+    if not temp.is_symlink():
+        temp.symlink_to(short, target_is_directory=True)
+    return short
+
+
+def _fold_temp_dir(out: Path) -> None:
+    """After the runtime stopped: move a short temp dir's sessions (Ray's logs) under
+    ``<out>/.ray`` and remove the short dir, so nothing stays in the system temp dir. A run
+    that died without this leaves it for the next run on the same out dir to fold."""
+    link = out / ".ray"
+    if not link.is_symlink():
+        return
+    short = link.resolve()
+    link.unlink()
+    if short.is_dir():
+        shutil.move(str(short), str(link))
+
+
+EXIT_RUNTIME_DIED = 3
+_ESSENTIAL = ("gcs_server", "raylet")  # the embedded runtime cannot go on without these
+
+
+class RuntimeWatchdog(threading.Thread):
+    """Notices a dead Ray runtime, which would otherwise leave Tune waiting forever.
+
+    Embedded runtime: the GCS or raylet process that ``ray.init`` started has exited. A
+    cluster: the GCS no longer answers, or no node is alive. Then it says so in one line and
+    interrupts the driver (which saves what it can and exits non-zero, so that a re-run
+    resumes); if the driver has not finished ``grace_s`` later, it ends the embedded
+    runtime's processes (ours) and exits with :data:`EXIT_RUNTIME_DIED`."""
+
+    def __init__(self, echo: Callable[[str], None], out: Path, embedded: bool, period_s=2.0, grace_s=20.0):
+        super().__init__(name="quadsweep-runtime-watchdog", daemon=True)
+        self.echo, self.out, self.embedded = echo, out, embedded
+        self.period_s, self.grace_s = period_s, grace_s
+        self.finished = threading.Event()
+
+    def stop(self) -> None:
+        self.finished.set()
+
+    def _processes(self):
+        import ray
+
+        node = ray._private.worker._global_node
+        return {} if node is None else node.all_processes
+
+    def dead(self) -> str | None:
+        import ray
+
+        if self.embedded:
+            for kind in _ESSENTIAL:
+                for info in self._processes().get(kind, []):
+                    if info.process.poll() is not None:
+                        return f"its {kind} process exited"
+            return None
+        try:
+            if not any(n.get("Alive") for n in ray.nodes()):
+                return "no node of the cluster is alive"
+        except Exception as exc:  # the GCS is gone: any error of the client says so
+            return f"the cluster's GCS does not answer ({type(exc).__name__})"
+        return None
+
+    def run(self) -> None:
+        while not self.finished.wait(self.period_s):
+            why = self.dead()
+            if why is None:
+                continue
+            self.echo(
+                f"error: the Ray runtime died ({why}); the results so far are safe in {self.out}: "
+                "run the same command again to resume"
+            )
+            _thread.interrupt_main()
+            if self.finished.wait(self.grace_s):
+                return
+            if self.embedded:
+                for infos in self._processes().values():
+                    for info in infos:
+                        if info.process.poll() is None:
+                            info.process.kill()
+            os._exit(EXIT_RUNTIME_DIED)
+
+
+@contextmanager
+def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[str], None] = print):
+    """Ray for the sweep, embedded (``num_cpus``) or an existing cluster; yields the CPUs the
+    runtime has (a cluster's: all its nodes')."""
+    import ray
+
+    os.environ.update(QUIET_ENV)
+    if address is None:
+        # A token already configured (by the user, or by an earlier sweep of this process:
+        # Ray loads it once per process) is kept; otherwise one is made under the out dir.
+        configured = os.environ.get("RAY_AUTH_TOKEN_PATH")
+        if not (os.environ.get("RAY_AUTH_TOKEN") or (configured and Path(configured).is_file())):
+            os.environ["RAY_AUTH_TOKEN_PATH"] = str(_auth_token(out))
+        ray.init(
+            num_cpus=num_cpus,
+            include_dashboard=False,
+            _temp_dir=str(_temp_dir(out)),
+            log_to_driver=False,
+            logging_level=logging.ERROR,
+        )
+    else:
+        ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+    watchdog = RuntimeWatchdog(echo, out, embedded=address is None)
+    watchdog.start()
+    try:
+        yield int(ray.cluster_resources().get("CPU", num_cpus))
+    finally:
+        ray.shutdown()
+        watchdog.stop()  # only now: a shutdown that hangs on a dead runtime is the watchdog's too
+        if address is None:
+            _fold_temp_dir(out)
+
+
+def _progress_callback(
+    out: Path,
+    total: int,
+    skipped: int,
+    mean_steps: float,
+    echo: Callable[[str], None],
+    live: LiveView | None = None,
+    replayed: frozenset[str] = frozenset(),
+):
+    from ray.tune import Callback
+
+    class Progress(Callback):
+        """Progress (a live table, or plain lines) and live results: the driver ingests after
+        every evaluated checkpoint (it is the database's one writer)."""
+
+        def __init__(self):
+            self.start = time.time()
+            self.done = skipped
+            self.failed = 0
+            self.stopped = 0
+            self.running: set[str] = set()
+            self.best: tuple[float, str] | None = None
+            self.rates: dict[str, float] = {}
+            self.steps: dict[str, int] = {}
+            self.total_steps: dict[str, int] = {}
+            self.names: dict[str, str] = {}
+            self.searched: dict[str, None] = {}  # trial_ids a search proposed (an ordered set)
+            self.scores: dict[str, float] = {}
+            self.behind: set[str] = set()  # trials whose latest checkpoint is not ingested yet
+            self.mean_steps = mean_steps
+
+        def eta(self, left: int) -> str:
+            """Remaining steps of the running trials, plus the pending ones at the mean trial
+            length, at the running trials' rates; baselines count as no steps."""
+            remaining = sum(max(0, self.total_steps.get(k, 0) - self.steps.get(k, 0)) for k in self.running)
+            minutes = eta_minutes(remaining, left * self.mean_steps, sum(self.rates.values()))
+            return "-" if minutes is None else f"{minutes:.1f} min"
+
+        def summary(self) -> str:
+            left = total - self.done - self.failed - len(self.running)
+            best = f"best stl_score {self.best[0]:.1f} ({self.best[1]})" if self.best else "best -"
+            return (
+                f"[{time.time() - self.start:5.0f}s] {self.done}/{total} done ({self.stopped} stopped), "
+                f"{len(self.running)} running, {self.failed} failed, {left} left | "
+                f"{sum(self.rates.values()):.0f} steps/s | {best} | ETA {self.eta(left)}"
+            )
+
+        def running_rows(self) -> list[tuple[str, str, str, str]]:
+            rows = []
+            for k in sorted(self.running):
+                score = self.scores.get(k)
+                rows.append(
+                    (
+                        self.names.get(k, k),
+                        f"{self.steps.get(k, 0)}/{self.total_steps.get(k, 0)}",
+                        "-" if score is None else f"{score:.1f}",
+                        f"{self.rates.get(k, 0.0):.0f}",
+                    )
+                )
+            return rows
+
+        def line(self, event: str) -> None:
+            if live is not None:
+                live.update(self, event)
+            else:
+                echo(f"{self.summary()} | {event}")
+
+        def on_trial_start(self, iteration, trials, trial, **info):
+            if self.replaying(trial):
+                return
+            self.running.add(trial.trial_id)
+            if trial.config.get("search"):
+                self.searched[spec_of_config(trial.config).trial_id] = None
+            spec = trial.config["trial"]
+            self.names[trial.trial_id] = f"{spec['algo']} {'x'.join(map(str, spec.get('layers', [])))}"
+            self.total_steps[trial.trial_id] = 0 if spec["algo"].startswith("pid") else spec["total_steps"]
+            self.line(f"started {trial.config['trial']['algo']}")
+
+        def replaying(self, trial) -> bool:
+            """A done trial replaying its stored checkpoints to the scheduler: counted done
+            already, its rows in the database already."""
+            return trial.config["trial"].get("identity") in replayed
+
+        def on_trial_result(self, iteration, trials, trial, result, **info):
+            if self.replaying(trial):
+                return
+            score = result.get("stl_score")
+            name = f"{trial.config['trial']['algo']} {result.get('quadsweep_trial', '')}"
+            if score is not None and score == score and (self.best is None or score > self.best[0]):
+                self.best = (float(score), name)
+            self.rates[trial.trial_id] = float(result.get("steps_per_s", 0.0))
+            self.steps[trial.trial_id] = int(result.get("checkpoint_step", 0))
+            if score is not None and score == score:
+                self.scores[trial.trial_id] = float(score)
+            self.refresh_database(spec_of_config(trial.config).trial_id)
+            if self.total_steps.get(trial.trial_id):
+                self.line(f"{name}: checkpoint {self.steps[trial.trial_id]}, stl_score {score:.1f}")
+
+        def refresh_database(self, trial_id: str) -> None:
+            """Live results: ingest each evaluated checkpoint at once, reading only that
+            trial's changed files (and those of any trial a busy database left behind). A
+            reader holding the database only delays this (the Parquet files are the truth, and
+            the next event or the end of the sweep catches up): it never fails a trial."""
+            self.behind.add(trial_id)
+            try:
+                ingest(out, wait_s=2.0, trials=sorted(self.behind))
+                self.behind.clear()
+            except DatabaseBusy:
+                pass
+
+        def on_trial_complete(self, iteration, trials, trial, **info):
+            if self.replaying(trial):
+                return
+            # Ended before its last step: the scheduler stopped it.
+            steps = int((trial.last_result or {}).get("checkpoint_step", 0))
+            if self.total_steps.get(trial.trial_id, 0) > steps:
+                mark_stopped(out, spec_of_config(trial.config).trial_id)
+                self.stopped += 1
+                self._finished(trial, "stopped")
+            else:
+                self._finished(trial, "completed")
+
+        def on_trial_error(self, iteration, trials, trial, **info):
+            if self.replaying(trial):
+                return
+            self._finished(trial, "failed")
+
+        def _finished(self, trial, how: str) -> None:
+            self.running.discard(trial.trial_id)
+            self.rates.pop(trial.trial_id, None)
+            if how in DONE:
+                self.done += 1
+            else:
+                self.failed += 1
+            self.refresh_database(spec_of_config(trial.config).trial_id)
+            self.line(f"{how} {trial.config['trial']['algo']}")
+
+    return Progress()
+
+
+def run_sweep(
+    grid: Grid,
+    out: str | Path,
+    workers: int | None = None,
+    address: str | None = None,
+    max_failures: int = 2,
+    echo: Callable[[str], None] = print,
+    live: LiveView | None = None,
+) -> SweepSummary:
+    """Run every trial of the grid not yet completed in ``out``; ingest; summarise. The out dir
+    is owned for the whole run: a second sweep on it is refused (:mod:`sweep.ownership`)."""
+    out = Path(out).resolve()
+    with own_out_dir(out):
+        return _run_owned(grid, out, workers, address, max_failures, echo, live)
+
+
+def _run_owned(
+    grid: Grid,
+    out: Path,
+    workers: int | None,
+    address: str | None,
+    max_failures: int,
+    echo: Callable[[str], None],
+    live: LiveView | None,
+) -> SweepSummary:
+    from ray import tune
+
+    asked = workers or grid.resources.workers  # None: as many as the runtime's CPUs allow
+    cpus = grid.resources.cpus_per_trial
+    specs = grid.all_trials
+    pending = [s for s in specs if trial_state(out, s) not in DONE]
+    skipped = len(specs) - len(pending)
+    echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed) -> {out}")
+    replays = scheduler_replays(grid, out, pending)
+    if replays:
+        echo(
+            f"replaying {len(replays)} done trials to the {grid.tune.scheduler} scheduler first "
+            "(its rungs as in one run)"
+        )
+    # The trials known before Tune runs: with a search, a learned point is a template whose
+    # trials the search proposes (they are counted as they start).
+    known = [s for s in specs if s.is_baseline or grid.tune.search == "none"]
+    plan = [
+        {
+            "trial_id": s.trial_id,
+            "algo": s.algo,
+            "layers": s.layers_text(),
+            "total_steps": 0 if s.is_baseline else s.total_steps,
+        }
+        for s in known
+    ]
+    write_plan(out, grid.name, plan, asked)
+    mean_steps = sum(0 if s.is_baseline else s.total_steps for s in pending) / max(len(pending), 1)
+    total = len(specs)
+    if grid.tune.search != "none":  # each point is a seeded study of num_samples trials
+        total = len(grid.baselines) + len(grid.trials) * grid.tune.num_samples
+    searched: dict[str, None] = {}
+    if pending:
+        # Embedded: this machine's CPUs (or workers x cpus_per_trial); a cluster: all of its CPUs.
+        local_cpus = asked * cpus if asked else (os.cpu_count() or 1)
+        with ray_runtime(out, local_cpus, address, echo) as runtime_cpus:
+            concurrency = asked or max(1, runtime_cpus // cpus)
+            echo(
+                f"{concurrency} concurrent trials of {cpus} CPU(s) on a runtime of {runtime_cpus} CPUs"
+                + (f" ({address})" if address else "")
+            )
+            write_plan(out, grid.name, plan, concurrency)
+            replayed = frozenset(s.trial_id for s in replays)
+            progress = _progress_callback(out, total, skipped, mean_steps, echo, live, replayed)
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            for i, (trials, space, samples) in enumerate(_tune_runs(grid, pending, replays)):
+                tuner = tune.Tuner(
+                    tune.with_resources(_trainable, {"cpu": cpus}),
+                    param_space={"trial": trials, "search": space, "out": str(out), "cpus": cpus},
+                    tune_config=_tune_config(
+                        grid.tune, grid, concurrency, searched=bool(space), samples=samples
+                    ),
+                    run_config=tune.RunConfig(
+                        name=f"{grid.name}-{stamp}-{i}",
+                        storage_path=str(out / "ray_results"),
+                        failure_config=tune.FailureConfig(max_failures=max_failures),
+                        verbose=0,
+                        callbacks=[progress],
+                    ),
+                )
+                tuner.fit()
+            searched = progress.searched
+    try:
+        ingest(out, wait_s=120.0)
+    except DatabaseBusy as exc:
+        echo(f"warning: {exc}; the results are safe in {out / 'results'}: run `sweep ingest {out}`")
+    states = [trial_state(out, s) for s in known] + [previous_status(out, i)[0] for i in searched]
+    return SweepSummary(
+        total,
+        states.count("completed"),
+        states.count("stopped"),
+        states.count("failed"),
+        skipped,
+        db_path(out),
+    )
+
+
+def scheduler_replays(grid: Grid, out: Path, pending: list[TrialSpec]) -> list[TrialSpec]:
+    """The done learned trials a re-run replays to its scheduler before the pending ones, in
+    the order they first started: their stored checkpoints fill the rungs as they did the
+    first time, so the trials left meet the same competition as in one uninterrupted run
+    (without them, the first trials left at each rung would pass almost unopposed). Only
+    those of brackets with trials left; none without a scheduler or with a search (its own
+    replay)."""
+    if grid.tune.scheduler == "none" or grid.tune.search != "none":
+        return []
+    left = {grid.tune.bracket_of(s) for s in pending if not s.is_baseline}  # brackets to run
+    done = [s for s in grid.trials if grid.tune.bracket_of(s) in left and trial_state(out, s) in DONE]
+    return sorted(done, key=lambda s: (str(previous_started(out, s.trial_id)), s.trial_id))
+
+
+def _tune_runs(
+    grid: Grid, pending: list[TrialSpec], replays: list[TrialSpec] = ()
+) -> list[tuple[object, dict, int]]:
+    """The Tune runs of a sweep, as (trial or grid_search of trials, search space, samples).
+
+    Without a search: one run over the pending points, after the scheduler's replays
+    (:func:`scheduler_replays`; the driver's trial_id travels with each spec: workers never
+    recompute it). With one: the pending baselines, then one seeded search per grid point
+    (Ray Tune's searchers do not mix with grid_search); every point runs, and its done trials
+    replay their results, so the same seed proposes the same values."""
+    from ray import tune
+
+    from quadsweep.sweep.grid import search_domain
+
+    def grid_search(specs):
+        return tune.grid_search([{**s.to_dict(), "identity": s.trial_id} for s in specs])
+
+    if grid.tune.search == "none":
+        ordered = scheduling_order(grid.tune, pending)
+        baselines = [s for s in ordered if s.is_baseline]
+        learned = [s for s in ordered if not s.is_baseline]
+        # One Tune run (one scheduler) per bracket, its replays first (only brackets with
+        # trials left have any: scheduler_replays); one bracket by default. The pending
+        # baselines go with the first.
+        brackets: dict[tuple, list[TrialSpec]] = {}
+        for spec in [*replays, *learned]:
+            brackets.setdefault(grid.tune.bracket_of(spec), []).append(spec)
+        runs = list(brackets.values()) or [[]]
+        runs[0] = [*baselines, *runs[0]]
+        return [(grid_search(trials), {}, 1) for trials in runs if trials]
+    runs = []
+    baselines = [s for s in pending if s.is_baseline]
+    if baselines:
+        runs.append((grid_search(baselines), {}, 1))
+    for point in grid.trials:
+        space = {k: search_domain(d) for k, d in grid.search_space.get(point.algo, {}).items()}
+        runs.append((point.to_dict(), space, grid.tune.num_samples))
+    return runs
+
+
+def scheduling_order(spec: TuneSpec, pending: list[TrialSpec]) -> list[TrialSpec]:
+    """The order trials start in: the grid's, or under a scheduler the baselines and then the
+    learned trials shuffled with ``tune.seed``.
+
+    Asynchronous successive halving promotes a trial when it beats the trials that reached
+    the rung before it, so the first ones at a rung go on almost unopposed; its analysis
+    assumes they arrive in random order. A grid's order is not random (narrow networks
+    before wide ones): when the later points are the better ones, nearly every trial beats
+    the ones before it and trains to the end. A seeded shuffle restores the assumption; the
+    same pending trials start in the same order on every run and machine."""
+    if spec.scheduler == "none":
+        return pending
+    learned = [s for s in pending if not s.is_baseline]
+    random.Random(spec.seed).shuffle(learned)
+    return [s for s in pending if s.is_baseline] + learned
+
+
+def make_scheduler(spec: TuneSpec, checkpoints: int):
+    """Ray Tune's own ASHA or median stopping rule on the clock ``checkpoint_index`` (the
+    checkpoint's number, 1 to ``checkpoints``: trials of different step budgets, one per
+    algorithm, share the rungs), with the grace period in checkpoints (Tune hands it the
+    metric and mode)."""
+    from ray.tune.schedulers import ASHAScheduler, MedianStoppingRule
+
+    if spec.scheduler == "asha":
+        return ASHAScheduler(
+            time_attr=CLOCK,
+            max_t=checkpoints,
+            grace_period=spec.grace_period,
+            reduction_factor=spec.reduction_factor,
+        )
+    return MedianStoppingRule(time_attr=CLOCK, grace_period=spec.grace_period)
+
+
+def _tune_config(spec: TuneSpec, grid: Grid, concurrency: int, searched: bool = False, samples: int = 1):
+    """Tune's config: the grid's concurrency, its scheduler (Ray Tune's own ASHA or median
+    stopping rule, on the clock ``checkpoint_index``, with the grace period in checkpoints), and
+    for a searched point Ray Tune's Optuna search, seeded, for ``samples`` trials."""
+    from ray import tune
+
+    if searched:
+        from ray.tune.search.optuna import OptunaSearch
+
+        # Tune hands the metric and mode to the search and the scheduler alike.
+        search = {"search_alg": OptunaSearch(seed=spec.seed), "num_samples": samples}
+        if spec.scheduler == "none":
+            return tune.TuneConfig(
+                metric=spec.metric,
+                mode=spec.mode,
+                max_concurrent_trials=concurrency,
+                reuse_actors=False,
+                **search,
+            )
+    else:
+        search = {}
+    if spec.scheduler == "none":
+        return tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=True)
+    learned = grid.trials[0] if grid.trials else None
+    # A stopped trial's actor must go with it (a reused one would keep training it).
+    return tune.TuneConfig(
+        metric=spec.metric,
+        mode=spec.mode,
+        scheduler=make_scheduler(spec, learned.checkpoints if learned else 1),
+        max_concurrent_trials=concurrency,
+        reuse_actors=False,
+        **search,
+    )
