@@ -7,7 +7,7 @@ evaluated under 2 test conditions (nominal and motor failure): 19,200 evaluation
 the source trial's (``--source DIR``: a trial's results directory; default: a small real
 trial trained here) with its trial id and checkpoint step rewritten, so the rows are real
 rows. ``--layout compacted`` (default): the trials have ended, each compacted into one
-file per kind (pipelines.results), as a finished study's are; ``per-checkpoint``: they are
+file per kind (quadsweep.store.results), as a finished study's are; ``per-checkpoint``: they are
 all still running, a file per checkpoint (the slow case: about a millisecond per file).
 Timed, each once (the machine may be shared; quote ratios within one run):
 - ``full_ingest_s``: ``sweep ingest`` into a new database;

@@ -1,4 +1,4 @@
-"""Benchmark of falsification (``pipelines.falsify``) and of cross-axis coupling.
+"""Benchmark of falsification (``quadsweep.pipeline.falsify``) and of cross-axis coupling.
 
 For PID2 and a paper-level network (a TD3 checkpoint of ``grids/paper-level.yaml``'s
 recipe: ``--network PATH.zip``, or trained here for seed 0 and selected on its validation

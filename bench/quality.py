@@ -1,6 +1,6 @@
 """Benchmark of training quality: a grid's recipes on several seeds, judged as a user should
 judge them. For every recipe (a trial's spec but its seed), each seed's checkpoint is
-selected by the report's rule (:data:`dashboards.tables.RULE`) on the stored evaluations
+selected by the report's rule (:data:`quadsweep.dashboards.tables.RULE`) on the stored evaluations
 (the validation queries, eval seed 0) under the condition it was trained for, then measured
 on fresh test queries (``--test-seed``, default 1000) under that condition and, for the
 robustness comparison, under the others the grid tests. Printed per recipe: the median,
@@ -105,7 +105,7 @@ def on_test_queries(out: Path, row: dict, condition: Condition, seed: int) -> di
 
 def spread(values: list[float]) -> dict:
     """The paper's median [min, max] over seeds, and rliable's IQM with its 95% stratified-
-    bootstrap CI (dashboards.statistics: the report's own, seeded)."""
+    bootstrap CI (quadsweep.dashboards.statistics: the report's own, seeded)."""
     from quadsweep.dashboards.statistics import iqm_ci
 
     iqm, lo, hi = iqm_ci(values)

@@ -223,7 +223,7 @@ def _preset(spec: TrialSpec):
 
 
 def _recipe_fields(spec: TrialSpec) -> dict:
-    """What dashboards.tables.recipe_label reads besides the network: the training and the
+    """What quadsweep.dashboards.tables.recipe_label reads besides the network: the training and the
     spec (its hash tells recipes apart)."""
     return {"train_condition": spec.train_condition, "spec_json": spec.canonical()}
 

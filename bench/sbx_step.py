@@ -1,4 +1,4 @@
-"""Benchmark of the fast SBX policies (``pipelines.sbx_rollout``) against SBX's own: training
+"""Benchmark of the fast SBX policies (``quadsweep.pipeline.sbx_rollout``) against SBX's own: training
 steps per CPU-second of each algorithm at ``grids/paper-fast.yaml``'s settings (nominal,
 64x64, err3, its hyperparameters), the two alternated ``--repeats`` times in one process, so
 the ratio is of one machine state. Each pair's networks are compared too: the same numbers
@@ -20,7 +20,7 @@ import time
 from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-os.environ.setdefault(  # one thread, as a trial of one CPU runs (pipelines.trial)
+os.environ.setdefault(  # one thread, as a trial of one CPU runs (quadsweep.pipeline.trial)
     "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 )
 

@@ -15,7 +15,7 @@ whole grid would cost.
   size, summed: the whole grid's CPU-hours, with a 95% interval from a stratified bootstrap
   over the sampled configurations (seeded). That is the raw figure, and an upper one: Tune's
   ASHA is asynchronous and lets the first trials at a rung through, a larger share of a
-  small population (``sweep.estimate.asha_expected_share``: 0.233 of the checkpoints for 44
+  small population (``quadsweep.sweep.estimate.asha_expected_share``: 0.233 of the checkpoints for 44
   trials, 0.174 for 320, grace 1, reduction 4, 16 checkpoints; with ``tune.brackets``, per
   bracket). The sample's measured share is printed beside the model's for its size (the
   check of the model), and the corrected projection scales each stratum's cost by the

@@ -1,4 +1,4 @@
-# The learning rate falling linearly to 0 (lr_schedule: linear, pipelines.schedules) for
+# The learning rate falling linearly to 0 (lr_schedule: linear, quadsweep.pipeline.schedules) for
 # grids/paper-fast.yaml's nominal TD3 and SAC settings: TD3 at 1/2 update per env step and
 # batch 256, SAC at 1 and batch 128, both at overshoot_penalty 1; otherwise the paper-level
 # recipe (grids/paper-level.yaml: err3 64x64, SBX, multi-axis queries), five seeds. Their

@@ -1,4 +1,4 @@
-# PPO's learning rate, constant or falling linearly to 0 (lr_schedule, pipelines.schedules),
+# PPO's learning rate, constant or falling linearly to 0 (lr_schedule, quadsweep.pipeline.schedules),
 # at grids/paper-fast.yaml's PPO setting: the paper-level recipe (grids/paper-level.yaml:
 # nominal, err3 64x64, SBX, 640k steps, multi-axis queries, overshoot_penalty 2, lr 3e-4),
 # five seeds each. `python bench/quality.py --grid grids/lr-ppo.yaml`; docs/bill.md has

@@ -35,7 +35,7 @@
 #   against 295.0, every column up. DDPG and the robust trials are not measured with it.
 # - ASHA, grace 1 and reduction 4 over 16 checkpoints (bench/pruning.py chose them on its
 #   corner of the grid): the dry run expects the learned trials at about 0.24 of their
-#   checkpoints (sweep.estimate, per bracket); the stopped trials keep their evaluated
+#   checkpoints (quadsweep.sweep.estimate, per bracket); the stopped trials keep their evaluated
 #   checkpoints.
 # - brackets [algo, train_condition]: an ASHA per algorithm and training condition. One ASHA
 #   over all of them (the first sampled run, docs/bill.md) compared SAC and DDPG at the same

@@ -7,7 +7,7 @@
 # - multi-axis training queries (every axis an independent evaluation-style query) instead
 #   of one axis at a time;
 # - overshoot_penalty 2: going past the target on the current plateau's step costs 3x what
-#   falling short of it does (env/reward.py), which is what the STL overshoot bound asks;
+#   falling short of it does (quadsweep/env/reward.py), which is what the STL overshoot bound asks;
 # - learning rate 1e-3 and Gaussian action noise 0.1 for TD3 and DDPG (SB3's OU 0.5 for
 #   DDPG explores too wildly for a 0.03 s rate loop);
 # - err3 and 64x64, gamma 0.99, otherwise SBX's defaults; 16 checkpoints, each judged on the

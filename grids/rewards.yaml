@@ -4,7 +4,7 @@
 # - the paper's reward, max(-1, -|e|_1 / 3 pi) per step (overshoot_penalty 0);
 # - the recipe's shaping of it: going past the target costs 3x (overshoot_penalty 2), the
 #   trials of grids/robust.yaml's nominal recipe (the same ids: gamma 0.9 there too);
-# - reward: stl, the attitude spec's clause margins at every step (stl.reward).
+# - reward: stl, the attitude spec's clause margins at every step (quadsweep.stl.reward).
 # Each judged under nominal, motor failure and wind on fresh test queries, on robust.yaml's
 # vehicle (allocation: desaturate).
 name: rewards

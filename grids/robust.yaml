@@ -1,7 +1,7 @@
 # Robust training (bench/robust.py runs it): the paper-level TD3 recipe of
 # grids/paper-level.yaml trained nominal, under wind and under a mixture of every condition,
 # each network judged under nominal, motor failure and wind. What a network observes is its
-# own axis (env.observations): err3 alone, or with the air velocity its drag sees (+wind)
+# own axis (quadsweep.env.observations): err3 alone, or with the air velocity its drag sees (+wind)
 # and motor 1's loss (+failure). Two levers, both found by bench/gust_training.py:
 # - gamma 0.9 instead of the recipe's 0.99: with gusts the policy cannot see coming, the
 #   long-horizon critic does not fit and TD3 learns a bang-bang policy (at 60k steps under
@@ -11,7 +11,7 @@
 #   episodes learns a worse controller for every other one (60k steps, OK sum under wind
 #   265 against 220 trained at 3 m/s, and 292 nominal against 265).
 # - allocation: desaturate, the vehicle's mixer giving a capped motor 1's share of the moment
-#   to the other three (env.allocation): with it every controller under motor failure does
+#   to the other three (quadsweep.env.allocation): with it every controller under motor failure does
 #   as it does nominal (PID2 234.2 against 192.0 on the plain mixer; docs/recipes.md). No
 #   training buys that: a 1 s training episode never brings the altitude loop to its cap, so
 #   training "under motor failure" never meets the failure (0.0% of its steps).

@@ -1,5 +1,5 @@
 # Robustness curves: both PIDs and a TD3 net tested at several severities of each condition
-# (env.conditions: motor_failure, the loss of motor 1's maximum PWM; wind, the peak gust
+# (quadsweep.env.conditions: motor_failure, the loss of motor 1's maximum PWM; wind, the peak gust
 # speed in m/s). `sweep report` draws the three OK columns against severity. About 5 minutes
 # on a 2-core laptop.
 name: robustness

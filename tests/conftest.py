@@ -30,7 +30,7 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="session", autouse=True)
 def _own_rate_cache(tmp_path_factory):
-    """The dry run keeps what it measures for the machine (sweep.machine_rates): the tests
+    """The dry run keeps what it measures for the machine (quadsweep.sweep.machine_rates): the tests
     keep theirs in a directory of their own, never in the user's cache."""
     import os
 

@@ -1,4 +1,4 @@
-"""Control allocation (env.allocation): the desaturated commands against a plain mixer, the
+"""Control allocation (quadsweep.env.allocation): the desaturated commands against a plain mixer, the
 env's allocation against the batch evaluation's, nothing changed while motor 1 is healthy,
 and the allocation as part of a trial's (and a baseline's) identity."""
 
@@ -26,7 +26,7 @@ PARAMS = get_preset("paper").params
 
 
 def mixed(cmd: np.ndarray) -> np.ndarray:
-    """The mixer's four rows, unclipped (the plain definition, env.kernels.rotor_omegas)."""
+    """The mixer's four rows, unclipped (the plain definition, quadsweep.env.kernels.rotor_omegas)."""
     t, phi, theta, psi = cmd
     return np.array(
         [

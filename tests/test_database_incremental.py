@@ -1,4 +1,4 @@
-"""The incremental ingest (pipelines.database) against a fresh one: after any sequence of
+"""The incremental ingest (quadsweep.store.database) against a fresh one: after any sequence of
 checkpoints, rewrites, interruptions, compactions (whole, or crashed half-way), failures and
 re-runs, the database it keeps holds the same rows, row for row, as one built from scratch
 from the same files."""

@@ -59,7 +59,7 @@ def test_every_grid_key_is_described_and_its_bad_example_is_refused_by_name():
     }
     for prefix, cls in nested.items():
         for f in dataclasses.fields(cls):
-            assert f"{prefix}.{f.name}" in paths, f"{prefix}.{f.name} has no entry in sweep/grid_fields.py"
+            assert f"{prefix}.{f.name}" in paths, f"{prefix}.{f.name} has no entry in grid_fields.py"
     assert {f"axes.{a}" for a in AXES} <= paths and set(TOP) <= paths
     for f in FIELDS:
         assert f.description.strip() and f.type.strip(), f.path

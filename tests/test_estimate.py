@@ -1,4 +1,4 @@
-"""The dry run's ASHA pricing (sweep.estimate): the model of ASHA's promotions against cases
+"""The dry run's ASHA pricing (quadsweep.sweep.estimate): the model of ASHA's promotions against cases
 solved by hand, and the expected bill composed from it as documented."""
 
 from __future__ import annotations

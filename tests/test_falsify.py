@@ -1,4 +1,4 @@
-"""Falsification (pipelines.falsify, sweep falsify) and cross-axis coupling (pipelines.coupling):
+"""Falsification (pipeline.falsify, sweep falsify) and cross-axis coupling (pipeline.coupling):
 the clause margins against the reference evaluator, the search space against the samplers,
 each optimizer on worst cases known by construction, exact replays, and bad input."""
 

@@ -84,7 +84,7 @@ def test_the_training_query_class_is_part_of_the_id_and_shapes_the_training_quer
             steps.append(np.abs(np.diff(env._query, axis=0)).max())
         return max(steps)
 
-    # easy plateaus move by at most 0.3 rad/s, medium ones by up to 0.6 (env.queries)
+    # easy plateaus move by at most 0.3 rad/s, medium ones by up to 0.6 (quadsweep.env.queries)
     assert largest_step(easy) <= 0.3 + 1e-9 < largest_step(medium) <= 0.6 + 1e-9
 
 

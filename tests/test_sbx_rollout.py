@@ -1,4 +1,4 @@
-"""The fast SBX policies (``pipelines.sbx_rollout``) against SBX's own: the same training run
+"""The fast SBX policies (``quadsweep.pipeline.sbx_rollout``) against SBX's own: the same training run
 to the bit, for every algorithm, seed and schedule; and a checkpoint that loads back into
 the fast policy."""
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from quadsweep.cli import checkpoint as checkpoint_command
 from quadsweep.cli import falsify as falsify_command
 from quadsweep.cli import pid as pid_command
 from quadsweep.cli import report as report_command
@@ -29,6 +30,7 @@ app.command("train")(trial_command.train_command)
 app.command("evaluate")(trial_command.evaluate_command)
 app.command("ingest")(trial_command.ingest_command)
 app.command("falsify")(falsify_command.falsify)
+app.add_typer(checkpoint_command.app, name="checkpoint")
 
 
 @app.callback()

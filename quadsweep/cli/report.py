@@ -12,7 +12,7 @@ import typer
 from quadsweep.cli.errors import reports_bad_input
 from quadsweep.errors import InputError
 
-# The formats of dashboards.report.FORMATS, spelled here so that --help imports no library.
+# The formats of quadsweep.dashboards.report.FORMATS, spelled here so that --help imports no library.
 ReportFormat = Literal["md", "csv", "json", "html", "hiplot"]
 
 

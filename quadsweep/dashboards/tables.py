@@ -120,7 +120,7 @@ def build_report(
     out: str | Path, test_seed: int | None = None, boot: Bootstrap = DEFAULT_BOOTSTRAP
 ) -> Report:
     """The paper's tables (those the sweep has data for); ``boot``: the seed statistics'
-    confidence intervals (:mod:`dashboards.statistics`)."""
+    confidence intervals (:mod:`quadsweep.dashboards.statistics`)."""
     out = Path(out)
     all_rows = load_rows(out)
     idx = _Index([r for r in all_rows if at_default_severity(r)])
@@ -299,7 +299,7 @@ def recipe_label(row: dict) -> str:
 def seed_spread(selected: list[dict], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> list[dict]:
     """Median, min and max over seeds, column by column, of each recipe's selected
     checkpoints (the paper's spread), then their interquartile mean and its stratified-
-    bootstrap confidence interval (rliable, :mod:`dashboards.statistics`)."""
+    bootstrap confidence interval (rliable, :mod:`quadsweep.dashboards.statistics`)."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for r in selected:
         groups.setdefault((r["recipe"], r["condition"]), []).append(r)

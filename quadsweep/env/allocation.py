@@ -1,6 +1,6 @@
 """Control allocation: how the attitude commands reach the four motors when one is capped.
 
-The Crazyflie's mixer (:func:`env.kernels.rotor_omegas`) maps (thrust, c_phi, c_theta, c_psi)
+The Crazyflie's mixer (:func:`~quadsweep.env.kernels.rotor_omegas`) maps (thrust, c_phi, c_theta, c_psi)
 to four PWMs and clips each to its motor's range. Under motor failure motor 1's ceiling is
 ``factor * 65,535``; at the default loss (0.2) that equals the altitude loop's thrust cap
 (52,428), so whenever the loop asks full thrust, every command that asks more of motor 1 is
@@ -19,7 +19,8 @@ PWM then lies ``3s`` higher still, and is clipped to its ceiling) are
 
     c_phi - 2 s,   c_theta - 2 s,   c_psi - s
 
-(the mixer's rows, :func:`env.kernels.rotor_omegas`: motor 1 is ``T - c_phi/2 - c_theta/2 - c_psi``).
+(the mixer's rows, :func:`~quadsweep.env.kernels.rotor_omegas`: motor 1 is
+``T - c_phi/2 - c_theta/2 - c_psi``).
 The motors' PWM differences, which the moments follow (to first order: a rotor's thrust
 goes with the square of its speed), are then exactly the commanded ones, for 4s less PWM in
 all, as long as the other three motors stay within their range (they do at the default

@@ -13,7 +13,7 @@ one episode are sampled. The gymnasium env and the batch rollout both sample thr
   52,428 = 0.8 * 65535, so the cap binds from severity 0.2 on (below it, only when mixing
   adds to a saturated thrust); beyond about 0.21 a PID2-held vehicle can no longer fly.
 - Wind turns drag on (the nominal model neglects aerodynamic effects) and blows the
-  preset's gusts (:mod:`env.disturbances`), whose peaks scale with the severity.
+  preset's gusts (:mod:`quadsweep.env.disturbances`), whose peaks scale with the severity.
 
 Training may draw its condition per episode (:class:`TrainingDistribution`): a severity
 range, ``{wind: {uniform: [0, 3]}}``, or a mixture, ``{mixture: {nominal: 0.5, wind: 0.5}}``

@@ -1,5 +1,5 @@
-"""The controller protocol shared by PIDs and learned policies (:mod:`env.pid`,
-:mod:`env.policy`), and what a controller sees.
+"""The controller protocol shared by PIDs and learned policies (:mod:`quadsweep.env.pid`,
+:mod:`quadsweep.env.policy`), and what a controller sees.
 
 A controller maps a batch of :class:`ControlInput` (one row per quadcopter) to a batch of
 commands ``[thrust, cmd_phi, cmd_theta, cmd_psi]`` in PWM units; it is called once per

@@ -5,7 +5,7 @@
 (400, 400, 1000) PWM. Thrust comes from PID2's altitude loop (target z = 0).
 
 ### Observation space
-``Box(float32)``: the observation set's features (:mod:`env.observations`), a base set
+``Box(float32)``: the observation set's features (:mod:`quadsweep.env.observations`), a base set
 (``err3``: e; ``rates_err6``: rates and e; ``rates_err_thrust7``: plus the previous
 normalised thrust; ``err_int6``: e and its integral over the episode, clipped), with
 ``e = query - rate``, then any disturbance features (``+wind``: the air velocity the drag
@@ -16,28 +16,28 @@ What a policy observes does not depend on what it is trained under.
 ### Training condition
 ``condition``: a condition name (``severity`` None: the model preset's default; a number;
 or ``{uniform: [low, high]}`` drawn per episode), or a
-:class:`env.conditions.TrainingDistribution` (a mixture drawn per episode). Under wind, a
+:class:`quadsweep.env.conditions.TrainingDistribution` (a mixture drawn per episode). Under wind, a
 training episode is a window at a random time of a 20 s gust schedule, so that it meets
 gusts as often as an evaluation episode does (the ``paper`` sampler rests 1-3 s before its
 first gust, longer than a 1 s training episode).
 
 ### Allocation
-``allocation``: how the commands reach the motors (:mod:`env.allocation`): ``mixer``, the
+``allocation``: how the commands reach the motors (:mod:`quadsweep.env.allocation`): ``mixer``, the
 original platform's; or ``desaturate``, which gives the moment that a capped motor 1 cannot
 make to the other three motors (it changes nothing while motor 1 is below its ceiling).
 
 ### Reward
 ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
-(:func:`env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
-target on the current plateau's step costs 1 + w times as much (:mod:`env.reward`); with
+(:func:`quadsweep.env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
+target on the current plateau's step costs 1 + w times as much (:mod:`quadsweep.env.reward`); with
 ``action_rate_penalty`` c > 0, every step's change of the normalised commands costs
 ``c |a_t - a_(t-1)|_1`` rad/s of error (a_(-1) = 0), against bang-bang policies. A
-``reward_model`` (:class:`env.reward.EpisodeReward`, e.g. the STL reward of
-``stl.reward``) replaces it; -1 when an episode terminates early either way.
+``reward_model`` (:class:`quadsweep.env.reward.EpisodeReward`, e.g. the STL reward of
+``quadsweep.stl.reward``) replaces it; -1 when an episode terminates early either way.
 
 ### Starting state
 z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0, then the
-condition's disturbances (:func:`env.conditions.sample_episode`, shared with the batch
+condition's disturbances (:func:`quadsweep.env.conditions.sample_episode`, shared with the batch
 rollout), then a new training query (``query_mode``: ``original``, ``paper`` or
 ``multi_axis``), all from ``self.np_random``. ``reset(seed=s, options={"episode": i})``
 draws the disturbances of episode i of an evaluation seeded s instead.
@@ -121,7 +121,7 @@ def _train_step(
     observation.
 
     flags [2] (bool, in/out): alive, left bounds; ``allocate``: the allocation's code
-    (env.allocation: 0 the mixer as is, 1 desaturate); returns the reward."""
+    (quadsweep.env.allocation: 0 the mixer as is, 1 desaturate); returns the reward."""
     altitude_pid_kernel(state[:, 0], alt[0:1], alt[1:2], 2, CONTROL_DT, THRUST_MAX, thrust)
     cmd[0, 0] = thrust[0]
     change = 0.0  # |a_t - a_{t-1}|_1 of the normalised commands
@@ -214,7 +214,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         self.action_rate_penalty = float(action_rate_penalty)
         if not self.action_rate_penalty >= 0:
             raise InputError(f"action_rate_penalty: expected a weight >= 0, got {action_rate_penalty!r}")
-        self.reward_model = reward_model  # None: the tracking reward (env.reward)
+        self.reward_model = reward_model  # None: the tracking reward (quadsweep.env.reward)
         if not self.overshoot_penalty >= 0:
             raise InputError(f"overshoot_penalty: expected a weight >= 0, got {overshoot_penalty!r}")
         if not self.episode_s > 0:

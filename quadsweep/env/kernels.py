@@ -1,10 +1,10 @@
 """Compiled (numba) physics kernels over a batch of independent quadcopters.
 
-The same equations as :mod:`env.reference`, written as scalar loops over packed
-parameters (:func:`env.params.pack`) so that numba compiles them to tight machine code.
+The same equations as :mod:`quadsweep.env.reference`, written as scalar loops over packed
+parameters (:func:`quadsweep.env.params.pack`) so that numba compiles them to tight machine code.
 Drag and wind are computed once per integration step from the pre-step state.
 
-The packed-vector indices below are looked up by name in :data:`env.params.PACKED_FIELDS`
+The packed-vector indices below are looked up by name in :data:`quadsweep.env.params.PACKED_FIELDS`
 at import, so a field added or moved there cannot silently shift them (numba freezes
 these module globals as compile-time constants).
 """
@@ -25,7 +25,7 @@ IX, IY, IZ, M, G, CT, CD, C1, C2, H, ARM, ROTOR_D, PWM_MAX, KX, KY, KZ, DRAG_GRO
     PACKED_FIELDS.index(name) for name in _FIELD_NAMES.split()
 )
 
-# Rotor i sits at angle pi/2 i + 3 pi/4 (env.reference.rotor_positions): constants, not trig
+# Rotor i sits at angle pi/2 i + 3 pi/4 (quadsweep.env.reference.rotor_positions): constants, not trig
 # per step.
 _ROTOR_ANGLES = 0.5 * np.pi * np.arange(4) + 0.75 * np.pi
 ROTOR_SIN, ROTOR_COS = np.sin(_ROTOR_ANGLES), np.cos(_ROTOR_ANGLES)

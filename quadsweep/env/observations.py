@@ -16,7 +16,7 @@ normalised thrust command and ``i`` the integrated error. Every feature and its 
 | ``stackK`` | memory: the last K frames of all the above, oldest first | | |
 | ``paper`` | the paper's layout of the training condition (below) | raw | as published |
 
-- ``wind``: what the drag depends on besides the rates (:mod:`env.kernels`); d is the preset's
+- ``wind``: what the drag depends on besides the rates (:mod:`quadsweep.env.kernels`); d is the preset's
   ``drag_ground_velocity`` (0 in ``paper``, whose drag sees only the wind; 1 in
   ``original``). ``WIND_SCALE`` = 3 m/s is the ``paper`` preset's default gust peak.
 - ``gust``: what a ground station could announce; only the ``paper`` gust sampler has

@@ -142,7 +142,7 @@ class ModelPreset:
     """A physics model plus the disturbance and training-query conventions that go with it.
 
     ``failure_severity`` and ``wind_severity`` are the default severities of the two
-    non-nominal conditions (see :mod:`env.conditions` for what a severity means)."""
+    non-nominal conditions (see :mod:`quadsweep.env.conditions` for what a severity means)."""
 
     name: str
     params: CrazyflieParams

@@ -1,4 +1,4 @@
-"""The policy adapter: a learned attitude policy as a :class:`env.controllers.Controller`."""
+"""The policy adapter: a learned attitude policy as a :class:`quadsweep.env.controllers.Controller`."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ class PolicyController:
 
     ``policy`` maps observations [N, obs_dim] (float32) to actions [N, 3] in [-1, 1], which
     are scaled by (400, 400, 1000). ``obs_set`` fixes what it observes whatever condition it
-    is tested under (:mod:`env.observations`: a failure-aware policy sees no loss when nominal,
+    is tested under (:mod:`quadsweep.env.observations`: a failure-aware policy sees no loss when nominal,
     a wind-aware one calm air); ``obs_condition``, the condition it was trained under, is read
     only by the paper's layouts (``+paper``), and ``model`` gives the drag's dependence on
     ground speed to the ``wind`` features. Thrust comes from ``altitude`` (PID2's loop by

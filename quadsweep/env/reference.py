@@ -1,7 +1,7 @@
 """Plain reference implementation of the Crazyflie equations, one quadcopter at a time.
 
 Transcribes the paper's equations directly (readable, slow). The compiled batch kernels
-in :mod:`env.kernels` must agree with it; the tests check that they do.
+in :mod:`quadsweep.env.kernels` must agree with it; the tests check that they do.
 
 State ``x = [z, u, v, w, phi, theta, psi, p, q, r]``; commands ``[thrust, cmd_phi,
 cmd_theta, cmd_psi]`` in PWM units; wind ``W_a`` in m/s in the inertial frame.
@@ -184,7 +184,7 @@ def pid_rollout(
 ) -> np.ndarray:
     """States [N, n_samples, 10] of a PID rollout, one quadcopter and one step at a time.
 
-    The plain counterpart of :func:`env.rollout.rollout` for PID1/PID2: the oracle for the
+    The plain counterpart of :func:`quadsweep.env.rollout.rollout` for PID1/PID2: the oracle for the
     compiled path and the baseline of ``bench/env.py``.
     """
     from quadsweep.env.pid import RATE_GAINS

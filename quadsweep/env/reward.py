@@ -13,7 +13,7 @@ is often a saturated one, otherwise learns a bang-bang policy that chatters ever
 (temporal smoothness, as in CAPS, Mysore et al. 2021).
 
 Any other reward comes from outside this layer through :class:`EpisodeReward` (the STL
-reward, ``stl.reward.StlReward``, which the trial layer hands to the env)."""
+reward, ``quadsweep.stl.reward.StlReward``, which the trial layer hands to the env)."""
 
 from __future__ import annotations
 

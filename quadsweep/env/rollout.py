@@ -56,7 +56,7 @@ def sample_disturbances(
     severity: float | None = None,
 ) -> Disturbances:
     """Initial states, failure factors and wind for n episodes; episode i draws from
-    :func:`env.conditions.episode_rng` ``(seed, i)``. ``severity`` None: the preset's default."""
+    :func:`quadsweep.env.conditions.episode_rng` ``(seed, i)``. ``severity`` None: the preset's default."""
     model = get_preset(preset)
     sev = Condition(condition, severity).resolved(model)
     k = n_control_steps(horizon)

@@ -63,7 +63,7 @@ OUTPUTS = ("tanh", "identity")  # after the last layer: squashed (TD3, DDPG, SAC
 # The policy class's module in ``data`` -> algorithm (PPO's torch policy lives in ``common``;
 # a DDPG zip reads as TD3: the same policy class).
 _MODULE_ALGOS = {"sac": "sac", "td3": "td3", "ddpg": "ddpg", "ppo": "ppo", "common": "ppo"}
-# quadsweep's SBX policies (pipelines.sbx_rollout): they name their algorithm in ``data``.
+# quadsweep's SBX policies (quadsweep.pipeline.sbx_rollout) name their algorithm in ``data``.
 # Checkpoints written before the quadsweep namespace name the module's old path.
 FAST_SBX_MODULES = ("quadsweep.pipeline.sbx_rollout", "pipelines.sbx_rollout")
 

@@ -96,7 +96,7 @@ def axis_columns(rows: dict[str, np.ndarray]) -> dict[str, float]:
 
 def saturation(trace: Trace, model: str, aero: bool = False) -> dict[str, float]:
     """% of samples with the altitude loop's thrust at its cap, with motor 1's mixed command
-    (thrust - phi/2 - theta/2 - psi, :func:`env.kernels.rotor_omegas`) above its ceiling,
+    (thrust - phi/2 - theta/2 - psi, :func:`quadsweep.env.kernels.rotor_omegas`) above its ceiling,
     and (where drag acts: ``aero``) with the drag and wind's angular acceleration beyond the
     largest command's on some axis: what the physics took from every controller alike."""
     c = trace.commands
@@ -130,7 +130,7 @@ def evaluate_controller(
     coupling: dict[str, float] | None = None,
 ) -> Evaluation:
     """One controller under one test condition (and severity): the paper's columns and more.
-    ``coupling``: the controller's :func:`~pipelines.coupling.coupling_metrics`, when the
+    ``coupling``: the controller's :func:`~quadsweep.pipeline.coupling.coupling_metrics`, when the
     caller measured them already (they do not depend on the condition)."""
     cond = as_condition(condition)
     t0 = time.perf_counter()

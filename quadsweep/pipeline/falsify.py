@@ -2,26 +2,26 @@
 brings a controller closest to violating the attitude spec, or furthest past it.
 
 The search space is the unit cube, decoded into a query of the class's support
-(:func:`env.queries.axis_breakpoints_from_unit`) and, under a condition, a disturbance of
+(:func:`quadsweep.env.queries.axis_breakpoints_from_unit`) and, under a condition, a disturbance of
 its sampler's support:
 
 | block | coordinates | decoded as |
 |---|---|---|
-| initial state | 10 | within the sampler's box (:func:`env.disturbances.initial_state_from_unit`) |
+| initial state | 10 | within the sampler's box (``initial_state_from_unit``) |
 | query, per axis p, q, r | ``1 + 2 P`` each | first amplitude, then (duration, amplitude) per plateau |
-| ``wind`` | ``3 + 6 G`` | the gusts (:func:`env.disturbances.gusts_from_unit`), peaks up to the severity |
+| ``wind`` | ``3 + 6 G`` | the gusts (``gusts_from_unit``), peaks up to the severity |
 | ``motor_failure`` | 1 | the loss of motor 1, in [0, severity] |
 
 The initial state is searched too: over 20 s the altitude loop's response to it (a vehicle
 that starts high, or tilted, sinks and saturates its thrust later) decides how much
 authority is left when a plateau comes.
 
-**Objective** (minimised): the clause margins of :func:`stl.observers.plateau_margins`, the
+**Objective** (minimised): the clause margins of :func:`quadsweep.stl.observers.plateau_margins`, the
 robustness (rad/s) of each clause's bound at every plateau start, minimised over the
 plateaus and the axes, then over the clauses (``all``: the whole spec, a conjunction) or for
 one clause. Negative is a violation, the event the OK columns count; its size says by how
 much. Why these and not the implication's robustness, or margins relative to the step: see
-:func:`~stl.observers.plateau_margins` (a flat floor at ``-d``; unbounded on tiny steps).
+:func:`~quadsweep.stl.observers.plateau_margins` (a flat floor at ``-d``; unbounded on tiny steps).
 
 **Optimizers** (libraries, candidates judged in batches through the batch rollout):
 
@@ -183,7 +183,7 @@ def candidate_disturbances(space: SearchSpace, cands: list[Candidate]) -> Distur
 
 
 class Judged(NamedTuple):
-    margins: np.ndarray  # [B, 3 axes, 3 clauses] (stl.observers.CLAUSES order)
+    margins: np.ndarray  # [B, 3 axes, 3 clauses] (quadsweep.stl.observers.CLAUSES order)
     trace: Trace
 
 

@@ -14,7 +14,7 @@ The keys, the samples and so a whole training run are SBX's to the bit: the spli
 same function, and the networks see the same parameters and inputs
 (``tests/test_sbx_rollout.py`` trains each algorithm both ways and compares them).
 
-Imported only with the ``sbx`` extra (``pipelines.train.algo_classes``). The classes live at
+Imported only with the ``sbx`` extra (``quadsweep.pipeline.train.algo_classes``). The classes live at
 module level because SBX pickles the policy with each checkpoint: a checkpoint names its
 policy class by import path, and its ``algo`` (``quadsweep.pipeline.checkpoint.algo_of_zip``).
 """

@@ -1,5 +1,5 @@
 """Learning-rate schedules, one trial field (``lr_schedule``, its values in
-``pipelines.spec.LR_SCHEDULES``) on either backend.
+``quadsweep.pipeline.spec.LR_SCHEDULES``) on either backend.
 
 | ``lr_schedule`` | learning rate at step t of a trial of T steps |
 |---|---|
@@ -7,7 +7,7 @@
 | ``linear``   | lr (1 - t / T): to 0 at the trial's last step (RL Zoo's ``lin_``) |
 
 SB3 reads a schedule of the progress remaining (1 - t / T) at every update, and a resumed
-trial learns on to the same T (``pipelines.train`` resumes with ``reset_num_timesteps``
+trial learns on to the same T (``quadsweep.pipeline.train`` resumes with ``reset_num_timesteps``
 off), so the schedule is one line through every checkpoint. SBX's SAC and PPO read it too;
 its TD3 (and DDPG, a TD3) builds a plain Adam and never does: :class:`ScheduledTD3` and
 :class:`ScheduledDDPG` build Adam with its learning rate injected and set it before each

@@ -1,5 +1,5 @@
 """The report's rule for which checkpoints count as meeting PID2, and how the admitted ones
-rank: one home, read by the report (``dashboards.tables``) and by a trial's falsification
+rank: one home, read by the report (``quadsweep.dashboards.tables``) and by a trial's falsification
 step (``eval.falsify``), which searches the admitted checkpoints' worst cases."""
 
 from __future__ import annotations

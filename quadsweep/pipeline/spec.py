@@ -32,18 +32,18 @@ from quadsweep.stl.observers import PRESETS as STL_PRESETS
 ALGORITHMS = ("sac", "td3", "ddpg", "ppo")
 BACKENDS = ("sb3", "sbx")  # Stable-Baselines3 on torch (default), or SBX, its JAX twin
 # Part of an SBX trial's identity: bump it when what an SBX trial trains with changes.
-# 2: SB3's defaults where SBX's differ (TD3's and DDPG's learning rate; pipelines.train).
+# 2: SB3's defaults where SBX's differ (TD3's and DDPG's learning rate; quadsweep.pipeline.train).
 SBX_RECIPE = 2
 # Not part of a trial's identity: what an SBX step costs, for the dry run's kept rates
-# (sweep.machine_rates). Bump it when the cost changes and the numbers do not.
-# 2: pipelines.sbx_rollout's cheaper env step (the same training to the bit).
+# (quadsweep.sweep.machine_rates). Bump it when the cost changes and the numbers do not.
+# 2: quadsweep.pipeline.sbx_rollout's cheaper env step (the same training to the bit).
 SBX_STEP_COST = 2
 # In a stored spec: a base set under a disturbance observes no feature (2), where before
 # observation sets named their features it observed the paper's (TrialSpec.from_stored).
 OBS_LAYOUT = 2
 BASELINES = ("pid1", "pid2")
 REWARDS = ("tracking", "stl")
-# How the learning rate moves over a trial (pipelines.schedules): constant, or linear to 0.
+# How the learning rate moves over a trial (quadsweep.pipeline.schedules): constant, or linear to 0.
 LR_SCHEDULES = ("constant", "linear")
 NOISE_KINDS = ("normal", "ou", "none")
 # Action noise by default for the deterministic-policy algorithms: TD3 does not explore
@@ -84,7 +84,7 @@ def from_mapping(cls, data: Any, where: str = ""):
 
 @dataclass(frozen=True)
 class FalsifySpec:
-    """``eval.falsify``: a falsification (:mod:`pipelines.falsify`) of every checkpoint that the
+    """``eval.falsify``: a falsification (:mod:`quadsweep.pipeline.falsify`) of every checkpoint that the
     report's rule admits, and of the PIDs, under each test condition, once a trial ends."""
 
     budget: int = 2000
@@ -160,19 +160,19 @@ class TrialSpec:
 
     algo: str
     layers: tuple[int, ...] = (64, 64)
-    # What the policy observes (env.observations): a base set, then +features (err3+wind).
+    # What the policy observes (quadsweep.env.observations): a base set, then +features (err3+wind).
     obs: str = "err3"
     # What it is trained under: a condition, or "mixture" (drawn per episode, train_mixture).
     train_condition: str = "nominal"
     # None: the model preset's default; a number; or {uniform: [low, high]} drawn per episode.
     train_severity: float | dict | None = None
-    train_mixture: dict | None = None  # {condition: weight or {weight, severity}}: env.conditions
+    train_mixture: dict | None = None  # {condition: weight or {weight, severity}}: quadsweep.env.conditions
     model: str = "paper"
     total_steps: int = 100_000
     checkpoints: int = 10
     seed: int = 0
     query_mode: str | None = None  # None: the model preset's training query mode
-    # The class of multi_axis training queries (env.queries): easy, the recipe's, or harder.
+    # The class of multi_axis training queries (quadsweep.env.queries): easy, the recipe's, or harder.
     train_query_class: str = "easy"
     hyperparams: dict[str, Any] = field(default_factory=dict)
     action_noise: NoiseSpec | None = None  # None: the algorithm's default
@@ -186,17 +186,17 @@ class TrialSpec:
     # so the same grid with another `tune:` block is another study, with trials of its own.
     study: str = ""
     backend: str = "sb3"
-    # The reward's overshoot shaping weight (env.reward; 0: the paper's reward).
+    # The reward's overshoot shaping weight (quadsweep.env.reward; 0: the paper's reward).
     overshoot_penalty: float = 0.0
     # tracking: the paper's reward (with overshoot_penalty); stl: the attitude spec's clause
-    # margins at every step (stl.reward), judged by the same spec as the evaluation.
+    # margins at every step (quadsweep.stl.reward), judged by the same spec as the evaluation.
     reward: str = "tracking"
-    # The reward's action-rate weight (env.reward; 0: none): c |a_t - a_(t-1)|_1 per step.
+    # The reward's action-rate weight (quadsweep.env.reward; 0: none): c |a_t - a_(t-1)|_1 per step.
     action_rate_penalty: float = 0.0
-    # How the commands reach the motors (env.allocation), in training and evaluation alike:
+    # How the commands reach the motors (quadsweep.env.allocation), in training and evaluation alike:
     # the vehicle's, so a baseline flies with it too.
     allocation: str = "mixer"
-    # The learning rate over the trial's steps (pipelines.schedules): constant (SB3's), or
+    # The learning rate over the trial's steps (quadsweep.pipeline.schedules): constant (SB3's), or
     # linear from the hyperparameters' rate to 0 at total_steps.
     lr_schedule: str = "constant"
 
@@ -273,7 +273,7 @@ class TrialSpec:
 
     @property
     def training(self) -> TrainingDistribution:
-        """What each training episode is trained under (env.conditions)."""
+        """What each training episode is trained under (quadsweep.env.conditions)."""
         if self.train_condition == "mixture":
             return parse_mixture(self.train_mixture, "train_mixture")
         return single(self.train_condition, self.train_severity)

@@ -37,7 +37,7 @@ SBX_MISSING = (
 
 def algo_classes(backend: str = "sb3", fast: bool = True) -> dict[str, type[BaseAlgorithm]]:
     """The algorithm classes of a backend: SB3 on torch, or SBX (same API, on JAX). SBX's
-    build ``pipelines.sbx_rollout``'s policies, whose env step is cheaper for the same
+    build ``quadsweep.pipeline.sbx_rollout``'s policies, whose env step is cheaper for the same
     numbers; ``fast=False``: SBX's own policies, the reference they are tested against."""
     if backend == "sb3":
         return ALGO_CLASSES

@@ -269,7 +269,7 @@ def run_trial(
             falsify_admitted(spec, out)
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
         return _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors)
-    R.compact(out, spec.trial_id)  # an ended trial's rows in one file per kind (pipelines.results)
+    R.compact(out, spec.trial_id)  # an ended trial's rows in one file per kind (quadsweep.store.results)
     R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts))
     return TrialResult(spec.trial_id, "completed", "", n_ckpt, total.wall_s, total.cpu_s, sps, trained)
 

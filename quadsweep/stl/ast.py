@@ -3,7 +3,7 @@
 Terms denote real-valued signals, formulas Boolean ones (or, under the robust semantics,
 real-valued margins). The derived operators of the paper (Lookup, G, F, STL's U) are built
 from these core nodes by the constructors at the end of this module. Each semantics is a
-separate evaluator over this tree (:mod:`stl.reference`, :mod:`stl.fast`).
+separate evaluator over this tree (:mod:`quadsweep.stl.reference`, :mod:`quadsweep.stl.fast`).
 """
 
 from __future__ import annotations

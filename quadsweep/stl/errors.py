@@ -1,7 +1,7 @@
 """Bad input to the stl/ layer: a user's mistake, reported in one line without a traceback.
 
 Anything else this layer raises is a bug and keeps its traceback. The class carries
-``bad_input = True``, the marker the CLI recognises (``sweep.errors``), so that the layers
+``bad_input = True``, the marker the CLI recognises (``quadsweep.cli.errors``), so that the layers
 need not share a module.
 """
 

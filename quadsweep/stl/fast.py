@@ -1,5 +1,5 @@
 """The fast evaluator: compile a spec once into a register-machine program, run it on a
-batch of traces with one numba kernel (:mod:`stl.machine`).
+batch of traces with one numba kernel (:mod:`quadsweep.stl.machine`).
 
 Exports are constant-folded and share common sub-expressions (one register per distinct
 (node, semantics)); window indices are computed once per (a, b) and time base. Uniformly

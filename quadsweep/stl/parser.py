@@ -1,6 +1,6 @@
 """Parse spec files and formulas into the AST: Lark grammar, definitions, type checks.
 
-Errors are :class:`SpecError` (bad input: a ``stl.errors.InputError``) naming the line and column, showing the
+Errors are :class:`SpecError` (bad input: an ``errors.InputError``) naming the line and column, showing the
 line with a caret, and saying what was expected. Everything is checked before any
 evaluation: syntax, types (a formula where a term is needed and vice versa), unknown
 names, arity, window bounds (constant, ``a <= b``).

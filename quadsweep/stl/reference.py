@@ -1,6 +1,6 @@
 """The reference evaluator: the paper's definitions transcribed directly, one sample at a time.
 
-Obviously correct and slow; the oracle for :mod:`stl.fast`. Sample 0 is a virtual sample
+Obviously correct and slow; the oracle for :mod:`quadsweep.stl.fast`. Sample 0 is a virtual sample
 at t = -inf holding each signal's default (what a window reaching before the trace sees);
 samples 1..n are the trace. A window [t+a, t+b] covers the samples in it and the sample in
 force at t+a: indices L..R with L = in_force(t+a), R = in_force(t+b). The until family

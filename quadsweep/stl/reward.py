@@ -14,7 +14,7 @@ extremes against the offline robustness of a recorded episode). Which windows ar
 each one's step, depend only on the query, which a training episode draws whole at its
 start: :meth:`StlReward.reset` evaluates the spec's ``step`` over it with the compiled
 evaluator, once per episode, and opens each plateau's windows over the samples that the
-evaluator's own ``On[a, b]`` covers from its start (:class:`stl.fast.Windows`: the sample in
+evaluator's own ``On[a, b]`` covers from its start (:class:`quadsweep.stl.fast.Windows`: the sample in
 force at t0 + a through the one in force at t0 + b, which on the 0.03 s control grid is not
 the mirror image of a window looking back). The reward of a step is the mean over the three
 axes of the smallest open clause's margin divided by its plateau's step ``|s|`` and clipped

@@ -14,7 +14,7 @@ running trial's checkpoints are live; a failed trial has none). It reads only wh
 
 so a no-op ingest stats one directory per trial, the driver's ingest after a checkpoint
 (``trials=[id]``) reads that checkpoint's two files, and an ended trial costs two file reads
-(pipelines.results: a step's rows come from the compacted file when it holds the step, else
+(quadsweep.store.results: a step's rows come from the compacted file when it holds the step, else
 from the step's own file). Readers open the file read-only.
 
 DuckDB lets no writer in while any reader holds the file open (a notebook, a report, the
@@ -52,7 +52,7 @@ WHOLE_FILES = (
 # of an ingest and of the file on it; the per-checkpoint replace keeps them unique, which the
 # tests check against a fresh ingest.
 UNINDEXED = ("episodes",)
-COMPACTED = {f"{kind}.parquet" for kind in R.METRIC_KINDS}  # an ended trial's (pipelines.results)
+COMPACTED = {f"{kind}.parquet" for kind in R.METRIC_KINDS}  # an ended trial's (quadsweep.store.results)
 
 
 class DatabaseBusy(RuntimeError):
@@ -275,7 +275,7 @@ class _Ingest:
         metric = {n for n in c.files if _is_metric(n)} if with_metrics else set()
         loaded = {n for n in c.stored if _is_metric(n)}
         moved = c.changed | (metric ^ loaded)  # metric files new, changed, gone, or (un)wanted
-        if moved & COMPACTED:  # reload what a reader reads now (pipelines.results)
+        if moved & COMPACTED:  # reload what a reader reads now (quadsweep.store.results)
             for table in R.METRIC_KINDS:
                 if c.known:
                     self.delete_trials[table].add(c.trial_id)
@@ -315,7 +315,7 @@ class _Ingest:
 
     def _load(self, tables) -> None:
         """Each table's queued files, by column name: a column a later schema added
-        (:data:`~pipelines.schema.ADDED_COLUMNS`) reads as NULL from the files that lack it."""
+        (:data:`~quadsweep.store.schema.ADDED_COLUMNS`) reads as NULL from the files that lack it."""
         for table in tables:
             paths = self.load[table]
             if paths:

@@ -43,11 +43,11 @@ AXIS_OK_HEADERS = tuple(f"{h} {n}" for h in METRIC_HEADERS[:3] for n in AXIS_NAM
 # thrust at its cap (THRUST_MAX); motor 1's mixed command above its PWM ceiling (the
 # failure's cap; at the thrust cap, half of motor 1's moment directions are gone); the drag
 # and wind's angular acceleration beyond what the largest attitude command gives at hover
-# (env.params.CrazyflieParams.authority) on some axis, where no controller holds its rates.
+# (quadsweep.env.params.CrazyflieParams.authority) on some axis, where no controller holds its rates.
 THRUST_SATURATED = "thrust_saturated_pct"
 MOTOR1_CAPPED = "motor1_capped_pct"
 BEYOND_AUTHORITY = "aero_beyond_authority_pct"
-# Cross-axis coupling (pipelines.coupling): the largest and the mean share of a probe step on
+# Cross-axis coupling (quadsweep.pipeline.coupling): the largest and the mean share of a probe step on
 # one axis that shows up on another, whose query holds still; 0 for a decoupled controller.
 XCOUPLE_MAX = "xcouple_max"
 XCOUPLE_MEAN = "xcouple_mean"
@@ -65,7 +65,7 @@ PER_AXIS_HEADERS = (
     "xcouple mean",
 )
 TRIAL_KEY = ("trial_id",)
-SEVERITY = "severity"  # of the test condition, resolved (0 for nominal): env.conditions
+SEVERITY = "severity"  # of the test condition, resolved (0 for nominal): quadsweep.env.conditions
 EVALUATION_KEY = ("trial_id", "checkpoint_step", "test_condition", SEVERITY)
 EPISODE_KEY = (*EVALUATION_KEY, "episode", "axis")
 
@@ -140,7 +140,7 @@ HYPERPARAMS: dict[str, str] = {
     "text": "VARCHAR",  # the value as written, for every type
 }
 HYPERPARAM_KEY = ("trial_id", "name")
-# A falsification (pipelines.falsify) of one checkpoint under one test condition: the lowest
+# A falsification (quadsweep.pipeline.falsify) of one checkpoint under one test condition: the lowest
 # clause margin found (rad/s; < 0 violates), each clause's at that worst case (the minimum over
 # the axes), and the worst case itself, replayable (`sweep evaluate --query-file`).
 WORST_ROBUSTNESS = "worst_robustness"
@@ -162,7 +162,7 @@ FALSIFICATION: dict[str, str] = {
     "tried": "BIGINT",
     "violating": "BIGINT",  # candidates with a negative objective
     "search_s": "DOUBLE",
-    "worst_case_json": "VARCHAR",  # pipelines.falsify.worst_case_dict
+    "worst_case_json": "VARCHAR",  # quadsweep.pipeline.falsify.worst_case_dict
 }
 FALSIFICATION_KEY = (*EVALUATION_KEY, "optimizer", "budget", "search_seed", "objective")
 TABLES = {

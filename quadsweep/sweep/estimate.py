@@ -10,7 +10,7 @@ checkpoint over their ``train_cpu_s``), else from short training runs measured h
 and backend in the grid (an upper bound of the cost of its smaller ones). The evaluation of
 a checkpoint under one test condition costs the median ``simulate_s + stl_s`` of the
 history, else one PID2 evaluation timed here (a network's inference makes it somewhat
-dearer). What is measured here is kept for this machine (:mod:`sweep.machine_rates`): a
+dearer). What is measured here is kept for this machine (:mod:`quadsweep.sweep.machine_rates`): a
 later dry run of the same work prices it from the same figure, not from a new few seconds
 of a drifting machine, unless told to ``--remeasure``. The wall time assumes each trial
 keeps its CPUs busy and the trials pack perfectly onto the concurrent slots: a lower bound.
@@ -170,7 +170,7 @@ def measure_rate(
     it. Defaults: an off-policy algorithm windows of 1,000 steps after 300; PPO windows of one
     rollout of ``n_steps`` (so each holds exactly one update) after its first rollout and
     update (the first update compiles)."""
-    os.environ.setdefault(  # as pipelines.trial binds a one-CPU trial, before JAX starts
+    os.environ.setdefault(  # as quadsweep.pipeline.trial binds a one-CPU trial, before JAX starts
         "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
     )
     import torch
@@ -216,7 +216,7 @@ def _pid_eval_seconds(spec: TrialSpec) -> float:
 
 def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool = False) -> Estimate:
     """The cost of running ``grid`` into ``out`` from where it stands. Rates and evaluation
-    seconds measured here are kept for this machine (sweep.machine_rates) and reused by later
+    seconds measured here are kept for this machine (quadsweep.sweep.machine_rates) and reused by later
     dry runs unless ``remeasure``."""
     from quadsweep.pipeline.trial import DONE
     from quadsweep.store.results import evaluated_steps
@@ -334,6 +334,6 @@ def estimate_lines(grid: Grid, est: Estimate) -> list[str]:
         lines.append(
             f"expected under ASHA: {est.expected_cpu_hours:,.2f} CPU-hours: the learned trials at "
             f"{est.asha_share:.3f} of their checkpoints (assumed, from a model of ASHA's promotions "
-            f"in a random order, sweep.estimate; the rates above are measured)"
+            f"in a random order, quadsweep.sweep.estimate; the rates above are measured)"
         )
     return lines

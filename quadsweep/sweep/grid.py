@@ -5,8 +5,8 @@ name: smoke
 axes:                      # a mapping, or a list of mappings (their union)
   algo: [sac, td3]
   layers: [[16, 16]]       # or: depths: [1, 2] and widths: [4, 8]
-  obs: [err3]              # a base set, then +features: err3+wind+failure (env.observations)
-  train_condition: [nominal]   # or wind, wind@2.0, {wind: [1.5, 3.0]}: severities (env.conditions);
+  obs: [err3]              # a base set, then +features: err3+wind+failure (quadsweep.env.observations)
+  train_condition: [nominal]   # or wind, wind@2.0, {wind: [1.5, 3.0]}: severities (quadsweep.env.conditions);
       # {wind: {uniform: [0, 3]}}: drawn per episode; {mixture: {nominal: 0.5, wind: 0.5}}
   seed: [0]
 total_steps: 2000          # or by algorithm, {sac: 2000, td3: 4000}: one wall budget, two speeds
@@ -17,11 +17,11 @@ model: paper
 backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
 query_mode: null           # the model preset's training queries
 train_query_class: easy    # the class of multi_axis training queries (easy, medium, hard)
-overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (env.reward)
-reward: tracking           # or stl: the attitude spec's clause margins at every step (stl.reward)
+overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (quadsweep.env.reward)
+reward: tracking           # or stl: the attitude spec's clause margins at every step (quadsweep.stl.reward)
 action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
 allocation: mixer          # or desaturate: a capped motor 1's share made by the others (env.allocation)
-lr_schedule: constant      # or linear: the learning rate falls to 0 at total_steps (pipelines.schedules)
+lr_schedule: constant      # or linear: the learning rate falls to 0 at total_steps (pipeline.schedules)
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training
@@ -93,7 +93,7 @@ class TuneSpec:
     search: str = "none"  # optuna: sample the hyperparameter distributions, num_samples per point
     num_samples: int = 1
     # Of the search's sampler (the same seed proposes the same values) and, under a scheduler,
-    # of the order the trials start in (sweep.orchestrate.scheduling_order).
+    # of the order the trials start in (quadsweep.sweep.orchestrate.scheduling_order).
     seed: int = 0
     # Trial fields whose every value gets a scheduler of its own (e.g. algo, train_condition):
     # trials compete only within their bracket, so a slow starter is judged against its peers.
@@ -462,6 +462,15 @@ def _trial(kw: dict) -> TrialSpec:
         return spec
     except input_errors() as exc:
         raise GridError(str(exc)) from None
+
+
+def spec_of_config(config: dict) -> TrialSpec:
+    """A Tune trial's spec: the grid point, with the values a search sampled (if any) among
+    its hyperparameters. A searched trial's id is its content hash, like any other."""
+    data = dict(config["trial"])
+    if config.get("search"):
+        data["hyperparams"] = {**data.get("hyperparams", {}), **config["search"]}
+    return TrialSpec.from_dict(data)
 
 
 def load_grid(path: str | Path) -> Grid:

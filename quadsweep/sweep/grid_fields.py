@@ -1,8 +1,8 @@
 """Every grid.yaml field: its type, default, allowed values and meaning, in one table.
 
-The generated grid reference (``docs/reference/grid.md``, :mod:`sweep.reference_docs`) is
+The generated grid reference (``docs/reference/grid.md``, :mod:`quadsweep.cli.reference_docs`) is
 built from :data:`FIELDS`, and each field's error is the parser's own message for the
-field's ``bad`` example, so the page cannot drift from :mod:`sweep.grid`. A test fails when
+field's ``bad`` example, so the page cannot drift from :mod:`quadsweep.sweep.grid`. A test fails when
 the parser accepts a key that has no entry here (or an entry without a description).
 
 | column | holds |
@@ -66,7 +66,7 @@ def _one_of(values) -> str:
     return ", ".join(f"`{v}`" for v in values)
 
 
-# The values the parser checks the tune block and distributions against (sweep.grid).
+# The values the parser checks the tune block and distributions against (quadsweep.sweep.grid).
 SCHEDULERS = ("none", "asha", "median")
 SEARCHES = ("none", "optuna")
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")

@@ -9,7 +9,7 @@ from typing import Protocol
 
 
 class ProgressState(Protocol):
-    """What the sweep's progress callback knows (``sweep.orchestrate``)."""
+    """What the sweep's progress callback knows (``quadsweep.sweep.orchestrate``)."""
 
     def summary(self) -> str: ...
 

@@ -33,7 +33,7 @@ from typing import Any, NamedTuple
 from quadsweep.pipeline.spec import MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, TrialSpec, package_version
 from quadsweep.store.results import write_text_atomic
 
-# How a rate is measured (sweep.estimate.measure_rate): 2, with every thread bound to one CPU
+# How a rate is measured (quadsweep.sweep.estimate.measure_rate): 2, with every thread bound to one CPU
 # as a one-CPU trial runs; before, unbound, the idle core was billed too (bench/rate_binding.py).
 RATE_METHOD = 2
 

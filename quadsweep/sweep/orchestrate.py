@@ -28,16 +28,16 @@ from typing import TYPE_CHECKING, NamedTuple
 from quadsweep.pipeline.spec import TrialSpec
 from quadsweep.pipeline.trial import (
     DONE,
-    mark_stopped,
     previous_started,
     previous_status,
     run_trial,
     stored_reports,
 )
 from quadsweep.store.database import DatabaseBusy, db_path, ingest
-from quadsweep.sweep.grid import Grid, TuneSpec
+from quadsweep.store.outdir import OutDir
+from quadsweep.sweep.grid import Grid, TuneSpec, spec_of_config
 from quadsweep.sweep.ownership import own_out_dir
-from quadsweep.sweep.status import eta_minutes, write_plan
+from quadsweep.sweep.status import write_plan
 
 if TYPE_CHECKING:
     from quadsweep.sweep.live import LiveView
@@ -65,15 +65,6 @@ class SweepSummary(NamedTuple):
     @property
     def ok(self) -> bool:
         return self.completed + self.stopped == self.total
-
-
-def spec_of_config(config: dict) -> TrialSpec:
-    """A Tune trial's spec: the grid point, with the values a search sampled (if any) among
-    its hyperparameters. A searched trial's id is its content hash, like any other."""
-    data = dict(config["trial"])
-    if config.get("search"):
-        data["hyperparams"] = {**data.get("hyperparams", {}), **config["search"]}
-    return TrialSpec.from_dict(data)
 
 
 CLOCK = "checkpoint_index"  # the schedulers' time: a checkpoint's number within its trial
@@ -188,13 +179,16 @@ class RuntimeWatchdog(threading.Thread):
     cluster: the GCS no longer answers, or no node is alive. Then it says so in one line and
     interrupts the driver (which saves what it can and exits non-zero, so that a re-run
     resumes); if the driver has not finished ``grace_s`` later, it ends the embedded
-    runtime's processes (ours) and exits with :data:`EXIT_RUNTIME_DIED`."""
+    runtime's processes (ours) and exits with :data:`EXIT_RUNTIME_DIED`. Once the driver
+    shuts the runtime down itself (``shutting_down``), processes that exit are its doing:
+    nothing is said or interrupted, and only a shutdown that hangs is ended."""
 
     def __init__(self, echo: Callable[[str], None], out: Path, embedded: bool, period_s=2.0, grace_s=20.0):
         super().__init__(name="quadsweep-runtime-watchdog", daemon=True)
         self.echo, self.out, self.embedded = echo, out, embedded
         self.period_s, self.grace_s = period_s, grace_s
         self.finished = threading.Event()
+        self.shutting_down = threading.Event()  # set before Ray's shutdown ends the processes
 
     def stop(self) -> None:
         self.finished.set()
@@ -226,11 +220,14 @@ class RuntimeWatchdog(threading.Thread):
             why = self.dead()
             if why is None:
                 continue
-            self.echo(
-                f"error: the Ray runtime died ({why}); the results so far are safe in {self.out}: "
-                "run the same command again to resume"
-            )
-            _thread.interrupt_main()
+            if not self.shutting_down.is_set():  # a runtime that dies under a live sweep
+                self.echo(
+                    f"error: the Ray runtime died ({why}); the results so far are safe in {self.out}: "
+                    "run the same command again to resume"
+                )
+                _thread.interrupt_main()
+            # Ray's own shutdown ends the processes too: then the driver is not interrupted,
+            # but a shutdown that hangs on them is still ended after the grace period.
             if self.finished.wait(self.grace_s):
                 return
             if self.embedded:
@@ -268,150 +265,11 @@ def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[s
     try:
         yield int(ray.cluster_resources().get("CPU", num_cpus))
     finally:
+        watchdog.shutting_down.set()
         ray.shutdown()
         watchdog.stop()  # only now: a shutdown that hangs on a dead runtime is the watchdog's too
         if address is None:
             _fold_temp_dir(out)
-
-
-def _progress_callback(
-    out: Path,
-    total: int,
-    skipped: int,
-    mean_steps: float,
-    echo: Callable[[str], None],
-    live: LiveView | None = None,
-    replayed: frozenset[str] = frozenset(),
-):
-    from ray.tune import Callback
-
-    class Progress(Callback):
-        """Progress (a live table, or plain lines) and live results: the driver ingests after
-        every evaluated checkpoint (it is the database's one writer)."""
-
-        def __init__(self):
-            self.start = time.time()
-            self.done = skipped
-            self.failed = 0
-            self.stopped = 0
-            self.running: set[str] = set()
-            self.best: tuple[float, str] | None = None
-            self.rates: dict[str, float] = {}
-            self.steps: dict[str, int] = {}
-            self.total_steps: dict[str, int] = {}
-            self.names: dict[str, str] = {}
-            self.searched: dict[str, None] = {}  # trial_ids a search proposed (an ordered set)
-            self.scores: dict[str, float] = {}
-            self.behind: set[str] = set()  # trials whose latest checkpoint is not ingested yet
-            self.mean_steps = mean_steps
-
-        def eta(self, left: int) -> str:
-            """Remaining steps of the running trials, plus the pending ones at the mean trial
-            length, at the running trials' rates; baselines count as no steps."""
-            remaining = sum(max(0, self.total_steps.get(k, 0) - self.steps.get(k, 0)) for k in self.running)
-            minutes = eta_minutes(remaining, left * self.mean_steps, sum(self.rates.values()))
-            return "-" if minutes is None else f"{minutes:.1f} min"
-
-        def summary(self) -> str:
-            left = total - self.done - self.failed - len(self.running)
-            best = f"best stl_score {self.best[0]:.1f} ({self.best[1]})" if self.best else "best -"
-            return (
-                f"[{time.time() - self.start:5.0f}s] {self.done}/{total} done ({self.stopped} stopped), "
-                f"{len(self.running)} running, {self.failed} failed, {left} left | "
-                f"{sum(self.rates.values()):.0f} steps/s | {best} | ETA {self.eta(left)}"
-            )
-
-        def running_rows(self) -> list[tuple[str, str, str, str]]:
-            rows = []
-            for k in sorted(self.running):
-                score = self.scores.get(k)
-                rows.append(
-                    (
-                        self.names.get(k, k),
-                        f"{self.steps.get(k, 0)}/{self.total_steps.get(k, 0)}",
-                        "-" if score is None else f"{score:.1f}",
-                        f"{self.rates.get(k, 0.0):.0f}",
-                    )
-                )
-            return rows
-
-        def line(self, event: str) -> None:
-            if live is not None:
-                live.update(self, event)
-            else:
-                echo(f"{self.summary()} | {event}")
-
-        def on_trial_start(self, iteration, trials, trial, **info):
-            if self.replaying(trial):
-                return
-            self.running.add(trial.trial_id)
-            if trial.config.get("search"):
-                self.searched[spec_of_config(trial.config).trial_id] = None
-            spec = trial.config["trial"]
-            self.names[trial.trial_id] = f"{spec['algo']} {'x'.join(map(str, spec.get('layers', [])))}"
-            self.total_steps[trial.trial_id] = 0 if spec["algo"].startswith("pid") else spec["total_steps"]
-            self.line(f"started {trial.config['trial']['algo']}")
-
-        def replaying(self, trial) -> bool:
-            """A done trial replaying its stored checkpoints to the scheduler: counted done
-            already, its rows in the database already."""
-            return trial.config["trial"].get("identity") in replayed
-
-        def on_trial_result(self, iteration, trials, trial, result, **info):
-            if self.replaying(trial):
-                return
-            score = result.get("stl_score")
-            name = f"{trial.config['trial']['algo']} {result.get('quadsweep_trial', '')}"
-            if score is not None and score == score and (self.best is None or score > self.best[0]):
-                self.best = (float(score), name)
-            self.rates[trial.trial_id] = float(result.get("steps_per_s", 0.0))
-            self.steps[trial.trial_id] = int(result.get("checkpoint_step", 0))
-            if score is not None and score == score:
-                self.scores[trial.trial_id] = float(score)
-            self.refresh_database(spec_of_config(trial.config).trial_id)
-            if self.total_steps.get(trial.trial_id):
-                self.line(f"{name}: checkpoint {self.steps[trial.trial_id]}, stl_score {score:.1f}")
-
-        def refresh_database(self, trial_id: str) -> None:
-            """Live results: ingest each evaluated checkpoint at once, reading only that
-            trial's changed files (and those of any trial a busy database left behind). A
-            reader holding the database only delays this (the Parquet files are the truth, and
-            the next event or the end of the sweep catches up): it never fails a trial."""
-            self.behind.add(trial_id)
-            try:
-                ingest(out, wait_s=2.0, trials=sorted(self.behind))
-                self.behind.clear()
-            except DatabaseBusy:
-                pass
-
-        def on_trial_complete(self, iteration, trials, trial, **info):
-            if self.replaying(trial):
-                return
-            # Ended before its last step: the scheduler stopped it.
-            steps = int((trial.last_result or {}).get("checkpoint_step", 0))
-            if self.total_steps.get(trial.trial_id, 0) > steps:
-                mark_stopped(out, spec_of_config(trial.config).trial_id)
-                self.stopped += 1
-                self._finished(trial, "stopped")
-            else:
-                self._finished(trial, "completed")
-
-        def on_trial_error(self, iteration, trials, trial, **info):
-            if self.replaying(trial):
-                return
-            self._finished(trial, "failed")
-
-        def _finished(self, trial, how: str) -> None:
-            self.running.discard(trial.trial_id)
-            self.rates.pop(trial.trial_id, None)
-            if how in DONE:
-                self.done += 1
-            else:
-                self.failed += 1
-            self.refresh_database(spec_of_config(trial.config).trial_id)
-            self.line(f"{how} {trial.config['trial']['algo']}")
-
-    return Progress()
 
 
 def run_sweep(
@@ -424,7 +282,7 @@ def run_sweep(
     live: LiveView | None = None,
 ) -> SweepSummary:
     """Run every trial of the grid not yet completed in ``out``; ingest; summarise. The out dir
-    is owned for the whole run: a second sweep on it is refused (:mod:`sweep.ownership`)."""
+    is owned for the whole run: a second sweep on it is refused (:mod:`quadsweep.sweep.ownership`)."""
     out = Path(out).resolve()
     with own_out_dir(out):
         return _run_owned(grid, out, workers, address, max_failures, echo, live)
@@ -481,8 +339,26 @@ def _run_owned(
                 + (f" ({address})" if address else "")
             )
             write_plan(out, grid.name, plan, concurrency)
+            from quadsweep.sweep.callbacks import (
+                DriverLog,
+                LiveIngest,
+                ProgressDisplay,
+                ProgressTracker,
+                RecordStopped,
+            )
+
             replayed = frozenset(s.trial_id for s in replays)
-            progress = _progress_callback(out, total, skipped, mean_steps, echo, live, replayed)
+            log = DriverLog(OutDir(out).driver_log)
+            log.write("start", trials=len(pending), workers=concurrency)
+            tracker = ProgressTracker(total, skipped, mean_steps, replayed)
+            # In this order: a stopped trial's state is written before it is ingested, and
+            # the display draws what the tracker has just counted.
+            callbacks = [
+                RecordStopped(out, replayed),
+                LiveIngest(out, log, replayed),
+                tracker,
+                ProgressDisplay(tracker, echo, live, replayed),
+            ]
             stamp = time.strftime("%Y%m%d-%H%M%S")
             for i, (trials, space, samples) in enumerate(_tune_runs(grid, pending, replays)):
                 tuner = tune.Tuner(
@@ -496,11 +372,12 @@ def _run_owned(
                         storage_path=str(out / "ray_results"),
                         failure_config=tune.FailureConfig(max_failures=max_failures),
                         verbose=0,
-                        callbacks=[progress],
+                        callbacks=callbacks,
                     ),
                 )
                 tuner.fit()
-            searched = progress.searched
+            searched = tracker.searched
+            log.write("end", trials=len(pending))
     try:
         ingest(out, wait_s=120.0)
     except DatabaseBusy as exc:
