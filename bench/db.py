@@ -75,7 +75,7 @@ def _rewrite(table: pa.Table, trial_id: str, step: int | None = None) -> pa.Tabl
 
 def first_checkpoint(source: Path, kind: str) -> pa.Table:
     """The rows of the source trial's first checkpoint, of one kind."""
-    table = R.read_metric_table(source, kind)
+    table = R.read_metric_table(source.parent.parent, source.name, kind)
     first = min(table["checkpoint_step"].to_pylist())
     return table.filter(pc.equal(table["checkpoint_step"], first))
 

@@ -79,3 +79,113 @@ def test_a_zip_with_an_unexpected_entry_is_refused_in_one_line(tmp_path, entry):
     with pytest.raises(InputError) as info:
         C.read_checkpoint(path)
     assert "\n" not in str(info.value) and repr(entry) in str(info.value)
+
+
+# --- crafted checkpoints: nothing from a zip runs ---------------------------------------
+
+
+class Payload:
+    """Unpickled, it creates the marker file: what a crafted checkpoint would run."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def _pickled(marker: Path) -> str:
+    import base64
+    import pickle
+
+    return base64.b64encode(pickle.dumps(Payload(marker))).decode()
+
+
+def _rewritten(source: Path, dest: Path, change) -> Path:
+    """A copy of a zip whose entries ``change(name, bytes)`` rewrites (None drops one)."""
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(dest, "w") as out:
+        for info in src.infolist():
+            data = change(info.filename, src.read(info.filename))
+            if data is not None:
+                out.writestr(info.filename, data)
+    return dest
+
+
+@pytest.fixture(scope="module")
+def safe_zip(tmp_path_factory) -> Path:
+    """A real checkpoint as a trial writes it (SBX TD3: its weights otherwise only pickled)."""
+    path = tmp_path_factory.mktemp("safe") / "sbx-td3.zip"
+    shutil.copy(OLD / "sbx-td3.zip", path)
+    C.upgrade(path)
+    return path
+
+
+def _evaluate(path: Path):
+    from typer.testing import CliRunner
+
+    from quadsweep.cli.app import app
+
+    return CliRunner().invoke(app, ["evaluate", "--controller", str(path), "--queries", "2"])
+
+
+@pytest.mark.parametrize("where", ["lr_schedule", "observation_space", "policy", "new_key"])
+def test_a_payload_in_data_never_runs(tmp_path, safe_zip, where):
+    marker = tmp_path / "ran"
+
+    def change(name, data):
+        if name != "data":
+            return data
+        doc = json.loads(data)
+        doc.setdefault(where, {":type:": "<class 'object'>"})[":serialized:"] = _pickled(marker)
+        return json.dumps(doc)
+
+    result = _evaluate(_rewritten(safe_zip, tmp_path / "crafted.zip", change))
+    assert result.exit_code == 0, result.output  # evaluated from its safe entries alone
+    assert not marker.exists()
+
+
+def test_a_payload_in_the_weights_never_runs(tmp_path):
+    import io
+
+    import torch
+
+    marker = tmp_path / "ran"
+
+    def change(name, data):
+        if name != "policy.pth":
+            return data
+        buffer = io.BytesIO()
+        torch.save({"actor.mu.0.weight": Payload(marker)}, buffer)
+        return buffer.getvalue()
+
+    result = _evaluate(_rewritten(OLD / "sb3-sac.zip", tmp_path / "crafted.zip", change))
+    assert result.exit_code == 2 and "policy.pth is not a plain state dict" in result.output
+    assert "Traceback" not in result.output and not marker.exists()
+
+
+def test_a_payload_in_the_actor_arrays_never_runs(tmp_path, safe_zip):
+    import io
+
+    marker = tmp_path / "ran"
+
+    def change(name, data):
+        if name != C.ACTOR_ENTRY:
+            return data
+        buffer = io.BytesIO()
+        np.savez(buffer, W0=np.array([Payload(marker)], dtype=object), b0=np.zeros(3, np.float32))
+        return buffer.getvalue()
+
+    result = _evaluate(_rewritten(safe_zip, tmp_path / "crafted.zip", change))
+    assert result.exit_code == 2 and result.output.count("\n") == 1
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("entry", ["payload.pkl", "../../escape.py"])
+def test_an_extra_or_escaping_entry_is_refused_before_anything_is_read(tmp_path, safe_zip, entry):
+    import pickle
+
+    marker = tmp_path / "ran"
+    path = _zip_with(tmp_path, safe_zip, entry, pickle.dumps(Payload(marker)))
+    result = _evaluate(path)
+    assert result.exit_code == 2 and result.output.count("\n") == 1 and repr(entry) in result.output
+    assert not marker.exists() and not (tmp_path.parent / "escape.py").exists()

@@ -58,7 +58,7 @@ class Tree:
         first = min(R.evaluated_steps(d.parent.parent, d.name))
 
         def one_step(kind):
-            table = R.read_metric_table(d, kind)
+            table = R.read_metric_table(d.parent.parent, d.name, kind)
             return table.filter(pc.equal(table["checkpoint_step"], first))
 
         self.evaluations = one_step("evaluations")
@@ -87,9 +87,9 @@ class Tree:
 
     def compaction_crashed(self, kinds: int) -> None:  # killed after writing `kinds` merged files
         for kind in ("episodes", "evaluations")[:kinds]:
-            table = R.read_metric_table(self.d, kind)
+            table = R.read_metric_table(self.d.parent.parent, self.d.name, kind)
             if table is not None:
-                _write(table, R.compacted_path(self.d, kind))
+                _write(table, self.d / f"{kind}.parquet")
 
     def falsified(self, value: float) -> None:
         row = {c: None for c in S.FALSIFICATION}

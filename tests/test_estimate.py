@@ -11,6 +11,8 @@ import pytest
 from quadsweep.pipeline.clock import TrainTime
 from quadsweep.pipeline.trial import _trial_row
 from quadsweep.store import results as R
+from quadsweep.store.atomic import write_parquet
+from quadsweep.store.outdir import OutDir
 from quadsweep.sweep.estimate import asha_expected_share, estimate, estimate_lines
 from quadsweep.sweep.grid import GridError, parse_grid
 
@@ -70,7 +72,7 @@ def test_the_dry_run_prices_asha_as_documented(tmp_path):
     now = datetime(2026, 1, 1)
     R.write_trial(out, _trial_row(done, "completed", "", now, now, TrainTime(9.0, 5.0), 333.0, 1))
     evaluations = {"checkpoint_step": [1500, 3000], "simulate_s": [0.25, 0.5], "stl_s": [0.05, 0.1]}
-    R.write_atomic(pa.table(evaluations), R.trial_dir(out, done.trial_id) / "evaluations_3000.parquet")
+    write_parquet(pa.table(evaluations), OutDir(out).metric_file(done.trial_id, "evaluations", 3000))
     est = estimate(grid, out)
     assert est.rates[("td3", "sb3")][0] == 600.0
     assert est.eval_s[0] == pytest.approx(0.45)  # the median of 0.3 and 0.6
@@ -151,9 +153,9 @@ def test_brackets_give_each_group_a_scheduler_of_its_own_and_are_priced_so(tmp_p
         )
         spec = done.trials[0]
         R.write_trial(out, _trial_row(spec, "completed", "", now, now, TrainTime(5.0, 5.0), 600.0, 1))
-        R.write_atomic(
+        write_parquet(
             pa.table({"checkpoint_step": [3000], "simulate_s": [0.5], "stl_s": [0.1]}),
-            R.trial_dir(out, spec.trial_id) / "evaluations_3000.parquet",
+            OutDir(out).metric_file(spec.trial_id, "evaluations", 3000),
         )
     est = estimate(grid, out)
     per_trial = 3000 / 600.0 + 6 * 0.6

@@ -28,3 +28,16 @@ def test_every_shipped_grid_is_recorded():
 def test_a_shipped_grid_keeps_its_trial_ids(name):
     grid = load_grid(ROOT / "grids" / f"{name}.yaml")
     assert sorted(t.trial_id for t in grid.all_trials) == RECORDED[name]
+
+
+SPEC_IDS = json.loads((ROOT / "tests" / "data" / "spec_ids.json").read_text())
+
+
+def test_specs_of_every_kind_keep_their_trial_ids():
+    """315 specs over algorithms, baselines, observation sets, training conditions (a
+    mixture too), backends, studies, rewards, shaping, schedules, vehicles, falsification
+    and noise: the ids recorded when the identity came from per-field branches."""
+    from quadsweep.pipeline.spec import TrialSpec
+
+    moved = [c["spec"] for c in SPEC_IDS if TrialSpec.from_dict(c["spec"]).trial_id != c["trial_id"]]
+    assert not moved and len(SPEC_IDS) == 315

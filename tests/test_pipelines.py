@@ -13,10 +13,10 @@ import pytest
 
 from quadsweep.pipeline.evaluate import evaluate_controller, load_policy
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
-from quadsweep.pipeline.train import checkpoints_in
 from quadsweep.pipeline.trial import previous_train_time, run_trial, trial_paths
 from quadsweep.store import schema as S
 from quadsweep.store.database import ingest, open_readonly
+from quadsweep.store.outdir import checkpoints_in
 
 EVAL = EvalSpec(queries=4, test_conditions=("nominal", "motor_failure"), horizon_s=2.0)
 TINY = {
@@ -107,9 +107,11 @@ def test_resume_continues_from_the_last_checkpoint(tmp_path, monkeypatch):
     # The killed run recorded its training time up to the checkpoint it was killed at...
     killed = previous_train_time(tmp_path, spec.trial_id)
     assert killed.wall_s > 0 and killed.cpu_s > 0
+    # Killed before the update that follows checkpoint 200: the resume state is checkpoint 100's
+    assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_100.pkl", "resume_100.pkl"]
     undo()
     result = run_trial(spec, tmp_path, raise_errors=True)
-    assert result.status == "completed" and result.trained_steps == 100  # only 200 -> 300
+    assert result.status == "completed" and result.trained_steps == 200  # 100 -> 300
     # ...and the resumed one adds its own to it: what the stored checkpoints cost.
     assert result.train_wall_s > killed.wall_s and result.train_cpu_s > killed.cpu_s
     stored = previous_train_time(tmp_path, spec.trial_id)
@@ -117,7 +119,7 @@ def test_resume_continues_from_the_last_checkpoint(tmp_path, monkeypatch):
     assert sorted(checkpoints_in(ckpt)) == [100, 200, 300]
     assert (ckpt / "step_100.zip").stat().st_mtime_ns == first
     assert ingest(tmp_path).evaluations == 3 * 2  # the 200 checkpoint was evaluated on resume
-    assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_300.pkl"]  # only the latest
+    assert not list(ckpt.glob("*.pkl")) and not list(ckpt.glob("resume_*"))  # an ended trial keeps none
 
 
 def interrupted_then_resumed(out, monkeypatch, spec):
@@ -125,7 +127,7 @@ def interrupted_then_resumed(out, monkeypatch, spec):
     with pytest.raises(KeyboardInterrupt):
         run_trial(spec, out)
     _, ckpt = trial_paths(out, spec)
-    assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_200.pkl"]  # zip 200's pair
+    assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_100.pkl", "resume_100.pkl"]
     undo()
     assert run_trial(spec, out, raise_errors=True).status == "completed"
     from stable_baselines3 import TD3
@@ -140,27 +142,27 @@ def test_resume_is_deterministic_given_where_it_was_killed(tmp_path, monkeypatch
     assert a.keys() == b.keys() and all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
 
 
-def test_a_crash_between_the_pairs_renames_resumes_from_the_previous_pair(tmp_path, monkeypatch):
-    import quadsweep.pipeline.train as train_module
+def test_a_crash_between_the_resume_states_renames_resumes_from_the_previous_state(tmp_path, monkeypatch):
+    import quadsweep.pipeline.resume as resume_module
 
-    spec = tiny_spec("sac", total_steps=200, checkpoints=2)
+    spec = tiny_spec("sac", total_steps=300, checkpoints=3)
     _, ckpt = trial_paths(tmp_path, spec)
     real_replace = os.replace
 
     def crash_before_zip_200(src, dst):
-        if Path(dst).name == "step_200.zip":
-            raise KeyboardInterrupt("killed after buffer 200's rename, before zip 200's")
+        if Path(dst).name == "resume_200.zip":
+            raise KeyboardInterrupt("killed after the buffer's and the rest's renames, before the zip's")
         real_replace(src, dst)
 
-    monkeypatch.setattr(train_module.os, "replace", crash_before_zip_200)
+    monkeypatch.setattr(resume_module.os, "replace", crash_before_zip_200)
     with pytest.raises(KeyboardInterrupt):
         run_trial(spec, tmp_path)
-    assert sorted(checkpoints_in(ckpt)) == [100]
-    assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_100.pkl", "replay_buffer_200.pkl"]
-    monkeypatch.setattr(train_module.os, "replace", real_replace)
+    assert sorted(checkpoints_in(ckpt)) == [100, 200]
+    assert resume_module.latest_state(ckpt) == 100  # the zip is the commit: 200's is not there
+    monkeypatch.setattr(resume_module.os, "replace", real_replace)
     result = run_trial(spec, tmp_path, raise_errors=True)
-    assert result.status == "completed" and result.trained_steps == 100  # from zip 100 and buffer 100
-    assert sorted(p.name for p in ckpt.glob("*.pkl")) == ["replay_buffer_200.pkl"]
+    assert result.status == "completed" and result.trained_steps == 200  # from 100's state
+    assert not list(ckpt.glob("*.pkl"))
 
 
 @pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo"])
@@ -176,7 +178,7 @@ def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeyp
         run_trial(spec, tmp_path)
     undo()
     result = run_trial(spec, tmp_path, raise_errors=True)
-    assert result.status == "completed" and result.trained_steps == 100
+    assert result.status == "completed" and result.trained_steps == 200  # from checkpoint 100's state
     assert ingest(tmp_path).evaluations == 3 * 2
     _, ckpt = trial_paths(tmp_path, spec)
     out = CliRunner().invoke(
@@ -226,16 +228,18 @@ def test_a_linear_learning_rate_falls_to_zero_through_a_resume(tmp_path, backend
         spec.trial_id
         != tiny_spec(algo, total_steps=300, checkpoints=3, backend=backend, hyperparams=hyper).trial_id
     )
-    seen = {}
+    seen, killed = {}, []
 
     def killed_at_200(step, model, trained):
-        seen[step] = learning_rates(model)
-        if step == 200:
+        assert seen.setdefault(step, learning_rates(model)) == learning_rates(model)
+        if step == 200 and not killed:
+            killed.append(step)
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
         train(spec, tmp_path, killed_at_200)
-    train(spec, tmp_path, killed_at_200)  # resumes from checkpoint 200 to 300
+    # resumes from checkpoint 100's state: through 200 again (at the same rate) to 300
+    train(spec, tmp_path, killed_at_200)
     # The last update before checkpoint s ran at step s - 1 (SB3 trains after each step): on
     # one line from 1e-3 to 0 at step 300, the resumed run continuing it, not restarting it.
     expected = {s: 1e-3 * (1 - (s - 1) / 300) for s in (100, 200, 300)}

@@ -10,6 +10,8 @@ from datetime import datetime
 import duckdb
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from quadsweep.cli.app import app
@@ -389,3 +391,27 @@ def test_recipes_that_differ_only_in_their_reward_have_labels_that_say_so():
     assert shaped.startswith("td3 64x64 err3 overshoot 2 [")
     assert stl.startswith("td3 64x64 err3 reward stl [")
     assert len({paper, shaped, stl}) == 3
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    values=st.lists(st.floats(0, 100, allow_nan=False), min_size=1, max_size=12),
+    seed=st.integers(0, 2**31 - 1),
+    level=st.sampled_from([0.9, 0.95, 0.99]),
+)
+def test_the_vectorised_iqm_interval_is_rliables_to_the_bit(values, seed, level):
+    from quadsweep.dashboards.statistics import Bootstrap, iqm_ci, iqm_ci_reference
+
+    boot = Bootstrap(level, 300, seed)
+    assert iqm_ci(values, boot) == iqm_ci_reference(values, boot)
+
+
+def test_the_iqm_interval_depends_on_its_seed_alone():
+    from quadsweep.dashboards.statistics import Bootstrap, iqm_ci
+
+    values, boot = [1.0, 2.0, 5.0, 3.0, 9.0], Bootstrap(0.95, 500, 0)
+    first = iqm_ci(values, boot)
+    np.random.seed(123)  # rliable's own call draws from this global generator; ours does not
+    np.random.random(17)
+    assert iqm_ci(values, boot) == first
+    assert iqm_ci(values, Bootstrap(0.95, 500, 1)) != first

@@ -102,7 +102,7 @@ def test_reward_shaping_fields_are_axes_too_and_keep_the_ids_of_the_top_level_sp
     assert parse_grid(base).trials[0].trial_id == parse_grid(top).trials[0].trial_id  # 2 and 2.0 alike
     with pytest.raises(GridError, match=r"^axes.overshoot_penalty: also given at the top level"):
         parse_grid({**base, "overshoot_penalty": 1.0})
-    with pytest.raises(GridError, match=r"^axes.reward\[0\]: unknown reward 'sparse'"):
+    with pytest.raises(GridError, match=r"^axes.reward\[0\]: unknown value 'sparse'"):
         parse_grid({**base, "axes": {"algo": ["td3"], "reward": ["sparse"]}})
 
 

@@ -179,7 +179,7 @@ def test_lr_schedule_is_a_top_level_field_or_an_axis_of_a_block():
         ),
         (
             {"name": "g", "axes": [{"algo": ["sac"], "lr_schedule": ["linear", "cosine"]}]},
-            "axes[0].lr_schedule[1]: unknown learning-rate schedule 'cosine'; expected one of constant",
+            "axes[0].lr_schedule[1]: unknown value 'cosine'; expected one of constant",
         ),
     ],
 )
@@ -752,7 +752,7 @@ def test_dry_run_starts_no_ray_and_writes_nothing(tmp_path, monkeypatch):
         ),
         ({"scheduler": "asha", "metric": "stl_score/wind"}, "tune.metric: 'stl_score/wind' is not reported"),
         ({"scheduler": "asha", "reduction_factor": 1}, "tune.reduction_factor: expected an integer >= 2"),
-        ({"scheduler": "asha", "mode": "best"}, "tune.mode: unknown value 'best'; expected max or min"),
+        ({"scheduler": "asha", "mode": "best"}, "tune.mode: unknown value 'best'; expected one of max, min"),
     ],
 )
 def test_bad_tune_blocks_name_the_field(tune, message):

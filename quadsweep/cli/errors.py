@@ -1,7 +1,8 @@
 """How CLI commands report bad input: one line on stderr, no traceback, a non-zero exit.
 
 Bad input is an exception whose class says so (``bad_input = True``: every layer's
-``errors.InputError``); anything else is a bug and keeps its traceback. Checking the
+``errors.InputError``, and a full disk, ``store.atomic.DiskFull``, with its own exit code);
+anything else is a bug and keeps its traceback. Checking the
 marker, not the classes, keeps this module free of library imports (the CLI starts fast).
 """
 
@@ -29,6 +30,6 @@ def reports_bad_input(fn: F) -> F:
             if not getattr(exc, "bad_input", False):
                 raise
             typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(EXIT_BAD_INPUT) from None
+            raise typer.Exit(getattr(exc, "exit_code", EXIT_BAD_INPUT)) from None
 
     return wrapper  # type: ignore[return-value]

@@ -22,7 +22,12 @@ def report(
     fmt: ReportFormat = typer.Option("md", "--format", help="output format"),
     out: Path | None = typer.Option(None, "--out", help="write here instead of printing"),
     compare_published: bool = typer.Option(False, help="the paper's published PID rows beside ours"),
-    test_seed: int | None = typer.Option(None, help="re-evaluate the selected checkpoints on this seed"),
+    paper: bool = typer.Option(
+        False, "--paper", help="the paper's own tables and figures, its published rows beside"
+    ),
+    test_seed: int | None = typer.Option(
+        None, help="re-evaluate the selected checkpoints on this seed (--paper: 1000 unless given)"
+    ),
     ci: float = typer.Option(0.95, "--ci", help="confidence level of the seed statistics' intervals"),
     bootstrap: int = typer.Option(2000, help="stratified-bootstrap resamples of those intervals"),
     bootstrap_seed: int = typer.Option(0, help="seed of the bootstrap draws (a report is reproducible)"),
@@ -32,7 +37,7 @@ def report(
     from quadsweep.dashboards.statistics import check_bootstrap
 
     boot = check_bootstrap(ci, bootstrap, bootstrap_seed)
-    text = write_report(out_dir, fmt, out, compare_published, test_seed, boot)
+    text = write_report(out_dir, fmt, out, compare_published, test_seed, boot, paper)
     if out is None:
         typer.echo(text, nl=False)
     else:
@@ -64,7 +69,9 @@ def tensorboard(
 ) -> None:
     """TensorBoard on every trial's training curves (episode reward, losses, evaluations);
     the same as ``tensorboard --logdir <out_dir>/trials``."""
-    trials = out_dir / "trials"
+    from quadsweep.store.outdir import OutDir
+
+    trials = OutDir(out_dir).trials
     if not trials.is_dir():
         raise InputError(f"{out_dir}: no trials directory (run a sweep or `sweep train` first)")
     from tensorboard import program

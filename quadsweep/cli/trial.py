@@ -59,7 +59,7 @@ def train_command(
     """Run one trial (train, checkpoint, evaluate, write rows) and ingest it."""
     from quadsweep.pipeline.spec import TrialSpec
     from quadsweep.pipeline.trial import run_trial
-    from quadsweep.store.database import ingest
+    from quadsweep.store.database import db_path, ingest
 
     data = _read_yaml(config) if config else {}
     flags = {
@@ -89,7 +89,7 @@ def train_command(
     summary = ingest(out)
     typer.echo(
         f"{result.status}: {result.checkpoints} checkpoint(s), {result.steps_per_s:.0f} steps/s; "
-        f"database {out / 'sweep.duckdb'}: {summary.evaluations} evaluations"
+        f"database {db_path(out)}: {summary.evaluations} evaluations"
     )
     if result.status != "completed":
         typer.echo(f"error: {result.error}", err=True)
@@ -218,11 +218,14 @@ def ingest_command(
 ) -> None:
     """Bring <out>/sweep.duckdb up to date with the Parquet results (idempotent)."""
     from quadsweep.store import database
+    from quadsweep.store.outdir import OutDir
 
-    if not (out / "results").is_dir():
+    if not OutDir(out).results.is_dir():
         raise InputError(f"{out}: no results directory to ingest")
     s = database.rebuild(out) if rebuild else database.ingest(out)
+    for damage in s.damaged:
+        typer.echo(f"{damage.line()}; left out (`sweep run` re-creates it)", err=True)
     typer.echo(
-        f"{out / 'sweep.duckdb'}: {s.trials} trials ({s.changed} updated), "
+        f"{database.db_path(out)}: {s.trials} trials ({s.changed} updated), "
         f"{s.evaluations} evaluations, {s.episodes} episode rows"
     )

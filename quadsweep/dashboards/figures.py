@@ -251,3 +251,77 @@ def profile_figure(rows: list[dict], path: Path, condition: str = "nominal") -> 
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     return path
+
+
+def iterations_figure(rows: list[dict], path: Path, title: str) -> Path:
+    """The three OK columns of one trial against training steps (``--paper``'s perfsaciterations)."""
+    fig = Figure(figsize=(7, 3.6))
+    ax = fig.subplots()
+    steps = [r["step"] for r in rows]
+    for metric, label in OK_LABELS.items():
+        ax.plot(steps, [r[metric] for r in rows], marker="o", label=label)
+    ax.set_xlabel("training steps")
+    ax.set_ylabel("%")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    return path
+
+
+def architectures_iterations_figure(rows: list[dict], path: Path, metric: str = S.OK_RISE) -> Path:
+    """One line per architecture: ``metric`` against training steps, a panel per depth."""
+    by_arch: dict[tuple[int, str], list[dict]] = defaultdict(list)
+    for r in rows:
+        by_arch[(r["architecture"].count("x") + 1, r["architecture"])].append(r)
+    depths = sorted({d for d, _ in by_arch})
+    fig = Figure(figsize=(3.2 * len(depths) + 1, 3.4))
+    axes = np.atleast_1d(fig.subplots(1, len(depths), sharey=True))
+    for ax, depth in zip(axes, depths, strict=True):
+        for (d, arch), members in sorted(by_arch.items(), key=lambda kv: (kv[0][0], len(kv[0][1]), kv[0][1])):
+            if d == depth:
+                members = sorted(members, key=lambda r: r["step"])
+                ax.plot([r["step"] for r in members], [r[metric] for r in members], marker=".", label=arch)
+        ax.set_title(f"{depth} layer{'s' if depth > 1 else ''}", fontsize=9)
+        ax.set_xlabel("training steps")
+        ax.legend(fontsize=6)
+    axes[0].set_ylabel(f"{OK_LABELS.get(metric, metric)} (%)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    return path
+
+
+def architecture_heatmap(rows: list[dict], path: Path, value: str = "ok_sum") -> Path:
+    """The whole grid at a glance: for each algorithm (rows of panels) and observation set
+    (columns), ``value`` of every depth x width cell, annotated."""
+    algos = sorted({r["algo"] for r in rows})
+    sets = sorted({r["obs"] for r in rows})
+    depths = sorted({r["depth"] for r in rows})
+    widths = sorted({r["width"] for r in rows})
+    fig = Figure(figsize=(2.4 * len(sets) + 1.5, 2.0 * len(algos) + 0.8))
+    axes = np.atleast_2d(fig.subplots(len(algos), len(sets), squeeze=False))
+    image = None
+    for i, algo in enumerate(algos):
+        for j, obs in enumerate(sets):
+            grid = np.full((len(depths), len(widths)), np.nan)
+            for r in rows:
+                if r["algo"] == algo and r["obs"] == obs and r.get(value) is not None:
+                    grid[depths.index(r["depth"]), widths.index(r["width"])] = r[value]
+            ax = axes[i, j]
+            image = ax.imshow(grid, vmin=0, vmax=300, cmap="viridis", aspect="auto", origin="lower")
+            for (y, x), v in np.ndenumerate(grid):
+                if np.isfinite(v):
+                    colour = "white" if v < 200 else "black"
+                    ax.text(x, y, f"{v:.0f}", ha="center", va="center", fontsize=6, color=colour)
+            ax.set_xticks(range(len(widths)), [str(w) for w in widths], fontsize=7)
+            ax.set_yticks(range(len(depths)), [str(d) for d in depths], fontsize=7)
+            if i == 0:
+                ax.set_title(obs, fontsize=8)
+            if j == 0:
+                ax.set_ylabel(f"{algo}\ndepth", fontsize=8)
+            if i == len(algos) - 1:
+                ax.set_xlabel("width", fontsize=8)
+    if image is not None:
+        fig.colorbar(image, ax=axes, shrink=0.8, label="OK sum (rise + offset + overshoot)")
+    fig.savefig(path, dpi=90)
+    return path

@@ -17,6 +17,7 @@ from quadsweep.dashboards.tables import RULE, Report, build_report, load_rows
 from quadsweep.errors import InputError
 from quadsweep.pipeline.spec import BASELINES
 from quadsweep.store import schema as S
+from quadsweep.store.atomic import write_text
 
 FORMATS = ("md", "csv", "json", "html", "hiplot")
 TITLES = {
@@ -78,7 +79,12 @@ def _cell(value, metric: str = "") -> str:
 
 def columns_of(table: str, falsified: bool = False) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(metric names, headers) of a report table: the paper's columns (then, for a sweep with
-    falsifications, the worst case found), or the per-axis ones."""
+    falsifications, the worst case found), or the per-axis ones; ``--paper``'s tables add
+    the OK sum."""
+    from quadsweep.dashboards.paper import OK_SUM, PAPER_LABELS
+
+    if table in PAPER_LABELS:
+        return (*S.TABLE_METRICS, OK_SUM), (*S.TABLE_HEADERS, "OK sum")
     if table == "per_axis":
         return S.PER_AXIS_METRICS, S.PER_AXIS_HEADERS
     if table == "probability_of_improvement":
@@ -98,12 +104,16 @@ def falsified(report: Report) -> bool:
     return any(r.get(S.WORST_ROBUSTNESS) is not None for rows in report.tables.values() for r in rows)
 
 
+def title_of(report: Report, name: str) -> str:
+    return report.titles.get(name) or TITLES.get(name, name)
+
+
 def render_md(report: Report, images: dict[str, str]) -> str:
     lines = []
     for name, rows in report.tables.items():
         metrics, headers = columns_of(name, falsified(report))
         lines += [
-            f"## {TITLES.get(name, name)}",
+            f"## {title_of(report, name)}" + (f" (`{name}`)" if name in report.titles else ""),
             "",
             "| controller | condition | " + " | ".join(headers) + " |",
             "|---|---|" + "---|" * len(headers),
@@ -125,6 +135,8 @@ def render_csv(report: Report) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf)
     extra = (*S.PER_AXIS_METRICS, S.WORST_ROBUSTNESS)
+    if report.titles:  # --paper: whose figures a row holds, and their sum
+        extra = ("source", "ok_sum", *extra)
     writer.writerow(["table", "controller", "condition", S.SEVERITY, *S.TABLE_METRICS, *extra])
     for name, rows in report.tables.items():
         for r in rows:
@@ -147,7 +159,10 @@ def render_json(report: Report) -> str:
     tables = {
         name: [{k: clean(v) for k, v in r.items()} for r in rows] for name, rows in report.tables.items()
     }
-    return json.dumps({"tables": tables})
+    if not report.titles:
+        return json.dumps({"tables": tables})
+    captions = {name: report.titles[name] for name in tables}
+    return json.dumps({"tables": tables, "captions": captions, "notes": report.notes})
 
 
 def render_html(report: Report, images: dict[str, Path]) -> str:
@@ -160,7 +175,7 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
     for name, rows in report.tables.items():
         metrics, headers = columns_of(name, falsified(report))
         parts.append(
-            f"<h2>{html.escape(TITLES.get(name, name))}</h2><table><tr><th>controller</th>"
+            f"<h2>{html.escape(title_of(report, name))}</h2><table><tr><th>controller</th>"
             "<th>condition</th>" + "".join(f"<th>{h}</th>" for h in headers) + "</tr>"
         )
         for r in rows:
@@ -180,10 +195,32 @@ def render_html(report: Report, images: dict[str, Path]) -> str:
     return "".join(parts)
 
 
+def paper_figures(report: Report, directory: Path) -> dict[str, Path]:
+    """``--paper``'s figures: the SAC 32x32 convergence, OK rise per architecture, the grid."""
+    from quadsweep.dashboards import figures
+
+    directory.mkdir(parents=True, exist_ok=True)
+    images: dict[str, Path] = {}
+    if rows := report.tables.get("perfsaciterations"):
+        title = report.titles["perfsaciterations"]
+        images[title] = figures.iterations_figure(rows, directory / "perfsaciterations.png", title)
+    if rows := report.tables.get("architectures_iterations"):
+        images[report.titles["architectures_iterations"]] = figures.architectures_iterations_figure(
+            rows, directory / "architectures_iterations.png"
+        )
+    if rows := report.tables.get("architectures"):
+        images[report.titles["architectures"]] = figures.architecture_heatmap(
+            rows, directory / "architectures.png"
+        )
+    return images
+
+
 def make_figures(out: Path, report: Report, directory: Path) -> dict[str, Path]:
     """The report's figures, written under ``directory``."""
     from quadsweep.dashboards import figures
 
+    if report.titles:
+        return paper_figures(report, directory)
     directory.mkdir(parents=True, exist_ok=True)
     rows = load_rows(out)
     by_key = {(r["trial_id"], r["checkpoint_step"], r["test_condition"], r[S.SEVERITY]): r for r in rows}
@@ -229,8 +266,10 @@ def write_report(
     compare_published: bool = False,
     test_seed: int | None = None,
     boot: Bootstrap | None = None,
+    paper: bool = False,
 ) -> str:
-    """Render a report; returns the text (also written to ``dest`` when given)."""
+    """Render a report (``paper``: the paper's own tables, :mod:`quadsweep.dashboards.paper`);
+    returns the text (also written to ``dest`` when given)."""
     out = Path(out)
     if fmt not in FORMATS:
         raise InputError(f"--format: unknown value {fmt!r}; expected one of {', '.join(FORMATS)}")
@@ -242,8 +281,13 @@ def write_report(
         load_rows(out)  # the same checks as the other formats
         build_experiment(out).to_html(str(dest))
         return f"wrote {dest}"
-    report = build_report(out, test_seed, boot or Bootstrap())
-    if compare_published:
+    if paper:
+        from quadsweep.dashboards.paper import build_paper
+
+        report = build_paper(out, 1000 if test_seed is None else test_seed)
+    else:
+        report = build_report(out, test_seed, boot or Bootstrap())
+    if compare_published and not paper:  # --paper has the published rows beside its own
         add_published(report)
     images: dict[str, Path] = {}
     if fmt in ("md", "html"):
@@ -259,8 +303,5 @@ def write_report(
     else:
         text = render_html(report, images)
     if dest is not None:
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        tmp = dest.with_name(f".{dest.name}.tmp")
-        tmp.write_text(text)
-        tmp.replace(dest)
+        write_text(dest, text)
     return text

@@ -4,7 +4,7 @@ bootstrap confidence intervals, performance profiles and the probability of impr
 
 Each statistic here is rliable's own, called on a score matrix of shape [runs, tasks] with
 one task (one OK column under one test condition); the bootstrap draws come from a seeded
-``RandomState``, so a report is reproducible.
+``RandomState``, so a report is reproducible (:func:`iqm_ci` says why it draws them itself).
 
 | statistic | rliable | on |
 |---|---|---|
@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from quadsweep.errors import InputError
+from quadsweep.errors import InputError, expect_int
 
 
 class Bootstrap(NamedTuple):
@@ -35,8 +35,7 @@ class Bootstrap(NamedTuple):
 def check_bootstrap(level: float, reps: int, seed: int = 0) -> Bootstrap:
     if isinstance(level, bool) or not isinstance(level, int | float) or not 0 < level < 1:
         raise InputError(f"--ci: {level!r} is not a confidence level; expected a number in (0, 1), e.g. 0.95")
-    if isinstance(reps, bool) or not isinstance(reps, int) or reps <= 0:
-        raise InputError(f"--bootstrap: {reps!r} resamples; expected a positive integer, e.g. 2000")
+    expect_int(reps, "--bootstrap", 1, "a positive number of resamples, e.g. 2000")
     return Bootstrap(float(level), reps, int(seed))
 
 
@@ -44,17 +43,46 @@ DEFAULT_BOOTSTRAP = Bootstrap()
 
 
 def iqm_ci(values: list[float], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> tuple[float, float, float]:
-    """(IQM, CI low, CI high) of one column's values over seeds; NaN if any is missing."""
+    """(IQM, CI low, CI high) of one column's values over seeds; NaN if any is missing.
+
+    rliable's stratified bootstrap with one task, drawn from ``RandomState(boot.seed)``, at
+    once for all resamples. rliable draws its resamples from numpy's global generator (its
+    ``update_indices`` calls ``np.random.choice``, whatever ``random_state`` it is given), so
+    its interval moved with whatever had drawn before it; here the same seed gives the same
+    interval. The draws are the ones rliable makes after ``np.random.seed(boot.seed)``, and the
+    statistic and percentiles are its own: :func:`iqm_ci_reference` is the plain call, and a
+    test holds the two equal."""
+    from scipy import stats
+
+    scores = np.asarray(values, dtype=np.float64)
+    if scores.size == 0 or not np.all(np.isfinite(scores)):
+        return math.nan, math.nan, math.nan
+    n = scores.size
+    samples = scores[np.random.RandomState(boot.seed).choice(n, size=(boot.reps, n))]
+    estimates = stats.trim_mean(samples, proportiontocut=0.25, axis=1)
+    alpha = (1.0 - boot.level) / 2
+    low, high = np.percentile(estimates, [100 * alpha, 100 * (1.0 - alpha)])
+    return float(stats.trim_mean(scores, proportiontocut=0.25)), float(low), float(high)
+
+
+def iqm_cis(columns: dict[str, list[float]], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> dict[str, tuple]:
+    """:func:`iqm_ci` of each column."""
+    return {name: iqm_ci(values, boot) for name, values in columns.items()}
+
+
+def iqm_ci_reference(values: list[float], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> tuple[float, float, float]:
+    """rliable's own call, one resample at a time, after seeding numpy's global generator
+    (the reference :func:`iqm_ci` is tested against)."""
     from rliable import library, metrics
 
     scores = np.asarray(values, dtype=np.float64)
     if scores.size == 0 or not np.all(np.isfinite(scores)):
         return math.nan, math.nan, math.nan
-    matrix = {"x": scores[:, None]}
+    np.random.seed(boot.seed)
     with warnings.catch_warnings():  # arch deprecates the RandomState that rliable hands it
         warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
         point, interval = library.get_interval_estimates(
-            matrix,
+            {"x": scores[:, None]},
             lambda s: np.array([metrics.aggregate_iqm(s)]),
             reps=boot.reps,
             confidence_interval_size=boot.level,

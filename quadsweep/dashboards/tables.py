@@ -1,4 +1,5 @@
-"""The paper's tables, from the experiment database.
+"""The report's tables, from the experiment database: one function per table over
+:class:`Evaluations`, the database's rows indexed for every look-up a table makes.
 
 "Best" is :data:`RULE` (:class:`SelectionRule`): among the (trial, checkpoint) evaluations
 of a group, those that meet or exceed PID2 on OK rise and OK offset, come within a margin
@@ -8,49 +9,52 @@ STL score overall (said in the notes). The paper's own rule (all three OK column
 PID2's) admits none of its published best rows, since PID2's OK overshoot is 100.
 
 The paper selected on its test queries; ``test_seed`` re-evaluates the selected checkpoints
-(and the PIDs) on fresh queries, so the stored evaluations serve as the validation set and
-the reported numbers are not optimistic. Beside the single best checkpoint, the
-``seed_spread`` table gives the median, minimum and maximum over seeds of each seed's
-selected checkpoint, so that a result that is a seed lottery shows as one.
+(and the PIDs) on fresh queries (:mod:`quadsweep.pipeline.heldout`), so the stored
+evaluations serve as the validation set and the reported numbers are not optimistic. Beside
+the single best checkpoint, the ``seed_spread`` table gives the median, minimum and maximum
+over seeds of each seed's selected checkpoint, so that a result that is a seed lottery shows
+as one.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
 import statistics
+from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from quadsweep.dashboards.statistics import DEFAULT_BOOTSTRAP, Bootstrap, iqm_ci, probability_of_improvement
-from quadsweep.env.conditions import Condition, default_severity
+from quadsweep.dashboards.statistics import DEFAULT_BOOTSTRAP, Bootstrap, iqm_cis, probability_of_improvement
+from quadsweep.env.conditions import default_severity
 from quadsweep.env.params import get_preset
 from quadsweep.errors import InputError
-from quadsweep.pipeline.evaluate import evaluate_controller
 from quadsweep.pipeline.selection import OK, RULE, SelectionRule
 from quadsweep.pipeline.selection import num as _num
 from quadsweep.pipeline.spec import BASELINES, TrialSpec
-from quadsweep.pipeline.trial import checkpoint_controller
 from quadsweep.store import schema as S
 from quadsweep.store.database import read_rows
 
 SELECTION_RULE = RULE.describe()
+PERTURBATIONS = ("motor_failure", "wind")
 
 
 @dataclass
 class Report:
     tables: dict[str, list[dict]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    titles: dict[str, str] = field(default_factory=dict)  # a table's title, where not the report's own
 
 
 def load_rows(out: Path) -> list[dict]:
-    """Every evaluation of a completed or running trial, with the trial's parameters (a
-    running trial's rows carry ``status = 'running'``)."""
+    """Every evaluation of a completed, stopped or running trial, with the trial's parameters
+    (a running trial's rows carry ``status = 'running'``)."""
     rows = read_rows(
         out,
-        "SELECT t.algo, t.layers, t.obs, t.train_condition, t.seed, t.model, t.spec_json, t.status, e.*, "
+        "SELECT t.algo, t.layers, t.n_layers, t.width, t.obs, t.train_condition, t.seed, t.model, "
+        "t.spec_json, t.status, e.*, "
         f"f.{S.WORST_ROBUSTNESS} "
         "FROM evaluations e JOIN trials t USING (trial_id) "
         # the lowest robustness any falsification of the checkpoint found (eval.falsify)
@@ -70,6 +74,49 @@ def at_default_severity(row: dict) -> bool:
     return row[S.SEVERITY] == default_severity(row["test_condition"], get_preset(row["model"]))
 
 
+class Evaluations:
+    """The database's evaluation rows, indexed once for the tables' look-ups (a look-up per
+    seed or per checkpoint scanned every row before: quadratic in a seed study)."""
+
+    def __init__(self, rows: list[dict]):
+        self.all = rows
+        self.rows = [r for r in rows if at_default_severity(r)]
+        self.networks = [r for r in self.rows if r["algo"] not in BASELINES]
+        self.algos = sorted({r["algo"] for r in self.networks})
+        self._pid: dict[tuple[str, str], dict] = {}
+        self._checkpoint: dict[tuple[str, int, str], dict] = {}
+        self._severities: dict[tuple[str, int, str], list[dict]] = defaultdict(list)
+        for r in self.rows:
+            self._checkpoint.setdefault((r["trial_id"], r["checkpoint_step"], r["test_condition"]), r)
+            if r["algo"] in BASELINES:
+                self._pid.setdefault((r["algo"], r["test_condition"]), r)
+        for r in rows:
+            self._severities[(r["trial_id"], r["checkpoint_step"], r["test_condition"])].append(r)
+        self.pids = [p for p in ("pid2", "pid1") if any(k[0] == p for k in self._pid)]
+
+    def pid(self, name: str, condition: str) -> dict | None:
+        return self._pid.get((name, condition))
+
+    def same_checkpoint(self, row: dict, condition: str) -> dict | None:
+        return self._checkpoint.get((row["trial_id"], row["checkpoint_step"], condition))
+
+    def severity_curve(self, row: dict, condition: str) -> list[dict]:
+        found = self._severities.get((row["trial_id"], row["checkpoint_step"], condition), [])
+        return sorted(found, key=lambda e: e[S.SEVERITY])
+
+    def trained(self, condition: str, tested: str | None = None, **where) -> list[dict]:
+        """The networks trained under ``condition``, tested under ``tested`` (default: the
+        same), whose other fields equal ``where``."""
+        tested = tested or condition
+        return [
+            r
+            for r in self.networks
+            if r["train_condition"] == condition
+            and r["test_condition"] == tested
+            and all(r[k] == v for k, v in where.items())
+        ]
+
+
 def controller_name(row: dict) -> str:
     if row["algo"] in BASELINES:
         return row["algo"]
@@ -86,7 +133,8 @@ def select_best(candidates: list[dict], pid2: dict | None, rule: SelectionRule =
     return best, bool(meeting)
 
 
-def _table_row(row: dict, **extra) -> dict:
+def table_row(row: dict, **extra) -> dict:
+    """A report row: the controller, the condition, the paper's columns and the rest."""
     out = {
         "controller": controller_name(row),
         "condition": row["test_condition"],
@@ -98,163 +146,174 @@ def _table_row(row: dict, **extra) -> dict:
     return out
 
 
-class _Index:
-    def __init__(self, rows: list[dict]):
-        self.rows = rows
-
-    def where(self, **kw) -> list[dict]:
-        return [r for r in self.rows if all(r[k] == v for k, v in kw.items())]
-
-    def pid(self, name: str, condition: str) -> dict | None:
-        found = self.where(algo=name, test_condition=condition)
-        return found[0] if found else None
-
-    def same_checkpoint(self, row: dict, condition: str) -> dict | None:
-        found = self.where(
-            trial_id=row["trial_id"], checkpoint_step=row["checkpoint_step"], test_condition=condition
+def best_of(ev: Evaluations, report: Report, group: list[dict], condition: str, label: str) -> dict | None:
+    """The rule's best of ``group`` under ``condition`` (a note says when none is admitted)."""
+    candidates = [r for r in group if r["test_condition"] == condition]
+    if not candidates:
+        return None
+    best, meets = select_best(candidates, ev.pid("pid2", condition))
+    if not meets:
+        report.notes.append(
+            f"{label}: no checkpoint is admitted by the rule under {condition}; "
+            "the best by STL score is shown"
         )
-        return found[0] if found else None
+    return best
 
 
-def build_report(
-    out: str | Path, test_seed: int | None = None, boot: Bootstrap = DEFAULT_BOOTSTRAP
-) -> Report:
-    """The paper's tables (those the sweep has data for); ``boot``: the seed statistics'
-    confidence intervals (:mod:`quadsweep.dashboards.statistics`)."""
-    out = Path(out)
-    all_rows = load_rows(out)
-    idx = _Index([r for r in all_rows if at_default_severity(r)])
-    report = Report(notes=[SELECTION_RULE])
-    networks = [r for r in idx.rows if r["algo"] not in BASELINES]
-    algos = sorted({r["algo"] for r in networks})
-    pids = [p for p in ("pid2", "pid1") if idx.where(algo=p)]
+def nominal_best(ev: Evaluations, report: Report) -> dict[str, dict]:
+    """Each algorithm's best nominal-trained checkpoint, under nominal."""
+    found = {}
+    for algo in ev.algos:
+        if best := best_of(ev, report, ev.trained("nominal", algo=algo), "nominal", algo):
+            found[algo] = best
+    return found
 
-    def best_of(group: list[dict], condition: str, label: str) -> dict | None:
-        candidates = [r for r in group if r["test_condition"] == condition]
-        if not candidates:
-            return None
-        best, meets = select_best(candidates, idx.pid("pid2", condition))
-        if not meets:
-            report.notes.append(
-                f"{label}: no checkpoint is admitted by the rule under {condition}; "
-                "the best by STL score is shown"
-            )
-        return best
 
-    # PIDs and the best network per algorithm, nominal.
-    table = [_table_row(p) for name in pids if (p := idx.pid(name, "nominal"))]
-    nominal_best = {}
-    for algo in algos:
-        best = best_of(
-            [r for r in networks if r["algo"] == algo and r["train_condition"] == "nominal"], "nominal", algo
-        )
-        if best:
-            nominal_best[algo] = best
-            table.append(_table_row(best))
-    _add(report, "pids_and_best_networks", table, "no nominal evaluations of PIDs or networks")
+def pids_and_best_networks(ev: Evaluations, report: Report, best: dict[str, dict]) -> list[dict]:
+    """The PIDs and the best network per algorithm, nominal (the paper's first table)."""
+    return [table_row(p) for name in ev.pids if (p := ev.pid(name, "nominal"))] + [
+        table_row(b) for b in best.values()
+    ]
 
-    # Influence of the observation set.
-    obs_sets = sorted({r["obs"] for r in networks if r["train_condition"] == "nominal"})
-    if len(obs_sets) > 1:
-        table = []
-        for algo in algos:
-            for obs in obs_sets:
-                group = [
-                    r
-                    for r in networks
-                    if r["algo"] == algo and r["obs"] == obs and r["train_condition"] == "nominal"
-                ]
-                if best := best_of(group, "nominal", f"{algo} / {obs}"):
-                    table.append(_table_row(best, obs=obs))
-        _add(report, "observation_sets", table, "no nominal evaluations")
-    else:
-        report.notes.append("observation_sets omitted: the sweep trained a single observation set")
 
-    # Robustness: the nominal-trained best networks and the PIDs under perturbations.
-    table = []
+def observation_sets(ev: Evaluations, report: Report) -> list[dict]:
+    """Per algorithm and observation set, the best nominal-trained checkpoint."""
+    obs_sets = sorted({r["obs"] for r in ev.networks if r["train_condition"] == "nominal"})
+    if len(obs_sets) < 2:
+        return []
+    rows = []
+    for algo in ev.algos:
+        for obs in obs_sets:
+            group = ev.trained("nominal", algo=algo, obs=obs)
+            if best := best_of(ev, report, group, "nominal", f"{algo} / {obs}"):
+                rows.append(table_row(best, obs=obs))
+    return rows
+
+
+def robustness(ev: Evaluations, report: Report, best: dict[str, dict]) -> list[dict]:
+    """The nominal-trained best networks and the PIDs under each perturbation."""
+    rows = []
     for condition in ("wind", "motor_failure"):
-        for best in nominal_best.values():
-            if same := idx.same_checkpoint(best, condition):
-                table.append(_table_row(same))
-        table += [_table_row(p) for name in pids if (p := idx.pid(name, condition))]
-    _add(report, "robustness", table, "no evaluations under wind or motor failure")
+        rows += [table_row(same) for b in best.values() if (same := ev.same_checkpoint(b, condition))]
+        rows += [table_row(p) for name in ev.pids if (p := ev.pid(name, condition))]
+    return rows
 
-    # Networks trained under a perturbation, tested under it and nominal.
-    for condition in ("motor_failure", "wind"):
-        trained = [r for r in networks if r["train_condition"] == condition]
-        table = []
-        for algo in sorted({r["algo"] for r in trained}):
-            best = best_of(
-                [r for r in trained if r["algo"] == algo], condition, f"{algo} trained {condition}"
-            )
-            if best:
-                table.append(_table_row(best))
-                if nominal := idx.same_checkpoint(best, "nominal"):
-                    table.append(_table_row(nominal))
-        _add(report, f"trained_under_{condition}", table, f"the sweep trained no network under {condition}")
 
-    # Networks trained under a mixture of conditions: one checkpoint per algorithm, the best
-    # by the mean STL score over every condition it was tested under, shown under each.
-    mixed = [r for r in networks if r["train_condition"] == "mixture"]
-    table = []
+def trained_under(ev: Evaluations, report: Report, condition: str) -> list[dict]:
+    """Per algorithm, the best network trained under ``condition``, tested under it and nominal."""
+    rows = []
+    trained = ev.trained(condition)
+    for algo in sorted({r["algo"] for r in trained}):
+        group = [r for r in trained if r["algo"] == algo]
+        if best := best_of(ev, report, group, condition, f"{algo} trained {condition}"):
+            rows.append(table_row(best))
+            if nominal := ev.same_checkpoint(best, "nominal"):
+                rows.append(table_row(nominal))
+    return rows
+
+
+def trained_under_mixture(ev: Evaluations, report: Report) -> list[dict]:
+    """Per algorithm, the mixture-trained checkpoint with the highest mean STL score over
+    every condition it was tested under, shown under each."""
+    mixed = [r for r in ev.networks if r["train_condition"] == "mixture"]
     tested = sorted({r["test_condition"] for r in mixed})
+    rows = []
     for algo in sorted({r["algo"] for r in mixed}):
         by_checkpoint: dict[tuple, dict[str, dict]] = {}
         for r in mixed:
             if r["algo"] == algo:
                 by_checkpoint.setdefault((r["trial_id"], r["checkpoint_step"]), {})[r["test_condition"]] = r
-        complete = [rows for rows in by_checkpoint.values() if set(rows) == set(tested)]
+        complete = [found for found in by_checkpoint.values() if set(found) == set(tested)]
         if complete:
-            best = max(complete, key=lambda rows: sum(RULE.score(r)[0] for r in rows.values()))
-            table += [_table_row(best[c]) for c in tested]
-    if table:
+            best = max(complete, key=lambda found: sum(RULE.score(r)[0] for r in found.values()))
+            rows += [table_row(best[c]) for c in tested]
+    if rows:
         report.notes.append(
             "trained_under_mixture: per algorithm, the checkpoint with the highest mean STL score over "
             f"the conditions it was tested under ({', '.join(tested)})"
         )
-    _add(report, "trained_under_mixture", table, "the sweep trained no network under a mixture")
+    return rows
 
-    # Robustness curves: the PIDs and the nominal best networks at every tested severity.
-    everything = _Index(all_rows)
-    table = []
-    for condition in ("motor_failure", "wind"):
-        sources = [idx.pid(name, "nominal") for name in pids] + list(nominal_best.values())
-        curves = [
-            sorted(
-                everything.where(
-                    trial_id=r["trial_id"], checkpoint_step=r["checkpoint_step"], test_condition=condition
-                ),
-                key=lambda e: e[S.SEVERITY],
-            )
-            for r in sources
-            if r is not None
-        ]
+
+def severity_curves(ev: Evaluations, report: Report, best: dict[str, dict]) -> list[dict]:
+    """The PIDs and the nominal best networks at every tested severity."""
+    rows = []
+    for condition in PERTURBATIONS:
+        sources = [p for name in ev.pids if (p := ev.pid(name, "nominal"))] + list(best.values())
+        curves = [ev.severity_curve(r, condition) for r in sources]
         if any(len(c) > 1 for c in curves):
-            table += [_table_row(e) for c in curves for e in c]
-    _add(report, "severity_curves", table, "no condition was tested at more than one severity")
+            rows += [table_row(e) for c in curves for e in c]
+    return rows
 
-    # Each seed's selected checkpoint, per recipe (a trial's spec but its seed), under the
-    # condition it was trained for; the spread over seeds follows from these rows.
-    table = []
-    for condition in ("nominal", "motor_failure", "wind"):
-        trained = [
-            r for r in networks if r["train_condition"] == condition and r["test_condition"] == condition
-        ]
+
+def selected_per_seed(ev: Evaluations, report: Report) -> list[dict]:
+    """Each seed's selected checkpoint, per recipe (a trial's spec but its seed) with at least
+    two seeds, under the condition it was trained for; the spread over seeds follows."""
+    rows = []
+    for condition in ("nominal", *PERTURBATIONS):
         recipes: dict[str, dict[int, list[dict]]] = {}
-        for r in trained:
+        for r in ev.trained(condition):
             recipes.setdefault(recipe_key(r), {}).setdefault(r["seed"], []).append(r)
+        pid2 = ev.pid("pid2", condition)
         for seeds in recipes.values():
             if len(seeds) < 2:
                 continue
             for seed in sorted(seeds):
-                best, _ = select_best(seeds[seed], idx.pid("pid2", condition))
-                table.append(_table_row(best, recipe=recipe_label(best), seed=best["seed"]))
-    _add(report, "selected_per_seed", table, "no recipe was trained on more than one seed")
+                best, _ = select_best(seeds[seed], pid2)
+                rows.append(table_row(best, recipe=recipe_label(best), seed=best["seed"]))
+    return rows
 
+
+PER_AXIS_SOURCES = (
+    "pids_and_best_networks",
+    "robustness",
+    "trained_under_motor_failure",
+    "trained_under_wind",
+    "trained_under_mixture",
+)
+
+
+def per_axis(report: Report) -> list[dict]:
+    """The OK columns of each axis, and what the physics left (thrust and motor 1 at their
+    caps), for every PID and selected network of the main tables: where a controller's OK
+    offset under failure stops, and whether every controller stops there alike."""
+    seen, rows = set(), []
+    for name in PER_AXIS_SOURCES:
+        for row in report.tables.get(name, []):
+            key = (row["trial_id"], row["checkpoint_step"], row["condition"], row[S.SEVERITY])
+            if key not in seen:
+                seen.add(key)
+                rows.append(row)
+    return rows
+
+
+def build_report(
+    out: str | Path, test_seed: int | None = None, boot: Bootstrap = DEFAULT_BOOTSTRAP
+) -> Report:
+    """The report's tables (those the sweep has data for); ``boot``: the seed statistics'
+    confidence intervals (:mod:`quadsweep.dashboards.statistics`)."""
+    out = Path(out)
+    ev = Evaluations(load_rows(out))
+    report = Report(notes=[SELECTION_RULE])
+    best = nominal_best(ev, report)
+    add(report, "pids_and_best_networks", pids_and_best_networks(ev, report, best), "no nominal evaluations")
+    if len({r["obs"] for r in ev.networks if r["train_condition"] == "nominal"}) > 1:
+        add(report, "observation_sets", observation_sets(ev, report), "no nominal evaluations")
+    else:
+        report.notes.append("observation_sets omitted: the sweep trained a single observation set")
+    add(report, "robustness", robustness(ev, report, best), "no evaluations under wind or motor failure")
+    for condition in PERTURBATIONS:
+        rows = trained_under(ev, report, condition)
+        add(report, f"trained_under_{condition}", rows, f"the sweep trained no network under {condition}")
+    add(report, "trained_under_mixture", trained_under_mixture(ev, report), "the sweep trained no mixture")
+    add(report, "severity_curves", severity_curves(ev, report, best), "no condition at several severities")
+    selected = selected_per_seed(ev, report)
+    add(report, "selected_per_seed", selected, "no recipe was trained on more than one seed")
     if test_seed is not None:
-        _reevaluate(out, report, everything, test_seed)
-    _per_axis(report)
-    if table:
+        reevaluate(out, report, ev, test_seed)
+    if rows := per_axis(report):
+        report.tables["per_axis"] = rows
+    if selected:
         report.tables["seed_spread"] = seed_spread(report.tables["selected_per_seed"], boot)
         if improvements := probability_table(report.tables["selected_per_seed"]):
             report.tables["probability_of_improvement"] = improvements
@@ -308,7 +367,7 @@ def seed_spread(selected: list[dict], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> li
     for (recipe, condition), members in groups.items():
         columns = {m: [_num(r.get(m)) for r in members] for m in (*S.TABLE_METRICS, S.WORST_ROBUSTNESS)}
         known = {m: v for m, v in columns.items() if all(math.isfinite(x) for x in v)}
-        iqm = {m: iqm_ci(v, boot) for m, v in known.items()}
+        iqm = iqm_cis(known, boot)
         stats = {
             "median": {m: statistics.median(v) for m, v in known.items()},
             "min": {m: min(v) for m, v in known.items()},
@@ -348,49 +407,36 @@ def probability_table(selected: list[dict]) -> list[dict]:
     return rows
 
 
-PER_AXIS_SOURCES = (
-    "pids_and_best_networks",
-    "robustness",
-    "trained_under_motor_failure",
-    "trained_under_wind",
-    "trained_under_mixture",
-)
-
-
-def _per_axis(report: Report) -> None:
-    """The OK columns of each axis, and what the physics left (thrust and motor 1 at their
-    caps), for every PID and selected network of the main tables: where a controller's OK
-    offset under failure stops, and whether every controller stops there alike."""
-    seen, table = set(), []
-    for name in PER_AXIS_SOURCES:
-        for row in report.tables.get(name, []):
-            key = (row["trial_id"], row["checkpoint_step"], row["condition"], row[S.SEVERITY])
-            if key not in seen:
-                seen.add(key)
-                table.append(row)
-    if table:
-        report.tables["per_axis"] = table
-
-
-def _add(report: Report, name: str, rows: list[dict], why: str) -> None:
+def add(report: Report, name: str, rows: list[dict], why: str) -> None:
     if rows:
         report.tables[name] = rows
     else:
         report.notes.append(f"{name} omitted: {why}")
 
 
-def _reevaluate(out: Path, report: Report, idx: _Index, seed: int) -> None:
-    """Replace every row's numbers by an evaluation of the same checkpoint on fresh queries."""
-    cache: dict[tuple, dict] = {}
+def stored_spec(row: dict) -> TrialSpec:
+    """The spec of the trial a database row belongs to, under the id it was stored with."""
+    return TrialSpec.from_stored({**json.loads(row["spec_json"]), "identity": row["trial_id"]})
+
+
+def reevaluate(
+    out: Path,
+    report: Report,
+    ev: Evaluations,
+    seed: int,
+    judge: Callable[..., dict] | None = None,
+) -> None:
+    """Replace every row's numbers by its checkpoint's evaluation on the test queries of
+    ``seed`` (:func:`quadsweep.pipeline.heldout.heldout_metrics`, kept after the first)."""
+    if judge is None:
+        from quadsweep.pipeline.heldout import heldout_metrics as judge
+    sources = {r["trial_id"]: r for r in ev.all}
     for rows in report.tables.values():
         for row in rows:
-            key = (row["trial_id"], row["checkpoint_step"], row["condition"], row[S.SEVERITY])
-            if key not in cache:
-                source = next(r for r in idx.rows if r["trial_id"] == row["trial_id"])
-                spec = TrialSpec.from_stored(json.loads(source["spec_json"]))
-                ev = dataclasses.replace(spec.eval, eval_seed=seed)
-                ctl = checkpoint_controller(out, spec, row["checkpoint_step"])
-                cond = Condition(row["condition"], None if row["condition"] == "nominal" else row[S.SEVERITY])
-                cache[key] = evaluate_controller(ctl, ev, cond, spec.model).metrics
-            row.update({m: cache[key][m] for m in (*S.TABLE_METRICS, *S.PER_AXIS_METRICS)})
+            source = sources.get(row.get("trial_id"))
+            if source is None:  # a published row, or a statistic
+                continue
+            spec = stored_spec(source)
+            metrics = judge(out, spec, row["checkpoint_step"], row["condition"], row[S.SEVERITY], seed)
+            row.update({m: metrics[m] for m in (*S.TABLE_METRICS, *S.PER_AXIS_METRICS)})
     report.notes.append(f"selected on the stored evaluations; numbers re-evaluated on test seed {seed}")

@@ -2,6 +2,9 @@
 
 from gymnasium.envs.registration import register
 
-ENV_ID = "quadsweep/CrazyflieAttitude-v0"
+from quadsweep.env.params import MODEL_VERSION
+
+# The id's version is the model's: a change of the physics is a new environment.
+ENV_ID = f"quadsweep/CrazyflieAttitude-v{MODEL_VERSION}"
 
 register(id=ENV_ID, entry_point="quadsweep.env.crazyflie_attitude:CrazyflieAttitudeEnv")

@@ -46,6 +46,14 @@ draws the disturbances of episode i of an evaluation seeded s instead.
 Truncated after the episode length (1 s = 34 control steps). Terminated early when the
 rates or velocities leave their params1 bounds, z < -1000, or the state becomes non-finite
 (``info["out_of_bounds"]``, ``info["nonfinite"]``). Euler angles never end an episode.
+
+### Version history
+The id's version is :data:`~quadsweep.env.params.MODEL_VERSION` (``CHANGELOG.md`` says what
+each changed).
+* v2: conditions with severities, the paper's wind and failure calibrated; wind training in
+  windows of a 20 s gust schedule; observation sets apart from training conditions;
+  allocations.
+* v0: the id through model versions 1 and 2, before it followed the model's version.
 """
 
 from __future__ import annotations

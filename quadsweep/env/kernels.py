@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from quadsweep.env.params import PACKED_FIELDS
+from quadsweep.env.params import StateIndex as SI
 
 _FIELD_NAMES = (
     "Ix Iy Iz m g CT CD C1 C2 h arm rotor_d pwm_max Kx Ky Kz drag_ground_velocity aero_moment_over_inertia"
@@ -63,14 +64,15 @@ def wind_in_body_at(cf, sf, ct, st, psi, wx, wy, wz):
 @njit(cache=True, error_model="numpy")
 def wind_in_body(x, wx, wy, wz):
     """:func:`wind_in_body_at` for a state x [10]."""
-    return wind_in_body_at(math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5]), x[6], wx, wy, wz)
+    cf, sf, ct, st = math.cos(x[SI.PHI]), math.sin(x[SI.PHI]), math.cos(x[SI.THETA]), math.sin(x[SI.THETA])
+    return wind_in_body_at(cf, sf, ct, st, x[SI.PSI], wx, wy, wz)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fa, ma):
     """Rotor induced drag and its moment (body frame), written into fa and ma; cf, sf, ct, st
     are the cosines and sines of phi and theta of x (shared with the first RK4 stage)."""
-    rx, ry, rz = wind_in_body_at(cf, sf, ct, st, x[6], wx, wy, wz)
+    rx, ry, rz = wind_in_body_at(cf, sf, ct, st, x[SI.PSI], wx, wy, wz)
     # f_i = omega_i K (v_i - R^T W) with v_i = (p,q,r) x pos_i + gv (u,v,w) at rotor
     # pos_i = (px_i, py_i, h). Summed over the rotors in closed form:
     # | symbol | sum over rotors |
@@ -79,7 +81,7 @@ def aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fa, ma):
     # | XX, YY, XY | omega px^2, omega py^2, omega px py |
     # and a = the part of v_i - R^T W common to all rotors.
     d, h = P[ROTOR_D], P[H]
-    pr, qr, rr = x[7], x[8], x[9]
+    pr, qr, rr = x[SI.P], x[SI.Q], x[SI.R]
     gv = P[DRAG_GROUND_V]  # 1: u, v, w enter the rotor airspeed; 0: ground speed held near 0
     S = X = Y = XX = YY = XY = 0.0
     for i in range(4):
@@ -90,9 +92,9 @@ def aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fa, ma):
         XX += w * px * px
         YY += w * py * py
         XY += w * px * py
-    ax = qr * h + gv * x[1] - rx
-    ay = -pr * h + gv * x[2] - ry
-    az = gv * x[3] - rz
+    ax = qr * h + gv * x[SI.U] - rx
+    ay = -pr * h + gv * x[SI.V] - ry
+    az = gv * x[SI.W] - rz
     kx, ky, kz = P[KX], P[KY], P[KZ]
     fa[0] = kx * (ax * S - rr * Y)
     fa[1] = ky * (ay * S + rr * X)
@@ -117,27 +119,28 @@ def rotor_wrench(omega, P, out):
 @njit(cache=True, error_model="numpy")
 def derivatives(x, wrench, P, out):
     """The 10-state ODE under a body-frame wrench (Fx, Fy, Fz, Mx, My, Mz)."""
-    derivatives_at(x, math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5]), wrench, P, out)
+    phi, theta = x[SI.PHI], x[SI.THETA]
+    derivatives_at(x, math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), wrench, P, out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def derivatives_at(x, cf, sf, ct, st, wrench, P, out):
     """:func:`derivatives` with the cosines and sines of phi and theta given."""
-    u, v, w = x[1], x[2], x[3]
-    pr, qr, rr = x[7], x[8], x[9]
+    u, v, w = x[SI.U], x[SI.V], x[SI.W]
+    pr, qr, rr = x[SI.P], x[SI.Q], x[SI.R]
     tt = st / ct
     g, m = P[G], P[M]
     Ix, Iy, Iz = P[IX], P[IY], P[IZ]
-    out[0] = -st * u + ct * sf * v + ct * cf * w
-    out[1] = rr * v - qr * w + st * g + wrench[0] / m
-    out[2] = -rr * u + pr * w - ct * sf * g + wrench[1] / m
-    out[3] = qr * u - pr * v - ct * cf * g + wrench[2] / m
-    out[4] = pr + cf * tt * rr + tt * sf * qr
-    out[5] = cf * qr - sf * rr
-    out[6] = cf / ct * rr + sf / ct * qr
-    out[7] = (Iy - Iz) / Ix * qr * rr + wrench[3] / Ix
-    out[8] = (Iz - Ix) / Iy * pr * rr + wrench[4] / Iy
-    out[9] = (Ix - Iy) / Iz * pr * qr + wrench[5] / Iz
+    out[SI.Z] = -st * u + ct * sf * v + ct * cf * w
+    out[SI.U] = rr * v - qr * w + st * g + wrench[0] / m
+    out[SI.V] = -rr * u + pr * w - ct * sf * g + wrench[1] / m
+    out[SI.W] = qr * u - pr * v - ct * cf * g + wrench[2] / m
+    out[SI.PHI] = pr + cf * tt * rr + tt * sf * qr
+    out[SI.THETA] = cf * qr - sf * rr
+    out[SI.PSI] = cf / ct * rr + sf / ct * qr
+    out[SI.P] = (Iy - Iz) / Ix * qr * rr + wrench[3] / Ix
+    out[SI.Q] = (Iz - Ix) / Iy * pr * rr + wrench[4] / Iy
+    out[SI.R] = (Ix - Iy) / Iz * pr * qr + wrench[5] / Iz
 
 
 @njit(cache=True, error_model="numpy")
@@ -148,7 +151,7 @@ def rk4_step(x, omega, rotor, aero, wx, wy, wz, P, dt, work):
     k1, k2, k3, k4, tmp, wrench, fm = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     wrench[:6] = rotor[:6]
     # The pre-step attitude's trig serves both the drag and the first stage.
-    cf, sf, ct, st = math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5])
+    cf, sf, ct, st = math.cos(x[SI.PHI]), math.sin(x[SI.PHI]), math.cos(x[SI.THETA]), math.sin(x[SI.THETA])
     if aero:
         aero_force_moment(x, cf, sf, ct, st, omega, wx, wy, wz, P, fm[:3], fm[3:6])
         if P[AERO_OVER_I] == 0.0:
@@ -256,7 +259,8 @@ def aero_accelerations(states, commands, factors, wind, P, out):
         for s in range(states.shape[1]):
             x, c = states[n, s], commands[n, s]
             rotor_omegas(c[0], c[1], c[2], c[3], factors[n], P, omega)
-            cf, sf, ct, st = math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5])
+            phi, theta = x[SI.PHI], x[SI.THETA]
+            cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
             aero_force_moment(
                 x, cf, sf, ct, st, omega, wind[n, s, 0], wind[n, s, 1], wind[n, s, 2], P, fa, ma
             )

@@ -55,15 +55,8 @@ from numba import njit
 from quadsweep.env.conditions import check_condition
 from quadsweep.env.errors import InputError
 from quadsweep.env.kernels import wind_in_body
-from quadsweep.env.params import CONTROL_DT, get_preset
+from quadsweep.env.params import CONTROL_DT, StateIndex, get_preset
 
-BASE_SETS: dict[str, tuple[int, ...]] = {
-    "err3": (3, 4, 5),
-    "rates_err6": (0, 1, 2, 3, 4, 5),
-    "rates_err_thrust7": (0, 1, 2, 3, 4, 5, 6),
-    "err_int6": (3, 4, 5, 7, 8, 9),
-}
-OBS_SETS = BASE_SETS  # the paper's names: a base set alone observes no disturbance
 INTEGRAL_MAX = 0.5  # rad: the anti-windup bound of the integrated rate error
 INTEGRAL_GAIN = 10.0  # 1/s: the observation is 10 I, so a 0.1 s old error weighs as the error
 WIND_SCALE = 3.0  # m/s: the wind features' unit (the paper preset's default gust peak)
@@ -72,58 +65,90 @@ WIND_CLIP = 10.0  # in WIND_SCALE units: 30 m/s
 RATE_MAX = 5 * math.pi
 VEL_MAX = 30.0
 Z_MIN = -1000.0
-STATE_LOW = np.array(
-    [
-        Z_MIN,
-        -VEL_MAX,
-        -VEL_MAX,
-        -VEL_MAX,
-        -math.pi,
-        -math.pi,
-        -math.pi,
-        -RATE_MAX,
-        -RATE_MAX,
-        -RATE_MAX,
-    ]
-)
-STATE_HIGH = np.array(
-    [np.inf, VEL_MAX, VEL_MAX, VEL_MAX, math.pi, math.pi, math.pi, RATE_MAX, RATE_MAX, RATE_MAX]
-)
+_STATE_BOUNDS = {  # (low, high) of each state field: the params1 bounds
+    StateIndex.Z: (Z_MIN, np.inf),
+    **{i: (-VEL_MAX, VEL_MAX) for i in (StateIndex.U, StateIndex.V, StateIndex.W)},
+    **{i: (-math.pi, math.pi) for i in (StateIndex.PHI, StateIndex.THETA, StateIndex.PSI)},
+    **{i: (-RATE_MAX, RATE_MAX) for i in (StateIndex.P, StateIndex.Q, StateIndex.R)},
+}
+STATE_LOW = np.array([_STATE_BOUNDS[i][0] for i in StateIndex])
+STATE_HIGH = np.array([_STATE_BOUNDS[i][1] for i in StateIndex])
 # The bounds that end a training episode or flag an evaluation one: angles never do.
-_ANGLES = np.isin(np.arange(10), (4, 5, 6))
+_ANGLES = np.isin(np.arange(len(StateIndex)), (StateIndex.PHI, StateIndex.THETA, StateIndex.PSI))
 CHECK_LOW = np.where(_ANGLES, -np.inf, STATE_LOW)
 CHECK_HIGH = np.where(_ANGLES, np.inf, STATE_HIGH)
 
-# Feature codes: one observation column each (observation_kernel's table).
 _ERR_MAX = RATE_MAX + 1.0
 _INT_MAX = INTEGRAL_GAIN * INTEGRAL_MAX
-# code: (low, high)
-_CODE_BOUNDS = np.array(
-    [(-RATE_MAX, RATE_MAX)] * 3  # 0-2 p, q, r
-    + [(-_ERR_MAX, _ERR_MAX)] * 3  # 3-5 e
-    + [(0.0, 1.0)]  # 6 thrust
-    + [(-_INT_MAX, _INT_MAX)] * 3  # 7-9 10 i
-    + [(-1.0, 1.0)] * 3  # 10-12 paper: the sampler's wind direction
-    + [(0.0, 20.0)]  # 13 paper: the sampler's wind magnitude (m/s)
-    + [(-VEL_MAX, VEL_MAX)] * 3  # 14-16 paper: u, v, w (m/s)
-    + [(0.0, 1.0)]  # 17 paper: the failure factor
-    + [(-WIND_CLIP, WIND_CLIP)] * 3  # 18-20 wind: air velocity / WIND_SCALE
-    + [(0.0, 1.0)]  # 21 failure: 1 - factor
-    + [(-1.0, 1.0)] * 3  # 22-24 gust: direction
-    + [(0.0, 20.0 / WIND_SCALE)]  # 25 gust: peak / WIND_SCALE
-    + [(-1.0, 1.0)] * 3  # 26-28 cmd: the previous normalised attitude command
+
+
+class Feature(NamedTuple):
+    """One observation column: its name, and the bounds it is clipped to."""
+
+    name: str
+    low: float
+    high: float
+
+
+def _axes(prefix: str, low: float, high: float, names: str = "pqr") -> list[Feature]:
+    return [Feature(f"{prefix}{a}", low, high) for a in names]
+
+
+# Every feature a policy can observe, once: its code is its index here (observation_kernel
+# fills them in this order; observation_reference builds them by name).
+FEATURES: tuple[Feature, ...] = (
+    *_axes("", -RATE_MAX, RATE_MAX),  # p, q, r
+    *_axes("e_", -_ERR_MAX, _ERR_MAX),  # e = query - rate
+    Feature("thrust", 0.0, 1.0),  # the previous normalised thrust command
+    *_axes("i_", -_INT_MAX, _INT_MAX),  # 10 I: the integrated error
+    *_axes("paper_gust_", -1.0, 1.0, "xyz"),  # paper: the sampler's wind direction
+    Feature("paper_gust_peak", 0.0, 20.0),  # paper: the sampler's wind magnitude (m/s)
+    *_axes("paper_", -VEL_MAX, VEL_MAX, "uvw"),  # paper: u, v, w (m/s)
+    Feature("paper_factor", 0.0, 1.0),  # paper: the failure factor
+    *_axes("wind_", -WIND_CLIP, WIND_CLIP, "xyz"),  # wind: the air velocity / WIND_SCALE
+    Feature("loss", 0.0, 1.0),  # failure: 1 - factor
+    *_axes("gust_", -1.0, 1.0, "xyz"),  # gust: the announced direction
+    Feature("gust_peak", 0.0, 20.0 / WIND_SCALE),  # gust: the announced peak / WIND_SCALE
+    *_axes("cmd_", -1.0, 1.0),  # cmd: the previous normalised attitude command
 )
+CODE = {f.name: i for i, f in enumerate(FEATURES)}
+_CODE_BOUNDS = np.array([(f.low, f.high) for f in FEATURES])
+
+
+def codes(*names: str) -> tuple[int, ...]:
+    return tuple(CODE[n] for n in names)
+
+
+# The first code of each group of three (and the single ones), for the compiled kernel.
+C_RATE, C_ERR, C_THRUST, C_INT = CODE["p"], CODE["e_p"], CODE["thrust"], CODE["i_p"]
+C_PAPER_GUST, C_PAPER_VEL, C_PAPER_FACTOR = CODE["paper_gust_x"], CODE["paper_u"], CODE["paper_factor"]
+C_WIND, C_LOSS, C_GUST, C_GUST_PEAK, C_CMD = (
+    CODE["wind_x"],
+    CODE["loss"],
+    CODE["gust_x"],
+    CODE["gust_peak"],
+    CODE["cmd_p"],
+)
+N_FEATURES = len(FEATURES)
+
+BASE_SETS: dict[str, tuple[int, ...]] = {
+    "err3": codes("e_p", "e_q", "e_r"),
+    "rates_err6": codes("p", "q", "r", "e_p", "e_q", "e_r"),
+    "rates_err_thrust7": codes("p", "q", "r", "e_p", "e_q", "e_r", "thrust"),
+    "err_int6": codes("e_p", "e_q", "e_r", "i_p", "i_q", "i_r"),
+}
+OBS_SETS = BASE_SETS  # the paper's names: a base set alone observes no disturbance
 TOKENS: dict[str, tuple[int, ...]] = {
-    "wind": (18, 19, 20),
-    "gust": (22, 23, 24, 25),
-    "failure": (21,),
-    "thrust": (6,),
-    "cmd": (26, 27, 28),
+    "wind": codes("wind_x", "wind_y", "wind_z"),
+    "gust": codes("gust_x", "gust_y", "gust_z", "gust_peak"),
+    "failure": codes("loss"),
+    "thrust": codes("thrust"),
+    "cmd": codes("cmd_p", "cmd_q", "cmd_r"),
 }
 PAPER_FEATURES: dict[str, tuple[int, ...]] = {
     "nominal": (),
-    "motor_failure": (17,),
-    "wind": (10, 11, 12, 13, 14, 15, 16),
+    "motor_failure": codes("paper_factor"),
+    "wind": codes(*(f"paper_gust_{c}" for c in "xyz"), "paper_gust_peak", *(f"paper_{c}" for c in "uvw")),
 }
 FEATURE_TOKENS = (*TOKENS, "paper", "stackK")
 _STACK = re.compile(r"stack(\d+)$")
@@ -254,7 +279,7 @@ def integrate_error(state, query, integral):
     """Add this control step's error to ``integral`` [N, 3] (in place), clipped to the bound."""
     for n in range(state.shape[0]):
         for a in range(3):
-            v = integral[n, a] + (query[n, a] - state[n, 7 + a]) * CONTROL_DT
+            v = integral[n, a] + (query[n, a] - state[n, StateIndex.P + a]) * CONTROL_DT
             integral[n, a] = min(max(v, -INTEGRAL_MAX), INTEGRAL_MAX)
 
 
@@ -277,37 +302,27 @@ def observation_kernel(
     Inputs per row n: ``factor[n]`` motor 1's PWM ceiling, ``gust[n]`` [4] the sampler's wind
     features (direction, magnitude), ``wind[n]`` [3] the inertial wind now; ``ground`` is the
     preset's ``drag_ground_velocity`` (0 or 1), ``prev_cmd[n]`` [3] the previous normalised
-    attitude command. Column i holds feature ``codes[i]``:
-
-    | codes | feature |
-    |---|---|
-    | 0-9 | p, q, r, e (3), thrust, 10 I (3) |
-    | 10-13, 14-16, 17 | ``paper``: gust[n] raw; u, v, w raw; the factor |
-    | 18-20 | ``wind``: (ground (u, v, w) - R^T W) / WIND_SCALE |
-    | 21 | ``failure``: 1 - factor |
-    | 22-25 | ``gust``: gust[n] direction, magnitude / WIND_SCALE |
-    | 26-28 | ``cmd``: prev_cmd[n] |
-    """
-    f = np.empty(29)
+    attitude command. Column i holds feature ``codes[i]`` of :data:`FEATURES`."""
+    f = np.empty(N_FEATURES)
     for n in range(state.shape[0]):
         x = state[n]
         for a in range(3):
-            f[a] = x[7 + a]
-            f[3 + a] = query[n, a] - x[7 + a]
-            f[7 + a] = INTEGRAL_GAIN * integral[n, a]
-            f[14 + a] = x[1 + a]
-            f[26 + a] = prev_cmd[n, a]
-        f[6] = prev_thrust[n]
+            f[C_RATE + a] = x[StateIndex.P + a]
+            f[C_ERR + a] = query[n, a] - x[StateIndex.P + a]
+            f[C_INT + a] = INTEGRAL_GAIN * integral[n, a]
+            f[C_PAPER_VEL + a] = x[StateIndex.U + a]
+            f[C_CMD + a] = prev_cmd[n, a]
+        f[C_THRUST] = prev_thrust[n]
         for c in range(4):
-            f[10 + c] = gust[n, c]
-            f[22 + c] = gust[n, c]
-        f[25] = gust[n, 3] / WIND_SCALE
-        f[17] = factor[n]
-        f[21] = 1.0 - factor[n]
+            f[C_PAPER_GUST + c] = gust[n, c]
+            f[C_GUST + c] = gust[n, c]
+        f[C_GUST_PEAK] = gust[n, 3] / WIND_SCALE
+        f[C_PAPER_FACTOR] = factor[n]
+        f[C_LOSS] = 1.0 - factor[n]
         bx, by, bz = wind_in_body(x, wind[n, 0], wind[n, 1], wind[n, 2])
-        f[18] = (ground * x[1] - bx) / WIND_SCALE
-        f[19] = (ground * x[2] - by) / WIND_SCALE
-        f[20] = (ground * x[3] - bz) / WIND_SCALE
+        f[C_WIND] = (ground * x[StateIndex.U] - bx) / WIND_SCALE
+        f[C_WIND + 1] = (ground * x[StateIndex.V] - by) / WIND_SCALE
+        f[C_WIND + 2] = (ground * x[StateIndex.W] - bz) / WIND_SCALE
         for i in range(codes.shape[0]):
             out[n, i] = min(max(f[codes[i]], low[i]), high[i])
 
@@ -355,7 +370,7 @@ def observation_reference(
     layout: ObservationLayout, state, query, prev_thrust, integral, factor, gust, wind, ground, prev_cmd=None
 ) -> np.ndarray:
     """The plain numpy definition of :func:`build_observation` (the differential tests' oracle)."""
-    phi, theta, psi = state[:, 4], state[:, 5], state[:, 6]
+    phi, theta, psi = state[:, StateIndex.PHI], state[:, StateIndex.THETA], state[:, StateIndex.PSI]
     cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
     # R: body to inertial (ZYX Euler); the wind in the body frame is R^T W
     R = np.stack(
@@ -368,23 +383,24 @@ def observation_reference(
     )
     body = np.einsum("nji,nj->ni", R, wind)
     prev_cmd = np.zeros((state.shape[0], 3)) if prev_cmd is None else prev_cmd
-    features = np.concatenate(
-        [
-            state[:, 7:10],
-            query - state[:, 7:10],
-            prev_thrust[:, None],
-            INTEGRAL_GAIN * integral,
-            gust,
-            state[:, 1:4],
-            factor[:, None],
-            (ground * state[:, 1:4] - body) / WIND_SCALE,
-            1.0 - factor[:, None],
-            gust[:, :3],
-            gust[:, 3:] / WIND_SCALE,
-            prev_cmd,
-        ],
-        axis=1,
-    )
+    rates = state[:, StateIndex.P : StateIndex.R + 1]
+    velocity = state[:, StateIndex.U : StateIndex.W + 1]
+    groups = {  # each group of FEATURES by its first name, as the paper defines it
+        "p": rates,
+        "e_p": query - rates,
+        "thrust": prev_thrust[:, None],
+        "i_p": INTEGRAL_GAIN * integral,
+        "paper_gust_x": gust,
+        "paper_u": velocity,
+        "paper_factor": factor[:, None],
+        "wind_x": (ground * velocity - body) / WIND_SCALE,
+        "loss": 1.0 - factor[:, None],
+        "gust_x": gust[:, :3],
+        "gust_peak": gust[:, 3:] / WIND_SCALE,
+        "cmd_p": prev_cmd,
+    }
+    features = np.concatenate([groups[name] for name in sorted(groups, key=CODE.__getitem__)], axis=1)
+    assert features.shape[1] == N_FEATURES
     return np.clip(features[:, layout.codes], layout.low, layout.high).astype(np.float32)
 
 

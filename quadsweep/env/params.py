@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Literal
 
 import numpy as np
@@ -20,6 +21,27 @@ import numpy as np
 from quadsweep.env.errors import InputError
 
 MODEL_VERSION = 2  # 2: calibrated wind and failure, severities, the original's aero moments
+
+
+
+class StateIndex(IntEnum):
+    """The named fields of the state vector (the paper's order): altitude, the body-frame
+    velocities, the Euler angles, the body rates. The compiled kernels index by these too."""
+
+    Z = 0
+    U = 1
+    V = 2
+    W = 3
+    PHI = 4
+    THETA = 5
+    PSI = 6
+    P = 7
+    Q = 8
+    R = 9
+
+
+STATE_FIELDS = tuple(s.name.lower() for s in StateIndex)  # ("z", "u", ..., "r")
+STATE_DIM = len(StateIndex)
 
 # Timing, defined once: RK4 steps of SIM_DT, each command held for SUBSTEPS of them.
 SIM_DT = 0.01

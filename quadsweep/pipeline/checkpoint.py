@@ -356,6 +356,7 @@ def upgrade(path: str | Path) -> Checkpoint:
     import shutil
 
     from quadsweep.pipeline.train import algo_classes
+    from quadsweep.store.outdir import out_dir_of_checkpoint
 
     path = Path(path)
     where = f"controller {path}"
@@ -367,8 +368,9 @@ def upgrade(path: str | Path) -> Checkpoint:
     with old_module_paths():
         model = algo_classes(backend)[algo].load(path, device="cpu")
     actor = actor_of_model(model, algo)
-    spec_file = path.resolve().parent.parent / "spec.json"
-    spec = json.loads(spec_file.read_text()) if spec_file.is_file() else None
+    found = out_dir_of_checkpoint(path)
+    spec_file = found[0].spec_file(found[1]) if found else None
+    spec = json.loads(spec_file.read_text()) if spec_file and spec_file.is_file() else None
     tmp = path.with_name(f".{path.name}.upgrade.tmp")
     shutil.copyfile(path, tmp)
     add_entries(tmp, actor, algo, backend, spec)

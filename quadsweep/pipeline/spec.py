@@ -26,7 +26,7 @@ from quadsweep.env.observations import BASE_SETS, check_obs_set, is_paper_layout
 from quadsweep.env.params import MODEL_VERSION, get_preset
 from quadsweep.env.params import PRESETS as MODEL_PRESETS
 from quadsweep.env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
-from quadsweep.errors import InputError
+from quadsweep.errors import InputError, expect_int, expect_number, expect_one_of
 from quadsweep.stl.observers import PRESETS as STL_PRESETS
 
 ALGORITHMS = ("sac", "td3", "ddpg", "ppo")
@@ -59,12 +59,6 @@ def package_version() -> str:
         return "0+unknown"
 
 
-def _one_of(name: str, value: Any, allowed) -> Any:
-    if value not in allowed:
-        raise InputError(f"{name}: unknown value {value!r}; expected one of {', '.join(allowed)}")
-    return value
-
-
 def from_mapping(cls, data: Any, where: str = ""):
     """Build a spec dataclass from a mapping; unknown or ill-typed fields name their path."""
     if isinstance(data, cls):
@@ -82,6 +76,47 @@ def from_mapping(cls, data: Any, where: str = ""):
         raise InputError(f"{where or cls.__name__}: {exc}") from None
 
 
+# How a field of a spec enters its trial's identity (:meth:`TrialSpec.canonical`), as field
+# metadata: ``training`` fields are ignored by a baseline (a PID trains nothing); an ``added``
+# field, one that trials were hashed without before it existed, is left out at its default,
+# so that those trials keep their ids; ``hashed=False`` is never part of it.
+def spec_field(default=dataclasses.MISSING, *, factory=None, training=True, added=False, hashed=True):
+    meta = {"training": training, "added": added, "hashed": hashed}
+    if factory is not None:
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def identity_dict(spec, training: bool = True) -> dict[str, Any]:
+    """A spec dataclass as the plain data its identity hashes: every hashed field (and, in a
+    nested spec, its own), less the ``added`` ones at their default and, for ``training``
+    False (a baseline), the training fields."""
+    out = {}
+    for f in dataclasses.fields(spec):
+        meta = f.metadata or {}
+        value = getattr(spec, f.name)
+        if not meta.get("hashed", True) or (not training and meta.get("training", False)):
+            continue
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        if meta.get("added") and value == default:
+            continue
+        if isinstance(value, EvalSpec):  # a nested spec: its own fields' metadata
+            out[f.name] = identity_dict(value)
+        else:
+            out[f.name] = _plain(value)
+    return out
+
+
+def _plain(value):
+    if dataclasses.is_dataclass(value):
+        return dataclasses.asdict(value)
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
 @dataclass(frozen=True)
 class FalsifySpec:
     """``eval.falsify``: a falsification (:mod:`quadsweep.pipeline.falsify`) of every checkpoint that the
@@ -95,14 +130,10 @@ class FalsifySpec:
     def __post_init__(self) -> None:
         from quadsweep.pipeline.falsify import OBJECTIVES, OPTIMIZERS
 
-        if isinstance(self.budget, bool) or not isinstance(self.budget, int) or self.budget <= 0:
-            raise InputError(
-                f"eval.falsify.budget: expected a positive number of candidates, got {self.budget!r}"
-            )
-        _one_of("eval.falsify.optimizer", self.optimizer, OPTIMIZERS)
-        _one_of("eval.falsify.objective", self.objective, OBJECTIVES)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise InputError(f"eval.falsify.seed: expected an integer, got {self.seed!r}")
+        expect_int(self.budget, "eval.falsify.budget", 1, "a positive number of candidates")
+        expect_one_of(self.optimizer, "eval.falsify.optimizer", OPTIMIZERS)
+        expect_one_of(self.objective, "eval.falsify.objective", OBJECTIVES)
+        expect_int(self.seed, "eval.falsify.seed")
 
 
 @dataclass(frozen=True)
@@ -118,7 +149,7 @@ class EvalSpec:
     stl_preset: str = "published"
     eval_seed: int = 0
     horizon_s: float = 20.0
-    falsify: FalsifySpec | None = None
+    falsify: FalsifySpec | None = spec_field(None, training=False, added=True)
 
     def __post_init__(self) -> None:
         if self.falsify is not None:
@@ -131,15 +162,13 @@ class EvalSpec:
         object.__setattr__(self, "test_conditions", tuple(conditions))
         if len(set(conditions)) != len(conditions):
             raise InputError("eval.test_conditions: a condition and severity is listed twice")
-        if not (isinstance(self.queries, int) and self.queries > 0):
-            raise InputError(f"eval.queries: expected a positive integer, got {self.queries!r}")
-        _one_of("eval.query_class", self.query_class, QUERY_CLASSES)
-        _one_of("eval.stl_preset", self.stl_preset, STL_PRESETS)
+        expect_int(self.queries, "eval.queries", 1)
+        expect_one_of(self.query_class, "eval.query_class", QUERY_CLASSES)
+        expect_one_of(self.stl_preset, "eval.stl_preset", STL_PRESETS)
         if not self.test_conditions:
             raise InputError("eval.test_conditions: expected at least one condition")
-        if isinstance(self.eval_seed, bool) or not isinstance(self.eval_seed, int) or self.eval_seed < 0:
-            raise InputError(f"eval.eval_seed: expected an integer >= 0, got {self.eval_seed!r}")
-        if not self.horizon_s > 0:
+        expect_int(self.eval_seed, "eval.eval_seed", 0)
+        if expect_number(self.horizon_s, "eval.horizon_s", 0, "a positive duration") <= 0:
             raise InputError(f"eval.horizon_s: expected a positive duration, got {self.horizon_s!r}")
 
 
@@ -149,64 +178,65 @@ class NoiseSpec:
     sigma: float = 0.1
 
     def __post_init__(self) -> None:
-        _one_of("action_noise.kind", self.kind, NOISE_KINDS)
-        if not self.sigma >= 0:
-            raise InputError(f"action_noise.sigma: expected >= 0, got {self.sigma!r}")
+        expect_one_of(self.kind, "action_noise.kind", NOISE_KINDS)
+        expect_number(self.sigma, "action_noise.sigma", 0, ">= 0")
 
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One point of a sweep: a controller to train (or a PID baseline) and how to judge it."""
+    """One point of a sweep: a controller to train (or a PID baseline) and how to judge it.
 
-    algo: str
-    layers: tuple[int, ...] = (64, 64)
-    # What the policy observes (quadsweep.env.observations): a base set, then +features (err3+wind).
-    obs: str = "err3"
+    Each field's metadata says how it enters the trial's id (:func:`spec_field`)."""
+
+    algo: str = spec_field(training=False)
+    layers: tuple[int, ...] = spec_field((64, 64))
+    # What the policy observes (env.observations): a base set, then +features (err3+wind).
+    obs: str = spec_field("err3")
     # What it is trained under: a condition, or "mixture" (drawn per episode, train_mixture).
-    train_condition: str = "nominal"
+    train_condition: str = spec_field("nominal")
     # None: the model preset's default; a number; or {uniform: [low, high]} drawn per episode.
-    train_severity: float | dict | None = None
-    train_mixture: dict | None = None  # {condition: weight or {weight, severity}}: quadsweep.env.conditions
-    model: str = "paper"
-    total_steps: int = 100_000
-    checkpoints: int = 10
-    seed: int = 0
-    query_mode: str | None = None  # None: the model preset's training query mode
-    # The class of multi_axis training queries (quadsweep.env.queries): easy, the recipe's, or harder.
-    train_query_class: str = "easy"
-    hyperparams: dict[str, Any] = field(default_factory=dict)
-    action_noise: NoiseSpec | None = None  # None: the algorithm's default
-    eval: EvalSpec = field(default_factory=EvalSpec)
+    train_severity: float | dict | None = spec_field(None)
+    # {condition: weight or {weight, severity}}: env.conditions
+    train_mixture: dict | None = spec_field(None, added=True)
+    model: str = spec_field("paper", training=False)
+    total_steps: int = spec_field(100_000)
+    checkpoints: int = spec_field(10)
+    seed: int = spec_field(0)
+    query_mode: str | None = spec_field(None)  # None: the model preset's training query mode
+    # The class of multi_axis training queries (env.queries): easy, the recipe's, or harder.
+    train_query_class: str = spec_field("easy", added=True)
+    hyperparams: dict[str, Any] = spec_field(factory=dict)
+    action_noise: NoiseSpec | None = spec_field(None)  # None: the algorithm's default
+    eval: EvalSpec = spec_field(factory=EvalSpec, training=False)
     # The trial_id as computed where the sweep was planned, carried to the workers so that a
     # node with another install (package or model version) never files the trial elsewhere.
-    # Not part of the identity itself.
-    identity: str | None = None
+    identity: str | None = spec_field(None, training=False, hashed=False)
     # The study a trial belongs to: a hash of the sweep's early-stopping choices ("" for none).
     # A trial stopped early by one scheduler is not the same result as one trained to the end,
     # so the same grid with another `tune:` block is another study, with trials of its own.
-    study: str = ""
-    backend: str = "sb3"
-    # The reward's overshoot shaping weight (quadsweep.env.reward; 0: the paper's reward).
-    overshoot_penalty: float = 0.0
+    study: str = spec_field("", added=True)
+    backend: str = spec_field("sb3", added=True)
+    # The reward's overshoot shaping weight (env.reward; 0: the paper's reward).
+    overshoot_penalty: float = spec_field(0.0, added=True)
     # tracking: the paper's reward (with overshoot_penalty); stl: the attitude spec's clause
-    # margins at every step (quadsweep.stl.reward), judged by the same spec as the evaluation.
-    reward: str = "tracking"
-    # The reward's action-rate weight (quadsweep.env.reward; 0: none): c |a_t - a_(t-1)|_1 per step.
-    action_rate_penalty: float = 0.0
-    # How the commands reach the motors (quadsweep.env.allocation), in training and evaluation alike:
+    # margins at every step (stl.reward), judged by the same spec as the evaluation.
+    reward: str = spec_field("tracking", added=True)
+    # The reward's action-rate weight (env.reward; 0: none): c |a_t - a_(t-1)|_1 per step.
+    action_rate_penalty: float = spec_field(0.0, added=True)
+    # How the commands reach the motors (env.allocation), in training and evaluation alike:
     # the vehicle's, so a baseline flies with it too.
-    allocation: str = "mixer"
-    # The learning rate over the trial's steps (quadsweep.pipeline.schedules): constant (SB3's), or
+    allocation: str = spec_field("mixer", training=False, added=True)
+    # The learning rate over the trial's steps (pipeline.schedules): constant (SB3's), or
     # linear from the hyperparameters' rate to 0 at total_steps.
-    lr_schedule: str = "constant"
+    lr_schedule: str = spec_field("constant", added=True)
 
     def __post_init__(self) -> None:
-        _one_of("algo", self.algo, ALGORITHMS + BASELINES)
-        _one_of("backend", self.backend, BACKENDS)
+        expect_one_of(self.algo, "algo", ALGORITHMS + BASELINES)
+        expect_one_of(self.backend, "backend", BACKENDS)
         object.__setattr__(self, "layers", tuple(self.layers))
-        _one_of("model", self.model, MODEL_PRESETS)
+        expect_one_of(self.model, "model", MODEL_PRESETS)
         check_obs_set(self.obs, self.model, "obs")
-        _one_of("train_condition", self.train_condition, (*CONDITIONS, "mixture"))
+        expect_one_of(self.train_condition, "train_condition", (*CONDITIONS, "mixture"))
         if self.train_condition == "mixture":
             if self.train_severity is not None:
                 raise InputError("train_severity: a mixture gives its members' severities in train_mixture")
@@ -219,9 +249,9 @@ class TrialSpec:
             raise InputError("train_mixture: given, but train_condition is not 'mixture'")
         self.training  # noqa: B018 - validates train_severity
         if self.query_mode is not None:
-            _one_of("query_mode", self.query_mode, TRAIN_QUERY_MODES)
-        _one_of("train_query_class", self.train_query_class, QUERY_CLASSES)
-        _one_of("allocation", self.allocation, ALLOCATIONS)
+            expect_one_of(self.query_mode, "query_mode", TRAIN_QUERY_MODES)
+        expect_one_of(self.train_query_class, "train_query_class", QUERY_CLASSES)
+        expect_one_of(self.allocation, "allocation", ALLOCATIONS)
         mode = self.query_mode or get_preset(self.model).train_query_mode
         if self.train_query_class != "easy" and mode != "multi_axis":
             raise InputError(
@@ -236,34 +266,28 @@ class TrialSpec:
             return
         if not self.layers or not all(isinstance(w, int) and w > 0 for w in self.layers):
             raise InputError(f"layers: expected a non-empty list of positive widths, got {list(self.layers)}")
-        if not (isinstance(self.total_steps, int) and self.total_steps > 0):
-            raise InputError(f"total_steps: expected a positive integer, got {self.total_steps!r}")
-        if not (isinstance(self.checkpoints, int) and self.checkpoints > 0):
-            raise InputError(f"checkpoints: expected a positive integer, got {self.checkpoints!r}")
+        expect_int(self.total_steps, "total_steps", 1)
+        expect_int(self.checkpoints, "checkpoints", 1)
         if self.total_steps % self.checkpoints:
             raise InputError(
                 f"total_steps: {self.total_steps} is not divisible into {self.checkpoints} checkpoints"
             )
-        _one_of("reward", self.reward, REWARDS)
-        _one_of("lr_schedule", self.lr_schedule, LR_SCHEDULES)
+        expect_one_of(self.reward, "reward", REWARDS)
+        expect_one_of(self.lr_schedule, "lr_schedule", LR_SCHEDULES)
         if self.reward == "stl" and self.overshoot_penalty:
             raise InputError(
                 f"overshoot_penalty: {self.overshoot_penalty!r} shapes the tracking reward; "
                 "reward stl judges overshoot itself (expected 0)"
             )
-        rate = self.action_rate_penalty
-        if isinstance(rate, bool) or not isinstance(rate, int | float) or not rate >= 0:
-            raise InputError(f"action_rate_penalty: expected a weight >= 0, got {rate!r}")
+        rate = expect_number(self.action_rate_penalty, "action_rate_penalty", 0, "a weight >= 0")
         if self.reward == "stl" and rate:
             raise InputError(
                 f"action_rate_penalty: {rate!r} shapes the tracking reward; expected 0 with reward stl"
             )
-        penalty = self.overshoot_penalty
-        if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
-            raise InputError(f"overshoot_penalty: expected a weight >= 0, got {penalty!r}")
+        penalty = expect_number(self.overshoot_penalty, "overshoot_penalty", 0, "a weight >= 0")
         # 2 and 2.0 are one weight, and one trial id
-        object.__setattr__(self, "overshoot_penalty", float(penalty))
-        object.__setattr__(self, "action_rate_penalty", float(rate))
+        object.__setattr__(self, "overshoot_penalty", penalty)
+        object.__setattr__(self, "action_rate_penalty", rate)
         if not isinstance(self.hyperparams, dict):
             raise InputError(f"hyperparams: expected a mapping, got {self.hyperparams!r}")
 
@@ -302,30 +326,16 @@ class TrialSpec:
         return dataclasses.asdict(self)
 
     def canonical(self) -> str:
-        """Canonical JSON: sorted keys, tuples as lists; baselines ignore training fields."""
-        d = self.to_dict()
-        d.pop("identity")
-        if not self.study:  # grids without early stopping keep the ids they always had
-            d.pop("study")
-        if self.backend == "sb3":  # likewise SB3 trials; an SBX trial is another trial
-            d.pop("backend")
-        if d["eval"]["falsify"] is None:  # and trials judged without a falsification
-            d["eval"].pop("falsify")
-        if not self.overshoot_penalty:  # and trials on the paper's reward
-            d.pop("overshoot_penalty")
-        if self.reward == "tracking":  # the reward every trial had before
-            d.pop("reward")
-        if self.train_query_class == "easy":  # the training queries every trial had before
-            d.pop("train_query_class")
-        if not self.action_rate_penalty:
-            d.pop("action_rate_penalty")
-        if self.allocation == "mixer":  # the mixer every trial flew before
-            d.pop("allocation")
-        if self.lr_schedule == "constant":  # the learning rate every trial had before
-            d.pop("lr_schedule")
-        if self.train_mixture is None:
-            d.pop("train_mixture")
-        else:
+        """Canonical JSON of the trial's identity (:func:`identity_dict`): sorted keys, tuples
+        as lists. Two normal forms keep ids where the meaning is the same: a mixture is hashed
+        as its resolved members, and the paper's layouts (``+paper``) as their base set. Two
+        marks say what a trained trial's data came from where that changed under its fields:
+        the observation layout of a base set under a disturbance, and a wind-trained trial's
+        training window."""
+        d = identity_dict(self, training=not self.is_baseline)
+        if self.is_baseline:
+            return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)
+        if self.train_mixture is not None:
             d["train_mixture"] = mixture_mapping(self.training)
         base, tokens = split_obs(self.obs)
         if tokens == ("paper",):
@@ -334,30 +344,6 @@ class TrialSpec:
             d["obs_layout"] = OBS_LAYOUT  # a base set alone under a disturbance: no features
         if "wind" in self.training.names:
             d["wind_window"] = WIND_WINDOW_VERSION
-        if self.is_baseline:
-            for key in (
-                "layers",
-                "obs",
-                "train_condition",
-                "train_severity",
-                "train_mixture",
-                "obs_layout",
-                "wind_window",
-                "total_steps",
-                "checkpoints",
-                "seed",
-                "query_mode",
-                "train_query_class",
-                "hyperparams",
-                "action_noise",
-                "study",
-                "backend",
-                "overshoot_penalty",
-                "reward",
-                "action_rate_penalty",
-                "lr_schedule",
-            ):
-                d.pop(key, None)
         return json.dumps(d, sort_keys=True, separators=(",", ":"), default=list)
 
     @property

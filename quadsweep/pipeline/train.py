@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import inspect
 import json
-import os
-import re
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -23,10 +21,12 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 
 from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv, with_frame_stack
 from quadsweep.errors import InputError
-from quadsweep.pipeline.checkpoint import actor_of_model, add_entries, old_module_paths
+from quadsweep.pipeline.checkpoint import actor_of_model, add_entries
 from quadsweep.pipeline.clock import NO_TIME, TrainTime, clocks
+from quadsweep.pipeline.resume import latest_state, load_state, save_state
 from quadsweep.pipeline.schedules import learning_rate, sbx_scheduled_classes
 from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.store.atomic import replacing
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
 SBX_MISSING = (
@@ -85,23 +85,6 @@ def _relu(backend: str):
     return flax.linen.relu
 
 
-OFF_POLICY = ("sac", "td3", "ddpg")
-_CHECKPOINT = re.compile(r"step_(\d+)\.zip$")
-_BUFFER = re.compile(r"replay_buffer_(\d+)\.pkl$")
-
-
-def buffer_path(directory: Path, step: int) -> Path:
-    """The replay buffer that goes with checkpoint ``step`` (off-policy algorithms)."""
-    return directory / f"replay_buffer_{step}.pkl"
-
-
-def resume_seed(seed: int, step: int) -> int:
-    """The seed a trial resumed at ``step`` continues with: the same for every resume from
-    that checkpoint (resuming is deterministic), though not the stream an uninterrupted run
-    would have drawn from there (SB3 saves no generator state)."""
-    return int(np.random.SeedSequence([seed, step]).generate_state(1)[0])
-
-
 def make_env(spec: TrialSpec) -> gym.Env:
     """The training env of a trial (frame-stacked for a ``stackK`` observation set; with the
     attitude spec's reward for ``reward: stl``, judged by the evaluation's STL preset)."""
@@ -126,13 +109,19 @@ def make_env(spec: TrialSpec) -> gym.Env:
 
 def check_hyperparams(spec: TrialSpec) -> None:
     """Unknown hyperparameters are reported before any training starts."""
-    cls = algo_classes(spec.backend)[spec.algo]
+    check_hyperparam_names(spec.algo, spec.backend, spec.hyperparams)
+
+
+def check_hyperparam_names(algo: str, backend: str, names) -> None:
+    """Each name must be an argument of the algorithm's constructor that quadsweep does not
+    set itself; else bad input naming ``hyperparams.<algo>.<name>``."""
+    cls = algo_classes(backend)[algo]
     accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
     managed = {"policy_kwargs", "seed", "device", "action_noise", "verbose"}
-    for key in spec.hyperparams:
+    for key in names:
         if key not in accepted or key in managed:
             raise InputError(
-                f"hyperparams.{spec.algo}.{key}: unknown or managed by quadsweep; "
+                f"hyperparams.{algo}.{key}: unknown or managed by quadsweep; "
                 f"expected one of {', '.join(sorted(accepted - managed))}"
             )
 
@@ -169,45 +158,16 @@ def action_noise(spec: TrialSpec):
     return NormalActionNoise(mean, sigma)
 
 
-def checkpoints_in(directory: Path) -> dict[int, Path]:
-    """Saved checkpoints by training step."""
-    if not directory.is_dir():
-        return {}
-    found = {}
-    for path in directory.iterdir():
-        m = _CHECKPOINT.search(path.name)
-        if m:
-            found[int(m.group(1))] = path
-    return dict(sorted(found.items()))
-
-
 def save_checkpoint(model: BaseAlgorithm, directory: Path, step: int, spec: TrialSpec) -> Path:
-    """The model (with its actor's weights in a safe form: :mod:`quadsweep.pipeline.checkpoint`)
-    and (off-policy) its replay buffer, as one atomic pair.
-
-    Both are written under temporary names; the buffer is renamed first, the zip last: the
-    zip's rename is the commit, so a zip on disk always has its own step's buffer beside it.
-    Then the older buffers go (only the latest is kept; older zips stay, for evaluation)."""
-    directory.mkdir(parents=True, exist_ok=True)
+    """The checkpoint zip of ``step``: the model, with its actor's weights in a safe form
+    (:mod:`quadsweep.pipeline.checkpoint`), written under a temporary name and renamed. What a
+    resume needs is saved apart, at the next clean point (:mod:`quadsweep.pipeline.resume`)."""
     final = directory / f"step_{step}.zip"
-    tmp = directory / f".step_{step}.tmp.zip"
-    model.save(tmp)
-    add_entries(tmp, actor_of_model(model, spec.algo), spec.algo, spec.backend, json.loads(spec.canonical()))
-    if spec.algo in OFF_POLICY:
-        buf_tmp = directory / f".replay_buffer_{step}.tmp.pkl"
-        model.save_replay_buffer(buf_tmp)
-        os.replace(buf_tmp, buffer_path(directory, step))
-    os.replace(tmp, final)
-    _keep_only_buffer(directory, step)
+    with replacing(final, None, f"checkpoint {step}", tmp=directory / f".step_{step}.tmp.zip") as tmp:
+        model.save(tmp)
+        actor = actor_of_model(model, spec.algo)
+        add_entries(tmp, actor, spec.algo, spec.backend, json.loads(spec.canonical()))
     return final
-
-
-def _keep_only_buffer(directory: Path, step: int) -> None:
-    """Remove every replay buffer but ``step``'s (a crash can leave one of an uncommitted step)."""
-    for path in directory.iterdir():
-        m = _BUFFER.search(path.name)
-        if m and int(m.group(1)) != step:
-            path.unlink(missing_ok=True)
 
 
 # on_checkpoint(step, model, trained) -> {condition label: evaluation metrics}, logged as
@@ -218,16 +178,31 @@ CURVE_METRICS = ("stl_score", "ok_rise", "ok_offset", "ok_overshoot", "chatter")
 
 class _Checkpointing(BaseCallback):
     """Every ``every`` steps: save, then hand the model to ``on_checkpoint`` and log its
-    evaluation beside SB3's own curves."""
+    evaluation beside SB3's own curves; at the start of the next rollout, save the resume
+    state. A resumed trial's action noise goes on from where it was (``learn`` resets it)."""
 
-    def __init__(self, spec: TrialSpec, directory: Path, on_checkpoint: OnCheckpoint):
+    def __init__(
+        self,
+        spec: TrialSpec,
+        directory: Path,
+        on_checkpoint: OnCheckpoint,
+        noise=None,
+        until: int | None = None,
+    ):
         super().__init__()
         self.spec, self.directory, self.on_checkpoint = spec, directory, on_checkpoint
+        self.until = until or spec.total_steps
         self.started = clocks()
         self.outside = NO_TIME  # spent saving and evaluating, not training
+        self.resume_due = False
+        self.noise = noise
 
     def trained(self) -> TrainTime:
         return clocks().minus(self.started).minus(self.outside)
+
+    def _on_training_start(self) -> None:
+        if self.noise is not None:
+            self.model.action_noise = self.noise
 
     def _on_step(self) -> bool:
         step = self.num_timesteps
@@ -240,7 +215,23 @@ class _Checkpointing(BaseCallback):
                     self.logger.record(f"eval/{name}/{label}", metrics[name])
             self.logger.dump(step)
             self.outside = self.outside.plus(clocks().minus(t0))
-        return True
+            self.resume_due = step < self.spec.total_steps
+        # Re-creating checkpoints up to ``until`` trains to the end's schedule, and stops there.
+        return step < self.until
+
+    def _on_rollout_start(self) -> None:
+        if self.resume_due:
+            t0 = clocks()
+            save_state(self.model, self.directory, self.num_timesteps, self.spec.algo)
+            self.outside = self.outside.plus(clocks().minus(t0))
+            self.resume_due = False
+
+
+class Trained(NamedTuple):
+    time: TrainTime  # this call's training time, checkpoint work excluded
+    steps: int  # trained in this call
+    resumed_at: int  # the step this call began at (0: from the start)
+    note: str  # "" when a resumed trial is its uninterrupted run to the bit, else why not
 
 
 def train(
@@ -249,37 +240,26 @@ def train(
     on_checkpoint: OnCheckpoint,
     threads: int = 1,
     curves: Path | None = None,
-) -> tuple[TrainTime, int]:
-    """Train (or resume from the last checkpoint in ``directory``) up to spec.total_steps;
-    with ``curves``, write TensorBoard event files there (a resumed run adds a file).
-
-    Returns (training time excluding checkpoint work, steps trained in this call)."""
+    until: int | None = None,
+) -> Trained:
+    """Train up to spec.total_steps (or only to the checkpoint ``until``, with the whole
+    trial's schedules: what re-creates a damaged checkpoint), from the start or from the latest
+    resume state in ``directory``; with ``curves``, write TensorBoard event files there (a
+    resumed run adds a file)."""
     torch.set_num_threads(max(1, threads))
-    env = make_env(spec)
-    done = checkpoints_in(directory)
-    if done:
-        last = max(done)
-        with old_module_paths():  # the sweep's own file: SB3's loader (it unpickles)
-            model = algo_classes(spec.backend)[spec.algo].load(done[last], env=env, device="cpu")
-        if spec.algo in OFF_POLICY:
-            buffer = buffer_path(directory, last)
-            if not buffer.exists():
-                raise RuntimeError(f"{done[last]}: its replay buffer {buffer.name} is missing; cannot resume")
-            model.load_replay_buffer(buffer)
-            _keep_only_buffer(directory, last)
-        model.action_noise = action_noise(spec)
-        model.set_random_seed(resume_seed(spec.seed, last))
+    at = latest_state(directory)
+    cls = algo_classes(spec.backend)[spec.algo]
+    if at is None:
+        model, noise, note = build_model(spec, make_env(spec)), None, ""
     else:
-        last = 0
-        model = build_model(spec, env)
-    remaining = spec.total_steps - last
+        model, at, noise, note = load_state(cls, directory, at, spec.algo)
+    at = at or 0
+    remaining = spec.total_steps - at
     if remaining <= 0:
-        return NO_TIME, 0
+        return Trained(NO_TIME, 0, at, note)
     # A logger of our own either way: SB3's default one makes an empty SB3-<date> folder in
     # the system temp dir at every learn().
     model.set_logger(configure(str(curves), ["tensorboard"]) if curves is not None else Logger(None, []))
-    callback = _Checkpointing(spec, directory, on_checkpoint)
-    model.learn(
-        total_timesteps=remaining, callback=callback, reset_num_timesteps=not done, progress_bar=False
-    )
-    return callback.trained(), remaining
+    callback = _Checkpointing(spec, directory, on_checkpoint, noise, until)
+    model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=at == 0, progress_bar=False)
+    return Trained(callback.trained(), (until or spec.total_steps) - at, at, note)

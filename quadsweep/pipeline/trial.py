@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numba
-import pyarrow.parquet as pq
 
 from quadsweep.env.allocation import fly
 from quadsweep.env.conditions import Condition
@@ -27,15 +26,13 @@ from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
 from quadsweep.pipeline.spec import TrialSpec, package_version
 from quadsweep.store import results as R
 from quadsweep.store import schema as S
+from quadsweep.store.atomic import DiskFull
+from quadsweep.store.outdir import OutDir, checkpoints_in, out_dir_of_checkpoint
 
 # Called after each evaluated checkpoint with (step, {condition label: metrics}), where the
 # label is the condition's name at its default severity, ``wind@1.5`` at another; the sweep
 # reports these to Ray Tune.
 Reporter = Callable[[int, dict[str, dict[str, float]]], None]
-
-
-CURVES = "tensorboard"  # the training curves' directory in a trial's directory
-ERROR_LOG = "error.log"  # a failed run's full traceback, in the trial's directory
 
 
 class TrialResult(NamedTuple):
@@ -49,10 +46,10 @@ class TrialResult(NamedTuple):
     trained_steps: int  # in this call: less than total_steps when it resumed
 
 
-def trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
-    """(trial directory, checkpoint directory) under ``<out>/trials/<trial_id>``."""
-    root = Path(out) / "trials" / spec.trial_id
-    return root, root / "checkpoints"
+def trial_paths(out: Path | OutDir, spec: TrialSpec) -> tuple[Path, Path]:
+    """(trial directory, checkpoint directory) of a trial (:class:`OutDir`'s)."""
+    od = OutDir(out)
+    return od.trial_dir(spec.trial_id), od.checkpoints(spec.trial_id)
 
 
 def flying(spec: TrialSpec, controller: Controller) -> Controller:
@@ -65,8 +62,8 @@ def checkpoint_controller(out: Path, spec: TrialSpec, step: int) -> Controller:
     the trial's vehicle."""
     if spec.is_baseline:
         return flying(spec, controller_for(spec.algo))
-    _, ckpt = trial_paths(out, spec)
-    policy = controller_for(str(ckpt / f"step_{step}.zip"), spec.obs, spec.train_condition, spec.model)
+    path = OutDir(out).checkpoint(spec.trial_id, step)
+    policy = controller_for(str(path), spec.obs, spec.train_condition, spec.model)
     return flying(spec, policy)
 
 
@@ -76,10 +73,14 @@ DONE = ("completed", "stopped")  # states a sweep does not run again
 def mark_stopped(out: Path, trial_id: str) -> None:
     """Record that the sweep's scheduler stopped a running trial early: its evaluated
     checkpoints stay (they are candidates like any other), and a re-run does not train it on."""
+    from quadsweep.pipeline.resume import remove_states
+
     row = _stored_row(out, trial_id)
     if row["status"] == "running":  # not if it completed (or failed) meanwhile
         R.compact(out, trial_id)
+        row = {column: row.get(column) for column in S.TRIALS}  # a row of an older schema too
         R.write_trial(out, {**row, "status": "stopped", "finished_at": _now()})
+        remove_states(OutDir(out).checkpoints(trial_id))
 
 
 def stored_reports(out: Path, spec: TrialSpec) -> list[tuple[int, dict[str, dict]]]:
@@ -94,13 +95,39 @@ def stored_reports(out: Path, spec: TrialSpec) -> list[tuple[int, dict[str, dict
     return sorted(by_step.items())
 
 
+def damaged_files(out: Path, trial_id: str) -> list[R.Damage]:
+    """Every file of a trial that cannot be read whole: its result files (their footers), its
+    checkpoint zips and resume state (their directories). A re-run re-creates each
+    (:func:`repair`)."""
+    import zipfile
+
+    from quadsweep.pipeline.resume import latest_state
+
+    found = R.damaged_results(out, trial_id)
+    od = OutDir(out)
+    zips = list(od.checkpoint_steps(trial_id).values())
+    if (at := latest_state(od.checkpoints(trial_id))) is not None:
+        zips.append(od.checkpoints(trial_id) / f"resume_{at}.zip")
+    for path in zips:
+        try:
+            zipfile.ZipFile(path).close()
+        except (zipfile.BadZipFile, OSError) as exc:
+            found.append(R.Damage(trial_id, path, f"not a readable zip ({exc})"))
+    return found
+
+
 def spec_of_checkpoint(path: Path) -> TrialSpec | None:
-    """The spec of the trial a checkpoint zip of :func:`trial_paths` belongs to; None for a
-    zip outside a trial directory."""
-    spec_file = Path(path).resolve().parent.parent / "spec.json"
-    if not spec_file.is_file():
+    """The spec of the trial a checkpoint zip belongs to: the one it carries, else its trial
+    directory's ``spec.json``; None for a zip that has neither."""
+    from quadsweep.pipeline.checkpoint import read_checkpoint
+
+    carried = read_checkpoint(path).spec if Path(path).is_file() else None
+    if carried is not None:
+        return TrialSpec.from_stored(carried)
+    found = out_dir_of_checkpoint(path)
+    if found is None or not found[0].spec_file(found[1]).is_file():
         return None
-    return TrialSpec.from_stored(json.loads(spec_file.read_text()))
+    return TrialSpec.from_stored(json.loads(found[0].spec_file(found[1]).read_text()))
 
 
 def _now() -> datetime:
@@ -109,8 +136,7 @@ def _now() -> datetime:
 
 def _stored_row(out: Path, trial_id: str) -> dict:
     """The trial's row as its last run wrote it; {} if it never ran."""
-    path = R.trial_dir(out, trial_id) / "trial.parquet"
-    return pq.read_table(path).to_pylist()[0] if path.exists() else {}
+    return R.read_trial_row(out, trial_id) or {}
 
 
 def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
@@ -131,7 +157,15 @@ def previous_train_time(out: Path, trial_id: str) -> TrainTime:
 
 
 def _trial_row(
-    spec: TrialSpec, status: str, error: str, started, finished, trained: TrainTime, sps, attempts: int
+    spec: TrialSpec,
+    status: str,
+    error: str,
+    started,
+    finished,
+    trained: TrainTime,
+    sps,
+    attempts: int,
+    resume_note: str = "",
 ) -> dict:
     return {
         "trial_id": spec.trial_id,
@@ -156,6 +190,7 @@ def _trial_row(
         "steps_per_s": sps,
         "spec_json": spec.canonical(),
         "package_version": package_version(),
+        "resume_note": resume_note,
     }
 
 
@@ -176,7 +211,7 @@ def evaluate_checkpoint(
         ev = evaluate_controller(controller, spec.eval, condition, spec.model, coupling)
         label = condition.label(preset)
         if save_trace:
-            R.write_atomic(R.trace_table(ev.trace), R.trace_path(out, spec.trial_id, step, label))
+            R.write_trace(out, spec.trial_id, step, label, ev.trace)
         key = {"trial_id": spec.trial_id, "checkpoint_step": step, "test_condition": condition.name}
         evaluations.append({**key, **ev.metrics})
         episodes.append({**key, S.SEVERITY: ev.metrics[S.SEVERITY], **ev.episodes})
@@ -207,14 +242,15 @@ def run_trial(
     ``curves``: training curves as TensorBoard event files under ``trials/<id>/tensorboard``."""
     out = Path(out)
     if not spec.is_baseline:
-        from quadsweep.pipeline.train import check_hyperparams, checkpoints_in, train
+        from quadsweep.pipeline.resume import latest_state
+        from quadsweep.pipeline.train import check_hyperparams, train
 
         check_hyperparams(spec)  # bad input fails before anything is written
     # The trial's CPU budget binds the STL kernels' threads as well as torch's.
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     # torch's optimizers create an (empty) inductor cache dir, in the system temp dir unless
     # told otherwise: keep it under the out dir.
-    os.environ.setdefault("TORCHINDUCTOR_CACHE_DIR", str(out.resolve() / ".cache" / "torchinductor"))
+    os.environ.setdefault("TORCHINDUCTOR_CACHE_DIR", str(OutDir(out.resolve()).cache("torchinductor")))
     if spec.backend == "sbx":  # JAX sizes its thread pools when it starts: bind them first
         os.environ.setdefault(
             "XLA_FLAGS",
@@ -225,16 +261,20 @@ def run_trial(
     def wants_trace(step: int) -> bool:
         return save_traces == "all" or step in save_traces
 
-    root, ckpt_dir = trial_paths(out, spec)
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "spec.json").write_text(json.dumps(json.loads(spec.canonical()), indent=2))
+    if not spec.is_baseline and (repaired := _repair(spec, out, threads, report, wants_trace)) is not None:
+        return repaired
+    od = OutDir(out)
+    ckpt_dir = od.checkpoints(spec.trial_id)
+    R.write_text_atomic(od.spec_file(spec.trial_id), json.dumps(json.loads(spec.canonical()), indent=2))
     started = _now()
     attempts = previous_status(out, spec.trial_id)[1] + 1
     # Training time behind the stored checkpoints, over every call: a resumed trial adds to
-    # what the earlier calls recorded at their last checkpoint.
-    first_step = 0 if spec.is_baseline else max(checkpoints_in(ckpt_dir), default=0)
+    # what the earlier calls recorded at their last checkpoint (the steps it trains again
+    # after a kill are counted again: they were spent).
+    first_step = 0 if spec.is_baseline else latest_state(ckpt_dir) or 0
     earlier = previous_train_time(out, spec.trial_id) if first_step else NO_TIME
-    R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier, 0.0, attempts))
+    note = _stored_row(out, spec.trial_id).get("resume_note") or "" if first_step else ""
+    R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier, 0.0, attempts, note))
     R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
     total, sps, n_ckpt, trained = earlier, 0.0, 0, 0
     try:
@@ -244,8 +284,8 @@ def run_trial(
             n_ckpt = 1
         else:
             done = R.evaluated_steps(out, spec.trial_id)
-            for step in checkpoints_in(ckpt_dir):  # saved, not yet evaluated
-                if step not in done:
+            for step in checkpoints_in(ckpt_dir):  # saved before the resume point, not yet evaluated
+                if step <= first_step and step not in done:
                     ctl = checkpoint_controller(out, spec, step)
                     evaluate_checkpoint(spec, out, step, ctl, report, wants_trace(step))
 
@@ -255,37 +295,109 @@ def run_trial(
                 nonlocal total, sps
                 total = earlier.plus(this_call)
                 sps = (step - first_step) / this_call.wall_s if this_call.wall_s > 0 else 0.0
-                R.write_trial(out, _trial_row(spec, "running", "", started, None, total, sps, attempts))
+                R.write_trial(out, _trial_row(spec, "running", "", started, None, total, sps, attempts, note))
                 return evaluate_checkpoint(
                     spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                 )
 
-            curves_dir = root / CURVES if curves else None
-            this_call, trained = train(spec, ckpt_dir, on_checkpoint, threads, curves_dir)
+            curves_dir = od.curves(spec.trial_id) if curves else None
+            result = train(spec, ckpt_dir, on_checkpoint, threads, curves_dir)
+            this_call, trained = result.time, result.steps
+            note = "; ".join(n for n in (note, result.note) if n)
             sps = trained / this_call.wall_s if this_call.wall_s > 0 else 0.0
             total = earlier.plus(this_call)
             n_ckpt = len(checkpoints_in(ckpt_dir))
         if spec.eval.falsify is not None:
             falsify_admitted(spec, out)
+    except DiskFull:
+        # Not the trial's failure: it stays "running" (interrupted), and the same command
+        # resumes it once there is room; nothing of it is removed.
+        raise
     except Exception as exc:  # recorded, and re-raised for the sweep's retries if asked
-        return _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors)
+        return _failed(spec, out, exc, started, total, sps, attempts, trained, raise_errors, note)
     R.compact(out, spec.trial_id)  # an ended trial's rows in one file per kind (quadsweep.store.results)
-    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts))
+    if not spec.is_baseline:
+        from quadsweep.pipeline.resume import remove_states
+
+        remove_states(ckpt_dir)
+    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts, note))
     return TrialResult(spec.trial_id, "completed", "", n_ckpt, total.wall_s, total.cpu_s, sps, trained)
 
 
-def _failed(spec, out, root, exc, started, total, sps, attempts, trained, raise_errors) -> TrialResult:
+def _failed(spec, out, exc, started, total, sps, attempts, trained, raise_errors, note) -> TrialResult:
     R.remove_checkpoint_rows(out, spec.trial_id)
-    R.write_text_atomic(root / ERROR_LOG, "".join(traceback.format_exception(exc)))
+    R.write_text_atomic(OutDir(out).error_log(spec.trial_id), "".join(traceback.format_exception(exc)))
     # The exception's own text, without the notes a library appends (JAX adds a paragraph on
     # its traceback filtering, which would be all `sweep status` shows); error.log has them.
     summary = traceback.TracebackException.from_exception(exc)
     summary.__notes__ = None
     detail = "".join(summary.format_exception_only()).strip()
-    R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts))
+    R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts, note))
     if raise_errors:
         raise exc
     return TrialResult(spec.trial_id, "failed", detail, 0, total.wall_s, total.cpu_s, sps, trained)
+
+
+def _repair(spec: TrialSpec, out: Path, threads: int, report, wants_trace) -> TrialResult | None:
+    """Re-create an ended trial's damaged files (None: it had none, or it has not ended).
+
+    Every damaged file goes. A result file is written again from its checkpoint (each missing
+    evaluation re-evaluates one); a damaged checkpoint is trained again, from the start, to
+    the last damaged one: the same seed and steps give the same zip. The trial keeps its
+    state (completed or stopped) and its bill. A trial that has not ended only loses the
+    damaged files: its resume re-creates them."""
+    from quadsweep.pipeline.resume import remove_states
+    from quadsweep.pipeline.train import train
+
+    damage = damaged_files(out, spec.trial_id)
+    if not damage:
+        return None
+    od = OutDir(out)
+    ckpt_dir = od.checkpoints(spec.trial_id)
+    lost = [int(d.path.stem.split("_")[1]) for d in damage if d.path.parent == ckpt_dir]
+    for d in damage:
+        d.path.unlink(missing_ok=True)
+    if lost:
+        remove_states(ckpt_dir)  # a later resume state cannot give an earlier checkpoint back
+    before = _stored_row(out, spec.trial_id)
+    if not before and spec.total_steps in od.checkpoint_steps(spec.trial_id):
+        before = {"status": "completed"}  # its row was damaged: its last checkpoint says it ended
+    if before.get("status") not in DONE:
+        return None
+    spent = TrainTime(float(before.get("train_wall_s") or 0.0), float(before.get("train_cpu_s") or 0.0))
+    attempts = int(before.get("attempts") or 0) + 1
+    started = before.get("started_at") or _now()
+
+    def on_checkpoint(step, model, this_call: TrainTime):
+        ctl = _policy_controller(spec, model)
+        return evaluate_checkpoint(spec, out, step, ctl, report, wants_trace(step))
+
+    if lost:
+        train(spec, ckpt_dir, on_checkpoint, threads, None, until=max(lost))
+        remove_states(ckpt_dir)
+    done = R.evaluated_steps(out, spec.trial_id)
+    for step in od.checkpoint_steps(spec.trial_id):
+        if step not in done:
+            evaluate_checkpoint(
+                spec, out, step, checkpoint_controller(out, spec, step), report, wants_trace(step)
+            )
+    R.compact(out, spec.trial_id)
+    R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
+    row = _trial_row(
+        spec,
+        before["status"],
+        "",
+        started,
+        _now(),
+        spent,
+        float(before.get("steps_per_s") or 0.0),
+        attempts,
+        before.get("resume_note") or "",
+    )
+    R.write_trial(out, row)
+    n = len(od.checkpoint_steps(spec.trial_id))
+    rate = row["steps_per_s"]
+    return TrialResult(spec.trial_id, before["status"], "", n, spent.wall_s, spent.cpu_s, rate, 0)
 
 
 def admitted(

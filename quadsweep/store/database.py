@@ -37,9 +37,11 @@ import pyarrow as pa
 from quadsweep.errors import InputError
 from quadsweep.store import results as R
 from quadsweep.store import schema as S
+from quadsweep.store.atomic import exclusive_lock, no_space_is
+from quadsweep.store.outdir import DATABASE as DB_NAME
+from quadsweep.store.outdir import METRIC_KINDS, OutDir, is_metric_file, step_of
 from quadsweep.store.results import FALSIFICATION_FILE
 
-DB_NAME = "sweep.duckdb"
 WITH_METRICS = ("running", "completed", "stopped")  # trial states whose evaluations are loaded
 SETTLE_NS = 2_000_000_000  # a trial directory unchanged this long is skipped by its mtime alone
 # A trial's files whose rows are replaced whole when the file changes: (name, table).
@@ -52,7 +54,7 @@ WHOLE_FILES = (
 # of an ingest and of the file on it; the per-checkpoint replace keeps them unique, which the
 # tests check against a fresh ingest.
 UNINDEXED = ("episodes",)
-COMPACTED = {f"{kind}.parquet" for kind in R.METRIC_KINDS}  # an ended trial's (quadsweep.store.results)
+COMPACTED = {f"{kind}.parquet" for kind in METRIC_KINDS}  # an ended trial's (quadsweep.store.results)
 
 
 class DatabaseBusy(RuntimeError):
@@ -64,15 +66,15 @@ class IngestSummary(NamedTuple):
     changed: int
     evaluations: int
     episodes: int
+    damaged: tuple = ()  # the files it could not read (store.results.Damage), left out
 
 
-def db_path(out: Path) -> Path:
-    return Path(out) / DB_NAME
+def db_path(out: Path | OutDir) -> Path:
+    return OutDir(out).database
 
 
 def _writer_lock(out: Path):
-    out.mkdir(parents=True, exist_ok=True)
-    return R.exclusive_lock(out / ".sweep.duckdb.lock")
+    return exclusive_lock(OutDir(out).database_lock)
 
 
 def _create(con: duckdb.DuckDBPyConnection) -> None:
@@ -116,33 +118,30 @@ def ingest(out: str | Path, wait_s: float = 60.0, trials: Collection[str] | None
     """Bring the database up to date with ``<out>/results`` (only the ``trials`` given: the
     driver's call after a checkpoint), waiting up to ``wait_s`` for readers to let go
     (:class:`DatabaseBusy` after that)."""
-    out = Path(out)
-    ids = sorted(trials) if trials is not None else _trial_ids(out / "results")
-    with _writer_lock(out):
+    out = OutDir(out)
+    ids = sorted(trials) if trials is not None else out.trial_ids()
+    with no_space_is(db_path(out), None, "the experiment database"), _writer_lock(out):
         con = _connect_for_writing(db_path(out), wait_s)
         try:
-            return _ingest_into(con, out / "results", ids)
+            return _ingest_into(con, out, ids)
         finally:
             con.close()
 
 
-def _trial_ids(results: Path) -> list[str]:
-    return sorted(e.name for e in os.scandir(results) if e.is_dir()) if results.is_dir() else []
-
-
-def _ingest_into(con, results: Path, ids: list[str]) -> IngestSummary:
+def _ingest_into(con, out: OutDir, ids: list[str]) -> IngestSummary:
     """Bring ``con``'s database up to date with the trials ``ids``, in one transaction (all of
     it or none), and count its rows."""
     con.execute("SET enable_progress_bar = false")  # a long load would draw over the live display
     _create(con)
     con.execute("BEGIN TRANSACTION")
-    changed = _Ingest(con, results, ids).run()
+    work = _Ingest(con, out, ids)
+    changed = work.run()
     con.execute("COMMIT")
     counts = [
         con.execute(f"SELECT count(*) FROM {t}").fetchall()[0][0]
         for t in ("trials", "evaluations", "episodes")
     ]
-    return IngestSummary(counts[0], changed, counts[1], counts[2])
+    return IngestSummary(counts[0], changed, counts[1], counts[2], tuple(work.damaged))
 
 
 def rebuild(out: str | Path) -> IngestSummary:
@@ -150,15 +149,15 @@ def rebuild(out: str | Path) -> IngestSummary:
     the old one. The file an incremental ingest grows keeps the space of its many small
     appends and replaced rows (a real sweep's: 39 MB against 20 MB rebuilt); readers that
     hold the old file keep reading it, and none blocks the rebuild."""
-    out = Path(out)
+    out = OutDir(out)
     path = db_path(out)
     tmp = path.with_name(f".{path.name}.rebuild")
-    with _writer_lock(out):
+    with no_space_is(path, None, "the rebuilt experiment database"), _writer_lock(out):
         for stale in (tmp, tmp.with_name(tmp.name + ".wal")):
             stale.unlink(missing_ok=True)
         con = duckdb.connect(str(tmp))
         try:
-            summary = _ingest_into(con, out / "results", _trial_ids(out / "results"))
+            summary = _ingest_into(con, out, out.trial_ids())
         finally:
             con.close()  # checkpoints: no write-ahead log is left beside the new file
         # A log a crashed writer left belongs to the old file; DuckDB would replay it into
@@ -178,8 +177,6 @@ def _files(d: Path) -> dict[str, str]:
     return out
 
 
-def _is_metric(name: str) -> bool:
-    return R.step_of(name) is not None or name in COMPACTED
 
 
 class _Change(NamedTuple):
@@ -203,13 +200,14 @@ class _Ingest:
     | 2 | with its status: metric rows to delete, files to load | delete; load the queue; fingerprints |
     """
 
-    def __init__(self, con, results: Path, ids: list[str]):
-        self.con, self.results, self.ids = con, results, ids
+    def __init__(self, con, out: OutDir, ids: list[str]):
+        self.con, self.out, self.ids = con, out, ids
         self.delete_trials: dict[str, set[str]] = {t: set() for t in S.TABLES}
-        self.delete_steps: dict[str, list[tuple[str, int]]] = {t: [] for t in R.METRIC_KINDS}
+        self.delete_steps: dict[str, list[tuple[str, int]]] = {t: [] for t in METRIC_KINDS}
         self.load: dict[str, list[Path]] = {t: [] for t in S.TABLES}
         self.fingerprints: list[tuple[str, str, str]] = []
         self.ingested: list[tuple[str, str | None]] = []
+        self.damaged: list[R.Damage] = []
 
     def run(self) -> int:
         changes = self._compare()
@@ -233,12 +231,12 @@ class _Ingest:
         now = time.time_ns()
         candidates = []
         for trial_id in self.ids:
-            d = self.results / trial_id
+            d = self.out.result_dir(trial_id)
             try:
                 stamp = d.stat().st_mtime_ns
             except FileNotFoundError:
                 continue
-            if known.get(trial_id) == str(stamp) or not (d / "trial.parquet").exists():
+            if known.get(trial_id) == str(stamp) or not self.out.trial_row(trial_id).exists():
                 continue
             # A directory changed in the last seconds may change again within the file
             # system's timestamp granularity: it is compared file by file until it settles.
@@ -253,6 +251,14 @@ class _Ingest:
         changes = []
         for trial_id, d, fp in candidates:
             files, before = _files(d), stored.get(trial_id, {})
+            changed = {n for n in files.keys() | before.keys() if files.get(n) != before.get(n)}
+            # A damaged file is as good as gone: named, its rows (if any) dropped, compared
+            # again at the next ingest; the trial's other files and every other trial load.
+            for name in sorted(n for n in changed if n in files):
+                if (reason := R.damage(d / name)) is not None:
+                    self.damaged.append(R.Damage(trial_id, d / name, reason))
+                    del files[name]
+                    fp = None
             changed = {n for n in files.keys() | before.keys() if files.get(n) != before.get(n)}
             if not changed:
                 self.ingested.append((trial_id, fp))
@@ -272,26 +278,28 @@ class _Ingest:
         replaced whole (a small file each), the metric rows checkpoint by checkpoint, or all
         of them when a compacted file came, changed or went; a trial that is not running,
         completed or stopped (a failed one) keeps none."""
-        metric = {n for n in c.files if _is_metric(n)} if with_metrics else set()
-        loaded = {n for n in c.stored if _is_metric(n)}
+        metric = {n for n in c.files if is_metric_file(n)} if with_metrics else set()
+        loaded = {n for n in c.stored if is_metric_file(n)}
         moved = c.changed | (metric ^ loaded)  # metric files new, changed, gone, or (un)wanted
         if moved & COMPACTED:  # reload what a reader reads now (quadsweep.store.results)
-            for table in R.METRIC_KINDS:
+            for table in METRIC_KINDS:
                 if c.known:
                     self.delete_trials[table].add(c.trial_id)
                 if with_metrics:
-                    self.load[table] += R.metric_sources(c.d, table)
+                    self.load[table] += R.metric_sources(self.out, c.trial_id, table)
         else:  # a step a compacted file holds keeps the rows read from it
-            stale = {R.step_of(n) for n in moved if R.step_of(n) is not None}
-            for table in R.METRIC_KINDS:
-                held = R.compacted_steps(c.d, table) if stale and metric & COMPACTED else set()
+            stale = {step_of(n) for n in moved if step_of(n) is not None}
+            for table in METRIC_KINDS:
+                held = set()
+                if stale and metric & COMPACTED:
+                    held = R.compacted_steps(self.out, c.trial_id, table)
                 steps = stale - held
                 if c.known:
                     self.delete_steps[table] += [(c.trial_id, step) for step in sorted(steps)]
                 self.load[table] += [
-                    c.d / n for n in sorted(metric) if n.startswith(table + "_") and R.step_of(n) in steps
+                    c.d / n for n in sorted(metric) if n.startswith(table + "_") and step_of(n) in steps
                 ]
-        kept = {n: f for n, f in c.files.items() if not _is_metric(n) or n in metric}
+        kept = {n: f for n, f in c.files.items() if not is_metric_file(n) or n in metric}
         self.fingerprints += [(c.trial_id, n, f) for n, f in kept.items()]
         self.ingested.append((c.trial_id, c.fp))
 

@@ -15,6 +15,8 @@
     spec.json  error.log  tensorboard/
     checkpoints/step_<step>.zip  replay_buffer_<step>.pkl  resume_<step>.npz
   traces/<trial_id>/step_<step>_<condition>.parquet        evaluation traces, when asked
+  test_evaluations/<trial_id>/step_<step>_<condition>_<severity>_seed<seed>.parquet
+                            a checkpoint judged on fresh test queries, kept for the report
   ray_results/  .ray/  .ray-auth/token  .cache/            Ray Tune's and the libraries' own
 ```
 
@@ -112,6 +114,18 @@ class OutDir:
         name = f"{kind}.parquet" if step is None else f"{kind}_{step}.parquet"
         return self.result_dir(trial_id) / name
 
+    def metric_files(self, trial_id: str, kind: str) -> dict[int, Path]:
+        """A trial's per-checkpoint files of one kind, by step."""
+        d = self.result_dir(trial_id)
+        if not d.is_dir():
+            return {}
+        found = {}
+        for entry in os.scandir(d):
+            step = step_of(entry.name)
+            if step is not None and entry.name.startswith(kind + "_"):
+                found[step] = Path(entry.path)
+        return found
+
     def compact_lock(self, trial_id: str) -> Path:
         return self.result_dir(trial_id) / ".compact.lock"
 
@@ -150,8 +164,29 @@ class OutDir:
         """A trial's saved checkpoints by step, in step order."""
         return checkpoints_in(self.checkpoints(trial_id))
 
+    def test_evaluation(
+        self, trial_id: str, step: int, condition: str, severity: float | None, seed: int
+    ) -> Path:
+        """A checkpoint's evaluation on the test queries of ``seed`` (quadsweep.pipeline.heldout)."""
+        sev = "default" if severity is None else f"{severity:g}"
+        return self.root / "test_evaluations" / trial_id / f"step_{step}_{condition}_{sev}_seed{seed}.parquet"
+
     def trace(self, trial_id: str, step: int, condition: str) -> Path:
         return self.root / "traces" / trial_id / f"step_{step}_{condition}.parquet"
+
+
+def step_of(name: str) -> int | None:
+    """The checkpoint of an ``evaluations_<step>.parquet`` or ``episodes_<step>.parquet`` file
+    name; None for any other."""
+    if not name.endswith(".parquet"):
+        return None
+    kind, _, step = name.removesuffix(".parquet").partition("_")
+    return int(step) if kind in METRIC_KINDS and step.isdigit() else None
+
+
+def is_metric_file(name: str) -> bool:
+    """A per-checkpoint or compacted metric file's name."""
+    return step_of(name) is not None or name in {f"{kind}.parquet" for kind in METRIC_KINDS}
 
 
 def checkpoints_in(directory: Path) -> dict[int, Path]:

@@ -1,9 +1,7 @@
-"""Parquet result files of a trial: written under a temporary name, then renamed, so a
-reader never sees half a file.
-
-Layout: ``<out>/results/<trial_id>/trial.parquet`` (one row of the trials table),
-``evaluations_<step>.parquet`` and ``episodes_<step>.parquet`` per checkpoint while the
-trial runs, ``hyperparams.parquet``, and ``falsification.parquet`` when the grid asks for one.
+"""A trial's Parquet rows: the trials table's row, its hyperparameters, its evaluations and
+episodes, its falsifications, and the traces asked for. Every path is
+:class:`~quadsweep.store.outdir.OutDir`'s; every file is written atomically
+(:mod:`quadsweep.store.atomic`), so a reader never sees half a file.
 
 A trial that ends (completed, or stopped by the scheduler) is compacted (:func:`compact`):
 its per-checkpoint files become one ``evaluations.parquet`` and one ``episodes.parquet``, so
@@ -20,16 +18,17 @@ compacted file when it has the step, else from the step's own file:
 
 from __future__ import annotations
 
-import fcntl
 import os
-from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from quadsweep.store import schema as S
+from quadsweep.store.atomic import exclusive_lock, write_parquet, write_text
+from quadsweep.store.outdir import METRIC_KINDS, OutDir
 
 _ARROW = {
     "VARCHAR": pa.string(),
@@ -61,65 +60,72 @@ def to_table(columns: dict[str, str], data: dict[str, object], n_rows: int) -> p
     return pa.Table.from_arrays(arrays, schema=arrow_schema(columns))
 
 
-def write_atomic(table: pa.Table, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+# Kept for the writers outside the store (the plan, a worst case, the machine's rates).
+write_text_atomic = write_text
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    """Text written to a temporary name (this process's) and renamed: a reader never sees
-    half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+def damage(path: Path) -> str | None:
+    """Why a Parquet file cannot be read whole (cut short, empty, not Parquet); None if it can.
+    Reads its footer only: what a crash or a full disk leaves is a file without one."""
+    try:
+        meta = pq.read_metadata(path)
+    except FileNotFoundError:
+        return None
+    except (OSError, pa.ArrowException) as exc:
+        return str(exc).splitlines()[0] or type(exc).__name__
+    if meta.num_rows == 0 and Path(path).name == "trial.parquet":
+        return "it holds no row"
+    return None
 
 
-def trial_dir(out: Path, trial_id: str) -> Path:
-    return Path(out) / "results" / trial_id
+class Damage(NamedTuple):
+    trial_id: str
+    path: Path
+    reason: str
+
+    def line(self) -> str:
+        return f"damaged: {self.path} (trial {self.trial_id}): {self.reason}"
 
 
-METRIC_KINDS = ("evaluations", "episodes")  # a trial's two kinds of metric file
+def damaged_results(out: Path | OutDir, trial_id: str) -> list[Damage]:
+    """Every result file of a trial that cannot be read whole."""
+    od = OutDir(out)
+    d = od.result_dir(trial_id)
+    if not d.is_dir():
+        return []
+    found = []
+    for entry in sorted(os.scandir(d), key=lambda e: e.name):
+        if entry.name.endswith(".parquet") and not entry.name.startswith("."):
+            if (reason := damage(Path(entry.path))) is not None:
+                found.append(Damage(trial_id, Path(entry.path), reason))
+    return found
 
 
-def compacted_path(d: Path, kind: str) -> Path:
-    return Path(d) / f"{kind}.parquet"
+def step_files(out: Path | OutDir, trial_id: str, kind: str) -> dict[int, Path]:
+    """A trial's per-checkpoint files of one kind, by step."""
+    return OutDir(out).metric_files(trial_id, kind)
 
 
-def step_of(name: str) -> int | None:
-    """The checkpoint of an ``evaluations_<step>`` or ``episodes_<step>`` file; None otherwise."""
-    kind, _, step = name.removesuffix(".parquet").partition("_")
-    return int(step) if kind in METRIC_KINDS and step.isdigit() else None
-
-
-def step_files(d: Path, kind: str) -> dict[int, Path]:
-    """A trial directory's per-checkpoint files of one kind, by step."""
-    return {step_of(p.name): p for p in Path(d).glob(f"{kind}_*.parquet") if step_of(p.name) is not None}
-
-
-def compacted_steps(d: Path, kind: str) -> set[int]:
-    path = compacted_path(d, kind)
-    if not path.exists():
+def compacted_steps(out: Path | OutDir, trial_id: str, kind: str) -> set[int]:
+    path = OutDir(out).metric_file(trial_id, kind)
+    if not path.exists() or damage(path) is not None:  # a damaged file holds no step
         return set()
     return set(pq.read_table(path, columns=["checkpoint_step"]).column(0).to_pylist())
 
 
-def metric_sources(d: Path, kind: str) -> list[Path]:
+def metric_sources(out: Path | OutDir, trial_id: str, kind: str) -> list[Path]:
     """The files a reader takes the trial's rows of one kind from (the table above)."""
-    own = step_files(d, kind)
-    whole = compacted_path(d, kind)
-    if not own:  # an ended trial: its compacted file alone, not opened here
-        return [whole] if whole.exists() else []
-    covered = compacted_steps(d, kind)
+    own = {s: p for s, p in step_files(out, trial_id, kind).items() if damage(p) is None}
+    whole = OutDir(out).metric_file(trial_id, kind)
+    covered = compacted_steps(out, trial_id, kind)
     return ([whole] if covered else []) + [p for step, p in sorted(own.items()) if step not in covered]
 
 
-def read_metric_table(d: Path, kind: str, columns: list[str] | None = None) -> pa.Table | None:
-    """Every row of one kind of a trial directory, all checkpoints (None: no rows yet)."""
-    sources = metric_sources(d, kind)
+def read_metric_table(
+    out: Path | OutDir, trial_id: str, kind: str, columns: list[str] | None = None
+) -> pa.Table | None:
+    """Every row of one kind of a trial, all checkpoints (None: no rows yet)."""
+    sources = metric_sources(out, trial_id, kind)
     if not sources:
         return None
     tables = [pq.read_table(p, columns=columns) for p in sources]
@@ -128,40 +134,29 @@ def read_metric_table(d: Path, kind: str, columns: list[str] | None = None) -> p
 
 def checkpoint_files(out: Path, trial_id: str) -> list[Path]:
     """Every metric file of a trial: per-checkpoint and compacted."""
-    d = trial_dir(out, trial_id)
-    files = [p for kind in METRIC_KINDS for p in sorted(step_files(d, kind).values())]
-    return files + [compacted_path(d, k) for k in METRIC_KINDS if compacted_path(d, k).exists()]
-
-
-@contextmanager
-def exclusive_lock(path: Path):
-    """Hold an exclusive ``flock`` on ``path`` (created if missing), across processes; the
-    kernel drops it when its holder dies."""
-    with open(path, "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    od = OutDir(out)
+    files = [p for kind in METRIC_KINDS for p in sorted(step_files(od, trial_id, kind).values())]
+    whole = [od.metric_file(trial_id, k) for k in METRIC_KINDS]
+    return files + [p for p in whole if p.exists()]
 
 
 def compact(out: Path, trial_id: str) -> int:
     """Merge an ended trial's per-checkpoint files into one file per kind (episodes first),
     then remove the merged ones; the number of files removed. Idempotent; a crash at any
     point leaves files that read as the same rows (the table above)."""
-    d = trial_dir(out, trial_id)
-    if not d.is_dir():
+    od = OutDir(out)
+    if not od.result_dir(trial_id).is_dir():
         return 0
     merged: list[Path] = []
     # The trial's process compacts when it completes, the sweep's driver when it stops it:
     # the two may meet when a trial completes as it is being stopped.
-    with exclusive_lock(d / ".compact.lock"):
+    with exclusive_lock(OutDir(out).compact_lock(trial_id)):
         for kind in ("episodes", "evaluations"):
-            own = step_files(d, kind)
+            own = step_files(od, trial_id, kind)
             if not own:
                 continue
-            table = read_metric_table(d, kind)
-            write_atomic(table, compacted_path(d, kind))
+            table = read_metric_table(od, trial_id, kind)
+            write_parquet(table, od.metric_file(trial_id, kind))
             merged += own.values()
         for path in merged:
             path.unlink(missing_ok=True)
@@ -173,15 +168,16 @@ def write_checkpoint(
 ) -> None:
     """The rows of one checkpoint (all test conditions); episodes first, so that an
     evaluations file implies its episodes file."""
+    od = OutDir(out)
     ep_tables = [to_table(S.EPISODES, e, len(e["episode"])) for e in episodes]
-    d = trial_dir(out, trial_id)
-    write_atomic(pa.concat_tables(ep_tables), d / f"episodes_{step}.parquet")
+    write_parquet(pa.concat_tables(ep_tables), od.metric_file(trial_id, "episodes", step))
     ev = {k: [row[k] for row in evaluations] for k in S.EVALUATIONS}
-    write_atomic(to_table(S.EVALUATIONS, ev, len(evaluations)), d / f"evaluations_{step}.parquet")
+    table = to_table(S.EVALUATIONS, ev, len(evaluations))
+    write_parquet(table, od.metric_file(trial_id, "evaluations", step))
 
 
-def trace_path(out: Path, trial_id: str, step: int, condition: str) -> Path:
-    return Path(out) / "traces" / trial_id / f"step_{step}_{condition}.parquet"
+def write_trace(out: Path, trial_id: str, step: int, condition: str, trace) -> None:
+    write_parquet(trace_table(trace), OutDir(out).trace(trial_id, step, condition))
 
 
 TRACE_STATE = ("z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
@@ -204,13 +200,12 @@ def trace_table(trace) -> pa.Table:
 
 
 def evaluated_steps(out: Path, trial_id: str) -> set[int]:
-    d = trial_dir(out, trial_id)
-    return set(step_files(d, "evaluations")) | compacted_steps(d, "evaluations")
+    return set(step_files(out, trial_id, "evaluations")) | compacted_steps(out, trial_id, "evaluations")
 
 
 def read_evaluations(out: Path, trial_id: str) -> list[dict]:
     """Every evaluation row of a trial, in step order."""
-    table = read_metric_table(trial_dir(out, trial_id), "evaluations")
+    table = read_metric_table(out, trial_id, "evaluations")
     rows = table.to_pylist() if table is not None else []
     return sorted(rows, key=lambda r: r["checkpoint_step"])
 
@@ -225,11 +220,39 @@ def write_hyperparams(out: Path, trial_id: str, hyperparams: dict) -> None:
         "value": values,
         "text": [str(hyperparams[n]) for n in names],
     }
-    write_atomic(to_table(S.HYPERPARAMS, data, len(names)), trial_dir(out, trial_id) / "hyperparams.parquet")
+    write_parquet(to_table(S.HYPERPARAMS, data, len(names)), OutDir(out).hyperparams(trial_id))
 
 
 def write_trial(out: Path, row: dict) -> None:
-    write_atomic(to_table(S.TRIALS, row, 1), trial_dir(out, row["trial_id"]) / "trial.parquet")
+    write_parquet(to_table(S.TRIALS, row, 1), OutDir(out).trial_row(row["trial_id"]))
+
+
+def read_trial_row(out: Path | OutDir, trial_id: str) -> dict | None:
+    """A trial's row as its last run wrote it; None if it never ran, or if the file is
+    damaged (:func:`damaged_results` names it, and a re-run writes it anew)."""
+    path = OutDir(out).trial_row(trial_id)
+    if not path.exists() or damage(path) is not None:
+        return None
+    return pq.read_table(path).to_pylist()[0]
+
+
+def read_trial_rows(out: Path | OutDir) -> dict[str, dict]:
+    """Every trial's row, by trial id (trials without one are left out)."""
+    od = OutDir(out)
+    return {tid: row for tid in od.trial_ids() if (row := read_trial_row(od, tid)) is not None}
+
+
+def last_evaluated(out: Path | OutDir, trial_id: str) -> tuple[list[dict], float | None]:
+    """The evaluation rows of a trial's last evaluated checkpoint (step, test_condition,
+    stl_score), and when they were written (None: no checkpoint yet)."""
+    columns = ["checkpoint_step", "test_condition", "stl_score"]
+    table = read_metric_table(out, trial_id, "evaluations", columns)
+    if table is None or not table.num_rows:
+        return [], None
+    rows = table.to_pylist()
+    step = max(r["checkpoint_step"] for r in rows)
+    mtime = max(p.stat().st_mtime for p in metric_sources(out, trial_id, "evaluations"))
+    return [r for r in rows if r["checkpoint_step"] == step], mtime
 
 
 def remove_checkpoint_rows(out: Path, trial_id: str) -> None:
@@ -238,23 +261,35 @@ def remove_checkpoint_rows(out: Path, trial_id: str) -> None:
         path.unlink(missing_ok=True)
 
 
+def read_test_evaluation(
+    out: Path, trial_id: str, step: int, condition: str, severity: float | None, seed: int
+) -> dict | None:
+    """A kept test-query evaluation (quadsweep.pipeline.heldout); None if not kept."""
+    path = OutDir(out).test_evaluation(trial_id, step, condition, severity, seed)
+    return pq.read_table(path).to_pylist()[0] if path.exists() else None
+
+
+def write_test_evaluation(
+    out: Path, trial_id: str, step: int, condition: str, severity: float | None, seed: int, metrics: dict
+) -> None:
+    """One test-query evaluation's metrics, as a one-row table of the evaluation's own columns."""
+    row = {k: [v] for k, v in metrics.items()}
+    write_parquet(pa.table(row), OutDir(out).test_evaluation(trial_id, step, condition, severity, seed))
+
+
 FALSIFICATION_FILE = "falsification.parquet"
 
 
-def falsification_path(out: Path, trial_id: str) -> Path:
-    return trial_dir(out, trial_id) / FALSIFICATION_FILE
-
-
 def read_falsification(out: Path, trial_id: str) -> list[dict]:
-    path = falsification_path(out, trial_id)
+    path = OutDir(out).falsification(trial_id)
     return pq.read_table(path).to_pylist() if path.exists() else []
 
 
 def write_falsification(out: Path, trial_id: str, rows: list[dict]) -> None:
     """Every falsification row of a trial (the earlier ones included), in one file."""
-    write_atomic(
+    write_parquet(
         to_table(S.FALSIFICATION, _columns(rows, S.FALSIFICATION), len(rows)),
-        falsification_path(out, trial_id),
+        OutDir(out).falsification(trial_id),
     )
 
 

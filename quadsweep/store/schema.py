@@ -10,8 +10,8 @@ from quadsweep.stl.observers import ROBUSTNESS_NAMES, STAT_NAMES, TABLE_COLUMNS
 
 # 2: severity in the evaluation and episode keys; 3: the hyperparams table; 4: train_cpu_s;
 # 5: per-axis OK columns, and the share of time at the physics' limits, of every evaluation;
-# 6: cross-axis coupling in evaluations, the falsification table
-SCHEMA_VERSION = 6
+# 6: cross-axis coupling in evaluations, the falsification table; 7: a trial's resume_note
+SCHEMA_VERSION = 7
 
 # The paper's nine table columns (percent and seconds), then our additions.
 OK_RISE, OK_OFFSET, OK_OVERSHOOT = "ok_rise", "ok_offset", "ok_overshoot"
@@ -53,7 +53,7 @@ XCOUPLE_MAX = "xcouple_max"
 XCOUPLE_MEAN = "xcouple_mean"
 COUPLING_METRICS = (XCOUPLE_MAX, XCOUPLE_MEAN)
 # Columns that older result files lack; ingest reads them as NULL there.
-ADDED_COLUMNS = {XCOUPLE_MAX: 6, XCOUPLE_MEAN: 6}
+ADDED_COLUMNS = {XCOUPLE_MAX: 6, XCOUPLE_MEAN: 6, "resume_note": 7}
 
 PER_AXIS_METRICS = (*AXIS_OK, THRUST_SATURATED, MOTOR1_CAPPED, BEYOND_AUTHORITY, *COUPLING_METRICS)
 PER_AXIS_HEADERS = (
@@ -95,6 +95,9 @@ TRIALS: dict[str, str] = {
     "steps_per_s": "DOUBLE",  # of the latest run
     "spec_json": "VARCHAR",
     "package_version": "VARCHAR",
+    # "" when every resume of the trial continued its uninterrupted run to the bit; else why
+    # that is not promised (it resumed under other code: quadsweep.pipeline.resume)
+    "resume_note": "VARCHAR",
 }
 EVALUATIONS: dict[str, str] = {
     "trial_id": "VARCHAR",
@@ -203,6 +206,10 @@ DESCRIPTIONS: dict[str, str] = {
     "steps_per_s": "Training steps per wall second, of the latest run.",
     "spec_json": "The trial's canonical spec (what its id hashes).",
     "package_version": "The quadsweep version that wrote the row.",
+    "resume_note": (
+        "Empty when every resume of the trial went on exactly as its uninterrupted run; "
+        "else why that is not promised."
+    ),
     "name": "A hyperparameter's name, as given to the SB3/SBX constructor.",
     "value": "Its value as a number (booleans as 0/1); NULL for other types.",
     "text": "Its value as written, for every type.",

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -16,6 +17,7 @@ from ray.tune import Callback
 
 from quadsweep.pipeline.spec import BASELINES
 from quadsweep.pipeline.trial import mark_stopped
+from quadsweep.store.atomic import DiskFull, no_space_is
 from quadsweep.store.database import DatabaseBusy, ingest
 from quadsweep.sweep.grid import spec_of_config
 from quadsweep.sweep.status import eta_minutes
@@ -24,11 +26,34 @@ if TYPE_CHECKING:
     from quadsweep.sweep.live import LiveView
 
 
+DISK_FULL = "quadsweep_disk_full"  # what a trial reports when a write found no space
+
+
+def paused(trial) -> bool:
+    """A Tune trial that ended because its disk was full: it is resumed, not done."""
+    return bool((trial.last_result or {}).get(DISK_FULL))
+
+
 def ended_early(trial) -> bool:
     """A Tune trial that ended before its last step: the scheduler stopped it (a baseline has
     no steps, and never is)."""
+    if paused(trial):
+        return False
     total = 0 if trial.config["trial"]["algo"] in BASELINES else trial.config["trial"]["total_steps"]
     return total > int((trial.last_result or {}).get("checkpoint_step", 0))
+
+
+class Halt:
+    """Ends a sweep from inside it, as Ctrl-C does (Tune's own handler stops it cleanly and
+    every running trial stays resumable), and keeps why, for the driver's one line."""
+
+    def __init__(self):
+        self.reason: DiskFull | None = None
+
+    def now(self, reason: DiskFull) -> None:
+        if self.reason is None:
+            self.reason = reason
+            os.kill(os.getpid(), signal.SIGINT)
 
 
 class _SweepCallback(Callback):
@@ -41,6 +66,18 @@ class _SweepCallback(Callback):
 
     def replaying(self, trial) -> bool:
         return trial.config["trial"].get("identity") in self.replayed
+
+
+class WatchDisk(_SweepCallback):
+    """A trial whose write found the disk full halts the sweep (retrying would meet it again)."""
+
+    def __init__(self, halt: Halt, replayed: frozenset[str] = frozenset()):
+        super().__init__(replayed)
+        self.halt = halt
+
+    def on_trial_result(self, iteration, trials, trial, result, **info):
+        if result.get(DISK_FULL):
+            self.halt.now(DiskFull.from_message(result[DISK_FULL]))
 
 
 class RecordStopped(_SweepCallback):
@@ -61,13 +98,18 @@ class DriverLog:
     line cut short by a crash is skipped by its readers): each ingest's seconds, and the
     driver's resident memory, so that a study can show neither grows with the run."""
 
-    def __init__(self, path: Path):
-        self.path = path
+    def __init__(self, path: Path, halt: Halt | None = None):
+        self.path, self.halt = path, halt
 
     def write(self, event: str, **fields) -> None:
         row = {"t": round(time.time(), 3), "event": event, "rss_mb": round(resident_mb(), 1), **fields}
-        with open(self.path, "a") as fh:
-            fh.write(json.dumps(row) + "\n")
+        try:
+            with no_space_is(self.path, None, "the driver's log"), open(self.path, "a") as fh:
+                fh.write(json.dumps(row) + "\n")
+        except DiskFull as exc:
+            if self.halt is None:
+                raise
+            self.halt.now(exc)
 
 
 def resident_mb() -> float:
@@ -99,9 +141,9 @@ class LiveIngest(_SweepCallback):
     holding the database only delays this (the Parquet files are the truth, and the next
     event or the end of the sweep catches up): it never fails a trial."""
 
-    def __init__(self, out: Path, log: DriverLog, replayed: frozenset[str] = frozenset()):
+    def __init__(self, out: Path, log: DriverLog, halt: Halt, replayed: frozenset[str] = frozenset()):
         super().__init__(replayed)
-        self.out, self.log = out, log
+        self.out, self.log, self.halt = out, log, halt
         self.behind: set[str] = set()  # trials whose latest checkpoint is not ingested yet
 
     def ingest(self, trial) -> None:
@@ -111,6 +153,9 @@ class LiveIngest(_SweepCallback):
             ingest(self.out, wait_s=2.0, trials=sorted(self.behind))
         except DatabaseBusy:
             self.log.write("ingest_busy", trials=len(self.behind))
+            return
+        except DiskFull as exc:  # the Parquet files stay the truth: the re-run ingests them
+            self.halt.now(exc)
             return
         self.log.write("ingest", seconds=round(time.perf_counter() - t0, 4), trials=len(self.behind))
         self.behind.clear()
@@ -199,9 +244,14 @@ class ProgressTracker(_SweepCallback):
             self.scores[trial.trial_id] = float(score)
 
     def on_trial_complete(self, iteration, trials, trial, **info):
-        if not self.replaying(trial):
-            self.stopped += ended_early(trial)
-            self._finished(trial, done=True)
+        if self.replaying(trial):
+            return
+        if paused(trial):
+            self.running.discard(trial.trial_id)
+            self.rates.pop(trial.trial_id, None)
+            return
+        self.stopped += ended_early(trial)
+        self._finished(trial, done=True)
 
     def on_trial_error(self, iteration, trials, trial, **info):
         if not self.replaying(trial):
@@ -238,7 +288,7 @@ class ProgressDisplay(_SweepCallback):
             self.line(f"started {trial.config['trial']['algo']}")
 
     def on_trial_result(self, iteration, trials, trial, result, **info):
-        if self.replaying(trial) or not self.tracker.total_steps.get(trial.trial_id):
+        if self.replaying(trial) or not self.tracker.total_steps.get(trial.trial_id) or result.get(DISK_FULL):
             return
         name = f"{trial.config['trial']['algo']} {result.get('quadsweep_trial', '')}"
         score = result.get("stl_score")
@@ -246,7 +296,7 @@ class ProgressDisplay(_SweepCallback):
 
     def on_trial_complete(self, iteration, trials, trial, **info):
         if not self.replaying(trial):
-            how = "stopped" if ended_early(trial) else "completed"
+            how = "paused (disk full)" if paused(trial) else "stopped" if ended_early(trial) else "completed"
             self.line(f"{how} {trial.config['trial']['algo']}")
 
     def on_trial_error(self, iteration, trials, trial, **info):

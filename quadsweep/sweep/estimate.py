@@ -110,17 +110,13 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
     trial's row."""
     import json
 
-    import pyarrow.parquet as pq
-
-    from quadsweep.store.results import read_metric_table
+    from quadsweep.store.results import read_metric_table, read_trial_rows
 
     rates: dict[tuple[str, str], list[float]] = {}
     evals: list[float] = []
-    rows: dict[str, dict] = {}
-    for path in sorted((out / "results").glob("*/trial.parquet")):
-        row = pq.read_table(path).to_pylist()[0]
-        rows[row["trial_id"]] = row
-        table = read_metric_table(path.parent, "evaluations", ["checkpoint_step", "simulate_s", "stl_s"])
+    rows = read_trial_rows(out)
+    for trial_id, row in rows.items():
+        table = read_metric_table(out, trial_id, "evaluations", ["checkpoint_step", "simulate_s", "stl_s"])
         records = table.to_pylist() if table is not None else []
         evals += [r["simulate_s"] + r["stl_s"] for r in records]
         trained = max((r["checkpoint_step"] for r in records), default=0)

@@ -39,19 +39,16 @@ import hashlib
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import yaml
 
 from quadsweep.env.conditions import parse_training_entries
 from quadsweep.env.observations import split_obs
-from quadsweep.env.queries import QUERY_CLASSES
-from quadsweep.errors import InputError, input_errors
+from quadsweep.errors import InputError, expect_int, expect_one_of, input_errors
 from quadsweep.pipeline.spec import (
     ALGORITHMS,
     BASELINES,
-    LR_SCHEDULES,
-    REWARDS,
     EvalSpec,
     NoiseSpec,
     TrialSpec,
@@ -59,9 +56,14 @@ from quadsweep.pipeline.spec import (
 )
 from quadsweep.sweep.grid_fields import BRACKET_FIELDS, DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
 
-# The keys the parser accepts, from the field table the grid reference is generated from.
+# The keys the parser accepts, and where they go, from the field table the grid reference
+# is generated from (quadsweep.sweep.grid_fields): one source for keys, defaults and checks.
 TOP = tuple(f.path for f in FIELDS if "." not in f.path)
 AXES = tuple(f.path.removeprefix("axes.") for f in FIELDS if f.path.startswith("axes."))
+TRIAL_KEYS = tuple(f.path for f in FIELDS if f.to in ("trial", "vehicle"))  # into every learned trial
+VEHICLE_KEYS = tuple(f.path for f in FIELDS if f.to == "vehicle")  # into baselines too
+# Training fields that may be axes of a block as well as top-level keys (one place or the other).
+SHAPING_AXES = tuple(a for a in AXES if a in TRIAL_KEYS)
 
 
 class GridError(InputError):
@@ -72,6 +74,11 @@ class GridError(InputError):
 class Resources:
     workers: int | None = None  # None: the number of CPUs
     cpus_per_trial: int = 1
+
+    def __post_init__(self) -> None:
+        if self.workers is not None:
+            expect_int(self.workers, "resources.workers", 1)
+        expect_int(self.cpus_per_trial, "resources.cpus_per_trial", 1)
 
 
 @dataclass(frozen=True)
@@ -137,38 +144,35 @@ def _list(value: Any, path: str) -> list:
     return value
 
 
-def _choices(values: list, path: str, allowed, what: str) -> list:
-    for i, v in enumerate(values):
-        if v not in allowed:
-            raise GridError(f"{path}[{i}]: unknown {what} {v!r}; expected one of {', '.join(allowed)}")
-    return values
-
-
-def _positive_ints(values: list, path: str) -> list[int]:
-    for i, v in enumerate(values):
-        if not (isinstance(v, int) and not isinstance(v, bool) and v > 0):
-            raise GridError(f"{path}[{i}]: expected a positive integer, got {v!r}")
-    return values
-
-
 def _layer_lists(axes: dict, path: str) -> list[tuple[int, ...]]:
     if "layers" in axes and ("depths" in axes or "widths" in axes):
         raise GridError(f"{path}: give either layers or depths and widths, not both")
     if "layers" in axes:
         out = []
         for i, layers in enumerate(_list(axes["layers"], f"{path}.layers")):
-            out.append(tuple(_positive_ints(_list(layers, f"{path}.layers[{i}]"), f"{path}.layers[{i}]")))
+            widths = _list(layers, f"{path}.layers[{i}]")
+            out.append(tuple(expect_int(w, f"{path}.layers[{i}][{k}]", 1) for k, w in enumerate(widths)))
         return out
     if "depths" in axes or "widths" in axes:
         if not ("depths" in axes and "widths" in axes):
             raise GridError(f"{path}: depths and widths go together")
-        depths = _positive_ints(_list(axes["depths"], f"{path}.depths"), f"{path}.depths")
-        widths = _positive_ints(_list(axes["widths"], f"{path}.widths"), f"{path}.widths")
+        depths, widths = (
+            [expect_int(v, f"{path}.{key}[{i}]", 1) for i, v in enumerate(_list(axes[key], f"{path}.{key}"))]
+            for key in ("depths", "widths")
+        )
         return [(w,) * d for d in depths for w in widths]
     return [(64, 64)]
 
 
-def _expand_block(axes: Any, path: str) -> list[dict]:
+class Point(NamedTuple):
+    """A trial's fields from one combination of a block's axes, and where in the YAML each
+    axis value came from (``axes[1].seed[2]``), so that a trial's error names that place."""
+
+    fields: dict[str, Any]
+    origins: dict[str, str]
+
+
+def _expand_block(axes: Any, path: str) -> list[Point]:
     if not isinstance(axes, dict):
         raise GridError(f"{path}: expected a mapping of axes, got {axes!r}")
     for key in axes:
@@ -176,56 +180,58 @@ def _expand_block(axes: Any, path: str) -> list[dict]:
             raise GridError(f"{path}.{key}: unknown axis; expected one of {', '.join(AXES)}")
     if "algo" not in axes:
         raise GridError(f"{path}.algo: missing; expected a list of algorithms")
-    algos = _choices(_list(axes["algo"], f"{path}.algo"), f"{path}.algo", ALGORITHMS, "algorithm")
-    layers = _layer_lists(axes, path)
+    values: dict[str, list[tuple[Any, str]]] = {}  # field -> [(value, its YAML path)]
+    algos = _list(axes["algo"], f"{path}.algo")
+    values["algo"] = [
+        (expect_one_of(a, f"{path}.algo[{i}]", ALGORITHMS, "algorithm"), f"{path}.algo[{i}]")
+        for i, a in enumerate(algos)
+    ]
+    values["layers"] = [(ly, f"{path}.layers") for ly in _layer_lists(axes, path)]
     obs = _list(axes.get("obs", ["err3"]), f"{path}.obs")
     for i, o in enumerate(obs):
-        try:
-            split_obs(o, f"{path}.obs[{i}]")
-        except input_errors() as exc:
-            raise GridError(str(exc)) from None
-    conds = []
+        split_obs(o, f"{path}.obs[{i}]")
+    values["obs"] = [(o, f"{path}.obs[{i}]") for i, o in enumerate(obs)]
+    conditions = []
     for i, entry in enumerate(_list(axes.get("train_condition", ["nominal"]), f"{path}.train_condition")):
-        try:
-            conds += parse_training_entries(entry, f"{path}.train_condition[{i}]")
-        except input_errors() as exc:
-            raise GridError(str(exc)) from None
-    seeds = axes.get("seed", [0])
-    for i, s in enumerate(_list(seeds, f"{path}.seed")):
-        if not (isinstance(s, int) and not isinstance(s, bool)):
-            raise GridError(f"{path}.seed[{i}]: expected an integer, got {s!r}")
-    shaping = [[(key, v) for v in _shaping_axis(axes, key, path)] for key in SHAPING_AXES if key in axes]
-    return [
-        dict(algo=a, layers=ly, obs=o, seed=s, **c, **dict(shape))
-        for a, ly, o, c, s, *shape in itertools.product(algos, layers, obs, conds, seeds, *shaping)
-    ]
-
-
-# Training fields that may be axes of a block as well as top-level keys (one place or the other).
-SHAPING_AXES = ("reward", "overshoot_penalty", "train_query_class", "lr_schedule")
-
-
-def _shaping_axis(axes: dict, key: str, path: str) -> list:
-    values = _list(axes[key], f"{path}.{key}")
-    if key == "reward":
-        return _choices(values, f"{path}.reward", REWARDS, "reward")
-    if key == "train_query_class":
-        return _choices(values, f"{path}.train_query_class", QUERY_CLASSES, "query class")
-    if key == "lr_schedule":
-        return _choices(values, f"{path}.lr_schedule", LR_SCHEDULES, "learning-rate schedule")
-    for i, v in enumerate(values):
-        if not (isinstance(v, int | float) and not isinstance(v, bool) and v >= 0):
-            raise GridError(f"{path}.{key}[{i}]: expected a weight >= 0, got {v!r}")
-    return values
+        where = f"{path}.train_condition[{i}]"
+        conditions += [(c, where) for c in parse_training_entries(entry, where)]
+    values["train_condition"] = conditions
+    seeds = _list(axes.get("seed", [0]), f"{path}.seed")
+    values["seed"] = [(expect_int(s, f"{path}.seed[{i}]"), f"{path}.seed[{i}]") for i, s in enumerate(seeds)]
+    for key in SHAPING_AXES:  # checked by the trial itself, its error worded with this path
+        if key in axes:
+            values[key] = [(v, f"{path}.{key}[{i}]") for i, v in enumerate(_list(axes[key], f"{path}.{key}"))]
+    points = []
+    for combo in itertools.product(*values.values()):
+        fields: dict[str, Any] = {}
+        origins: dict[str, str] = {}
+        for key, (value, where) in zip(values, combo, strict=True):
+            if key == "train_condition":  # a condition entry is several trial fields
+                fields.update(value)
+                origins.update({k: where for k in value})
+            else:
+                fields[key] = value
+                origins[key] = where
+        points.append(Point(fields, origins))
+    return points
 
 
 def parse_grid(data: Any, source: str = "grid") -> Grid:
-    """Validate a grid mapping and expand it into trial specs (baselines first)."""
+    """Validate a grid mapping and expand it into trial specs (baselines first), in one pass
+    over the field table: each key is checked where it goes, and each trial built once."""
+    try:
+        return _parse(data, source)
+    except GridError:
+        raise
+    except input_errors() as exc:  # a lower layer's message names the field: one type for callers
+        raise GridError(str(exc)) from None
+
+
+def _parse(data: Any, source: str) -> Grid:
     if not isinstance(data, dict):
         raise GridError(f"{source}: expected a mapping at the top level")
     for key in data:
-        if key not in TOP:
-            raise GridError(f"{key}: unknown key; expected one of {', '.join(TOP)}")
+        expect_one_of(key, key, TOP, "key")
     name = data.get("name")
     if not isinstance(name, str) or not name.strip() or "/" in name:
         raise GridError(f"name: expected a non-empty name without '/', got {name!r}")
@@ -237,41 +243,14 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
         path = "axes" if not isinstance(data["axes"], list) else f"axes[{i}]"
         points += _expand_block(block, path)
         for key in SHAPING_AXES:
-            if isinstance(block, dict) and key in block and key in data:
+            if key in block and key in data:
                 raise GridError(f"{path}.{key}: also given at the top level; expected it in one place")
-
-    try:
-        ev = from_mapping(EvalSpec, data.get("eval") or {}, "eval")
-    except input_errors() as exc:
-        raise GridError(str(exc)) from None
-    hyper = data.get("hyperparams") or {}
-    noise = data.get("action_noise") or {}
-    for key, mapping in (("hyperparams", hyper), ("action_noise", noise)):
-        if not isinstance(mapping, dict):
-            raise GridError(f"{key}: expected a mapping by algorithm, got {mapping!r}")
-        for algo in mapping:
-            if algo not in ALGORITHMS:
-                raise GridError(f"{key}.{algo}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
-            if not isinstance(mapping[algo], dict):
-                raise GridError(f"{key}.{algo}: expected a mapping, got {mapping[algo]!r}")
-    hyper, space = _split_distributions(hyper)
-    common = {
-        k: data[k]
-        for k in (
-            "checkpoints",
-            "model",
-            "query_mode",
-            "train_query_class",
-            "backend",
-            "overshoot_penalty",
-            "reward",
-            "action_rate_penalty",
-            "allocation",
-            "lr_schedule",
-        )
-        if k in data
-    }
-    steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p["algo"] for p in points})
+    ev = from_mapping(EvalSpec, data.get("eval") or {}, "eval")
+    hyper, space = _split_distributions(_by_algo(data.get("hyperparams"), "hyperparams"))
+    noise = _by_algo(data.get("action_noise"), "action_noise")
+    noise = {algo: _noise(value, f"action_noise.{algo}") for algo, value in noise.items()}
+    common = {k: data[k] for k in TRIAL_KEYS if k in data}
+    steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p.fields["algo"] for p in points})
     tune_spec = _tune(data.get("tune"), data, ev)
     if any(space.values()) and tune_spec.search == "none":
         algo, name = next((a, n) for a, d in space.items() for n in d)
@@ -280,15 +259,16 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
         )
     if tune_spec.search != "none" and not any(space.values()):
         raise GridError(f"tune.search: {tune_spec.search} needs at least one hyperparameter distribution")
+    if space:  # a searched hyperparameter is an argument like the others
+        from quadsweep.pipeline.train import check_hyperparam_names  # SB3's signatures: imports torch
+
+        for algo, names in space.items():
+            check_hyperparam_names(algo, data.get("backend", TrialSpec.backend), names)
     trials = []
     for point in points:
-        algo = point["algo"]
-        # A searched hyperparameter's name and type are checked like the others' (with a value
-        # from its range), before anything runs.
-        probe = {**hyper.get(algo, {}), **{k: d[1][0] for k, d in space.get(algo, {}).items()}}
-        _trial({**point, **common, "total_steps": steps[algo], "eval": ev, "hyperparams": probe})
+        algo = point.fields["algo"]
         kw = {
-            **point,
+            **point.fields,
             **common,
             "total_steps": steps[algo],
             "eval": ev,
@@ -296,35 +276,30 @@ def parse_grid(data: Any, source: str = "grid") -> Grid:
             "study": tune_spec.study,
         }
         if algo in noise:
-            kw["action_noise"] = _noise(noise[algo], f"action_noise.{algo}")
-        trials.append(_trial(kw))
+            kw["action_noise"] = noise[algo]
+        trials.append(_trial(kw, point.origins))
     baselines = []
     for i, b in enumerate(data.get("baselines") or []):
-        if b not in BASELINES:
-            raise GridError(f"baselines[{i}]: unknown baseline {b!r}; expected one of {', '.join(BASELINES)}")
-        vehicle = {k: data[k] for k in ("model", "allocation") if k in data}
-        baselines.append(_trial({"algo": b, **vehicle, "eval": ev}))
-    res = data.get("resources") or {}
-    if not isinstance(res, dict):
-        raise GridError(f"resources: expected a mapping, got {res!r}")
-    for key in res:
-        if key not in ("workers", "cpus_per_trial"):
-            raise GridError(f"resources.{key}: unknown; expected workers or cpus_per_trial")
-    for key in ("workers", "cpus_per_trial"):
-        v = res.get(key)
-        if v is not None and not (isinstance(v, int) and v > 0):
-            raise GridError(f"resources.{key}: expected a positive integer, got {v!r}")
+        expect_one_of(b, f"baselines[{i}]", BASELINES, "baseline")
+        vehicle = {k: data[k] for k in VEHICLE_KEYS if k in data}
+        baselines.append(_trial({"algo": b, **vehicle, "eval": ev}, {}))
+    resources = from_mapping(Resources, data.get("resources") or {}, "resources")
     ids = [t.trial_id for t in baselines + trials]
     if len(set(ids)) != len(ids):
         raise GridError("axes: the grid repeats a point (two trials with the same trial_id)")
-    return Grid(
-        name,
-        tuple(trials),
-        tuple(baselines),
-        Resources(res.get("workers"), res.get("cpus_per_trial", 1)),
-        tune_spec,
-        space,
-    )
+    return Grid(name, tuple(trials), tuple(baselines), resources, tune_spec, space)
+
+
+def _by_algo(mapping: Any, key: str) -> dict[str, dict]:
+    """``hyperparams`` or ``action_noise``: a mapping by algorithm."""
+    mapping = mapping or {}
+    if not isinstance(mapping, dict):
+        raise GridError(f"{key}: expected a mapping by algorithm, got {mapping!r}")
+    for algo, value in mapping.items():
+        expect_one_of(algo, f"{key}.{algo}", ALGORITHMS, "algorithm")
+        if not isinstance(value, dict):
+            raise GridError(f"{key}.{algo}: expected a mapping, got {value!r}")
+    return mapping
 
 
 def _steps_by_algo(value: Any, algos: set[str]) -> dict[str, Any]:
@@ -405,25 +380,10 @@ def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
     spec = TuneSpec(**{**block, "brackets": tuple(brackets)})
     if spec.brackets and (spec.scheduler == "none" or spec.search != "none"):
         raise GridError("tune.brackets: needs a scheduler (asha or median) and no search")
-    if spec.search not in SEARCHES:
-        raise GridError(f"tune.search: unknown value {spec.search!r}; expected one of {', '.join(SEARCHES)}")
-    for key, low in (("num_samples", 1), ("seed", 0)):
-        value = getattr(spec, key)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise GridError(f"tune.{key}: expected an integer >= {low}, got {value!r}")
-    if spec.scheduler not in SCHEDULERS:
-        raise GridError(
-            f"tune.scheduler: unknown value {spec.scheduler!r}; expected one of {', '.join(SCHEDULERS)}"
-        )
-    for key in ("grace_period", "reduction_factor"):
-        value = getattr(spec, key)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int)
-            or value < (2 if key == "reduction_factor" else 1)
-        ):
-            low = "an integer >= 2" if key == "reduction_factor" else "a positive integer"
-            raise GridError(f"tune.{key}: expected {low}, got {value!r}")
+    expect_one_of(spec.search, "tune.search", SEARCHES)
+    expect_one_of(spec.scheduler, "tune.scheduler", SCHEDULERS)
+    for key, low in (("num_samples", 1), ("seed", 0), ("grace_period", 1), ("reduction_factor", 2)):
+        expect_int(getattr(spec, key), f"tune.{key}", low)
     checkpoints = data.get("checkpoints", TrialSpec.checkpoints)
     if spec.grace_period > checkpoints:
         raise GridError(
@@ -436,8 +396,7 @@ def _tune(block: Any, data: dict, ev: EvalSpec) -> TuneSpec:
     metrics = [f"{kind}/{label}" for kind in ("stl_score", "stl_score_best") for label in labels]
     if spec.metric not in metrics:
         raise GridError(f"tune.metric: {spec.metric!r} is not reported; expected one of {', '.join(metrics)}")
-    if spec.mode not in ("max", "min"):
-        raise GridError(f"tune.mode: unknown value {spec.mode!r}; expected max or min")
+    expect_one_of(spec.mode, "tune.mode", ("max", "min"))
     return spec
 
 
@@ -452,7 +411,8 @@ def _noise(value: Any, path: str) -> NoiseSpec:
         raise GridError(message) from None
 
 
-def _trial(kw: dict) -> TrialSpec:
+def _trial(kw: dict, origins: dict[str, str]) -> TrialSpec:
+    """One trial, checked; an error about a field that an axis gave names the axis value."""
     try:
         spec = TrialSpec(**kw)
         if not spec.is_baseline:
@@ -461,7 +421,11 @@ def _trial(kw: dict) -> TrialSpec:
             check_hyperparams(spec)
         return spec
     except input_errors() as exc:
-        raise GridError(str(exc)) from None
+        message = str(exc)
+        field, sep, rest = message.partition(":")
+        if sep and field in origins:
+            message = f"{origins[field]}:{rest}"
+        raise GridError(message) from None
 
 
 def spec_of_config(config: dict) -> TrialSpec:

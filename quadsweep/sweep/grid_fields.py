@@ -13,6 +13,7 @@ the parser accepts a key that has no entry here (or an entry without a descripti
 | ``allowed`` | the allowed values (computed from the constants the parser checks against) |
 | ``bad`` | a value the parser refuses, whose message the reference shows |
 | ``context`` | other keys that example needs, by path |
+| ``to`` | ``trial``: every learned trial's field of that name; ``vehicle``: every trial's, a baseline's too |
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ class GridField(NamedTuple):
     allowed: str = ""
     bad: Any = NO_BAD
     context: dict[str, Any] = {}  # other keys the bad example needs (path -> value)
+    to: str = ""  # "trial", "vehicle" or "" (the parser's own)
 
 
 def _default(cls, name: str) -> str:
@@ -174,6 +176,7 @@ FIELDS: tuple[GridField, ...] = (
         "Must divide `total_steps`.",
         _default(TrialSpec, "checkpoints"),
         bad=0,
+        to="trial",
     ),
     GridField(
         "hyperparams",
@@ -221,6 +224,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "model"),
         _one_of(PRESETS),
         bad="x500",
+        to="vehicle",
     ),
     GridField(
         "query_mode",
@@ -229,6 +233,7 @@ FIELDS: tuple[GridField, ...] = (
         "none",
         _one_of(TRAIN_QUERY_MODES),
         bad="hard",
+        to="trial",
     ),
     GridField(
         "train_query_class",
@@ -237,6 +242,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "train_query_class"),
         _one_of(QUERY_CLASSES),
         bad="extreme",
+        to="trial",
     ),
     GridField(
         "backend",
@@ -245,6 +251,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "backend"),
         _one_of(BACKENDS),
         bad="jax",
+        to="trial",
     ),
     GridField(
         "reward",
@@ -253,6 +260,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "reward"),
         _one_of(REWARDS),
         bad="sparse",
+        to="trial",
     ),
     GridField(
         "overshoot_penalty",
@@ -261,6 +269,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "overshoot_penalty"),
         "≥ 0",
         bad=-1,
+        to="trial",
     ),
     GridField(
         "action_rate_penalty",
@@ -269,6 +278,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "action_rate_penalty"),
         "≥ 0",
         bad=-1,
+        to="trial",
     ),
     GridField(
         "allocation",
@@ -278,6 +288,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "allocation"),
         _one_of(ALLOCATIONS),
         bad="ideal",
+        to="vehicle",
     ),
     GridField(
         "lr_schedule",
@@ -287,6 +298,7 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "lr_schedule"),
         _one_of(LR_SCHEDULES),
         bad="cosine",
+        to="trial",
     ),
     GridField(
         "eval", "mapping", "How every checkpoint is judged (the same seeded queries for all).", "{}", bad=3

@@ -28,11 +28,13 @@ from typing import TYPE_CHECKING, NamedTuple
 from quadsweep.pipeline.spec import TrialSpec
 from quadsweep.pipeline.trial import (
     DONE,
+    damaged_files,
     previous_started,
     previous_status,
     run_trial,
     stored_reports,
 )
+from quadsweep.store.atomic import DiskFull
 from quadsweep.store.database import DatabaseBusy, db_path, ingest
 from quadsweep.store.outdir import OutDir
 from quadsweep.sweep.grid import Grid, TuneSpec, spec_of_config
@@ -99,7 +101,7 @@ def _trainable(config: dict) -> None:
     out = Path(config["out"])
     best: dict[str, float] = {}
     stored = stored_reports(out, spec)
-    if previous_status(out, spec.trial_id)[0] in DONE:
+    if previous_status(out, spec.trial_id)[0] in DONE and not damaged_files(out, spec.trial_id):
         for step, by_condition in stored:
             tune.report(tune_metrics(spec, step, by_condition, 0.0, best))
         return
@@ -119,7 +121,13 @@ def _trainable(config: dict) -> None:
     # A scheduler stops a trial at the report of its last step (max_t): that report comes
     # after run_trial has recorded the trial as completed, never before.
     last: list[dict] = []
-    run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
+    try:
+        run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
+    except DiskFull as exc:  # the driver halts the sweep: a retry would meet the same disk
+        from quadsweep.sweep.callbacks import DISK_FULL
+
+        tune.report({DISK_FULL: exc.message(), "quadsweep_trial": spec.trial_id})
+        return
     if last:
         tune.report(last[-1])
 
@@ -131,7 +139,7 @@ def trial_state(out: Path, spec: TrialSpec) -> str:
 def _auth_token(out: Path) -> Path:
     """The embedded cluster's token, under the out dir: authentication stays on, and the
     user's home directory is not touched."""
-    token = out / ".ray-auth" / "token"
+    token = OutDir(out).ray_token
     if not token.exists():
         token.parent.mkdir(parents=True, exist_ok=True)
         token.write_text(secrets.token_hex(32))
@@ -143,13 +151,13 @@ def _temp_dir(out: Path) -> Path:
     """Ray's temp dir (sessions, logs) at ``<out>/.ray``; when that path is too long for
     Ray's Unix sockets, a short dir under the system temp dir (named after the out dir),
     linked from there for the run and folded back by :func:`_fold_temp_dir` after it."""
-    temp = out / ".ray"
+    temp = OutDir(out).ray_temp
     if len(str(temp)) <= _SOCKET_ROOM:
         return temp
     short = Path(tempfile.gettempdir()) / f"qs-{hashlib.sha1(str(out).encode()).hexdigest()[:8]}"
     short.mkdir(exist_ok=True)
     if temp.is_dir() and not temp.is_symlink():  # sessions folded back by an earlier run
-        temp.rename(out / f".ray-{time.strftime('%Y%m%d-%H%M%S')}")
+        temp.rename(OutDir(out).ray_temp_archive(time.strftime("%Y%m%d-%H%M%S")))
     if not temp.is_symlink():
         temp.symlink_to(short, target_is_directory=True)
     return short
@@ -158,14 +166,21 @@ def _temp_dir(out: Path) -> Path:
 def _fold_temp_dir(out: Path) -> None:
     """After the runtime stopped: move a short temp dir's sessions (Ray's logs) under
     ``<out>/.ray`` and remove the short dir, so nothing stays in the system temp dir. A run
-    that died without this leaves it for the next run on the same out dir to fold."""
-    link = out / ".ray"
+    that died without this leaves it for the next run on the same out dir to fold; so does
+    one whose out dir has no room for them (logs are not results)."""
+    link = OutDir(out).ray_temp
     if not link.is_symlink():
         return
     short = link.resolve()
+    try:
+        if short.is_dir():
+            shutil.copytree(short, OutDir(out).ray_temp_archive("folding"), dirs_exist_ok=True)
+    except OSError:
+        shutil.rmtree(OutDir(out).ray_temp_archive("folding"), ignore_errors=True)
+        return
     link.unlink()
-    if short.is_dir():
-        shutil.move(str(short), str(link))
+    OutDir(out).ray_temp_archive("folding").rename(link)
+    shutil.rmtree(short, ignore_errors=True)
 
 
 EXIT_RUNTIME_DIED = 3
@@ -302,7 +317,8 @@ def _run_owned(
     asked = workers or grid.resources.workers  # None: as many as the runtime's CPUs allow
     cpus = grid.resources.cpus_per_trial
     specs = grid.all_trials
-    pending = [s for s in specs if trial_state(out, s) not in DONE]
+    # A trial with a damaged file runs again, done or not: the run re-creates the file.
+    pending = [s for s in specs if trial_state(out, s) not in DONE or damaged_files(out, s.trial_id)]
     skipped = len(specs) - len(pending)
     echo(f"sweep {grid.name}: {len(specs)} trials ({skipped} already completed) -> {out}")
     replays = scheduler_replays(grid, out, pending)
@@ -341,21 +357,25 @@ def _run_owned(
             write_plan(out, grid.name, plan, concurrency)
             from quadsweep.sweep.callbacks import (
                 DriverLog,
+                Halt,
                 LiveIngest,
                 ProgressDisplay,
                 ProgressTracker,
                 RecordStopped,
+                WatchDisk,
             )
 
             replayed = frozenset(s.trial_id for s in replays)
-            log = DriverLog(OutDir(out).driver_log)
+            halt = Halt()
+            log = DriverLog(OutDir(out).driver_log, halt)
             log.write("start", trials=len(pending), workers=concurrency)
             tracker = ProgressTracker(total, skipped, mean_steps, replayed)
             # In this order: a stopped trial's state is written before it is ingested, and
             # the display draws what the tracker has just counted.
             callbacks = [
+                WatchDisk(halt, replayed),
                 RecordStopped(out, replayed),
-                LiveIngest(out, log, replayed),
+                LiveIngest(out, log, halt, replayed),
                 tracker,
                 ProgressDisplay(tracker, echo, live, replayed),
             ]
@@ -369,19 +389,26 @@ def _run_owned(
                     ),
                     run_config=tune.RunConfig(
                         name=f"{grid.name}-{stamp}-{i}",
-                        storage_path=str(out / "ray_results"),
+                        storage_path=str(OutDir(out).ray_results),
                         failure_config=tune.FailureConfig(max_failures=max_failures),
                         verbose=0,
                         callbacks=callbacks,
                     ),
                 )
                 tuner.fit()
+                # Interrupted (Ctrl-C, a dead runtime, a full disk): trials it left running
+                # are resumed by the next run, and the brackets after this one wait for it.
+                if halt.reason is not None or tracker.running:
+                    break
             searched = tracker.searched
             log.write("end", trials=len(pending))
+        if halt.reason is not None:
+            raise halt.reason
     try:
-        ingest(out, wait_s=120.0)
+        for damage in ingest(out, wait_s=120.0).damaged:
+            echo(f"{damage.line()}; left out of the database (run the same command again to re-create it)")
     except DatabaseBusy as exc:
-        echo(f"warning: {exc}; the results are safe in {out / 'results'}: run `sweep ingest {out}`")
+        echo(f"warning: {exc}; the results are safe in {OutDir(out).results}: run `sweep ingest {out}`")
     states = [trial_state(out, s) for s in known] + [previous_status(out, i)[0] for i in searched]
     return SweepSummary(
         total,

@@ -17,8 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from quadsweep.errors import InputError
-
-LOCK_NAME = ".sweep.lock"
+from quadsweep.store.outdir import OutDir
 
 
 class OutDirBusy(InputError):
@@ -29,7 +28,7 @@ class OutDirBusy(InputError):
 def own_out_dir(out: Path) -> Iterator[None]:
     """Hold the out dir for this process; :class:`OutDirBusy` naming the owner otherwise."""
     out.mkdir(parents=True, exist_ok=True)
-    path = out / LOCK_NAME
+    path = OutDir(out).owner_lock
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         try:
@@ -52,7 +51,7 @@ def own_out_dir(out: Path) -> Iterator[None]:
 
 def live_owner(out: Path) -> str | None:
     """``host H pid P`` of the live sweep owning ``out``, or None when no sweep holds it."""
-    path = Path(out) / LOCK_NAME
+    path = OutDir(out).owner_lock
     if not path.exists():
         return None
     fd = os.open(path, os.O_RDONLY)

@@ -16,9 +16,10 @@ from pathlib import Path
 from typing import NamedTuple
 
 from quadsweep.errors import InputError
+from quadsweep.store.outdir import PLAN as PLAN_NAME
+from quadsweep.store.outdir import OutDir
 from quadsweep.store.results import write_text_atomic
 
-PLAN_NAME = "sweep.json"
 STATES = ("completed", "stopped", "running", "interrupted", "failed", "pending")
 
 
@@ -42,6 +43,7 @@ class SweepStatus(NamedTuple):
     workers: int | None
     trials: list[TrialStatus]
     eta_min: float | None
+    damaged: list[str] = []  # one line per file that cannot be read whole
 
     def counts(self) -> dict[str, int]:
         return {s: sum(t.state == s for t in self.trials) for s in STATES}
@@ -50,7 +52,7 @@ class SweepStatus(NamedTuple):
 def write_plan(out: Path, name: str, trials: list[dict], workers: int) -> None:
     """The sweep's plan (its trials, their total steps, the workers), for ``sweep status``."""
     write_text_atomic(
-        out / PLAN_NAME, json.dumps({"name": name, "workers": workers, "trials": trials}, indent=1)
+        OutDir(out).plan, json.dumps({"name": name, "workers": workers, "trials": trials}, indent=1)
     )
 
 
@@ -62,41 +64,33 @@ def eta_minutes(remaining_running: float, pending_steps: float, total_rate: floa
     return (remaining_running + pending_steps) / total_rate / 60.0
 
 
-def _last_evaluation(directory: Path) -> tuple[int | None, float | None, float | None]:
+def _last_evaluation(out: Path, trial_id: str) -> tuple[int | None, float | None, float | None]:
     """(step, stl_score, mtime) of a trial's last evaluated checkpoint."""
-    from quadsweep.store import results as R
+    from quadsweep.store.results import last_evaluated
 
-    table = R.read_metric_table(directory, "evaluations", ["checkpoint_step", "test_condition", "stl_score"])
-    if table is None or not table.num_rows:
+    rows, mtime = last_evaluated(out, trial_id)
+    if not rows:
         return None, None, None
-    rows = table.to_pylist()
-    step = max(r["checkpoint_step"] for r in rows)
-    rows = [r for r in rows if r["checkpoint_step"] == step]
     first = next((r for r in rows if r["test_condition"] == "nominal"), rows[0])
     score = None if first["stl_score"] != first["stl_score"] else first["stl_score"]
-    mtime = max(p.stat().st_mtime for p in R.metric_sources(directory, "evaluations"))
-    return step, score, mtime
+    return first["checkpoint_step"], score, mtime
 
 
 def read_status(out: str | Path) -> SweepStatus:
     """The status of the sweep (or single trial) in ``out``."""
-    import pyarrow.parquet as pq
-
+    from quadsweep.store.results import read_trial_rows
     from quadsweep.sweep.ownership import live_owner
 
     out = Path(out)
     if not out.is_dir():
         raise InputError(f"{out}: no such directory")
-    plan_file = out / PLAN_NAME
-    plan = json.loads(plan_file.read_text()) if plan_file.exists() else {}
-    results = out / "results"
-    if not plan and not results.is_dir():
+    od = OutDir(out)
+    plan = json.loads(od.plan.read_text()) if od.plan.exists() else {}
+    if not plan and not od.results.is_dir():
         raise InputError(f"{out}: not a sweep or trial output directory (no {PLAN_NAME}, no results/)")
     owner = live_owner(out)
     planned = {t["trial_id"]: t for t in plan.get("trials", [])}
-    rows = {}
-    for path in sorted(results.glob("*/trial.parquet")) if results.is_dir() else []:
-        rows[path.parent.name] = pq.read_table(path).to_pylist()[0]
+    rows = read_trial_rows(od)
     trials = []
     for trial_id in list(planned) + [i for i in rows if i not in planned]:
         row, meta = rows.get(trial_id), planned.get(trial_id, {})
@@ -116,7 +110,7 @@ def read_status(out: str | Path) -> SweepStatus:
                 )
             )
             continue
-        step, score, mtime = _last_evaluation(results / trial_id)
+        step, score, mtime = _last_evaluation(out, trial_id)
         state = row["status"]
         rate = row["steps_per_s"] or None
         if state == "running":
@@ -143,7 +137,11 @@ def read_status(out: str | Path) -> SweepStatus:
     remaining = sum(max(0, t.total_steps - (t.last_step or 0)) for t in running)
     pending = sum(t.total_steps for t in trials if t.state in ("pending", "interrupted"))
     eta = eta_minutes(remaining, pending, sum(t.steps_per_s or 0.0 for t in running)) if owner else None
-    return SweepStatus(plan.get("name", out.name), out, owner, plan.get("workers"), trials, eta)
+    from quadsweep.pipeline.trial import damaged_files
+
+    every = sorted(set(od.trial_ids()) | set(od.trained_ids()))
+    damaged = [d.line() for trial_id in every for d in damaged_files(out, trial_id)]
+    return SweepStatus(plan.get("name", out.name), out, owner, plan.get("workers"), trials, eta, damaged)
 
 
 def status_json(status: SweepStatus) -> dict:
@@ -155,6 +153,7 @@ def status_json(status: SweepStatus) -> dict:
         "counts": status.counts(),
         "eta_min": status.eta_min,
         "trials": [t._asdict() for t in status.trials],
+        "damaged": status.damaged,
     }
 
 
@@ -180,4 +179,7 @@ def status_lines(status: SweepStatus) -> list[str]:
         )
         if t.error:
             lines.append(f"    error: {t.error.splitlines()[-1]}")
+    if status.damaged:
+        lines.append(f"{len(status.damaged)} damaged file(s); `sweep run` on this grid re-creates them:")
+        lines += [f"  {line}" for line in status.damaged]
     return lines

@@ -1,0 +1,94 @@
+"""A resumed trial is its uninterrupted run to the bit (``quadsweep.pipeline.resume``): killed
+before its first checkpoint, between two, or right after one, it resumes to the same
+evaluation rows, for SBX's TD3 and SAC and SB3's SAC and PPO; a resume under other code says
+so in the trial's row."""
+
+from __future__ import annotations
+
+import pytest
+from test_pipelines import TINY, tiny_spec
+
+import quadsweep.pipeline.resume as resume_module
+import quadsweep.pipeline.train as train_module
+from quadsweep.pipeline.trial import run_trial
+from quadsweep.store import results as R
+from quadsweep.store.outdir import OutDir
+
+# Wall-clock columns: the only ones a resume may change.
+TIMING = {"simulate_s", "stl_s"}
+CASES = [("sbx", "td3"), ("sbx", "sac"), ("sb3", "sac"), ("sb3", "ppo")]
+
+
+def spec_of(backend: str, algo: str):
+    hyper = dict(TINY[algo])
+    if algo == "ppo":
+        hyper.update(n_steps=64, batch_size=32)  # rollouts that end off the checkpoints
+    else:
+        hyper.update(train_freq=4, gradient_steps=2)  # updates that do not fall on every step
+    return tiny_spec(algo, backend=backend, total_steps=300, checkpoints=3, hyperparams=hyper)
+
+
+def rows(out, spec) -> list[dict]:
+    """The evaluation rows, NaN as a string (NaN equals nothing, itself included)."""
+    got = R.read_evaluations(out, spec.trial_id)
+    return [{k: "nan" if v != v else v for k, v in r.items() if k not in TIMING} for r in got]
+
+
+class Killed(BaseException):
+    """What a kill does to a trial: nothing after it runs (not an Exception: no retry)."""
+
+
+def killed_at(monkeypatch, step: int):
+    """The training stops dead when it reaches ``step`` (before that step's checkpoint work)."""
+    real = train_module._Checkpointing._on_step
+
+    def on_step(self):
+        if self.num_timesteps == step:
+            raise Killed(step)
+        return real(self)
+
+    monkeypatch.setattr(train_module._Checkpointing, "_on_step", on_step)
+    return lambda: monkeypatch.setattr(train_module._Checkpointing, "_on_step", real)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    found = {}
+    for backend, algo in CASES:
+        out = tmp_path_factory.mktemp(f"whole-{backend}-{algo}")
+        spec = spec_of(backend, algo)
+        run_trial(spec, out, raise_errors=True, curves=False)
+        found[(backend, algo)] = rows(out, spec)
+    return found
+
+
+# 50: before the first checkpoint (100); 150: between two; 101: right after one, before the
+# update that follows it (the resume state of that checkpoint is not written yet).
+@pytest.mark.parametrize("kill", [50, 150, 101])
+@pytest.mark.parametrize(("backend", "algo"), CASES)
+def test_a_resumed_trial_gives_the_uninterrupted_rows_to_the_bit(
+    tmp_path, monkeypatch, uninterrupted, backend, algo, kill
+):
+    spec = spec_of(backend, algo)
+    undo = killed_at(monkeypatch, kill)
+    with pytest.raises(Killed):
+        run_trial(spec, tmp_path, curves=False)
+    undo()
+    result = run_trial(spec, tmp_path, raise_errors=True, curves=False)
+    assert result.status == "completed"
+    assert rows(tmp_path, spec) == uninterrupted[(backend, algo)]
+    assert R.read_trial_row(tmp_path, spec.trial_id)["resume_note"] == ""
+    # an ended trial keeps no resume state (tens of MB each)
+    assert resume_module.latest_state(OutDir(tmp_path).checkpoints(spec.trial_id)) is None
+
+
+def test_a_resume_under_other_code_is_said_in_the_trials_row(tmp_path, monkeypatch):
+    spec = spec_of("sbx", "td3")
+    undo = killed_at(monkeypatch, 150)
+    with pytest.raises(Killed):
+        run_trial(spec, tmp_path, curves=False)
+    undo()
+    monkeypatch.setattr(resume_module, "code_fingerprint", lambda: "another-code")
+    run_trial(spec, tmp_path, raise_errors=True, curves=False)
+    note = R.read_trial_row(tmp_path, spec.trial_id)["resume_note"]
+    assert "under other code" in note and "another-code" in note
