@@ -44,6 +44,9 @@ def falsify(
     stl_preset: str = typer.Option("published", help="published or paper-text"),
     obs: str | None = typer.Option(None, help="observation set of a checkpoint (default: its trial's)"),
     train_condition: str | None = typer.Option(None, help="condition the checkpoint was trained under"),
+    box: Path | None = typer.Option(
+        None, help="BOX.json: search only inside this box (its states, step and condition; sweep verify's)"
+    ),
     out: Path = typer.Option(Path("falsify"), help="writes worst_case.json and worst_case.png here"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
@@ -62,15 +65,35 @@ def falsify(
         raise InputError(
             "severity: nominal has no disturbance to search; give --condition wind or motor_failure"
         )
-    space = search_space(
-        query_class,
-        condition,
-        severity,
-        model,
-        _range(amplitude, "amplitude"),
-        _range(duration, "duration"),
-        min_step=min_step,
-    )
+    if box is not None:
+        from quadsweep.pipeline.box import load_box
+        from quadsweep.pipeline.falsify import BoxSearch
+
+        given = [
+            name
+            for name, value in (
+                ("--amplitude", amplitude),
+                ("--duration", duration),
+                ("--severity", severity),
+                ("--min-step", min_step),
+            )
+            if value is not None
+        ]
+        if given or condition != "nominal" or query_class != "easy":
+            named = ", ".join(given) or "--condition or --query-class"
+            raise InputError(f"--box: gives the query and the condition itself; expected no {named}")
+        space = BoxSearch(load_box(box, model))
+        condition = space.condition
+    else:
+        space = search_space(
+            query_class,
+            condition,
+            severity,
+            model,
+            _range(amplitude, "amplitude"),
+            _range(duration, "duration"),
+            min_step=min_step,
+        )
     ctl = resolve_controller(controller, obs, train_condition, model)
     res = search(ctl, space, budget, optimizer, seed, objective, stl_preset)
     clause = CLAUSES[res.worst_clause]
@@ -86,6 +109,7 @@ def falsify(
         "search_s": res.search_s,
     }
     about = {
+        **({"box": space.box.to_dict()} if box is not None else {}),
         "controller": controller,
         "optimizer": optimizer,
         "budget": budget,

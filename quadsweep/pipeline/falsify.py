@@ -58,6 +58,7 @@ from quadsweep.env.disturbances import (
 )
 from quadsweep.env.params import CONTROL_DT, SIM_DT, SUBSTEPS, check_failure_factor, get_preset
 from quadsweep.env.queries import (
+    QUERY_CLASSES,
     Breakpoints,
     QueryClass,
     axis_breakpoints_from_unit,
@@ -68,7 +69,8 @@ from quadsweep.env.queries import (
     unit_dims,
 )
 from quadsweep.env.rollout import Disturbances, Trace, rollout
-from quadsweep.errors import InputError
+from quadsweep.errors import InputError, expect_int, expect_number
+from quadsweep.pipeline.box import Box
 from quadsweep.stl.observers import CLAUSES, plateau_margins, worst_plateau_start
 from quadsweep.store.results import write_text_atomic
 
@@ -127,11 +129,46 @@ def search_space(
     cond = Condition(check_condition(condition), severity)
     preset = get_preset(model)
     step = MIN_STEP if min_step is None else min_step
-    if isinstance(step, bool) or not isinstance(step, int | float) or not 0 <= step <= cls.max_step:
+    if not 0 <= expect_number(step, "min_step", 0) <= cls.max_step:
         raise InputError(
             f"min_step: {step!r} is outside [0, {cls.max_step:g}] (the {cls.name} class's max step)"
         )
     return SearchSpace(cls, cond.name, cond.resolved(preset), model, horizon_s, float(step))
+
+
+@dataclass(frozen=True)
+class BoxSearch:
+    """A search inside a box (:mod:`quadsweep.pipeline.box`): its coordinates' unit cube,
+    the query its step. What a worst-case file records of its query: the widest class, the
+    support a box's steps lie in (the box itself rides along)."""
+
+    box: Box
+    query_class: QueryClass = QUERY_CLASSES["hard"]
+    min_step: float = 0.0
+
+    @property
+    def condition(self) -> str:
+        return self.box.condition
+
+    @property
+    def severity(self) -> float:
+        return self.box.loss[1]
+
+    @property
+    def model(self) -> str:
+        return self.box.model
+
+    @property
+    def horizon_s(self) -> float:
+        return self.box.horizon
+
+    @property
+    def dims(self) -> int:
+        return len(self.box.coordinates())
+
+    def candidate(self, u: np.ndarray) -> Candidate:
+        x0, amplitude, factor = self.box.decode(u)
+        return Candidate(x0, self.box.breakpoints(amplitude), check_failure_factor(factor), None)
 
 
 class Candidate(NamedTuple):
@@ -143,8 +180,10 @@ class Candidate(NamedTuple):
     gusts: GustSchedule | None
 
 
-def decode(space: SearchSpace, u: np.ndarray) -> Candidate:
+def decode(space: SearchSpace | BoxSearch, u: np.ndarray) -> Candidate:
     """The candidate at a point ``u`` [dims] of the unit cube."""
+    if isinstance(space, BoxSearch):
+        return space.candidate(u)
     u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
     if u.shape != (space.dims,):
         raise InputError(f"candidate: expected {space.dims} coordinates, got shape {u.shape}")
@@ -318,8 +357,7 @@ def falsify(
     progress: Callable[[int, float], None] | None = None,
 ) -> Falsification:
     """Search ``budget`` candidates for the lowest objective; deterministic for a seed."""
-    if isinstance(budget, bool) or not isinstance(budget, int) or budget <= 0:
-        raise InputError(f"budget: expected a positive number of candidates, got {budget!r}")
+    expect_int(budget, "budget", 1, "a positive number of candidates")
     objective_of(np.zeros((1, 3, 3)), objective)  # checks the name
     opt = make_optimizer(optimizer, space.dims, seed, popsize)
     t0 = time.perf_counter()

@@ -39,7 +39,6 @@ import hashlib
 import os
 import pickle
 import random
-import re
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -49,20 +48,15 @@ import torch
 
 from quadsweep.pipeline.checkpoint import old_module_paths
 from quadsweep.store.atomic import replacing
+from quadsweep.store.outdir import RESUME_FILE, resume_files, resume_steps
 
 OFF_POLICY = ("sac", "td3", "ddpg")
 FORMAT = 1
-_STATE = re.compile(r"^resume_(\d+)\.zip$")
 # What trains: a change of any of these between a kill and its resume voids the promise.
 LIBRARIES = ("stable-baselines3", "sbx-rl", "jax", "jaxlib", "flax", "optax", "torch", "numpy", "gymnasium")
 
 
-def _paths(directory: Path, step: int) -> tuple[Path, Path, Path]:
-    return (
-        directory / f"resume_{step}.zip",
-        directory / f"replay_buffer_{step}.pkl",
-        directory / f"resume_{step}.pkl",
-    )
+_paths = resume_files
 
 
 @functools.cache
@@ -113,10 +107,7 @@ def _restore_generators(model, gens: Generators) -> None:
 
 def latest_state(directory: Path) -> int | None:
     """The step of the latest committed resume state (its zip), None if there is none."""
-    if not directory.is_dir():
-        return None
-    steps = [int(m.group(1)) for e in os.scandir(directory) if (m := _STATE.match(e.name))]
-    return max(steps, default=None)
+    return max(resume_steps(directory), default=None)
 
 
 def save_state(model, directory: Path, step: int, algo: str) -> None:
@@ -140,7 +131,7 @@ def save_state(model, directory: Path, step: int, algo: str) -> None:
         with replacing(buffer_path, needed, what) as tmp:
             model.save_replay_buffer(tmp)
     # the zip last: its rename commits the state
-    with replacing(zip_path, None, what, tmp=zip_path.with_name(f".resume_{step}.tmp.zip")) as tmp:
+    with replacing(zip_path, None, what, tmp=zip_path.with_name(f".{zip_path.stem}.tmp.zip")) as tmp:
         model.save(tmp)
     _keep_only(directory, step)
 
@@ -158,7 +149,7 @@ def _keep_only(directory: Path, step: int | None) -> None:
         name = entry.name
         if name in keep:
             continue
-        if re.match(r"^\.?(resume_\d+(\.tmp)?\.(zip|pkl)|replay_buffer_\d+\.pkl)(\.tmp)?$", name):
+        if RESUME_FILE.match(name):
             Path(entry.path).unlink(missing_ok=True)
 
 

@@ -27,6 +27,7 @@ from quadsweep.pipeline.resume import latest_state, load_state, save_state
 from quadsweep.pipeline.schedules import learning_rate, sbx_scheduled_classes
 from quadsweep.pipeline.spec import TrialSpec
 from quadsweep.store.atomic import replacing
+from quadsweep.store.outdir import checkpoint_file
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG, "ppo": PPO}
 SBX_MISSING = (
@@ -162,8 +163,8 @@ def save_checkpoint(model: BaseAlgorithm, directory: Path, step: int, spec: Tria
     """The checkpoint zip of ``step``: the model, with its actor's weights in a safe form
     (:mod:`quadsweep.pipeline.checkpoint`), written under a temporary name and renamed. What a
     resume needs is saved apart, at the next clean point (:mod:`quadsweep.pipeline.resume`)."""
-    final = directory / f"step_{step}.zip"
-    with replacing(final, None, f"checkpoint {step}", tmp=directory / f".step_{step}.tmp.zip") as tmp:
+    final = checkpoint_file(directory, step)
+    with replacing(final, None, f"checkpoint {step}", tmp=final.with_name(f".{final.stem}.tmp.zip")) as tmp:
         model.save(tmp)
         actor = actor_of_model(model, spec.algo)
         add_entries(tmp, actor, spec.algo, spec.backend, json.loads(spec.canonical()))

@@ -27,7 +27,7 @@ from quadsweep.pipeline.spec import TrialSpec, package_version
 from quadsweep.store import results as R
 from quadsweep.store import schema as S
 from quadsweep.store.atomic import DiskFull
-from quadsweep.store.outdir import OutDir, checkpoints_in, out_dir_of_checkpoint
+from quadsweep.store.outdir import OutDir, checkpoints_in, out_dir_of_checkpoint, resume_files
 
 # Called after each evaluated checkpoint with (step, {condition label: metrics}), where the
 # label is the condition's name at its default severity, ``wind@1.5`` at another; the sweep
@@ -107,7 +107,7 @@ def damaged_files(out: Path, trial_id: str) -> list[R.Damage]:
     od = OutDir(out)
     zips = list(od.checkpoint_steps(trial_id).values())
     if (at := latest_state(od.checkpoints(trial_id))) is not None:
-        zips.append(od.checkpoints(trial_id) / f"resume_{at}.zip")
+        zips.append(resume_files(od.checkpoints(trial_id), at)[0])
     for path in zips:
         try:
             zipfile.ZipFile(path).close()

@@ -158,7 +158,7 @@ class OutDir:
         return self.trial_dir(trial_id) / "checkpoints"
 
     def checkpoint(self, trial_id: str, step: int) -> Path:
-        return self.checkpoints(trial_id) / f"step_{step}.zip"
+        return checkpoint_file(self.checkpoints(trial_id), step)
 
     def checkpoint_steps(self, trial_id: str) -> dict[int, Path]:
         """A trial's saved checkpoints by step, in step order."""
@@ -187,6 +187,28 @@ def step_of(name: str) -> int | None:
 def is_metric_file(name: str) -> bool:
     """A per-checkpoint or compacted metric file's name."""
     return step_of(name) is not None or name in {f"{kind}.parquet" for kind in METRIC_KINDS}
+
+
+def checkpoint_file(directory: Path, step: int) -> Path:
+    """A checkpoint directory's zip of ``step``."""
+    return Path(directory) / f"step_{step}.zip"
+
+
+def resume_files(directory: Path, step: int) -> tuple[Path, Path, Path]:
+    """A checkpoint directory's resume state at ``step``: (model zip, replay buffer, the rest)."""
+    d = Path(directory)
+    return d / f"resume_{step}.zip", d / f"replay_buffer_{step}.pkl", d / f"resume_{step}.pkl"
+
+
+RESUME_FILE = re.compile(r"^\.?(resume_\d+(\.tmp)?\.(zip|pkl)|replay_buffer_\d+\.pkl)(\.tmp)?$")
+_RESUME_ZIP = re.compile(r"^resume_(\d+)\.zip$")
+
+
+def resume_steps(directory: Path) -> list[int]:
+    """The steps of a checkpoint directory's committed resume states (their zips)."""
+    if not Path(directory).is_dir():
+        return []
+    return sorted(int(m.group(1)) for e in os.scandir(directory) if (m := _RESUME_ZIP.match(e.name)))
 
 
 def checkpoints_in(directory: Path) -> dict[int, Path]:

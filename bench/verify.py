@@ -1,0 +1,124 @@
+"""Benchmark of ``sweep verify`` (:mod:`quadsweep.verify`) on the goals' box,
+``examples/boxes/roll-step.json`` (a 0.3 rad/s roll step from rates in +-0.02 rad/s and the
+sampler's other states at 10%), per controller:
+
+- one box: its seconds (wall and CPU, on one core), every clause's bound and verdict, the
+  smallest margin of 10,000 sampled trajectories and the corners, falsify's worst
+  (``--budget`` candidates per clause), the tube's width at the horizon over the sampled
+  spread;
+- ``--split`` parts (64 by default): seconds and each clause's verified share;
+- the largest box verified: the box scaled about its centre by 2^k (k from -3 to 3), the
+  largest scale at which each clause is verified whole (split 1).
+
+Usage: ``python bench/verify.py [--json] [--controller pid2 --controller PATH.zip ...]
+[--split 64] [--budget 300]``; the last line is one JSON object keyed by controller.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
+
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+
+from quadsweep.pipeline.box import AXES, Box, load_box  # noqa: E402
+from quadsweep.stl.observers import CLAUSES  # noqa: E402
+from quadsweep.verify.verify import (  # noqa: E402
+    escapes,
+    falsify_box,
+    sampled_margins,
+    simulate,
+    target_of,
+    tube_width_ratios,
+    verify,
+)
+
+BOX = "examples/boxes/roll-step.json"
+SCALES = tuple(2.0**k for k in range(-3, 4))
+
+
+def scaled(box: Box, s: float) -> Box:
+    """The box's every interval scaled by ``s`` about its centre (points stay points)."""
+    ranges = []
+    for _, lo, hi in box.coordinates():
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * s
+        ranges.append((mid - half, mid + half))
+    return box.with_ranges(ranges)
+
+
+def timed(fn):
+    wall, cpu = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def largest_verified(target, box: Box) -> dict[str, float | None]:
+    """Per clause, the largest scale of SCALES at which the whole box is verified."""
+    best: dict[str, float | None] = {}
+    for s in SCALES:
+        try:
+            bounds = verify(target, scaled(box, s)).bounds
+        except RuntimeError:  # a division by a range holding 0: the enclosure is lost
+            bounds = {}
+        for key in best.keys() | bounds.keys():
+            best.setdefault(key, None)
+            if bounds.get(key, 0.0) > 0:
+                best[key] = s
+    return best
+
+
+def bench(controller: str, split: int, budget: int) -> dict:
+    target, preset = target_of(controller, None, None, None)
+    box = load_box(BOX, preset)
+    one, wall, cpu = timed(lambda: verify(target, box))
+    trace = simulate(target, box, box.sample(10000))
+    sampled = sampled_margins(trace)
+    found = falsify_box(target, box, budget)
+    parts, split_wall, split_cpu = timed(lambda: verify(target, box, split))
+    clauses = {}
+    for key, lower in one.bounds.items():
+        axis, clause = key.split(".")
+        clauses[key] = {
+            "lower": round(lower, 6),
+            "verdict": "verified" if lower > 0 else "unknown",
+            "sampled_min": round(float(sampled[:, AXES.index(axis), CLAUSES.index(clause)].min()), 6),
+            "falsify_worst": round(found[key], 6),
+            f"verified_share_split_{split}": round(parts.verified_share[key], 4),
+        }
+    return {
+        "box_seconds": round(wall, 2),
+        "box_cpu_seconds": round(cpu, 2),
+        "clauses": clauses,
+        "escaped_samples": escapes(one.enclosure, trace),
+        "samples": len(trace.state),
+        "tube_width_over_spread": {
+            k: round(v, 2) for k, v in tube_width_ratios(one.enclosure, trace).items()
+        },
+        f"split_{split}_parts": len(parts.parts),
+        f"split_{split}_seconds": round(split_wall, 1),
+        f"split_{split}_cpu_seconds": round(split_cpu, 1),
+        "largest_scale_verified": largest_verified(target, box),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--controller", action="append", default=None, help="pid1, pid2 or PATH.zip")
+    parser.add_argument("--split", type=int, default=64)
+    parser.add_argument("--budget", type=int, default=300)
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):  # one core, as the goal states it
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    result: dict = {"box": BOX, "scales": list(SCALES)}
+    for controller in args.controller or ["pid1", "pid2"]:
+        result[controller] = bench(controller, args.split, args.budget)
+    report(result, args.json)
+
+
+if __name__ == "__main__":
+    main()
