@@ -43,7 +43,7 @@ from quadsweep.store.outdir import METRIC_KINDS, OutDir, is_metric_file, step_of
 from quadsweep.store.results import FALSIFICATION_FILE
 
 WITH_METRICS = ("running", "completed", "stopped")  # trial states whose evaluations are loaded
-SETTLE_NS = 2_000_000_000  # a trial directory unchanged this long is skipped by its mtime alone
+SETTLE_NS = 2_000_000_000  # a trial directory's mtime is recorded as its mark once unchanged this long
 # A trial's files whose rows are replaced whole when the file changes: (name, table).
 WHOLE_FILES = (
     ("trial.parquet", "trials"),
@@ -236,7 +236,9 @@ class _Ingest:
                 stamp = d.stat().st_mtime_ns
             except FileNotFoundError:
                 continue
-            if known.get(trial_id) == str(stamp) or not self.out.trial_row(trial_id).exists():
+            # Every trial is compared file by file: a file damaged in place (truncated,
+            # overwritten) leaves its directory's mtime as it was.
+            if not self.out.trial_row(trial_id).exists():
                 continue
             # A directory changed in the last seconds may change again within the file
             # system's timestamp granularity: it is compared file by file until it settles.

@@ -17,6 +17,7 @@ import os
 import random
 import secrets
 import shutil
+import stat
 import tempfile
 import threading
 import time
@@ -163,6 +164,21 @@ def _temp_dir(out: Path) -> Path:
     return short
 
 
+def _not_regular(directory: str, names: list[str]) -> list[str]:
+    """What a fold leaves behind: Ray's Unix sockets and pipes, which cannot be copied (and
+    mean nothing once the runtime has stopped)."""
+    ignored = []
+    for name in names:
+        try:
+            mode = os.lstat(os.path.join(directory, name)).st_mode
+        except FileNotFoundError:  # gone since it was listed
+            ignored.append(name)
+            continue
+        if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode) or stat.S_ISLNK(mode)):
+            ignored.append(name)
+    return ignored
+
+
 def _fold_temp_dir(out: Path) -> None:
     """After the runtime stopped: move a short temp dir's sessions (Ray's logs) under
     ``<out>/.ray`` and remove the short dir, so nothing stays in the system temp dir. A run
@@ -174,7 +190,9 @@ def _fold_temp_dir(out: Path) -> None:
     short = link.resolve()
     try:
         if short.is_dir():
-            shutil.copytree(short, OutDir(out).ray_temp_archive("folding"), dirs_exist_ok=True)
+            shutil.copytree(
+                short, OutDir(out).ray_temp_archive("folding"), ignore=_not_regular, dirs_exist_ok=True
+            )
     except OSError:
         shutil.rmtree(OutDir(out).ray_temp_archive("folding"), ignore_errors=True)
         return
