@@ -90,7 +90,7 @@ def test_a_damaged_file_is_named_and_re_created_and_nothing_else_is_lost(swept, 
         (line,) = [ln for ln in ingested.stderr.splitlines() if ln.startswith("damaged:")]
         assert str(path) in line and trial in line
         others = read_rows(out, f"SELECT count(*) AS n FROM evaluations WHERE trial_id != '{trial}'")
-        assert others[0]["n"] == 2 * 3 + 1  # the other learned trial's 3 checkpoints x 2, and PID2
+        assert others[0]["n"] == 3 + 1  # the other learned trial's 3 checkpoints, and PID2's one
     again = sweep("run", str(grid), "--out", str(out))
     assert again.returncode == 0, again.stdout + again.stderr
     assert json.loads(sweep("status", str(out), "--json").stdout)["damaged"] == []

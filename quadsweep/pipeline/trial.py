@@ -99,8 +99,6 @@ def damaged_files(out: Path, trial_id: str) -> list[R.Damage]:
     """Every file of a trial that cannot be read whole: its result files (their footers), its
     checkpoint zips and resume state (their directories). A re-run re-creates each
     (:func:`repair`)."""
-    import zipfile
-
     from quadsweep.pipeline.resume import latest_state
 
     found = R.damaged_results(out, trial_id)
@@ -109,10 +107,8 @@ def damaged_files(out: Path, trial_id: str) -> list[R.Damage]:
     if (at := latest_state(od.checkpoints(trial_id))) is not None:
         zips.append(resume_files(od.checkpoints(trial_id), at)[0])
     for path in zips:
-        try:
-            zipfile.ZipFile(path).close()
-        except (zipfile.BadZipFile, OSError) as exc:
-            found.append(R.Damage(trial_id, path, f"not a readable zip ({exc})"))
+        if (reason := R.zip_damage(path)) is not None:
+            found.append(R.Damage(trial_id, path, reason))
     return found
 
 

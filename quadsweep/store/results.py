@@ -19,6 +19,7 @@ compacted file when it has the step, else from the step's own file:
 from __future__ import annotations
 
 import os
+import zipfile
 from pathlib import Path
 from typing import NamedTuple
 
@@ -75,6 +76,26 @@ def damage(path: Path) -> str | None:
         return str(exc).splitlines()[0] or type(exc).__name__
     if meta.num_rows == 0 and Path(path).name == "trial.parquet":
         return "it holds no row"
+    return None
+
+
+def zip_damage(path: Path) -> str | None:
+    """Why a zip (a checkpoint, a resume state) cannot be read whole; None if it can. Reads
+    its directory only. A zip cut short loses its own directory, and what ``zipfile`` finds
+    instead may be the directory of a zip stored inside it (a checkpoint's ``policy.pth`` is
+    one): that one does not start at the file's first byte."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            members = z.infolist()
+            start_dir = z.start_dir
+    except FileNotFoundError:
+        return None
+    except (zipfile.BadZipFile, OSError) as exc:
+        return f"not a readable zip ({exc})"
+    if not members or min(m.header_offset for m in members) != 0:
+        return "not a readable zip (cut short: its directory is not its own)"
+    if any(m.header_offset + m.compress_size > start_dir for m in members):
+        return "not a readable zip (a member runs past its directory)"
     return None
 
 

@@ -11,6 +11,7 @@ skipped.
 from __future__ import annotations
 
 import _thread
+import errno
 import hashlib
 import logging
 import os
@@ -271,6 +272,25 @@ class RuntimeWatchdog(threading.Thread):
             os._exit(EXIT_RUNTIME_DIED)
 
 
+class _DiskFullSaidOnce(logging.Filter):
+    """Drops Ray's own report of a full disk (its experiment state failing to sync, with a
+    traceback): the sweep ends on one line of its own for it (:class:`DiskFull`)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        while exc is not None:
+            if isinstance(exc, OSError) and (exc.errno == errno.ENOSPC or "No space left" in str(exc)):
+                return False
+            exc = exc.__cause__ or exc.__context__
+        return True
+
+
+def _quiet_disk_full() -> None:
+    for handler in logging.getLogger("ray").handlers + logging.getLogger().handlers:
+        if not any(isinstance(f, _DiskFullSaidOnce) for f in handler.filters):
+            handler.addFilter(_DiskFullSaidOnce())
+
+
 @contextmanager
 def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[str], None] = print):
     """Ray for the sweep, embedded (``num_cpus``) or an existing cluster; yields the CPUs the
@@ -293,6 +313,7 @@ def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[s
         )
     else:
         ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+    _quiet_disk_full()
     watchdog = RuntimeWatchdog(echo, out, embedded=address is None)
     watchdog.start()
     try:
