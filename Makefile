@@ -8,14 +8,17 @@ STAMP := $(VENV)/.installed
 # What `make run` sweeps (the docs' examples test runs it on a tiny grid of its own).
 RUN_GRID ?= grids/quickstart.yaml
 RUN_OUT ?= runs/quickstart
+# Where torch comes from; e.g. https://download.pytorch.org/whl/cpu for the CPU build on Linux.
+TORCH_INDEX ?=
 
 install: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	# The CPU wheel first, so no dependency can pull a CUDA build of torch.
-	$(PY) -m pip install -q "torch==2.13.0"
+	# torch first, so no dependency can pull another build of it. PyPI's Linux wheel is the
+	# CUDA build (several GB): TORCH_INDEX names an index of CPU wheels instead.
+	$(PY) -m pip install -q "torch==2.13.0" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(PY) -m pip install -q -e ".[dev,sbx]"
 	touch $(STAMP)
 
@@ -43,6 +46,7 @@ run: $(STAMP)
 # The reference pages from the code, then the site (strict: a broken link fails).
 docs: $(STAMP)
 	$(PY) -m quadsweep.cli.reference_docs docs
+	$(PY) bench/render.py
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
 
 clean:

@@ -25,6 +25,7 @@ nav:
       - Your own grid: grids.md
       - Reports and dashboards: reports.md
       - The worst case: falsification.md
+      - The proof beside it: verification.md
       - Early stopping and the bill: bill.md
       - On a Ray cluster: cluster.md
       - Reproducing the paper: paper.md

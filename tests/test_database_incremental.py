@@ -155,7 +155,7 @@ def test_incremental_ingest_equals_a_fresh_one(tmp_path_factory, tiny_sweep_db, 
     assert _rows(base) == _rows(fresh)
 
 
-def test_a_settled_trial_is_skipped_by_its_directory_and_a_new_checkpoint_is_not(tmp_path, tiny_sweep_db):
+def test_a_settled_trial_keeps_its_rows_and_a_new_checkpoint_loads(tmp_path, tiny_sweep_db):
     shutil.copytree(tiny_sweep_db / "results", tmp_path / "results")
     first = ingest(tmp_path)
     past = 1_000_000_000  # 2001: long settled
@@ -169,6 +169,20 @@ def test_a_settled_trial_is_skipped_by_its_directory_and_a_new_checkpoint_is_not
     tree.checkpoint(9000, 50.0)  # renamed into the directory: its mtime moves to now
     after = ingest(tmp_path, trials=[tree.d.name])
     assert after.changed == 1 and after.evaluations == first.evaluations + len(tree.evaluations)
+
+
+def test_a_file_damaged_in_place_is_seen_though_its_directory_looks_settled(tmp_path, tiny_sweep_db):
+    shutil.copytree(tiny_sweep_db / "results", tmp_path / "results")
+    ingest(tmp_path)
+    d = Tree(_learned_trial(tmp_path)).d
+    past = 1_000_000_000
+    os.utime(d, ns=(past, past))
+    ingest(tmp_path)
+    victim = sorted(d.glob("evaluations*.parquet"))[0]
+    victim.write_bytes(victim.read_bytes()[:100])  # in place: the directory's mtime stays
+    os.utime(d, ns=(past, past))
+    summary = ingest(tmp_path)
+    assert [x.path for x in summary.damaged] == [victim]
 
 
 def test_a_rebuild_holds_the_same_rows_and_a_reader_never_blocks_it(tmp_path, tiny_sweep_db):

@@ -92,3 +92,10 @@ def test_a_resume_under_other_code_is_said_in_the_trials_row(tmp_path, monkeypat
     run_trial(spec, tmp_path, raise_errors=True, curves=False)
     note = R.read_trial_row(tmp_path, spec.trial_id)["resume_note"]
     assert "under other code" in note and "another-code" in note
+    # ... and the report marks the trial's rows and says why in its notes
+    from quadsweep.dashboards.tables import build_report
+    from quadsweep.store.database import ingest
+
+    ingest(tmp_path)
+    report = build_report(tmp_path)
+    assert any(f"(resumed*) trial {spec.trial_id}" in n and "another-code" in n for n in report.notes)

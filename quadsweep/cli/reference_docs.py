@@ -103,14 +103,15 @@ def cli_page() -> str:
 
 def database_page() -> str:
     from quadsweep.store import schema as S
-    from quadsweep.store.database import DB_NAME
+    from quadsweep.store.database import BOOKKEEPING, DB_NAME
 
     lines = [
         "# Database reference\n",
         GENERATED_NOTE,
         f"A sweep's `<out>/{DB_NAME}` (DuckDB, schema version {S.SCHEMA_VERSION}) holds these "
         "tables; the Parquet files under `<out>/results/<trial_id>/` hold the same columns. "
-        "Open it read-only: `duckdb -readonly runs/quickstart/sweep.duckdb`.\n",
+        "Query it read-only with `sweep sql runs/quickstart \"SELECT ...\"`, or DuckDB's Python "
+        "API: `duckdb.connect(path, read_only=True)`.\n",
     ]
     for table, (columns, key) in S.TABLES.items():
         lines.append(f"\n## `{table}`\n")
@@ -119,6 +120,15 @@ def database_page() -> str:
         lines.append("|---|---|---|")
         for name, kind in columns.items():
             lines.append(f"| `{name}` | {kind} | {_cell(S.DESCRIPTIONS[name])} |")
+    lines.append("\n## The database's bookkeeping\n")
+    lines.append("Tables the ingest keeps for itself; no result is in them.")
+    for table, book in BOOKKEEPING.items():
+        lines.append(f"\n### `{table}`\n")
+        lines.append(f"{book.doc} Key: {', '.join(f'`{k}`' for k in book.key)}.\n")
+        lines.append("| column | type | meaning |")
+        lines.append("|---|---|---|")
+        for name, (kind, meaning) in book.columns.items():
+            lines.append(f"| `{name}` | {kind} | {_cell(meaning)} |")
     return "\n".join(lines) + "\n"
 
 

@@ -54,7 +54,7 @@ def load_rows(out: Path) -> list[dict]:
     rows = read_rows(
         out,
         "SELECT t.algo, t.layers, t.n_layers, t.width, t.obs, t.train_condition, t.seed, t.model, "
-        "t.spec_json, t.status, e.*, "
+        "t.spec_json, t.status, t.resume_note, e.*, "
         f"f.{S.WORST_ROBUSTNESS} "
         "FROM evaluations e JOIN trials t USING (trial_id) "
         # the lowest robustness any falsification of the checkpoint found (eval.falsify)
@@ -120,10 +120,11 @@ class Evaluations:
 def controller_name(row: dict) -> str:
     if row["algo"] in BASELINES:
         return row["algo"]
-    running = " (running)" if row.get("status") == "running" else ""
-    return (
-        f"{row['algo']} {row['layers']} {row['obs']} seed {row['seed']} @ {row['checkpoint_step']}{running}"
-    )
+    marks = " (running)" if row.get("status") == "running" else ""
+    if row.get("resume_note"):  # its figures may not be an uninterrupted run's: said in the notes
+        marks += " (resumed*)"
+    name = f"{row['algo']} {row['layers']} {row['obs']} seed {row['seed']} @ {row['checkpoint_step']}"
+    return name + marks
 
 
 def select_best(candidates: list[dict], pid2: dict | None, rule: SelectionRule = RULE) -> tuple[dict, bool]:
@@ -313,6 +314,9 @@ def build_report(
         reevaluate(out, report, ev, test_seed)
     if rows := per_axis(report):
         report.tables["per_axis"] = rows
+    resumed = sorted({(r["trial_id"], r["resume_note"]) for r in ev.networks if r.get("resume_note")})
+    for trial_id, note in resumed:
+        report.notes.append(f"(resumed*) trial {trial_id}: {note}")
     if selected:
         report.tables["seed_spread"] = seed_spread(report.tables["selected_per_seed"], boot)
         if improvements := probability_table(report.tables["selected_per_seed"]):

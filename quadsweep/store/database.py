@@ -77,18 +77,47 @@ def _writer_lock(out: Path):
     return exclusive_lock(OutDir(out).database_lock)
 
 
+class BookkeepingTable(NamedTuple):
+    """A table of the database's own, beside the results' (``schema.TABLES``)."""
+
+    doc: str
+    columns: dict[str, tuple[str, str]]  # name -> (type, meaning)
+    key: tuple[str, ...]
+
+
+BOOKKEEPING = {
+    "meta": BookkeepingTable(
+        "The database's own facts.",
+        {"key": ("VARCHAR", "`schema_version`"), "value": ("VARCHAR", "Its value.")},
+        ("key",),
+    ),
+    "ingested": BookkeepingTable(
+        "What the last ingest saw of each trial.",
+        {
+            "trial_id": ("VARCHAR", "The trial."),
+            "fingerprint": ("VARCHAR", "Its result directory's mtime once settled, else NULL."),
+        },
+        ("trial_id",),
+    ),
+    "ingested_files": BookkeepingTable(
+        "What the last ingest loaded of each result file: a file whose size or mtime differs is "
+        "loaded again.",
+        {
+            "trial_id": ("VARCHAR", "The trial."),
+            "file": ("VARCHAR", "The file's name in `results/<trial_id>/`."),
+            "fingerprint": ("VARCHAR", "Its size and mtime, `size:mtime_ns`."),
+        },
+        ("trial_id", "file"),
+    ),
+}
+
+
 def _create(con: duckdb.DuckDBPyConnection) -> None:
-    con.execute("CREATE TABLE IF NOT EXISTS meta (key VARCHAR PRIMARY KEY, value VARCHAR)")
-    for name, (columns, key) in S.TABLES.items():
+    tables = {n: ({c: t for c, (t, _) in b.columns.items()}, b.key) for n, b in BOOKKEEPING.items()}
+    for name, (columns, key) in {**tables, **S.TABLES}.items():
         cols = ", ".join(f"{c} {t}" for c, t in columns.items())
         index = "" if name in UNINDEXED else f", PRIMARY KEY ({', '.join(key)})"
         con.execute(f"CREATE TABLE IF NOT EXISTS {name} ({cols}{index})")
-    # what was loaded: a trial's directory mtime (NULL until it settles), and each file's
-    con.execute("CREATE TABLE IF NOT EXISTS ingested (trial_id VARCHAR PRIMARY KEY, fingerprint VARCHAR)")
-    con.execute(
-        "CREATE TABLE IF NOT EXISTS ingested_files (trial_id VARCHAR, file VARCHAR, fingerprint VARCHAR, "
-        "PRIMARY KEY (trial_id, file))"
-    )
     rows = con.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchall()
     if not rows:
         con.execute("INSERT INTO meta VALUES ('schema_version', ?)", [str(S.SCHEMA_VERSION)])

@@ -1,0 +1,382 @@
+"""Render the docs' tables of measured figures from the recorded results
+(``docs/results/*.json``, written by ``bench/record.py``), so that each figure is stated
+once: in its result file.
+
+A page holds a table as a block, ``<!-- table:ID -->`` ... ``<!-- /table:ID -->``; this
+fills each block from the table function of the same ID. ``make docs`` runs it;
+``tests/test_figures.py`` fails when a block is stale or when a table of the README or of
+``docs/benchmarks.md`` states a figure that no result file holds.
+
+Usage: ``python bench/render.py [--check]`` (``--check``: exit 1 if a page would change).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "docs" / "results"
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BLOCK = re.compile(r"(<!-- table:(?P<id>[\w-]+) -->\n)(?P<body>.*?)(<!-- /table:(?P=id) -->)", re.S)
+
+
+def result(name: str) -> dict:
+    return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+def _row(*cells: object) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _table(header: list[str], rows: list[list[object]], source: str) -> str:
+    lines = [_row(*header), _row(*["---"] * len(header)), *(_row(*r) for r in rows)]
+    return "\n".join(lines) + f"\n\n{source}\n"
+
+
+def _source(name: str) -> str:
+    r = result(name)
+    when = r.get("recorded", "")[:10]
+    if r.get("provenance") == "transcribed":
+        how = f"measured {when}, transcribed from the docs of commit e67ce59"
+    else:
+        how = f"measured {when} at commit `{r['commit']}`, beside: {r.get('beside', 'nothing')}"
+    return f"Source: `docs/results/{name}.json` ({how}); `{r['command']}`."
+
+
+def verify_table() -> str:
+    """``bench/verify.py``: per controller and clause, the bound, the sampled minimum and
+    falsify's worst; the box's seconds, the split's and the tube's width ratio."""
+    r = result("verify")["result"]
+    rows = []
+    for controller in [k for k in r if isinstance(r[k], dict) and "clauses" in r[k]]:
+        c = r[controller]
+        split = next(k for k in c if k.startswith("split_") and k.endswith("_parts"))
+        n = split.split("_")[1]
+        for key, v in c["clauses"].items():
+            share = v[f"verified_share_split_{n}"]
+            rows.append(
+                [
+                    controller,
+                    key,
+                    f"{v['lower']:.4f}",
+                    v["verdict"],
+                    f"{v['sampled_min']:.4f}",
+                    f"{v['falsify_worst']:.4f}",
+                    f"{share:.0%}",
+                    c["largest_scale_verified"].get(key) or "none",
+                ]
+            )
+        rows.append(
+            [
+                controller,
+                "(the box)",
+                f"{c['box_cpu_seconds']:.1f} CPU-s",
+                f"{c['escaped_samples']} of {c['samples']} samples out",
+                "tube/spread " + ", ".join(f"{a} {x:.1f}" for a, x in c["tube_width_over_spread"].items()),
+                f"split {n}: {c[split]} parts",
+                f"{c[f'split_{n}_cpu_seconds']:.0f} CPU-s",
+                "",
+            ]
+        )
+    header = [
+        "controller",
+        "clause",
+        "lower bound",
+        "verdict",
+        "sampled min",
+        "falsify worst",
+        "verified share (split)",
+        "largest scale verified",
+    ]
+    return _table(header, rows, _source("verify"))
+
+
+def _ok(v) -> str:
+    """OK rise / offset / overshoot, from a dict or a list of three."""
+    if isinstance(v, dict):
+        v = [v["ok_rise"], v["ok_offset"], v["ok_overshoot"]]
+    return " / ".join(f"{x:g}" if x == 100 else f"{x:.2f}" for x in v)
+
+
+def _slashed(values: list) -> str:
+    return " / ".join(map(str, values))
+
+
+def _ratios(d: dict) -> str:
+    return ", ".join(f"{k.upper()} {v:.2f}" for k, v in d.items())
+
+
+def readme_table() -> str:
+    """The README's headline figures, one row per recorded result."""
+    q, qual, rob = result("quickstart")["result"], result("quality")["result"], result("robust")["result"]
+    des = result("robust-desaturate")["result"]["ok_sum_motor_failure_0.2"]
+    ev, fal, utd = result("evaluate")["result"], result("falsify")["result"], result("utd")["result"]
+    st, db, cli = result("study-sample")["result"], result("db")["result"], result("cli")["result"]
+    wind = rob["ok_sum_under_wind_3"]
+    lost = rob["points_lost_by_wind_training"]
+    u = utd["updates_per_step_at_256"]
+    rows = [
+        [
+            "`make run`: the report's best network on fresh test queries (OK rise / offset / overshoot)",
+            f"{_ok(q['best_test'])} (PID2 {_ok(q['pid2_test'])}), in {q['wall_s']} s",
+            "quickstart",
+        ],
+        [
+            "learned controllers, median of 5 seeds, test queries: TD3; SAC",
+            f"{_ok(qual['td3'])}; {_ok(qual['sac'])} (the paper's best, SAC: "
+            f"{_ok(qual['paper_best_sac'])}), {qual['td3']['train_s_per_seed']} and "
+            f"{qual['sac']['train_s_per_seed']} s of training per seed",
+            "quality",
+        ],
+        [
+            "under 3 m/s gusts, OK sum: wind-trained against nominal-trained (median of 5 seeds)",
+            f"{wind['wind_trained']} against {wind['nominal_trained']} (PID2 {wind['pid2']}); "
+            f"{lost['nominal']} points lost nominal, {lost['motor_failure']} under motor failure",
+            "robust",
+        ],
+        [
+            "under motor failure (0.2), OK sum of the recipe / PID2: plain mixer against "
+            "`allocation: desaturate`",
+            f"{des['plain']['recipe']} / {des['plain']['pid2']} against "
+            f"{des['desaturate']['recipe']} / {des['desaturate']['pid2']}",
+            "robust-desaturate",
+        ],
+        [
+            "one checkpoint's evaluation (100 queries of 20 s, all STL metrics)",
+            f"{ev['latest_s']:.2f} s (the original: {ev['original_s']:,} s)",
+            "evaluate",
+        ],
+        [
+            "falsification: CMA-ES below random search, same candidates",
+            f"{fal['cma_below_random']} of {fal['searches']} searches",
+            "falsify",
+        ],
+        [
+            "OK sum and training CPU-s per seed at 1 / 1/2 / 1/4 update per env step "
+            "([the bill](docs/bill.md#the-update-to-data-trade-off))",
+            f"TD3 {_slashed(u['td3']['ok_sum'])} in {_slashed(u['td3']['train_cpu_s'])} s; "
+            f"SAC {_slashed(u['sac']['ok_sum'])} in {_slashed(u['sac']['train_cpu_s'])} s",
+            "utd",
+        ],
+        [
+            "the whole study (`grids/paper-fast.yaml`) projected from a 1/8 sample, CPU-hours "
+            "([the bill](docs/bill.md))",
+            f"**{st['projected_cpu_h']} [95%: {st['projected_cpu_h_ci95'][0]}, "
+            f"{st['projected_cpu_h_ci95'][1]}]** (raw {st['raw_cpu_h']}), against the paper's "
+            f"{st['paper_cpu_h']:,}; its best, {st['best']['trial']}: {_ok(st['best'])}",
+            "study-sample",
+        ],
+        [
+            "the dry run's rate timed on one CPU over unbound (steps per CPU-second)",
+            _ratios(result("rate-binding")["result"]["bound_over_unbound"]),
+            "rate-binding",
+        ],
+        [
+            "training steps per CPU-second, quadsweep's SBX policies over SBX's own",
+            _ratios(result("sbx-step")["result"]["ours_over_sbx"]),
+            "sbx-step",
+        ],
+        [
+            f"the database at the paper's scale ({db['evaluations']:,} evaluations): full / no-op "
+            "ingest / report",
+            f"{db['full_ingest_s']} s / {db['noop_ingest_s']} s / {db['report_s']} s",
+            "db",
+        ],
+        ["`sweep --help`, cold", f"{cli['help_s']} s", "cli"],
+    ]
+    if (RESULTS / "verify.json").exists():
+        v = result("verify")["result"]
+        pid2 = v["pid2"]["clauses"]
+        rows.append(
+            [
+                "`sweep verify`: PID2 on the goals' box, overshoot / offset / rising bounds (rad/s)",
+                " / ".join(f"{pid2[k]['lower']:.4f}" for k in ("p.overshoot", "p.offset", "p.rising"))
+                + f" in {v['pid2']['box_cpu_seconds']:.1f} CPU-s",
+                "verify",
+            ]
+        )
+    body = [[w, m, f"[`{name}`](docs/results/{name}.json)"] for w, m, name in rows]
+    return _table(["what", "measured", "source"], body, "").rstrip() + "\n"
+
+
+def robust_table() -> str:
+    """The README's robust controllers, in the paper's layout."""
+    t = result("robust")["result"]["table"]
+    names = {"nominal": "nominal", "motor_failure": "motor failure (0.2)", "wind": "wind (3 m/s)"}
+    rows = []
+    for cond, row in t.items():
+        cells = [_ok(row[k]) for k in ("nominal_trained", "wind_trained", "mixture", "pid2")]
+        if cond == "wind":
+            cells[1] = f"**{cells[1]}**"
+        rows.append([names[cond], *cells])
+    header = ["tested under", "trained nominal", "trained under wind (1.5 m/s)", "mixture of all three"]
+    header.append("PID2")
+    return _table(header, rows, _source("robust"))
+
+
+def _span(v, unit: str = "", fmt: str = "g") -> str:
+    """A figure or the range of several runs (a list of two)."""
+    if isinstance(v, list):
+        return f"{v[0]:{fmt}}–{v[1]:{fmt}}{unit}"
+    return f"{v:{fmt}}{unit}"
+
+
+def benchmarks_table() -> str:
+    """``docs/benchmarks.md``'s table: the fast benchmarks, with their targets."""
+    env, stl, ev = result("env")["result"], result("stl")["result"], result("evaluate")["result"]
+    tr, sw, cli = result("train")["result"], result("sweep")["result"], result("cli")["result"]
+    q = result("quality")["result"]
+    algos = ("td3", "sac", "ppo", "ddpg")
+    t = q["target"]
+    rows = [
+        ["one gymnasium `step()`", _span(env["step_us"], " µs"), f"<= {env['target_step_us']} µs", "env"],
+        [
+            "the same under `wind` / nominal, same run",
+            _span(env["wind_over_nominal_step"]),
+            f"<= {env['target_ratio']}",
+            "env",
+        ],
+        [
+            "100 x 20 s PID2 rollout (compiled)",
+            f"{_span(env['rollout_100x20s_s'], ' s')} (the original: {env['original_s']} s)",
+            f"<= {env['target_rollout_s']} s",
+            "env",
+        ],
+        [
+            "the same under `wind` / nominal, interleaved",
+            _span(env["wind_over_nominal_rollout"]),
+            f"<= {env['target_ratio']}",
+            "env",
+        ],
+        ["reference / compiled rollout, same 10 episodes", _span(env["reference_over_compiled"]), "", "env"],
+        [
+            "observers, 300 (episode, axis) x 2000 samples",
+            f"{_span(stl['observers_ms'], ' ms')} (latest best {stl['latest_best_ms']} ms; the original: "
+            f"{stl['original_s']} s)",
+            f"<= {stl['target_ms']} ms",
+            "stl",
+        ],
+        [
+            "the same G/F work: RTAMT / ours",
+            f"{_span(stl['rtamt_over_ours'])} (latest {stl['latest_rtamt_over_ours']})",
+            f">= {stl['target_rtamt']}",
+            "stl",
+        ],
+        [
+            "reference / fast evaluator, 1 x 400 samples",
+            f"{_span(stl['reference_over_fast'], fmt=',')} (latest {stl['latest_reference_over_fast']:,})",
+            "",
+            "stl",
+        ],
+        ["time per sample, windows 10x longer / normal", f"{stl['windows_10x_per_sample']}", "flat", "stl"],
+        [
+            "one checkpoint's evaluation, 64x64x64x64 SAC, 100 queries",
+            f"{_span(ev['seconds'], ' s', '.2f')} (inference {ev['inference_s']} s, simulation "
+            f"{ev['simulation_s']} s, STL {ev['stl_s']} s)",
+            f"<= {ev['target_s']} s",
+            "evaluate",
+        ],
+        [
+            "SAC steps/s on our env / on a zero-cost env, same run",
+            f"{_span(tr['ours_over_zero_cost_env'], fmt='.2f')} (latest {tr['latest_steps_per_s'][0]} / "
+            f"{tr['latest_steps_per_s'][1]} steps/s)",
+            f">= {tr['target']}",
+            "train",
+        ],
+        [
+            "sweep: Ray start / per-trial orchestration overhead",
+            f"{_span(sw['ray_start_s'], ' s')} / {_span(sw['per_trial_overhead_s'], ' s')}",
+            "",
+            "sweep",
+        ],
+        [
+            "sweep: 4 trials of ~9 s, 2 workers over 1",
+            f"{sw['speedup_2_over_1']} end to end, {sw['speedup_without_start']} without the Ray start "
+            f"(the machine's 2-process ceiling: {sw['ceiling']})",
+            f">= {sw['target']}",
+            "sweep",
+        ],
+        [
+            "CLI cold start, `sweep --help`",
+            f"{cli['help_s']} s (was {cli['help_s_before']} s)",
+            f"<= {cli['target_s']} s",
+            "cli",
+        ],
+        [
+            "`sweep evaluate --controller pid2 --json` / `sweep report --format json` / `sweep status`",
+            f"{cli['evaluate_pid2_s']} s / {cli['report_json_s']} s / {cli['status_s']} s",
+            f"<= {cli['target_commands_s']} s",
+            "cli",
+        ],
+        [
+            "learned controllers (5 seeds, test queries): TD3; SAC; PPO; DDPG, median OK rise / offset / "
+            "overshoot, training s per seed",
+            "; ".join(f"{_ok(q[a])} in {q[a]['train_s_per_seed']} s" for a in algos),
+            f">= {_ok(t)} in <= {t['train_s_per_seed']} s",
+            "quality",
+        ],
+    ]
+    body = [[w, m, g, f"[`{n}`](results/{n}.json)"] for w, m, g, n in rows]
+    return _table(["what", "measured", "target", "source"], body, "").rstrip() + "\n"
+
+
+def quickstart_table() -> str:
+    """``make run``'s figures (``bench/quickstart.py``)."""
+    q = result("quickstart")["result"]
+    v, t, p = q["best_validation"], q["best_test"], q["pid2_test"]
+
+    def cols(d):
+        return [f"{d['ok_rise']:.2f}", f"{d['ok_offset']:.2f}", f"{d['ok_overshoot']:.2f}", f"{d['chatter']}"]
+
+    rows = [
+        [
+            f"the report's best network ({v['checkpoint']}), validation queries",
+            f"{q['wall_s']} s; fresh clone {q['wall_s_fresh_clone']} s",
+            *cols(v),
+        ],
+        ["the same checkpoint on fresh test queries (`--test-seed 1000`)", "", *cols(t)],
+        ["PID2, test queries", "", *cols(p)],
+    ]
+    header = ["`make run`", "wall time", "OK rise", "OK offset", "OK overshoot", "chatter"]
+    return _table(header, rows, _source("quickstart"))
+
+
+TABLES: dict[str, Callable[[], str]] = {
+    "benchmarks": benchmarks_table,
+    "quickstart": quickstart_table,
+    "verify": verify_table,
+    "readme": readme_table,
+    "robust": robust_table,
+}
+
+
+def render(text: str) -> str:
+    def fill(m: re.Match) -> str:
+        table = TABLES[m.group("id")]
+        return m.group(1) + table() + m.group(4)
+
+    return BLOCK.sub(fill, text)
+
+
+def main() -> None:
+    check = "--check" in sys.argv[1:]
+    stale = []
+    for page in PAGES:
+        text = page.read_text()
+        new = render(text)
+        if new != text:
+            stale.append(page.relative_to(ROOT))
+            if not check:
+                page.write_text(new)
+    if check and stale:
+        sys.exit(f"stale tables in {', '.join(map(str, stale))}: run `make docs`")
+    for page in stale if not check else []:
+        print(f"rendered {page}")
+
+
+if __name__ == "__main__":
+    main()

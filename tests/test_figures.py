@@ -1,0 +1,113 @@
+"""Every measured figure is stated once, in a recorded result (``docs/results/*.json``):
+the pages' rendered tables are current (``bench/render.py``), and no table of the README or
+of ``docs/benchmarks.md`` states a figure that no result file holds."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+import render  # noqa: E402  (bench/render.py)
+
+sys.path.remove(str(ROOT / "bench"))
+
+RESULTS = sorted((ROOT / "docs" / "results").glob("*.json"))
+CHECKED = [ROOT / "README.md", ROOT / "docs" / "benchmarks.md"]
+NUMBER = re.compile(r"(?<![\w.\-/])-?\d[\d,]*(?:\.\d+)?(?![\w.]*\d)(?![\w])")
+PROVENANCE = ("command", "commit", "recorded", "beside", "provenance", "result")
+
+
+def numbers(value) -> list[float]:
+    """Every number a result holds, in its values (not its keys' names)."""
+    if isinstance(value, bool):
+        return []
+    if isinstance(value, int | float):
+        return [float(value)]
+    if isinstance(value, dict):
+        return [x for v in value.values() for x in numbers(v)]
+    if isinstance(value, list):
+        return [x for v in value for x in numbers(v)]
+    return []
+
+
+def held() -> list[float]:
+    return [x for p in RESULTS for x in numbers(json.loads(p.read_text())["result"])]
+
+
+def figures(cell: str) -> list[str]:
+    """The figures a table cell states: its numbers outside code spans and links' targets."""
+    cell = re.sub(r"`[^`]*`", " ", cell)
+    cell = re.sub(r"\]\([^)]*\)", "]", cell)
+    cell = re.sub(r"\[[^\]]*\]", " ", cell)  # a link's text names a page, not a figure
+    return NUMBER.findall(cell)
+
+
+def stated_figures(page: Path) -> list[tuple[int, str]]:
+    """Each table's figures: the cells of its "measured" and "target" columns if it has
+    them, else every cell after the first; the header and the rule are not figures."""
+    out, header = [], None
+    for n, line in enumerate(page.read_text().splitlines(), 1):
+        if not line.startswith("|"):
+            header = None
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if header is None:
+            header = [c.lower() for c in cells]
+            continue
+        if set("".join(cells)) <= set("-: "):
+            continue
+        if page.name == "README.md" and header[0] == "page":
+            continue  # the table of pages
+        wanted = [i for i, h in enumerate(header) if h in ("measured", "target")] or range(1, len(cells))
+        for i in wanted:
+            if i < len(cells) and not cells[i].startswith("source"):
+                out += [(n, f) for f in figures(cells[i])]
+    return out
+
+
+def matches(text: str, pool: list[float]) -> bool:
+    value = float(text.replace(",", ""))
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    tolerance = 0.5 * 10.0**-decimals + 1e-9
+    return any(math.isclose(abs(x), abs(value), abs_tol=tolerance) for x in pool)
+
+
+def test_every_result_file_says_where_it_came_from():
+    assert RESULTS
+    for path in RESULTS:
+        record = json.loads(path.read_text())
+        missing = [k for k in PROVENANCE if k not in record]
+        assert not missing, f"{path.name}: {missing}"
+        assert record["provenance"] in ("measured", "transcribed"), path.name
+
+
+def test_the_rendered_tables_are_current():
+    stale = [p.name for p in render.PAGES if render.render(p.read_text()) != p.read_text()]
+    assert stale == [], "run `make docs`"
+
+
+@pytest.mark.parametrize("page", CHECKED, ids=lambda p: p.name)
+def test_every_figure_of_a_table_is_held_by_a_result_file(page):
+    pool = held()
+    orphans = [(n, f) for n, f in stated_figures(page) if not matches(f, pool)]
+    assert orphans == [], f"{page.name}: figures no docs/results/*.json holds (line, figure)"
+
+
+def test_the_check_catches_a_figure_no_result_holds():
+    pool = held()
+    assert not matches("123456.789", pool)
+    assert figures("`bench/x.py --json` 3.5 / 4 [page 2](x.md)") == ["3.5", "4"]
+
+
+def test_the_readme_is_short_and_its_cells_too():
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 200
+    long = [n for n, ln in enumerate(lines, 1) if ln.startswith("|") and max(map(len, ln.split("|"))) > 200]
+    assert long == [], f"README table cells over 200 characters on lines {long}"
