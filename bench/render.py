@@ -77,7 +77,7 @@ def verify_table() -> str:
                 f"{c['box_cpu_seconds']:.1f} CPU-s",
                 f"{c['escaped_samples']} of {c['samples']} samples out",
                 "tube/spread " + ", ".join(f"{a} {x:.1f}" for a, x in c["tube_width_over_spread"].items()),
-                f"split {n}: {c[split]} parts",
+                f"split {n}: {c[split]} of {n} parts used",
                 f"{c[f'split_{n}_cpu_seconds']:.0f} CPU-s",
                 "",
             ]
