@@ -49,47 +49,54 @@ def _source(name: str) -> str:
 
 def verify_table() -> str:
     """``bench/verify.py``: per controller and clause, the bound, the sampled minimum and
-    falsify's worst; the box's seconds, the split's and the tube's width ratio."""
+    falsify's worst, the verified share at each split; the box's seconds and tube ratios."""
     r = result("verify")["result"]
     rows = []
     for controller in [k for k in r if isinstance(r[k], dict) and "clauses" in r[k]]:
         c = r[controller]
-        split = next(k for k in c if k.startswith("split_") and k.endswith("_parts"))
-        n = split.split("_")[1]
+        splits = sorted(int(k.split("_")[1]) for k in c if k.startswith("split_") and k.endswith("_parts"))
+        name = Path(controller).name
         for key, v in c["clauses"].items():
-            share = v[f"verified_share_split_{n}"]
+            shares = ", ".join(f"{n}: {v[f'verified_share_split_{n}']:.0%}" for n in splits)
             rows.append(
                 [
-                    controller,
+                    name,
                     key,
-                    f"{v['lower']:.4f}",
+                    "lost" if v["lower"] is None else f"{v['lower']:.4f}",
                     v["verdict"],
                     f"{v['sampled_min']:.4f}",
                     f"{v['falsify_worst']:.4f}",
-                    f"{share:.0%}",
+                    shares,
                     c["largest_scale_verified"].get(key) or "none",
                 ]
             )
+        ratios = c["tube_width_over_spread"]
+        used = ", ".join(
+            f"{n}: {c[f'split_{n}_parts']} parts, {c[f'split_{n}_cpu_seconds']:.0f} CPU-s" for n in splits
+        )
         rows.append(
             [
-                controller,
+                name,
                 "(the box)",
                 f"{c['box_cpu_seconds']:.1f} CPU-s",
-                f"{c['escaped_samples']} of {c['samples']} samples out",
-                "tube/spread " + ", ".join(f"{a} {x:.1f}" for a, x in c["tube_width_over_spread"].items()),
-                f"split {n}: {c[split]} of {n} parts used",
-                f"{c[f'split_{n}_cpu_seconds']:.0f} CPU-s",
+                "enclosure lost"
+                if ratios is None
+                else f"{c['escaped_samples']} of {c['samples']} samples out",
+                "tube/spread "
+                + ("none" if ratios is None else ", ".join(f"{a} {x:.1f}" for a, x in ratios.items())),
+                "",
+                used,
                 "",
             ]
         )
     header = [
         "controller",
         "clause",
-        "lower bound",
+        "lower bound (one box)",
         "verdict",
         "sampled min",
         "falsify worst",
-        "verified share (split)",
+        "verified share, by split",
         "largest scale verified",
     ]
     return _table(header, rows, _source("verify"))

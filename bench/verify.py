@@ -6,17 +6,21 @@ sampler's other states at 10%), per controller:
   smallest margin of 10,000 sampled trajectories and the corners, falsify's worst
   (``--budget`` candidates per clause), the tube's width at the horizon over the sampled
   spread;
-- ``--split`` parts (64 by default): seconds and each clause's verified share;
+- ``--split`` parts (64 and 512 by default): seconds and each clause's verified share;
 - the largest box verified: the box scaled about its centre by 2^k (k from -3 to 3), the
   largest scale at which each clause is verified whole (split 1).
 
 Usage: ``python bench/verify.py [--json] [--controller pid2 --controller PATH.zip ...]
-[--split 64] [--budget 300]``; the last line is one JSON object keyed by controller.
+[--split 64] [--budget 300]``; the last line is one JSON object keyed by controller. The
+default controllers: PID1, PID2 and ``examples/controllers/td3-64x64-err3.zip``, a
+paper-level TD3 network (``grids/quickstart.yaml``'s seed 0 at 180k steps, the report's
+pick on validation queries; its safe entries only).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -38,6 +42,7 @@ from quadsweep.verify.verify import (  # noqa: E402
 )
 
 BOX = "examples/boxes/roll-step.json"
+NETWORK = "examples/controllers/td3-64x64-err3.zip"
 SCALES = tuple(2.0**k for k in range(-3, 4))
 
 
@@ -60,10 +65,7 @@ def largest_verified(target, box: Box) -> dict[str, float | None]:
     """Per clause, the largest scale of SCALES at which the whole box is verified."""
     best: dict[str, float | None] = {}
     for s in SCALES:
-        try:
-            bounds = verify(target, scaled(box, s)).bounds
-        except RuntimeError:  # a division by a range holding 0: the enclosure is lost
-            bounds = {}
+        bounds = verify(target, scaled(box, s)).bounds  # a lost enclosure bounds nothing: -inf
         for key in best.keys() | bounds.keys():
             best.setdefault(key, None)
             if bounds.get(key, 0.0) > 0:
@@ -71,36 +73,37 @@ def largest_verified(target, box: Box) -> dict[str, float | None]:
     return best
 
 
-def bench(controller: str, split: int, budget: int) -> dict:
+def bench(controller: str, split: list[int], budget: int) -> dict:
     target, preset = target_of(controller, None, None, None)
     box = load_box(BOX, preset)
     one, wall, cpu = timed(lambda: verify(target, box))
     trace = simulate(target, box, box.sample(10000))
     sampled = sampled_margins(trace)
     found = falsify_box(target, box, budget)
-    parts, split_wall, split_cpu = timed(lambda: verify(target, box, split))
+    splits = {n: timed(lambda n=n: verify(target, box, n)) for n in split}
     clauses = {}
     for key, lower in one.bounds.items():
         axis, clause = key.split(".")
         clauses[key] = {
-            "lower": round(lower, 6),
+            "lower": round(lower, 6) if math.isfinite(lower) else None,  # None: the enclosure was lost
             "verdict": "verified" if lower > 0 else "unknown",
             "sampled_min": round(float(sampled[:, AXES.index(axis), CLAUSES.index(clause)].min()), 6),
             "falsify_worst": round(found[key], 6),
-            f"verified_share_split_{split}": round(parts.verified_share[key], 4),
+            **{f"verified_share_split_{n}": round(v[0].verified_share[key], 4) for n, v in splits.items()},
         }
+    whole = one.enclosure  # None: the whole box's enclosure was lost
     return {
         "box_seconds": round(wall, 2),
         "box_cpu_seconds": round(cpu, 2),
         "clauses": clauses,
-        "escaped_samples": escapes(one.enclosure, trace),
+        "escaped_samples": escapes(whole, trace) if whole is not None else None,
         "samples": len(trace.state),
-        "tube_width_over_spread": {
-            k: round(v, 2) for k, v in tube_width_ratios(one.enclosure, trace).items()
-        },
-        f"split_{split}_parts": len(parts.parts),
-        f"split_{split}_seconds": round(split_wall, 1),
-        f"split_{split}_cpu_seconds": round(split_cpu, 1),
+        "tube_width_over_spread": (
+            None if whole is None else {k: round(v, 2) for k, v in tube_width_ratios(whole, trace).items()}
+        ),
+        **{f"split_{n}_parts": len(v[0].parts) for n, v in splits.items()},
+        **{f"split_{n}_seconds": round(v[1], 1) for n, v in splits.items()},
+        **{f"split_{n}_cpu_seconds": round(v[2], 1) for n, v in splits.items()},
         "largest_scale_verified": largest_verified(target, box),
     }
 
@@ -109,14 +112,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
     parser.add_argument("--controller", action="append", default=None, help="pid1, pid2 or PATH.zip")
-    parser.add_argument("--split", type=int, default=64)
+    parser.add_argument("--split", type=int, action="append", default=None, help="parts (repeatable)")
     parser.add_argument("--budget", type=int, default=300)
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):  # one core, as the goal states it
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     result: dict = {"box": BOX, "scales": list(SCALES)}
-    for controller in args.controller or ["pid1", "pid2"]:
-        result[controller] = bench(controller, args.split, args.budget)
+    for controller in args.controller or ["pid1", "pid2", NETWORK]:
+        result[controller] = bench(controller, args.split or [64, 512], args.budget)
     report(result, args.json)
 
 

@@ -9,6 +9,7 @@ import pytest
 
 DATA = Path(__file__).resolve().parent / "data"  # test data, with its provenance (data/README.md)
 GOLDEN = DATA / "golden" / "trajectory_cp_6"
+SMALL_TD3 = {"learning_starts": 50, "batch_size": 32, "buffer_size": 2000}  # a replay buffer of KB
 
 
 def free_port() -> int:
@@ -70,3 +71,33 @@ def tiny_sweep_db(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def golden_dir() -> Path:
     return GOLDEN
+
+
+@pytest.fixture(scope="session")
+def small_sweep(tmp_path_factory) -> tuple[Path, Path]:
+    """A real sweep on Ray of a small grid (two TD3 seeds of 300 steps, 3 checkpoints, PID2)
+    and its out dir, left as it ended: the reference the fault tests compare with. Only a
+    test marked ``ray`` may use it (it starts a runtime)."""
+    import subprocess
+    import sys
+
+    import yaml
+
+    root = tmp_path_factory.mktemp("small_sweep")
+    grid = {
+        "name": "small",
+        "axes": {"algo": ["td3"], "layers": [[8]], "seed": [0, 1]},
+        "total_steps": 300,
+        "checkpoints": 3,
+        "hyperparams": {"td3": SMALL_TD3},
+        "eval": {"queries": 3, "horizon_s": 2.0},
+        "baselines": ["pid2"],
+        "resources": {"workers": 1},
+    }
+    path = root / "grid.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    out = root / "out"
+    command = [sys.executable, "-m", "quadsweep", "run", str(path), "--out", str(out)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return path, out

@@ -14,15 +14,13 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
+from conftest import SMALL_TD3 as SMALL
 from test_pipelines import tiny_spec
 from test_resume_identity import rows
 
 from quadsweep.pipeline.trial import previous_status, run_trial
 from quadsweep.store.atomic import DiskFull
 from quadsweep.store.database import ingest, read_rows
-
-SMALL = {"learning_starts": 50, "batch_size": 32, "buffer_size": 2000}  # a replay buffer of KB
 
 
 def spec_of(**kw):
@@ -119,21 +117,10 @@ def _size_kb(out: Path) -> int:
 
 
 @pytest.mark.ray
-def test_a_sweep_on_a_filesystem_that_fills_resumes_once_there_is_room(tmp_path):
+def test_a_sweep_on_a_filesystem_that_fills_resumes_once_there_is_room(tmp_path, small_sweep):
     if os.geteuid() != 0 or shutil.which("mount") is None:
         pytest.skip("a size-limited tmpfs needs root and mount(8)")
-    grid = {
-        "name": "full",
-        "axes": {"algo": ["td3"], "layers": [[8]], "seed": [0, 1]},
-        "total_steps": 300,
-        "checkpoints": 3,
-        "hyperparams": {"td3": SMALL},
-        "eval": {"queries": 3, "horizon_s": 2.0},
-        "baselines": ["pid2"],
-        "resources": {"workers": 1},
-    }
-    path = tmp_path / "grid.yaml"
-    path.write_text(yaml.safe_dump(grid))
+    path, reference = small_sweep
     # A path too long for Ray's sockets: its session files go to the system temp dir, so
     # only the sweep's own files are on the small filesystem.
     deep = "d" * 60
@@ -146,8 +133,6 @@ def test_a_sweep_on_a_filesystem_that_fills_resumes_once_there_is_room(tmp_path)
             timeout=600,
         )
 
-    reference = tmp_path / "reference" / deep / "out"
-    assert sweep(reference).returncode == 0
     mount = tmp_path / "small"
     if not _mounted(mount, max(64, _size_kb(reference) // 2)):
         pytest.skip("this machine refuses a tmpfs mount")

@@ -373,3 +373,29 @@ def test_falsify_in_a_box_replays_and_lies_above_the_bound(tmp_path):
                            parse_box(json.loads(path.read_text())))  # fmt: skip
     for b in bounds:
         assert b.lower <= found["margins"][b.axis][b.clause]
+
+
+NETWORK = "examples/controllers/td3-64x64-err3.zip"  # a paper-level TD3 (bench/verify.py)
+
+
+def test_a_lost_enclosure_bounds_nothing_and_the_split_cuts_the_rates_first():
+    from pathlib import Path
+
+    from quadsweep.pipeline.box import load_box
+    from quadsweep.verify.verify import _spread, verify
+
+    root = Path(__file__).resolve().parent.parent
+    target, preset = target_of(str(root / NETWORK), None, None, None)
+    box = load_box(root / "examples" / "boxes" / "roll-step.json", preset)
+    whole = verify(target, box)  # this network's enclosure of the goals' box is lost
+    assert whole.enclosure is None and all(v == -math.inf for v in whole.bounds.values())
+    assert all(s == 0.0 for s in whole.verified_share.values())
+    spread = _spread(target, box)
+    names = [n for n, _, _ in box.coordinates()]
+    assert names[int(np.argmax(spread))] in ("p", "q", "r")  # the initial rates spread it most
+    result = runner.invoke(app, ["verify", "--controller", str(root / NETWORK), "--box",
+                                 str(root / "examples" / "boxes" / "roll-step.json"), "--json",
+                                 "--samples", "10"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    clauses = json.loads(result.output)["clauses"]
+    assert all(c["lower"] is None and c["verdict"] == "unknown" for c in clauses.values())

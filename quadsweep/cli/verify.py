@@ -4,6 +4,7 @@ episodes, beside the worst case a falsification finds there (:mod:`quadsweep.ver
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -60,11 +61,12 @@ def verify(
     result = run(target, the_box, split)
     trace = simulate(target, the_box, the_box.sample(samples))
     found = falsify_box(target, the_box, falsify) if falsify else {}
-    ratios = tube_width_ratios(result.enclosure, trace)
-    escaped = escapes(result.enclosure, trace)
+    whole = result.enclosure  # None: the whole box's enclosure was lost (parts may hold)
+    ratios = tube_width_ratios(whole, trace) if whole is not None else {}
+    escaped = escapes(whole, trace) if whole is not None else 0
     clauses = {
         key: {
-            "lower": lower,
+            "lower": lower if math.isfinite(lower) else None,  # None: no part's enclosure held
             "verdict": "verified" if lower > 0 else "unknown",
             "verified_share": result.verified_share[key],
             **({"falsify_worst": found[key]} if key in found else {}),
@@ -81,6 +83,8 @@ def verify(
         "samples": len(trace.state),
         "escaped_samples": escaped,
     }
+    if out is not None and whole is None:
+        raise InputError(f"--out: the whole box's enclosure was lost, so there is no tube to write to {out}")
     if out is not None:
         from quadsweep.verify.tube import tube_figure, write_tube
 
@@ -103,7 +107,12 @@ def verify(
     )
     for key, c in clauses.items():
         worst = f"{c['falsify_worst']:15.6f}" if "falsify_worst" in c else ""
-        typer.echo(f"  {key:<14}{c['lower']:14.6f}{c['verdict']:>11}{c['verified_share']:8.1%}{worst}")
+        lower = f"{c['lower']:14.6f}" if c["lower"] is not None else f"{'lost':>14}"
+        typer.echo(f"  {key:<14}{lower}{c['verdict']:>11}{c['verified_share']:8.1%}{worst}")
+    if whole is None:
+        typer.echo("  the whole box's enclosure was lost (it grew until a division met 0): a smaller box,")
+        typer.echo("  or --split, may hold")
+        return
     typer.echo(
         "  tube width at the horizon over the sampled spread: "
         + ", ".join(f"{a} {r:.2f}" for a, r in ratios.items())

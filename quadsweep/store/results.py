@@ -221,7 +221,10 @@ def trace_table(trace) -> pa.Table:
 
 
 def evaluated_steps(out: Path, trial_id: str) -> set[int]:
-    return set(step_files(out, trial_id, "evaluations")) | compacted_steps(out, trial_id, "evaluations")
+    """The checkpoints whose evaluation is whole: rows of every metric kind (a step whose
+    episode rows went, with a damaged file, is evaluated again)."""
+    held = [set(step_files(out, trial_id, k)) | compacted_steps(out, trial_id, k) for k in METRIC_KINDS]
+    return set.intersection(*held)
 
 
 def read_evaluations(out: Path, trial_id: str) -> list[dict]:

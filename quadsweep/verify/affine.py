@@ -41,6 +41,12 @@ LIBM = 4 * U64  # sin, cos: 2 ulp
 TANH32 = 8 * U32  # numpy's float32 tanh: 8 ulp of the result
 
 
+class EnclosureLost(ArithmeticError):
+    """The enclosure grew past what the model can be evaluated on (a division by a range
+    holding 0, more symbols than its capacity): no bound holds for the box, which is not
+    a bug; a smaller box may be enclosed."""
+
+
 class Symbols:
     """The shared noise symbols of one enclosure: a fixed capacity, handed out in order."""
 
@@ -50,7 +56,7 @@ class Symbols:
 
     def fresh(self) -> int:
         if self.count >= self.capacity:
-            raise RuntimeError(f"the enclosure needs more than {self.capacity} noise symbols")
+            raise EnclosureLost(f"the enclosure needs more than {self.capacity} noise symbols")
         self.count += 1
         return self.count - 1
 
@@ -297,7 +303,7 @@ def reciprocal(a: Affine) -> Affine:
     """``1 / a``; its range must not hold 0."""
     box = a.interval()
     if box.lo <= 0.0 <= box.hi:
-        raise RuntimeError(f"a division by a quantity in [{box.lo:g}, {box.hi:g}], which holds 0")
+        raise EnclosureLost(f"a division by a quantity in [{box.lo:g}, {box.hi:g}], which holds 0")
     return mean_value(a, inverse_range, inverse_slope_range, 0.0)
 
 

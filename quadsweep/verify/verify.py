@@ -5,13 +5,15 @@ the worst case a falsification finds in the same box: the true worst lies betwee
 |---|---|
 | enclose | the box's every trajectory, sample by sample (:mod:`quadsweep.verify.closed_loop`) |
 | bound | each clause's margin from below (:mod:`quadsweep.verify.margins`): verified when positive |
-| split | ``--split N``: bisect a part not yet settled across its widest coordinate (relative |
-| | to the box's), until every part is settled or N parts are spent |
+| split | ``--split N``: bisect the largest part not yet settled across the coordinate that |
+| | spreads the simulated rates most, until every part is settled or N parts are spent |
 | check | simulate sampled trajectories of the box and hold them against the enclosure |
 
 A part is settled for a clause when the clause is verified there, or when the trajectory
 from the part's centre violates it (splitting cannot verify a clause that a point of the
-part breaks: that is falsification's to show, not a verifier's).
+part breaks: that is falsification's to show, not a verifier's). A part whose enclosure is
+lost (it grew until a division met 0) bounds nothing: its clauses are unknown, and it is
+split like any other.
 """
 
 from __future__ import annotations
@@ -25,10 +27,12 @@ from typing import NamedTuple
 import numpy as np
 
 from quadsweep.env.params import SUBSTEPS
+from quadsweep.env.params import StateIndex as SI
 from quadsweep.env.rollout import Disturbances, Trace, rollout
 from quadsweep.errors import InputError
 from quadsweep.pipeline.box import AXES, Box
 from quadsweep.stl.observers import CLAUSES, plateau_margins
+from quadsweep.verify.affine import EnclosureLost
 from quadsweep.verify.closed_loop import SOUND, Enclosure, Loop, NetworkLoop, Ops, PidLoop, enclose
 from quadsweep.verify.margins import ClauseBound, clause_bounds
 
@@ -108,7 +112,7 @@ class Verification(NamedTuple):
     bounds: dict[str, float]  # axis.clause -> the lowest bound over the parts
     verified_share: dict[str, float]  # axis.clause -> share of the box's volume verified
     parts: list[Part]
-    enclosure: Enclosure  # of the whole box (the tube a figure draws)
+    enclosure: Enclosure | None  # of the whole box (the tube a figure draws); None: lost
     seconds: float
 
 
@@ -125,9 +129,16 @@ def _key(b: ClauseBound) -> str:
     return f"{b.axis}.{b.clause}"
 
 
-def _evaluate(target: Target, box: Box, reference: Box, ops: Ops, stl_preset: str) -> tuple[Part, Enclosure]:
-    enc = enclose(target.make_loop, box, ops)
-    bounds = clause_bounds(enc, box, stl_preset)
+def _evaluate(
+    target: Target, box: Box, reference: Box, ops: Ops, stl_preset: str
+) -> tuple[Part, Enclosure | None]:
+    """A part's bounds; a part whose enclosure is lost bounds nothing (-inf: unknown)."""
+    try:
+        enc = enclose(target.make_loop, box, ops)
+        bounds = clause_bounds(enc, box, stl_preset)
+    except EnclosureLost:
+        enc = None
+        bounds = [ClauseBound(AXES[a], c, -math.inf) for a in box.stepped_axes for c in CLAUSES]
     centre = sampled_margins(simulate(target, box, np.full((1, len(box.coordinates())), 0.5)), stl_preset)[0]
     refuted = {
         _key(b) for b in bounds if centre[AXES.index(b.axis), CLAUSES.index(b.clause)] < 0 and b.lower <= 0
@@ -135,15 +146,27 @@ def _evaluate(target: Target, box: Box, reference: Box, ops: Ops, stl_preset: st
     return Part(box, bounds, refuted, _volume(box, reference)), enc
 
 
-def _bisect(box: Box, reference: Box) -> tuple[Box, Box]:
-    """Two halves across the coordinate widest relative to the reference box's."""
+def _spread(target: Target, box: Box) -> list[float]:
+    """Per coordinate, how far apart the rates end up from its two ends (the others at the
+    centre): the largest difference over the samples, simulated; 0 for a point."""
     coords = box.coordinates()
-    ref = reference.coordinates()
-    widths = [
-        (hi - lo) / (rhi - rlo) if rhi > rlo else 0.0
-        for (_, lo, hi), (_, rlo, rhi) in zip(coords, ref, strict=True)
-    ]
-    i = int(np.argmax(widths))
+    varying = [i for i, (_, lo, hi) in enumerate(coords) if hi > lo]
+    points = np.full((2 * len(varying), len(coords)), 0.5)
+    for n, i in enumerate(varying):
+        points[2 * n, i], points[2 * n + 1, i] = 0.0, 1.0
+    trace = simulate(target, box, points)
+    rates = np.stack([trace.p, trace.q, trace.r], axis=-1)
+    spread = [0.0] * len(coords)
+    for n, i in enumerate(varying):
+        spread[i] = float(np.abs(rates[2 * n] - rates[2 * n + 1]).max())
+    return spread
+
+
+def _bisect(target: Target, box: Box) -> tuple[Box, Box]:
+    """Two halves across the coordinate that spreads the rates most (:func:`_spread`): the
+    one an enclosure is widest in, whatever its units."""
+    coords = box.coordinates()
+    i = int(np.argmax(_spread(target, box)))
     ranges = [(lo, hi) for _, lo, hi in coords]
     lo, hi = ranges[i]
     mid = 0.5 * lo + 0.5 * hi
@@ -172,7 +195,7 @@ def verify(
             break
         widest = max(open_parts, key=lambda p: p.volume)
         parts.remove(widest)
-        for half in _bisect(widest.box, box):
+        for half in _bisect(target, widest.box):
             parts.append(_evaluate(target, half, box, ops, stl_preset)[0])
     bounds = {k: min(b.lower for p in parts for b in p.bounds if _key(b) == k) for k in keys}
     share = {k: sum(p.volume for p in parts for b in p.bounds if _key(b) == k and b.lower > 0) for k in keys}
@@ -205,7 +228,7 @@ def tube_width_ratios(enc: Enclosure, trace: Trace) -> dict[str, float]:
     """Per rate: the tube's width at the horizon over the sampled trajectories' spread there."""
     out = {}
     for a, name in enumerate(AXES):
-        i = 7 + a
+        i = SI.P + a
         spread = float(trace.state[:, len(enc.t) - 1, i].max() - trace.state[:, len(enc.t) - 1, i].min())
         width = float(enc.hi[-1, i] - enc.lo[-1, i])
         out[name] = width / spread if spread > 0 else math.inf
