@@ -80,7 +80,7 @@ def test_damaged_files_are_named_and_re_created_and_nothing_else_is_lost(small_s
     assert json.loads(sweep("status", str(out), "--json").stdout)["damaged"] == []
     assert read_rows(out, ROWS) == read_rows(clean, ROWS)
     episodes = "SELECT * FROM episodes ORDER BY ALL"
-    assert read_rows(out, episodes) == read_rows(clean, episodes)
+    assert list(map(repr, read_rows(out, episodes))) == list(map(repr, read_rows(clean, episodes)))  # NaN
     assert read_rows(out, "SELECT status, count(*) AS n FROM trials GROUP BY 1") == [
         {"status": "completed", "n": 3}
     ]
