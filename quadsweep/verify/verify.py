@@ -6,7 +6,8 @@ the worst case a falsification finds in the same box: the true worst lies betwee
 | enclose | the box's every trajectory, sample by sample (:mod:`quadsweep.verify.closed_loop`) |
 | bound | each clause's margin from below (:mod:`quadsweep.verify.margins`): verified when positive |
 | split | ``--split N``: bisect the largest part not yet settled across the coordinate that |
-| | spreads the simulated rates most, until every part is settled or N parts are spent |
+| | weighs most in its enclosed rates (or, lost, spreads its simulated rates most), until |
+| | every part is settled or N parts are spent |
 | check | simulate sampled trajectories of the box and hold them against the enclosure |
 
 A part is settled for a clause when the clause is verified there, or when the trajectory
@@ -105,6 +106,7 @@ class Part(NamedTuple):
     bounds: list[ClauseBound]
     refuted: set[str]  # clauses (axis.clause) the part's centre trajectory violates
     volume: float
+    cut: int  # the coordinate a bisection of the part cuts (:func:`_cut`)
 
 
 class Verification(NamedTuple):
@@ -143,7 +145,7 @@ def _evaluate(
     refuted = {
         _key(b) for b in bounds if centre[AXES.index(b.axis), CLAUSES.index(b.clause)] < 0 and b.lower <= 0
     }
-    return Part(box, bounds, refuted, _volume(box, reference)), enc
+    return Part(box, bounds, refuted, _volume(box, reference), _cut(target, box, enc)), enc
 
 
 def _spread(target: Target, box: Box) -> list[float]:
@@ -162,11 +164,25 @@ def _spread(target: Target, box: Box) -> list[float]:
     return spread
 
 
-def _bisect(target: Target, box: Box) -> tuple[Box, Box]:
-    """Two halves across the coordinate that spreads the rates most (:func:`_spread`): the
-    one an enclosure is widest in, whatever its units."""
+def _cut(target: Target, box: Box, enc: Enclosure | None) -> int:
+    """The coordinate to cut: the one whose symbol weighs most in the enclosed rates of the
+    stepped axes (the first symbols are the box's varying coordinates, in order); where the
+    enclosure was lost, the one that spreads the simulated rates most (:func:`_spread`)."""
     coords = box.coordinates()
-    i = int(np.argmax(_spread(target, box)))
+    varying = [i for i, (_, lo, hi) in enumerate(coords) if hi > lo]
+    if enc is None:
+        return int(np.argmax(_spread(target, box)))
+    weight = np.zeros(len(varying))
+    for rates in enc.rates:
+        for a in box.stepped_axes:
+            weight = np.maximum(weight, np.abs(rates[a].g[: len(varying)]))
+    return varying[int(np.argmax(weight))]
+
+
+def _bisect(part: Part) -> tuple[Box, Box]:
+    """Two halves of a part across its coordinate to cut."""
+    box, i = part.box, part.cut
+    coords = box.coordinates()
     ranges = [(lo, hi) for _, lo, hi in coords]
     lo, hi = ranges[i]
     mid = 0.5 * lo + 0.5 * hi
@@ -195,7 +211,7 @@ def verify(
             break
         widest = max(open_parts, key=lambda p: p.volume)
         parts.remove(widest)
-        for half in _bisect(target, widest.box):
+        for half in _bisect(widest):
             parts.append(_evaluate(target, half, box, ops, stl_preset)[0])
     bounds = {k: min(b.lower for p in parts for b in p.bounds if _key(b) == k) for k in keys}
     share = {k: sum(p.volume for p in parts for b in p.bounds if _key(b) == k and b.lower > 0) for k in keys}
