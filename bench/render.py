@@ -57,7 +57,7 @@ def verify_table() -> str:
         splits = sorted(int(k.split("_")[1]) for k in c if k.startswith("split_") and k.endswith("_parts"))
         name = Path(controller).name
         for key, v in c["clauses"].items():
-            shares = ", ".join(f"{n}: {v[f'verified_share_split_{n}']:.0%}" for n in splits)
+            shares = " / ".join(f"{v[f'verified_share_split_{n}']:.0%}" for n in splits)
             rows.append(
                 [
                     name,
@@ -71,8 +71,11 @@ def verify_table() -> str:
                 ]
             )
         ratios = c["tube_width_over_spread"]
-        used = ", ".join(
-            f"{n}: {c[f'split_{n}_parts']} parts, {c[f'split_{n}_cpu_seconds']:.0f} CPU-s" for n in splits
+        used = (
+            " / ".join(str(c[f"split_{n}_parts"]) for n in splits)
+            + " parts in "
+            + " / ".join(f"{c[f'split_{n}_cpu_seconds']:.0f}" for n in splits)
+            + " CPU-s"
         )
         rows.append(
             [
@@ -96,7 +99,7 @@ def verify_table() -> str:
         "verdict",
         "sampled min",
         "falsify worst",
-        "verified share, by split",
+        "verified share, split " + " / ".join(map(str, splits)),
         "largest scale verified",
     ]
     return _table(header, rows, _source("verify"))

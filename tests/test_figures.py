@@ -76,7 +76,8 @@ def matches(text: str, pool: list[float]) -> bool:
     value = float(text.replace(",", ""))
     decimals = len(text.split(".")[1]) if "." in text else 0
     tolerance = 0.5 * 10.0**-decimals + 1e-9
-    return any(math.isclose(abs(x), abs(value), abs_tol=tolerance) for x in pool)
+    # a share may be shown as a percentage
+    return any(math.isclose(abs(x), abs(value), abs_tol=tolerance) for v in pool for x in (v, 100 * v))
 
 
 def test_every_result_file_says_where_it_came_from():
