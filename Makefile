@@ -24,7 +24,7 @@ $(STAMP): pyproject.toml
 
 # Two processes: the Ray tests one after another in one, everything else in the other.
 test: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadgroup
+	$(PY) -m pytest -n 2 --dist loadgroup --durations=25
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
