@@ -19,14 +19,20 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+# Ray tests that time nothing (no kill at a checkpoint, no overlap of trials asserted): they
+# may share the machine with another runtime, as the docs' examples already do.
+UNTIMED_RAY_MODULES = ("test_damaged_files", "test_disk_full", "test_falsify")
+
+
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (``make test``: two processes, ``--dist loadgroup``) the tests that
-    start a Ray runtime (marked ``ray``) share one process and run one after another, as they
-    would alone: two runtimes at once on two cores would starve each other's trials. The
-    rest run beside them in the other process."""
+    start a Ray runtime (marked ``ray``) and time what it does (kills at a checkpoint, trials
+    overlapping) share one process and run one after another, as they would alone. The
+    untimed ones form a second group, which runs beside the first with the rest."""
     for item in items:
         if item.get_closest_marker("ray"):
-            item.add_marker(pytest.mark.xdist_group("ray"))
+            untimed = item.module.__name__ in UNTIMED_RAY_MODULES
+            item.add_marker(pytest.mark.xdist_group("ray-untimed" if untimed else "ray"))
 
 
 @pytest.fixture(scope="session", autouse=True)
