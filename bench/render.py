@@ -334,7 +334,7 @@ def benchmarks_table() -> str:
     rows.append(
         ["`make test` on a clean clone, install included",
          f"{cc['total_min']} min ({cc['passed']} passed, {cc['skipped']} skipped, {cc['failed']} failed)",
-         f"<= {cc['target_min']} min", "clean-clone"]
+         "<= 12 min", "clean-clone"]
     )  # fmt: skip
     if (RESULTS / "resume.json").exists():
         rs = result("resume")["result"]
@@ -342,7 +342,7 @@ def benchmarks_table() -> str:
             ["resume states of the quickstart recipe's trial (TD3 64x64, 240k steps): their saves' share of "
              "the training time, the largest state",
              f"{rs['save_share_of_training_wall']:.1%} ({rs['resume_states']} saves, {rs['save_wall_s']} of "
-             f"{rs['train_wall_s']} s); {rs['largest_state_mb']} MB", "at most a tenth", "resume"]
+             f"{rs['train_wall_s']} s); {rs['largest_state_mb']} MB", "<= 10%", "resume"]
         )  # fmt: skip
     body = [[w, m, g, f"[`{n}`](results/{n}.json)"] for w, m, g, n in rows]
     return _table(["what", "measured", "target", "source"], body, "").rstrip() + "\n"

@@ -50,8 +50,8 @@ def figures(cell: str) -> list[str]:
 
 
 def stated_figures(page: Path) -> list[tuple[int, str]]:
-    """Each table's figures: the cells of its "measured" and "target" columns if it has
-    them, else every cell after the first; the header and the rule are not figures."""
+    """Each table's figures: the cells of its "measured" column if it has one, else every
+    cell after the first (a target is a goal, not a figure); not the header or the rule."""
     out, header = [], None
     for n, line in enumerate(page.read_text().splitlines(), 1):
         if not line.startswith("|"):
@@ -65,7 +65,7 @@ def stated_figures(page: Path) -> list[tuple[int, str]]:
             continue
         if page.name == "README.md" and header[0] == "page":
             continue  # the table of pages
-        wanted = [i for i, h in enumerate(header) if h in ("measured", "target")] or range(1, len(cells))
+        wanted = [i for i, h in enumerate(header) if h == "measured"] or range(1, len(cells))
         for i in wanted:
             if i < len(cells) and not cells[i].startswith("source"):
                 out += [(n, f) for f in figures(cells[i])]
