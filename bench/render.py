@@ -51,10 +51,14 @@ def verify_table() -> str:
     """``bench/verify.py``: per controller and clause, the bound, the sampled minimum and
     falsify's worst, the verified share at each split; the box's seconds and tube ratios."""
     r = result("verify")["result"]
+    controllers = [k for k in r if isinstance(r[k], dict) and "clauses" in r[k]]
+    # every controller of one run is split alike
+    splits = sorted(
+        int(k.split("_")[1]) for k in r[controllers[0]] if k.startswith("split_") and k.endswith("_parts")
+    )
     rows = []
-    for controller in [k for k in r if isinstance(r[k], dict) and "clauses" in r[k]]:
+    for controller in controllers:
         c = r[controller]
-        splits = sorted(int(k.split("_")[1]) for k in c if k.startswith("split_") and k.endswith("_parts"))
         name = Path(controller).name
         for key, v in c["clauses"].items():
             shares = " / ".join(f"{v[f'verified_share_split_{n}']:.0%}" for n in splits)

@@ -399,3 +399,20 @@ def test_a_lost_enclosure_bounds_nothing_and_the_split_cuts_the_rates_first():
     assert result.exit_code == 0, result.output
     clauses = json.loads(result.output)["clauses"]
     assert all(c["lower"] is None and c["verdict"] == "unknown" for c in clauses.values())
+
+
+def test_the_horizon_option_lengthens_the_enclosure():
+    from pathlib import Path
+
+    from quadsweep.pipeline.box import load_box
+    from quadsweep.verify.verify import verify
+
+    box_path = Path(__file__).resolve().parent.parent / "examples" / "boxes" / "roll-step.json"
+    target, preset = target_of("pid2", None, None, None)
+    box = load_box(box_path, preset)
+    longer = verify(target, box._replace(horizon_s=1.0)).enclosure
+    assert longer.t[-1] >= 1.0 - 0.011 > verify(target, box).enclosure.t[-1]
+    result = runner.invoke(app, ["verify", "--controller", "pid2", "--box", str(box_path), "--horizon", "1.0",
+                                 "--samples", "10", "--json"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["box"]["horizon_s"] == 1.0

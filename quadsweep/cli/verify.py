@@ -58,6 +58,8 @@ def verify(
         )
     if samples < 1:
         raise InputError(f"--samples: {samples}; expected at least 1")
+    if horizon is not None:
+        the_box = the_box._replace(horizon_s=horizon)
     result = run(target, the_box, split)
     trace = simulate(target, the_box, the_box.sample(samples))
     found = falsify_box(target, the_box, falsify) if falsify else {}

@@ -58,12 +58,15 @@ class Box(NamedTuple):
     condition: str
     loss: tuple[float, float]  # motor 1's lost share of its maximum (0, 0 nominal)
     model: str
+    horizon_s: float | None = None  # enclose this long (``--horizon``); None: the window's
 
     @property
     def horizon(self) -> float:
-        """The plateau's stability window and two samples past it, on the control grid."""
+        """The plateau's stability window and two samples past it, or ``horizon_s`` if
+        longer, on the control grid."""
         window = observer_params("published")["T"]
-        k = math.ceil((self.plateau_start + window + 2 * SIM_DT) / CONTROL_DT - 1e-9)
+        end = max(self.plateau_start + window + 2 * SIM_DT, self.horizon_s or 0.0)
+        k = math.ceil(end / CONTROL_DT - 1e-9)
         return round(k * CONTROL_DT, 10)
 
     @property
@@ -93,6 +96,7 @@ class Box(NamedTuple):
             "plateau_start": self.plateau_start,
             "condition": cond,
             "model": self.model,
+            **({"horizon_s": self.horizon_s} if self.horizon_s is not None else {}),
         }
 
     # --- the concrete episodes of the box (for falsification and containment) ---
