@@ -33,9 +33,9 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 from quadsweep.dashboards.tables import build_report  # noqa: E402
 from quadsweep.env.conditions import Condition  # noqa: E402
+from quadsweep.pipeline.algorithms import OFF_POLICY  # noqa: E402
 from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
 from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
-from quadsweep.pipeline.train import OFF_POLICY  # noqa: E402
 from quadsweep.pipeline.trial import checkpoint_controller  # noqa: E402
 from quadsweep.store import schema as S  # noqa: E402
 from quadsweep.store.database import open_readonly  # noqa: E402
@@ -44,6 +44,8 @@ from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the level, nominal
+# The paper's best rows (OK rise, offset, overshoot), selected on its test queries.
+PAPER_BEST = {"sac": (97.35, 99.54, 96.55), "ddpg": (99.05, 98.59, 98.21)}
 OK = S.OK_COLUMNS
 COLUMNS = (*OK, S.CHATTER)
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", S.CHATTER: "chatter"}
@@ -159,19 +161,20 @@ def main() -> None:
         selected = [r for r in build_report(out).tables.get("selected_per_seed", []) if r["trial_id"] in ours]
         con = open_readonly(out)
         try:
-            rel = con.execute("SELECT t.trial_id, t.spec_json, t.train_wall_s FROM trials t")
-            trials = {r[0]: (r[1], r[2]) for r in rel.fetchall()}
+            rel = con.execute("SELECT t.trial_id, t.spec_json, t.train_wall_s, t.train_cpu_s FROM trials t")
+            trials = {r[0]: (r[1], r[2], r[3]) for r in rel.fetchall()}
         finally:
             con.close()
         conditions = grid.trials[0].eval.test_conditions if grid.trials else ()
         recipes: dict[str, dict] = {}
         for row in selected:
-            spec_json, wall = trials[row["trial_id"]]
+            spec_json, wall, cpu = trials[row["trial_id"]]
             full = {**row, "spec_json": spec_json}
             entry = recipes.setdefault(
-                row["recipe"], {"walls": [], "by_condition": {}, "trained": row["condition"]}
+                row["recipe"], {"walls": [], "cpus": [], "by_condition": {}, "trained": row["condition"]}
             )
             entry["walls"].append(wall)
+            entry["cpus"].append(cpu)
             for cond in conditions:
                 metrics = on_test_queries(out, full, cond, args.test_seed)
                 entry["by_condition"].setdefault(cond.name, []).append(metrics)
@@ -186,6 +189,9 @@ def main() -> None:
         summary: dict = {
             "seeds": len(entry["walls"]),
             "train_wall_s_median": statistics.median(entry["walls"]),
+            # the whole trial's training CPU (checkpoint work excluded): the per-seed bill
+            "train_cpu_s_median": round(statistics.median(entry["cpus"]), 1),
+            "train_cpu_s_max": round(max(entry["cpus"]), 1),
         }
         raw = {
             cond: {c: spread([r[c] for r in rows]) for c in COLUMNS}
@@ -199,6 +205,14 @@ def main() -> None:
         if entry["trained"] == "nominal" and "nominal" in raw:
             med = raw["nominal"]  # judged before rounding
             summary["reaches_target"] = all(med[c]["median"] >= t for c, t in TARGET.items())
+            summary["reaches_paper_sac"] = all(
+                med[c]["median"] >= v for c, v in zip(OK, PAPER_BEST["sac"], strict=True)
+            )
+            # the paper's best rows, SAC's and DDPG's: the better of the two in every column
+            best = [max(rows) for rows in zip(*PAPER_BEST.values(), strict=True)]
+            summary["reaches_paper_best"] = all(
+                med[c]["median"] >= v for c, v in zip(OK, best, strict=True)
+            )
         result["recipes"][label] = summary
     if not args.json:
         _print_table(result)

@@ -51,8 +51,11 @@ def test_an_old_layout_checkpoint_upgrades_and_evaluates_to_its_recorded_figures
     assert metrics["mean_reward"] == pytest.approx(want["mean_reward"], rel=1e-6)
 
 
-@pytest.mark.parametrize("backend", ["sb3", "sbx"])
-@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+@pytest.mark.parametrize(
+    ("backend", "algo"),
+    [(b, a) for b in ("sb3", "sbx") for a in ("sac", "td3", "ppo")]
+    + [("sbx", a) for a in ("crossq", "tqc", "droq")],
+)
 def test_the_safe_actor_acts_as_the_model_does(backend, algo):
     spec = tiny_spec(algo, backend=backend, layers=(16, 8))
     model = build_model(spec, make_env(spec))

@@ -101,10 +101,11 @@ def test_every_grid_in_the_readme_and_docs_parses():
 
 def test_a_documented_bad_key_gets_the_documented_one_line_error():
     text = (DOCS / "grids.md").read_text()
-    assert "`axes.algo[0]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo`" in text
+    expected = "axes.algo[0]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo, crossq, tqc, droq"
+    assert f"`{expected}`" in text
     assert (
         field_error("axes.algo", ["sax"])
-        == "axes.algo[0]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo"
+        == "axes.algo[0]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo, crossq, tqc, droq"
     )
 
 

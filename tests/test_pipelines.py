@@ -13,6 +13,7 @@ import pytest
 
 from quadsweep.pipeline.evaluate import evaluate_controller, load_policy
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+from quadsweep.pipeline.train import ALGO_CLASSES
 from quadsweep.pipeline.trial import previous_train_time, run_trial, trial_paths
 from quadsweep.store import schema as S
 from quadsweep.store.database import ingest, open_readonly
@@ -24,6 +25,10 @@ TINY = {
     "td3": {"learning_starts": 50, "batch_size": 32},
     "ddpg": {"learning_starts": 50, "batch_size": 32},
     "ppo": {"n_steps": 50, "batch_size": 25, "n_epochs": 2},
+    # SBX only; small critics (CrossQ's default is 1024x1024), DroQ's 20 updates cut to 2
+    "crossq": {"learning_starts": 50, "batch_size": 32, "critic_layers": [16, 16]},
+    "tqc": {"learning_starts": 50, "batch_size": 32},
+    "droq": {"learning_starts": 50, "batch_size": 32, "gradient_steps": 2, "policy_delay": 2},
 }
 
 
@@ -165,14 +170,15 @@ def test_a_crash_between_the_resume_states_renames_resumes_from_the_previous_sta
     assert not list(ckpt.glob("*.pkl"))
 
 
-@pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo"])
+@pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo", "crossq", "tqc", "droq"])
 def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeypatch, algo):
     from typer.testing import CliRunner
 
     from quadsweep.cli.app import app
 
     spec = tiny_spec(algo, total_steps=300, checkpoints=3, backend="sbx")
-    assert spec.trial_id != tiny_spec(algo, total_steps=300, checkpoints=3).trial_id  # another trial
+    if algo in ALGO_CLASSES:  # an algorithm on both backends: two trials
+        assert spec.trial_id != tiny_spec(algo, total_steps=300, checkpoints=3).trial_id
     undo = killed_after_checkpoint(monkeypatch, 200)
     with pytest.raises(KeyboardInterrupt):
         run_trial(spec, tmp_path)
@@ -208,14 +214,14 @@ def learning_rates(model) -> tuple[float, float]:
     """The actor's and the critic's learning rate a model trains with now (either backend)."""
     policy = model.policy
     if hasattr(policy, "actor_state"):  # SBX: the rate injected into each optimizer's state
-        return tuple(
-            float(s.opt_state.hyperparams["learning_rate"]) for s in (policy.actor_state, policy.qf_state)
-        )
+        critic = getattr(policy, "qf_state", None) or policy.qf1_state  # TQC: two critic states
+        return tuple(float(s.opt_state.hyperparams["learning_rate"]) for s in (policy.actor_state, critic))
     return model.actor.optimizer.param_groups[0]["lr"], model.critic.optimizer.param_groups[0]["lr"]
 
 
 @pytest.mark.parametrize(
-    ("backend", "algo"), [("sb3", "td3"), ("sbx", "td3"), ("sbx", "ddpg"), ("sbx", "sac")]
+    ("backend", "algo"),
+    [("sb3", "td3"), ("sbx", "td3"), ("sbx", "ddpg"), ("sbx", "sac"), ("sbx", "crossq"), ("sbx", "tqc")],
 )
 def test_a_linear_learning_rate_falls_to_zero_through_a_resume(tmp_path, backend, algo):
     from quadsweep.pipeline.train import train

@@ -1,7 +1,7 @@
 """A resumed trial is its uninterrupted run to the bit (``quadsweep.pipeline.resume``): killed
 before its first checkpoint, between two, or right after one, it resumes to the same
-evaluation rows, for SBX's TD3 and SAC and SB3's SAC and PPO; a resume under other code says
-so in the trial's row."""
+evaluation rows, for SBX's TD3, SAC and CrossQ (its batch statistics too) and SB3's SAC and
+PPO; a resume under other code says so in the trial's row."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from quadsweep.store.outdir import OutDir
 
 # Wall-clock columns: the only ones a resume may change.
 TIMING = {"simulate_s", "stl_s"}
-CASES = [("sbx", "td3"), ("sbx", "sac"), ("sb3", "sac"), ("sb3", "ppo")]
+CASES = [("sbx", "td3"), ("sbx", "sac"), ("sb3", "sac"), ("sb3", "ppo"), ("sbx", "crossq")]
 
 
 def spec_of(backend: str, algo: str):

@@ -29,16 +29,23 @@ def parameters(model) -> dict[str, np.ndarray]:
     for name in ("qf_state", "vf_state"):
         if hasattr(policy, name):
             states[name] = getattr(policy, name)
+    # CrossQ's running statistics too: they are what its actor acts with
+    trees = {
+        f"{name}/{part}": getattr(state, part)
+        for name, state in states.items()
+        for part in ("params", "batch_stats")
+        if hasattr(state, part)
+    }
     return {
         f"{name}/{jax.tree_util.keystr(path)}": np.asarray(leaf)
-        for name, state in states.items()
-        for path, leaf in jax.tree_util.tree_leaves_with_path(state.params)
+        for name, tree in trees.items()
+        for path, leaf in jax.tree_util.tree_leaves_with_path(tree)
     }
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    algo=st.sampled_from(["ppo", "sac", "td3", "ddpg"]),
+    algo=st.sampled_from(["ppo", "sac", "td3", "ddpg", "crossq", "tqc", "droq"]),
     seed=st.integers(0, 2**16),
     schedule=st.sampled_from(["constant", "linear"]),
 )
@@ -62,7 +69,7 @@ def test_the_fast_policy_trains_as_sbx_does_to_the_bit(algo, seed, schedule):
         )
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "crossq", "tqc", "droq"])
 def test_a_fast_checkpoint_loads_back_into_the_fast_policy(tmp_path, algo):
     spec = tiny_spec(algo, backend="sbx")
     model = trained(spec, fast=True)

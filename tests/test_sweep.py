@@ -127,7 +127,7 @@ def test_lr_schedule_is_a_top_level_field_or_an_axis_of_a_block():
     [
         (
             {"name": "g", "axes": {"algo": ["sac", "td3", "sax"]}},
-            "axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo",
+            "axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo, crossq, tqc, droq",
         ),
         (
             {"name": "g", "axes": {"algo": ["sac"], "layers": [[16, -1]]}},
@@ -196,7 +196,7 @@ def test_cli_rejects_a_bad_grid_without_traceback_or_output(tmp_path):
     result = runner.invoke(app, ["run", str(bad), "--out", str(out)])
     assert result.exit_code == 2
     assert result.output.strip() == (
-        "error: axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo"
+        "error: axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo, crossq, tqc, droq"
     )
     assert not out.exists()
     broken = tmp_path / "broken.yaml"

@@ -34,7 +34,9 @@ def _layers(text: str) -> list[int]:
 @reports_bad_input
 def train_command(
     config: Path | None = typer.Option(None, help="YAML with trial fields (flags override it)"),
-    algo: str | None = typer.Option(None, help="sac, td3, ddpg, ppo (or pid1, pid2: no training)"),
+    algo: str | None = typer.Option(
+        None, help="sac, td3, ddpg, ppo; crossq, tqc, droq on backend sbx (or pid1, pid2: no training)"
+    ),
     layers: str | None = typer.Option(None, help="hidden layer widths, e.g. 32,32"),
     obs: str | None = typer.Option(
         None, help="a base set (err3, rates_err6, ...) then +features: err3+wind+failure"

@@ -39,6 +39,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from quadsweep.errors import InputError
+from quadsweep.pipeline.algorithms import ALGORITHMS, ActorKind, algorithm
 
 FORMAT = 1
 META_ENTRY = "quadsweep.json"
@@ -62,7 +63,15 @@ ACTIVATIONS = ("relu", "tanh")
 OUTPUTS = ("tanh", "identity")  # after the last layer: squashed (TD3, DDPG, SAC) or PPO's mean
 # The policy class's module in ``data`` -> algorithm (PPO's torch policy lives in ``common``;
 # a DDPG zip reads as TD3: the same policy class).
-_MODULE_ALGOS = {"sac": "sac", "td3": "td3", "ddpg": "ddpg", "ppo": "ppo", "common": "ppo"}
+_MODULE_ALGOS = {
+    "sac": "sac",
+    "td3": "td3",
+    "ddpg": "ddpg",
+    "ppo": "ppo",
+    "common": "ppo",
+    "crossq": "crossq",
+    "tqc": "tqc",
+}
 # quadsweep's SBX policies (quadsweep.pipeline.sbx_rollout) name their algorithm in ``data``.
 # Checkpoints written before the quadsweep namespace name the module's old path.
 FAST_SBX_MODULES = ("quadsweep.pipeline.sbx_rollout", "pipelines.sbx_rollout")
@@ -133,14 +142,53 @@ def _dense_chain(params: dict, names: list[str]) -> tuple[tuple, tuple]:
     return ws, bs
 
 
+def _numbered_modules(params: dict, kind: str) -> list[str]:
+    """Flax's auto-named submodules ``kind_0, kind_1, ...``, in order."""
+    return sorted((k for k in params if k.startswith(f"{kind}_")), key=lambda k: int(k.split("_")[1]))
+
+
 def _sbx_actor(model, algo: str) -> MlpActor:
-    params = model.policy.actor_state.params["params"]
-    dense = sorted((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
-    if algo == "sac":  # hidden layers, then the mean and the log-std heads
+    kind = algorithm(algo).actor
+    state = model.policy.actor_state
+    if kind is ActorKind.RENORMED_GAUSSIAN:
+        return _renormed_actor(model.policy, state.params, state.batch_stats)
+    params = state.params["params"]
+    dense = _numbered_modules(params, "Dense")
+    if kind is ActorKind.SQUASHED_GAUSSIAN:  # hidden layers, then the mean and the log-std heads
         ws, bs = _dense_chain(params, dense[:-1])
         return MlpActor(ws, bs, "relu", "tanh")
     ws, bs = _dense_chain(params, dense)
-    return MlpActor(ws, bs, "relu", "identity" if algo == "ppo" else "tanh")
+    return MlpActor(ws, bs, "relu", "identity" if kind is ActorKind.GAUSSIAN_MEAN else "tanh")
+
+
+def _renormed_actor(policy, params: dict, stats: dict) -> MlpActor:
+    """CrossQ's actor, its batch renorm layers folded into the dense layer after each.
+
+    At inference a batch renorm layer is the affine map ``x s + t`` of its running statistics,
+    ``s = scale / sqrt(var + eps)`` and ``t = bias - mean s``, so the dense layer after it,
+    ``(x s + t) W + b``, is the dense layer ``x (s W) + (t W + b)``: the same MlpActor as
+    SAC's, up to float32 rounding. Without ``batch_norm_actor`` SBX keeps one unused layer,
+    and the chain is SAC's."""
+    from sbx.common.jax_layers import BatchRenorm
+
+    dense = _numbered_modules(params, "Dense")[:-1]  # the log-std head is last
+    ws, bs = _dense_chain(params, dense)
+    if not policy.batch_norm_actor:
+        return MlpActor(ws, bs, "relu", "tanh")
+    eps = np.float64(BatchRenorm.epsilon)
+    norms = _numbered_modules(params, "BatchRenorm")
+    if len(norms) != len(dense):
+        raise ValueError(f"crossq actor: {len(norms)} batch renorm layers before {len(dense)} dense ones")
+    folded_w, folded_b = [], []
+    for norm, w, b in zip(norms, ws, bs, strict=True):
+        var = np.asarray(stats[norm]["var"], dtype=np.float64)
+        mean = np.asarray(stats[norm]["mean"], dtype=np.float64)
+        s = np.asarray(params[norm]["scale"], dtype=np.float64) / np.sqrt(var + eps)
+        t = np.asarray(params[norm]["bias"], dtype=np.float64) - mean * s
+        w64 = w.astype(np.float64)
+        folded_w.append((s[:, None] * w64).astype(np.float32))
+        folded_b.append((t @ w64 + b).astype(np.float32))
+    return MlpActor(tuple(folded_w), tuple(folded_b), "relu", "tanh")
 
 
 def _linear_chain(state: dict[str, np.ndarray], prefixes: list[str]) -> tuple[tuple, tuple]:
@@ -157,11 +205,12 @@ def _numbered(state: dict, prefix: str) -> list[str]:
 
 def _sb3_actor(state: dict[str, np.ndarray], algo: str, where: str) -> MlpActor:
     """The actor of an SB3 policy's state dict (parameter names as SB3 2.x writes them)."""
+    kind = algorithm(algo).actor
     try:
-        if algo == "ppo":
+        if kind is ActorKind.GAUSSIAN_MEAN:
             ws, bs = _linear_chain(state, [*_numbered(state, "mlp_extractor.policy_net"), "action_net"])
             return MlpActor(ws, bs, "relu", "identity")
-        if algo == "sac":
+        if kind is ActorKind.SQUASHED_GAUSSIAN:
             ws, bs = _linear_chain(state, [*_numbered(state, "actor.latent_pi"), "actor.mu"])
             return MlpActor(ws, bs, "relu", "tanh")
         ws, bs = _linear_chain(state, _numbered(state, "actor.mu"))
@@ -232,7 +281,7 @@ def _algo_of_data(data: dict, where: str) -> tuple[str, str]:
         raise InputError(f"{where}: its data names no policy class; not a Stable-Baselines3 zip") from None
     if module in FAST_SBX_MODULES:
         algo = data["policy_class"].get("algo")
-        if algo not in _MODULE_ALGOS.values():
+        if algo not in ALGORITHMS:
             raise InputError(f"{where}: unsupported policy class from {module}")
         return "sbx", algo
     parts = module.split(".")

@@ -46,11 +46,11 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
+from quadsweep.pipeline.algorithms import OFF_POLICY
 from quadsweep.pipeline.checkpoint import old_module_paths
 from quadsweep.store.atomic import replacing
 from quadsweep.store.outdir import RESUME_FILE, resume_files, resume_steps
 
-OFF_POLICY = ("sac", "td3", "ddpg")
 FORMAT = 1
 # What trains: a change of any of these between a kill and its resume voids the promise.
 LIBRARIES = ("stable-baselines3", "sbx-rl", "jax", "jaxlib", "flax", "optax", "torch", "numpy", "gymnasium")

@@ -26,9 +26,11 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+from sbx.crossq.policies import CrossQPolicy
 from sbx.ppo.policies import PPOPolicy
 from sbx.sac.policies import SACPolicy
 from sbx.td3.policies import TD3Policy
+from sbx.tqc.policies import TQCPolicy
 
 
 @jax.jit
@@ -65,18 +67,22 @@ def _ppo_step(actor, critic, actor_params, critic_params, observations, key):
 
 
 class _StochasticStep:
-    """The cheaper step of a policy that samples its actions (PPO, SAC)."""
+    """The cheaper step of a policy that samples its actions (PPO, SAC, TQC, DroQ, CrossQ)."""
 
     def reset_noise(self, batch_size: int = 1) -> None:
         self.key, self.noise_key = _split(self.key)
 
+    def _variables(self):
+        """What the actor's apply function reads: its parameters."""
+        return self.actor_state.params
+
     def _predict(self, observation: np.ndarray, deterministic: bool = False) -> jax.Array:
-        state = self.actor_state
+        apply, variables = self.actor_state.apply_fn, self._variables()
         if deterministic:
-            return _mode(state.apply_fn, state.params, observation)
+            return _mode(apply, variables, observation)
         if not self.use_sde:
             self.reset_noise()
-        return _sample(state.apply_fn, state.params, observation, self.noise_key)
+        return _sample(apply, variables, observation, self.noise_key)
 
 
 class FastPPOPolicy(_StochasticStep, PPOPolicy):
@@ -99,6 +105,29 @@ class FastSACPolicy(_StochasticStep, SACPolicy):
     algo = "sac"
 
 
+class FastTQCPolicy(_StochasticStep, TQCPolicy):
+    """SBX's TQC policy with the cheaper step."""
+
+    algo = "tqc"
+
+
+class FastDroQPolicy(FastSACPolicy):
+    """SBX's SAC policy in DroQ's configuration (dropout and layer norm in its critics)."""
+
+    algo = "droq"
+
+
+class FastCrossQPolicy(_StochasticStep, CrossQPolicy):
+    """SBX's CrossQ policy with the cheaper step: its actor's batch renorm layers read their
+    running statistics, as SBX's own step does (``train=False``)."""
+
+    algo = "crossq"
+
+    def _variables(self):
+        state = self.actor_state
+        return {"params": state.params, "batch_stats": state.batch_stats}
+
+
 class FastTD3Policy(TD3Policy):
     """SBX's TD3 (and DDPG) policy with the cheaper step."""
 
@@ -114,6 +143,9 @@ FAST_POLICIES: dict[str, type] = {
     "sac": FastSACPolicy,
     "td3": FastTD3Policy,
     "ddpg": FastTD3Policy,
+    "crossq": FastCrossQPolicy,
+    "tqc": FastTQCPolicy,
+    "droq": FastDroQPolicy,
 }
 
 

@@ -8,10 +8,11 @@
 
 SB3 reads a schedule of the progress remaining (1 - t / T) at every update, and a resumed
 trial learns on to the same T (``quadsweep.pipeline.train`` resumes with ``reset_num_timesteps``
-off), so the schedule is one line through every checkpoint. SBX's SAC and PPO read it too;
-its TD3 (and DDPG, a TD3) builds a plain Adam and never does: :class:`ScheduledTD3` and
-:class:`ScheduledDDPG` build Adam with its learning rate injected and set it before each
-training call, as SBX's SAC does for its own."""
+off), so the schedule is one line through every checkpoint. SBX's SAC, TQC and PPO read it too;
+its TD3 (and DDPG, a TD3) and its CrossQ build a plain Adam and never do: the classes of
+:func:`sbx_scheduled_classes` build Adam with its learning rate injected and set it before
+each training call, as SBX's SAC does for its own. CrossQ's Adam keeps its ``b1`` of 0.5,
+which SBX gives only to a plain Adam."""
 
 from __future__ import annotations
 
@@ -29,20 +30,24 @@ def learning_rate(schedule: str, rate: float) -> float | LinearSchedule:
 
 @functools.cache
 def sbx_scheduled_classes() -> dict[str, type]:
-    """SBX's TD3 and DDPG, made to follow their ``learning_rate`` schedule (sbx imported
+    """SBX's TD3, DDPG and CrossQ, made to follow their ``learning_rate`` schedule (sbx imported
     here: it is an optional extra). A constant rate trains as SBX's own classes do."""
     import jax.numpy as jnp
     import optax
     import sbx
 
     class _Scheduled:
+        adam_kwargs: dict = {}  # what the policy gives a plain Adam, and an injected one must get
+
         def _setup_model(self) -> None:
             if not isinstance(self.learning_rate, float | int):
                 # Before the policy is built from these (SBX pickles the policy, and so its
                 # optimizer, with the model: a resumed trial keeps the injected one).
+                kwargs = {**self.adam_kwargs, **(self.policy_kwargs.get("optimizer_kwargs") or {})}
                 self.policy_kwargs = {
                     **self.policy_kwargs,
                     "optimizer_class": optax.inject_hyperparams(optax.adam),
+                    **({"optimizer_kwargs": kwargs} if kwargs else {}),
                 }
             super()._setup_model()
 
@@ -63,4 +68,9 @@ def sbx_scheduled_classes() -> dict[str, type]:
     class ScheduledDDPG(_Scheduled, sbx.DDPG):
         """SBX's DDPG following its learning-rate schedule."""
 
-    return {"td3": ScheduledTD3, "ddpg": ScheduledDDPG}
+    class ScheduledCrossQ(_Scheduled, sbx.CrossQ):
+        """SBX's CrossQ following its learning-rate schedule."""
+
+        adam_kwargs = {"b1": 0.5}  # sbx.crossq.policies.CrossQPolicy's, for its plain Adam
+
+    return {"td3": ScheduledTD3, "ddpg": ScheduledDDPG, "crossq": ScheduledCrossQ}

@@ -27,9 +27,9 @@ from quadsweep.env.params import MODEL_VERSION, get_preset
 from quadsweep.env.params import PRESETS as MODEL_PRESETS
 from quadsweep.env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
 from quadsweep.errors import InputError, expect_int, expect_number, expect_one_of
+from quadsweep.pipeline.algorithms import ALGORITHMS, DEFAULT_NOISE, algorithm, check_policy_hyperparams
 from quadsweep.stl.observers import PRESETS as STL_PRESETS
 
-ALGORITHMS = ("sac", "td3", "ddpg", "ppo")
 BACKENDS = ("sb3", "sbx")  # Stable-Baselines3 on torch (default), or SBX, its JAX twin
 # Part of an SBX trial's identity: bump it when what an SBX trial trains with changes.
 # 2: SB3's defaults where SBX's differ (TD3's and DDPG's learning rate; quadsweep.pipeline.train).
@@ -46,9 +46,6 @@ REWARDS = ("tracking", "stl")
 # How the learning rate moves over a trial (quadsweep.pipeline.schedules): constant, or linear to 0.
 LR_SCHEDULES = ("constant", "linear")
 NOISE_KINDS = ("normal", "ou", "none")
-# Action noise by default for the deterministic-policy algorithms: TD3 does not explore
-# without it (the original ran TD3 with none); DDPG gets the original's OU noise.
-DEFAULT_NOISE = {"td3": ("normal", 0.1), "ddpg": ("ou", 0.5)}
 
 
 @functools.cache  # importlib.metadata reads and parses METADATA at every call; trial_id calls this
@@ -264,6 +261,17 @@ class TrialSpec:
             object.__setattr__(self, "action_noise", noise)
         if self.is_baseline:
             return
+        algo = algorithm(self.algo)
+        if self.backend not in algo.backends:
+            raise InputError(
+                f"backend: {self.backend!r}: {self.algo} runs on {', '.join(algo.backends)} "
+                f"(expected backend: {algo.backends[0]})"
+            )
+        if self.action_noise is not None and algo.noise is None:
+            raise InputError(
+                f"action_noise: {self.algo} explores by sampling its own policy; action noise "
+                "does not apply to it (expected no action_noise for it)"
+            )
         if not self.layers or not all(isinstance(w, int) and w > 0 for w in self.layers):
             raise InputError(f"layers: expected a non-empty list of positive widths, got {list(self.layers)}")
         expect_int(self.total_steps, "total_steps", 1)
@@ -290,6 +298,7 @@ class TrialSpec:
         object.__setattr__(self, "action_rate_penalty", rate)
         if not isinstance(self.hyperparams, dict):
             raise InputError(f"hyperparams: expected a mapping, got {self.hyperparams!r}")
+        check_policy_hyperparams(self.algo, self.hyperparams)
 
     @property
     def is_baseline(self) -> bool:

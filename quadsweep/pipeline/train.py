@@ -21,6 +21,7 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 
 from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv, with_frame_stack
 from quadsweep.errors import InputError
+from quadsweep.pipeline.algorithms import POLICY_HYPERPARAMS, algorithm
 from quadsweep.pipeline.checkpoint import actor_of_model, add_entries
 from quadsweep.pipeline.clock import NO_TIME, TrainTime, clocks
 from quadsweep.pipeline.resume import latest_state, load_state, save_state
@@ -46,9 +47,10 @@ def algo_classes(backend: str = "sb3", fast: bool = True) -> dict[str, type[Base
         import sbx
     except ImportError:
         raise InputError(SBX_MISSING) from None
-    # SBX's own TD3 and DDPG ignore a learning-rate schedule; these follow it (a constant
-    # rate trains as SBX's classes do, and their checkpoints load into these).
-    classes = {"sac": sbx.SAC, "ppo": sbx.PPO, **sbx_scheduled_classes()}
+    # SBX's own TD3, DDPG and CrossQ ignore a learning-rate schedule; these follow it (a
+    # constant rate trains as SBX's classes do, and their checkpoints load into these). DroQ
+    # is SBX's SAC in DroQ's configuration (quadsweep.pipeline.algorithms).
+    classes = {"sac": sbx.SAC, "ppo": sbx.PPO, "tqc": sbx.TQC, "droq": sbx.SAC, **sbx_scheduled_classes()}
     if not fast:
         return classes
     from quadsweep.pipeline.sbx_rollout import with_fast_policy
@@ -61,8 +63,8 @@ def sb3_defaults_for(backend: str, algo: str) -> dict[str, Any]:
     the framework, not the recipe. SBX's TD3 and DDPG default to a learning rate of 3e-4
     where SB3's use 1e-3, which alone cost TD3 8 points of the mean OK at 45,000 steps
     (bench/quality.py). Read from both signatures, so a release that moves one is followed."""
-    if backend == "sb3":
-        return {}
+    if backend == "sb3" or algo not in ALGO_CLASSES:
+        return {}  # an algorithm SB3 does not have trains with SBX's defaults
     ours = inspect.signature(ALGO_CLASSES[algo].__init__).parameters
     theirs = inspect.signature(algo_classes(backend)[algo].__init__).parameters
     defaults = {
@@ -118,6 +120,7 @@ def check_hyperparam_names(algo: str, backend: str, names) -> None:
     set itself; else bad input naming ``hyperparams.<algo>.<name>``."""
     cls = algo_classes(backend)[algo]
     accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
+    accepted |= {name for name, algos in POLICY_HYPERPARAMS.items() if algo in algos}
     managed = {"policy_kwargs", "seed", "device", "action_noise", "verbose"}
     for key in names:
         if key not in accepted or key in managed:
@@ -132,9 +135,14 @@ def build_model(spec: TrialSpec, env, fast: bool = True) -> BaseAlgorithm:
     either backend), the grid's hyperparameters over them (``fast``: as
     :func:`algo_classes`)."""
     check_hyperparams(spec)
+    algo = algorithm(spec.algo)
+    given = dict(spec.hyperparams)
+    policy = {**algo.policy, **{k: given.pop(k) for k in list(given) if k in POLICY_HYPERPARAMS}}
+    critic = policy.pop("critic_layers", algo.critic)
+    net_arch = list(spec.layers) if critic is None else {"pi": list(spec.layers), "qf": list(critic)}
     # A fresh dict each time: SB3's off-policy algorithms mutate the policy_kwargs they get.
-    policy_kwargs = {"net_arch": list(spec.layers), "activation_fn": _relu(spec.backend)}
-    kwargs = {**sb3_defaults_for(spec.backend, spec.algo), "gamma": 0.99, **spec.hyperparams}
+    policy_kwargs = {"net_arch": net_arch, "activation_fn": _relu(spec.backend), **policy}
+    kwargs = {**sb3_defaults_for(spec.backend, spec.algo), **algo.defaults, "gamma": 0.99, **given}
     cls = algo_classes(spec.backend, fast)[spec.algo]
     if spec.lr_schedule != "constant":
         rate = kwargs.get(

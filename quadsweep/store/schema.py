@@ -185,7 +185,7 @@ _AXIS_OK_TEXT = {
 }
 DESCRIPTIONS: dict[str, str] = {
     "trial_id": "Content hash of the trial's spec, package and model version (12 hex digits).",
-    "algo": "sac, td3, ddpg, ppo; pid1, pid2 for the baselines.",
+    "algo": "sac, td3, ddpg, ppo; crossq, tqc, droq (SBX); pid1, pid2 for the baselines.",
     "layers": 'Hidden layers, "32x32"; "" for a PID.',
     "n_layers": "Number of hidden layers.",
     "width": "The widest hidden layer.",

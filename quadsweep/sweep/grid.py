@@ -30,7 +30,7 @@ tune: {scheduler: asha, grace_period: 1, reduction_factor: 2}   # early stopping
 ```
 
 Errors name the YAML path of the offending key, e.g.
-``axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo``.
+``axes.algo[2]: unknown algorithm 'sax'; expected one of sac, td3, ddpg, ppo, crossq, tqc, droq``.
 """
 
 from __future__ import annotations
@@ -425,6 +425,8 @@ def _trial(kw: dict, origins: dict[str, str]) -> TrialSpec:
         field, sep, rest = message.partition(":")
         if sep and field in origins:
             message = f"{origins[field]}:{rest}"
+        elif sep and field == "action_noise":  # the grid gives it by algorithm
+            message = f"action_noise.{kw['algo']}:{rest}"
         raise GridError(message) from None
 
 

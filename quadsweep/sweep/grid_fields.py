@@ -83,7 +83,13 @@ FIELDS: tuple[GridField, ...] = (
         "their grids (e.g. two algorithms with different widths).",
         bad=[],
     ),
-    GridField("axes.algo", "list", "The algorithms to train.", allowed=_one_of(ALGORITHMS), bad=["sax"]),
+    GridField(
+        "axes.algo",
+        "list",
+        "The algorithms to train; `crossq`, `tqc` and `droq` on `backend: sbx` (docs/recipes.md).",
+        allowed=_one_of(ALGORITHMS),
+        bad=["sax"],
+    ),
     GridField(
         "axes.layers",
         "list of lists of widths",

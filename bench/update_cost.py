@@ -1,0 +1,178 @@
+"""The cost of one gradient step of each off-policy algorithm, against what the CPU's matrix
+multiplies allow, measured in one run on one CPU (as a trial runs).
+
+For each recipe of a grid (default ``grids/modern-algos.yaml``: its algorithms, networks and
+batch), the model is built as a trial builds it (``quadsweep.pipeline.train.build_model``),
+its replay buffer filled by ``--warmup`` steps of training, and then ``model.train`` timed
+for ``--steps`` gradient steps (the best of ``--repeats``; replay sampling included, as in
+training). The work of a gradient step is counted by ``quadsweep.pipeline.update_flops``
+(the dense layers' matrix products). Two rooflines are measured in the same run, with XLA
+on the same CPU:
+
+- ``peak``: a square float32 GEMM (``--peak-size``), the CPU's matrix-multiply rate;
+- ``at_shapes``: the update's own products (every forward, input-gradient and weight-gradient
+  GEMM at its shapes, in the update's proportions) and nothing else, in one jitted loop:
+  the time those products take at XLA's rate for such small matrices.
+
+Reported per algorithm: ms per gradient step, MFLOP per gradient step, the achieved
+GFLOP/s, its share of ``peak`` and of ``at_shapes``, and the ms that ``at_shapes`` alone
+would take (the floor of this update at these shapes).
+
+Usage: ``python bench/update_cost.py [--json] [--grid G] [--algo A ...] [--steps 512]``;
+the last line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+
+from quadsweep.pipeline.algorithms import OFF_POLICY, algorithm  # noqa: E402
+from quadsweep.pipeline.train import build_model, make_env  # noqa: E402
+from quadsweep.pipeline.update_flops import Product, Shapes, products, update_flops  # noqa: E402
+from quadsweep.sweep.estimate import on_one_cpu  # noqa: E402
+from quadsweep.sweep.grid import parse_grid  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import report  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def recipes(grid: Path, algos: list[str] | None) -> dict[str, object]:
+    """The first trial of each off-policy algorithm of the grid: its recipe."""
+    parsed = parse_grid(yaml.safe_load(grid.read_text()))
+    found = {}
+    for spec in parsed.trials:
+        if spec.algo in OFF_POLICY and spec.algo not in found and (not algos or spec.algo in algos):
+            found[spec.algo] = spec
+    return found
+
+
+def shapes_of(model, spec) -> Shapes:
+    policy = model.policy
+    qf = getattr(policy, "net_arch_qf", None)
+    pi = getattr(policy, "net_arch_pi", None)
+    if qf is None:  # SB3: net_arch is a list (both) or {"pi": ..., "qf": ...}
+        arch = policy.net_arch
+        pi, qf = (arch["pi"], arch["qf"]) if isinstance(arch, dict) else (arch, arch)
+    return Shapes(
+        obs_dim=int(model.observation_space.shape[0]),
+        act_dim=int(model.action_space.shape[0]),
+        actor_layers=tuple(pi),
+        critic_layers=tuple(qf),
+        batch=int(model.batch_size),
+        n_critics=int(getattr(policy, "n_critics", None) or policy.critic_kwargs["n_critics"]),
+        critic_outputs=int(getattr(policy, "n_quantiles", 1)),
+        gaussian_actor=algorithm(spec.algo).noise is None,
+    )
+
+
+def time_updates(model, steps: int, repeats: int) -> float:
+    """Seconds per gradient step, the best of ``repeats`` calls of ``steps`` each."""
+    model.train(gradient_steps=steps, batch_size=model.batch_size)  # compiles for this count
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        model.train(gradient_steps=steps, batch_size=model.batch_size)
+        best = min(best, time.perf_counter() - t0)
+    return best / steps
+
+
+def gemm_seconds(found: list[Product], policy_delay: int, loops: int = 200, repeats: int = 5) -> float:
+    """Seconds that one gradient step's products take in XLA and nothing else: each product
+    ``loops`` times inside one jitted loop, a data dependence between iterations so that
+    nothing is hoisted or dropped; the actor step's share is one in ``policy_delay``."""
+    import jax
+    import jax.numpy as jnp
+
+    total = 0.0
+    for p in found:
+        a = jnp.full((p.rows, p.inner), 0.5, jnp.float32)
+        b = jnp.full((p.inner, p.cols), 1e-3, jnp.float32)
+
+        @jax.jit
+        def run(a, b, rows=p.rows, cols=p.cols):
+            def body(_, carry):
+                return carry + (a + carry[0, 0] * 1e-9) @ b
+
+            return jax.lax.fori_loop(0, loops, body, jnp.zeros((rows, cols), jnp.float32))
+
+        run(a, b).block_until_ready()
+        best = float("inf")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            run(a, b).block_until_ready()
+            best = min(best, time.perf_counter() - t0)
+        share = p.count / (policy_delay if p.step == "actor" else 1)
+        total += share * best / loops
+    return total
+
+
+def peak_gflops(size: int) -> float:
+    import jax
+    import jax.numpy as jnp
+
+    a = jnp.full((size, size), 0.5, jnp.float32)
+    matmul = jax.jit(lambda a: a @ a)
+    matmul(a).block_until_ready()
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        matmul(a).block_until_ready()
+        best = min(best, time.perf_counter() - t0)
+    return 2 * size**3 / best / 1e9
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--grid", type=Path, default=ROOT / "grids" / "modern-algos.yaml")
+    parser.add_argument("--algo", nargs="*", default=None)
+    parser.add_argument("--steps", type=int, default=240, help="gradient steps per timed call")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--warmup", type=int, default=2000, help="env steps that fill the buffer")
+    parser.add_argument("--peak-size", type=int, default=512)
+    args = parser.parse_args()
+    grid = args.grid.resolve()
+    shown = grid.relative_to(ROOT) if grid.is_relative_to(ROOT) else grid
+    result: dict[str, object] = {"grid": str(shown)}
+    with on_one_cpu():
+        peak = peak_gflops(args.peak_size)
+        result["peak_gflops"] = round(peak, 2)
+        per_algo = {}
+        for algo, spec in recipes(args.grid, args.algo).items():
+            model = build_model(spec, make_env(spec))
+            model.learning_starts = args.warmup  # fills the buffer, trains nothing yet
+            model.learn(args.warmup)
+            s = shapes_of(model, spec)
+            delay = int(getattr(model, "policy_delay", 1))
+            flops = update_flops(algo, s).per_gradient_step(delay)
+            seconds = time_updates(model, args.steps, args.repeats)
+            floor = gemm_seconds(products(algo, s), delay)
+            per_algo[algo] = {
+                "backend": spec.backend,
+                "actor": list(s.actor_layers),
+                "critic": list(s.critic_layers),
+                "n_critics": s.n_critics,
+                "batch": s.batch,
+                "policy_delay": delay,
+                "ms_per_update": round(seconds * 1e3, 3),
+                "mflop_per_update": round(flops / 1e6, 3),
+                "gflops": round(flops / seconds / 1e9, 3),
+                "share_of_peak": round(flops / seconds / 1e9 / peak, 4),
+                "gemm_floor_ms": round(floor * 1e3, 3),
+                "share_of_floor": round(floor / seconds, 4),
+            }
+        result["algos"] = per_algo
+    report(result, args.json)
+
+
+if __name__ == "__main__":
+    main()
