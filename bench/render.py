@@ -373,7 +373,86 @@ def quickstart_table() -> str:
     return _table(header, rows, _source("quickstart"))
 
 
+
+
+def _spread(d: dict) -> str:
+    return f"{d['median']:.2f} [{d['min']:.2f}, {d['max']:.2f}]"
+
+
+def modern_table() -> str:
+    """``docs/recipes.md``: the algorithms since the paper beside TD3's and SAC's recipes,
+    ``bench/quality.py`` on ``grids/modern-algos.yaml`` and ``grids/modern-algos-fast.yaml``:
+    nominal, test queries, median [min, max] over seeds, the OK sum's IQM and 95% CI, the
+    training CPU per seed, and whether the median reaches the paper's best rows."""
+    rows = []
+    for name in ("modern-algos", "modern-algos-fast"):
+        r = result(name)["result"]
+        for label, rec in r["recipes"].items():
+            nominal = rec["nominal"]
+            iqm, (lo, hi) = nominal["ok_sum"]["iqm"], nominal["ok_sum"]["iqm_ci"]
+            rows.append(
+                [
+                    f"{label} ({name}.yaml)",
+                    _spread(nominal["rise"]),
+                    _spread(nominal["offset"]),
+                    _spread(nominal["overshoot"]),
+                    f"{iqm:.1f} [{lo:.1f}, {hi:.1f}]",
+                    f"{rec['train_cpu_s_median']:.0f} [max {rec['train_cpu_s_max']:.0f}]",
+                    ("both" if rec["reaches_paper_best"] else "SAC's" if rec["reaches_paper_sac"] else "no"),
+                ]
+            )
+    header = [
+        "recipe",
+        "OK rise",
+        "OK offset",
+        "OK overshoot",
+        "OK sum IQM [95% CI]",
+        "training CPU-s per seed",
+        "median >= the paper's best rows",
+    ]
+    sources = " ".join(_source(n) for n in ("modern-algos", "modern-algos-fast"))
+    return _table(header, rows, sources)
+
+
+def update_cost_table() -> str:
+    """``docs/benchmarks.md``: ``bench/update_cost.py``, one gradient step of each algorithm at
+    its recipe's networks and batch, against the two rooflines measured in the same run."""
+    r = result("update-cost")["result"]
+    rows = []
+    for algo, a in r["algos"].items():
+        nets = f"{'x'.join(map(str, a['actor']))} / {a['n_critics']} x {'x'.join(map(str, a['critic']))}"
+        rows.append(
+            [
+                algo,
+                nets,
+                a["batch"],
+                a["policy_delay"],
+                f"{a['ms_per_update']:.3f}",
+                f"{a['mflop_per_update']:.1f}",
+                f"{a['gflops']:.1f}",
+                f"{100 * a['share_of_peak']:.0f}%",
+                f"{a['gemm_floor_ms']:.3f}",
+                f"{100 * a['share_of_floor']:.0f}%",
+            ]
+        )
+    header = [
+        "algo",
+        "actor / critics",
+        "batch",
+        "policy delay",
+        "ms per gradient step",
+        "MFLOP per step",
+        "GFLOP/s",
+        f"of peak ({r['peak_gflops']:.0f} GFLOP/s)",
+        "GEMM floor, ms",
+        "of the floor",
+    ]
+    return _table(header, rows, _source("update-cost"))
+
+
 TABLES: dict[str, Callable[[], str]] = {
+    "modern": modern_table,
+    "update-cost": update_cost_table,
     "benchmarks": benchmarks_table,
     "quickstart": quickstart_table,
     "verify": verify_table,
