@@ -1,24 +1,25 @@
 """The cost of one gradient step of each off-policy algorithm, against what the CPU's matrix
 multiplies allow, measured in one run on one CPU (as a trial runs).
 
-For each recipe of a grid (default ``grids/modern-algos.yaml``: its algorithms, networks and
-batch), the model is built as a trial builds it (``quadsweep.pipeline.train.build_model``),
-its replay buffer filled by ``--warmup`` steps of training, and then ``model.train`` timed
-for ``--steps`` gradient steps (the best of ``--repeats``; replay sampling included, as in
-training). The work of a gradient step is counted by ``quadsweep.pipeline.update_flops``
-(the dense layers' matrix products). Two rooflines are measured in the same run, with XLA
-on the same CPU:
+For each recipe of the grids (default ``grids/modern-algos.yaml`` and
+``grids/modern-algos-fast.yaml``: their algorithms, networks and batch), the model is built
+as a trial builds it (``quadsweep.pipeline.train.build_model``), its replay buffer filled
+by ``--warmup`` env steps without training, and then ``model.train`` timed for ``--steps``
+gradient steps (the best of ``--repeats``; replay sampling included, as in training). The
+work of a gradient step is counted by ``quadsweep.pipeline.update_flops`` (the dense
+layers' matrix products). Two rooflines are measured in the same run, with XLA on the same
+bound CPU:
 
-- ``peak``: a square float32 GEMM (``--peak-size``), the CPU's matrix-multiply rate;
-- ``at_shapes``: the update's own products (every forward, input-gradient and weight-gradient
-  GEMM at its shapes, in the update's proportions) and nothing else, in one jitted loop:
-  the time those products take at XLA's rate for such small matrices.
+- ``peak_gflops``: a square float32 GEMM (``--peak-size``), the CPU's matrix-multiply rate;
+- ``gemm_floor_ms``: the update's own products (every forward, input-gradient and
+  weight-gradient GEMM at its shapes, as often as a gradient step computes it) and nothing
+  else, each in a jitted loop: what those products cost at XLA's rate for such matrices.
 
-Reported per algorithm: ms per gradient step, MFLOP per gradient step, the achieved
-GFLOP/s, its share of ``peak`` and of ``at_shapes``, and the ms that ``at_shapes`` alone
-would take (the floor of this update at these shapes).
+Reported per recipe: ms and MFLOP per gradient step, the achieved GFLOP/s, its share of the
+peak, the floor, and the floor's share of the measured step (what the products alone
+explain; the rest is elementwise work, normalisation, sampling and dispatch).
 
-Usage: ``python bench/update_cost.py [--json] [--grid G] [--algo A ...] [--steps 512]``;
+Usage: ``python bench/update_cost.py [--json] [--grid G ...] [--algo A ...] [--steps 240]``;
 the last line is one JSON object.
 """
 
@@ -130,46 +131,60 @@ def peak_gflops(size: int) -> float:
     return 2 * size**3 / best / 1e9
 
 
+def measure(spec, args) -> dict:
+    """One recipe's gradient step: its shapes, its time, its work and its floor."""
+    model = build_model(spec, make_env(spec))
+    model.learning_starts = args.warmup  # fills the buffer, trains nothing yet
+    model.learn(args.warmup)
+    s = shapes_of(model, spec)
+    delay = int(getattr(model, "policy_delay", 1))
+    flops = update_flops(spec.algo, s).per_gradient_step(delay)
+    seconds = time_updates(model, args.steps, args.repeats)
+    floor = gemm_seconds(products(spec.algo, s), delay)
+    return {
+        "backend": spec.backend,
+        "actor": list(s.actor_layers),
+        "critic": list(s.critic_layers),
+        "n_critics": s.n_critics,
+        "batch": s.batch,
+        "policy_delay": delay,
+        "ms_per_update": round(seconds * 1e3, 3),
+        "mflop_per_update": round(flops / 1e6, 3),
+        "gflops": round(flops / seconds / 1e9, 3),
+        "share_of_peak": round(flops / seconds / 1e9 / args.peak, 4),
+        "gemm_floor_ms": round(floor * 1e3, 3),
+        "share_of_floor": round(floor / seconds, 4),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
-    parser.add_argument("--grid", type=Path, default=ROOT / "grids" / "modern-algos.yaml")
+    parser.add_argument(
+        "--grid",
+        type=Path,
+        action="append",
+        default=None,
+        help="default: grids/modern-algos.yaml and grids/modern-algos-fast.yaml",
+    )
     parser.add_argument("--algo", nargs="*", default=None)
     parser.add_argument("--steps", type=int, default=240, help="gradient steps per timed call")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=2000, help="env steps that fill the buffer")
     parser.add_argument("--peak-size", type=int, default=512)
     args = parser.parse_args()
-    grid = args.grid.resolve()
-    shown = grid.relative_to(ROOT) if grid.is_relative_to(ROOT) else grid
-    result: dict[str, object] = {"grid": str(shown)}
+    named = args.grid or [ROOT / "grids" / f"{n}.yaml" for n in ("modern-algos", "modern-algos-fast")]
+    grids = [g.resolve() for g in named]
+    shown = [str(g.relative_to(ROOT) if g.is_relative_to(ROOT) else g) for g in grids]
+    result: dict[str, object] = {"grids": shown}
     with on_one_cpu():
-        peak = peak_gflops(args.peak_size)
-        result["peak_gflops"] = round(peak, 2)
+        args.peak = peak_gflops(args.peak_size)
+        result["peak_gflops"] = round(args.peak, 2)
         per_algo = {}
-        for algo, spec in recipes(args.grid, args.algo).items():
-            model = build_model(spec, make_env(spec))
-            model.learning_starts = args.warmup  # fills the buffer, trains nothing yet
-            model.learn(args.warmup)
-            s = shapes_of(model, spec)
-            delay = int(getattr(model, "policy_delay", 1))
-            flops = update_flops(algo, s).per_gradient_step(delay)
-            seconds = time_updates(model, args.steps, args.repeats)
-            floor = gemm_seconds(products(algo, s), delay)
-            per_algo[algo] = {
-                "backend": spec.backend,
-                "actor": list(s.actor_layers),
-                "critic": list(s.critic_layers),
-                "n_critics": s.n_critics,
-                "batch": s.batch,
-                "policy_delay": delay,
-                "ms_per_update": round(seconds * 1e3, 3),
-                "mflop_per_update": round(flops / 1e6, 3),
-                "gflops": round(flops / seconds / 1e9, 3),
-                "share_of_peak": round(flops / seconds / 1e9 / peak, 4),
-                "gemm_floor_ms": round(floor * 1e3, 3),
-                "share_of_floor": round(floor / seconds, 4),
-            }
+        for grid in grids:
+            for algo, spec in recipes(grid, args.algo).items():
+                label = algo if algo not in per_algo else f"{algo} ({grid.stem})"
+                per_algo[label] = measure(spec, args)
         result["algos"] = per_algo
     report(result, args.json)
 
