@@ -379,20 +379,31 @@ def _spread(d: dict) -> str:
     return f"{d['median']:.2f} [{d['min']:.2f}, {d['max']:.2f}]"
 
 
+NAMES = {"crossq": "CrossQ", "tqc": "TQC", "droq": "DroQ", "td3": "TD3", "sac": "SAC", "ddpg": "DDPG"}
+
+
 def modern_table() -> str:
     """``docs/recipes.md``: the algorithms since the paper beside TD3's and SAC's recipes,
     ``bench/quality.py`` on ``grids/modern-algos.yaml`` and ``grids/modern-algos-fast.yaml``:
     nominal, test queries, median [min, max] over seeds, the OK sum's IQM and 95% CI, the
     training CPU per seed, and whether the median reaches the paper's best rows."""
+    import yaml
+
     rows = []
     for name in ("modern-algos", "modern-algos-fast"):
         r = result(name)["result"]
+        grid = yaml.safe_load((ROOT / "grids" / f"{name}.yaml").read_text())
         for label, rec in r["recipes"].items():
             nominal = rec["nominal"]
             iqm, (lo, hi) = nominal["ok_sum"]["iqm"], nominal["ok_sum"]["iqm_ci"]
+            algo = label.split()[0]
+            budget = grid["total_steps"]
+            steps = budget[algo] if isinstance(budget, dict) else budget
+            hyper = (grid.get("hyperparams") or {}).get(algo, {})
+            critic = "x".join(map(str, hyper.get("critic_layers", []))) or "64x64"
             rows.append(
                 [
-                    f"{label} ({name}.yaml)",
+                    f"{NAMES.get(algo, algo)}, critics {critic}, {steps // 1000}k steps (`{name}.yaml`)",
                     _spread(nominal["rise"]),
                     _spread(nominal["offset"]),
                     _spread(nominal["overshoot"]),
@@ -428,6 +439,9 @@ def update_cost_table() -> str:
                 a["batch"],
                 a["policy_delay"],
                 f"{a['ms_per_update']:.3f}",
+                f"{a['env_step_ms']:.3f}",
+                f"{a['updates_per_step']:g}",
+                f"{a['training_step_ms']:.3f}",
                 f"{a['mflop_per_update']:.1f}",
                 f"{a['gflops']:.1f}",
                 f"{100 * a['share_of_peak']:.0f}%",
@@ -441,11 +455,14 @@ def update_cost_table() -> str:
         "batch",
         "policy delay",
         "ms per gradient step",
+        "env step, ms",
+        "updates per env step",
+        "training step, ms",
         "MFLOP per step",
         "GFLOP/s",
         f"of peak ({r['peak_gflops']:.0f} GFLOP/s)",
         "GEMM floor, ms",
-        "of the floor",
+        "floor / step",
     ]
     return _table(header, rows, _source("update-cost"))
 

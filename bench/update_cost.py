@@ -4,7 +4,8 @@ multiplies allow, measured in one run on one CPU (as a trial runs).
 For each recipe of the grids (default ``grids/modern-algos.yaml`` and
 ``grids/modern-algos-fast.yaml``: their algorithms, networks and batch), the model is built
 as a trial builds it (``quadsweep.pipeline.train.build_model``), its replay buffer filled
-by ``--warmup`` env steps without training, and then ``model.train`` timed for ``--steps``
+by ``--warmup`` env steps without training (timed: ``env_step_ms``, the part of a training
+step that no update changes), and then ``model.train`` timed for ``--steps``
 gradient steps (the best of ``--repeats``; replay sampling included, as in training). The
 work of a gradient step is counted by ``quadsweep.pipeline.update_flops`` (the dense
 layers' matrix products). Two rooflines are measured in the same run, with XLA on the same
@@ -134,10 +135,14 @@ def peak_gflops(size: int) -> float:
 def measure(spec, args) -> dict:
     """One recipe's gradient step: its shapes, its time, its work and its floor."""
     model = build_model(spec, make_env(spec))
-    model.learning_starts = args.warmup  # fills the buffer, trains nothing yet
-    model.learn(args.warmup)
+    model.learning_starts = 10 * args.warmup  # fills the buffer, trains nothing yet
+    model.learn(args.warmup // 4)  # compiles the step
+    t0 = time.perf_counter()
+    model.learn(args.warmup, reset_num_timesteps=False)
+    env_step = (time.perf_counter() - t0) / args.warmup
     s = shapes_of(model, spec)
     delay = int(getattr(model, "policy_delay", 1))
+    utd = model.gradient_steps / model.train_freq.frequency
     flops = update_flops(spec.algo, s).per_gradient_step(delay)
     seconds = time_updates(model, args.steps, args.repeats)
     floor = gemm_seconds(products(spec.algo, s), delay)
@@ -148,6 +153,11 @@ def measure(spec, args) -> dict:
         "n_critics": s.n_critics,
         "batch": s.batch,
         "policy_delay": delay,
+        # one env step of training without an update: the policy's step, the env's, the buffer's
+        "env_step_ms": round(env_step * 1e3, 3),
+        "updates_per_step": utd,
+        # what a training step costs by these parts: the env step and its share of updates
+        "training_step_ms": round((env_step + utd * seconds) * 1e3, 3),
         "ms_per_update": round(seconds * 1e3, 3),
         "mflop_per_update": round(flops / 1e6, 3),
         "gflops": round(flops / seconds / 1e9, 3),

@@ -1,13 +1,13 @@
-# CrossQ with critics as narrow as its actor (64x64, SBX gives it 1024x1024): the cheapest
-# recipe of grids/modern-algos.yaml's algorithms, measured beside them (docs/recipes.md).
+# The cheap ends of grids/modern-algos.yaml, measured beside it (docs/recipes.md): CrossQ with
+# critics as narrow as its actor (SBX gives it 1024x1024), and TD3 at one update every 4 steps.
 name: modern-algos-fast
 axes:
-  algo: [crossq]
+  algo: [crossq, td3]
   layers: [[64, 64]]
   obs: [err3]
   train_condition: [nominal]
   seed: [0, 1, 2, 3, 4]
-total_steps: 64000
+total_steps: {crossq: 64000, td3: 240000}
 checkpoints: 16
 model: paper
 backend: sbx
@@ -15,6 +15,9 @@ query_mode: multi_axis
 overshoot_penalty: 2.0
 hyperparams:
   crossq: {critic_layers: [64, 64]}
+  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 2}
+action_noise:
+  td3: {kind: normal, sigma: 0.1}
 eval:
   queries: 100
   query_class: easy

@@ -45,6 +45,9 @@ class Algorithm(NamedTuple):
     # The action noise it explores with by default, (kind, sigma); None: its policy samples
     # its actions, and ``action_noise`` does not apply to it.
     noise: tuple[str, float] | None
+    # SAC and PPO accept an ``action_noise`` and train without it, as they always did: stored
+    # trials that name one keep loading, under their ids. The others refuse it.
+    noise_ignored: bool = False
     # Its critics' hidden widths when the grid gives no ``critic_layers``; None: ``layers``.
     critic: tuple[int, ...] | None = None
     # Constructor and policy arguments over the backend's defaults (DroQ's configuration).
@@ -59,10 +62,10 @@ BOTH = ("sb3", "sbx")
 TABLE: dict[str, Algorithm] = {
     a.name: a
     for a in (
-        Algorithm("sac", BOTH, True, ActorKind.SQUASHED_GAUSSIAN, None),
+        Algorithm("sac", BOTH, True, ActorKind.SQUASHED_GAUSSIAN, None, noise_ignored=True),
         Algorithm("td3", BOTH, True, ActorKind.DETERMINISTIC, ("normal", 0.1)),
         Algorithm("ddpg", BOTH, True, ActorKind.DETERMINISTIC, ("ou", 0.5)),
-        Algorithm("ppo", BOTH, False, ActorKind.GAUSSIAN_MEAN, None),
+        Algorithm("ppo", BOTH, False, ActorKind.GAUSSIAN_MEAN, None, noise_ignored=True),
         Algorithm("crossq", ("sbx",), True, ActorKind.RENORMED_GAUSSIAN, None, critic=(1024, 1024)),
         Algorithm("tqc", ("sbx",), True, ActorKind.SQUASHED_GAUSSIAN, None),
         Algorithm(

@@ -267,7 +267,7 @@ class TrialSpec:
                 f"backend: {self.backend!r}: {self.algo} runs on {', '.join(algo.backends)} "
                 f"(expected backend: {algo.backends[0]})"
             )
-        if self.action_noise is not None and algo.noise is None:
+        if self.action_noise is not None and algo.noise is None and not algo.noise_ignored:
             raise InputError(
                 f"action_noise: {self.algo} explores by sampling its own policy; action noise "
                 "does not apply to it (expected no action_noise for it)"
