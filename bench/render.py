@@ -382,15 +382,18 @@ def _spread(d: dict) -> str:
 NAMES = {"crossq": "CrossQ", "tqc": "TQC", "droq": "DroQ", "td3": "TD3", "sac": "SAC", "ddpg": "DDPG"}
 
 
+MODERN = ("modern-algos", "modern-algos-fast", "modern-algos-long")
+
+
 def modern_table() -> str:
     """``docs/recipes.md``: the algorithms since the paper beside TD3's and SAC's recipes,
-    ``bench/quality.py`` on ``grids/modern-algos.yaml`` and ``grids/modern-algos-fast.yaml``:
+    ``bench/quality.py`` on the grids of :data:`MODERN`:
     nominal, test queries, median [min, max] over seeds, the OK sum's IQM and 95% CI, the
     training CPU per seed, and whether the median reaches the paper's best rows."""
     import yaml
 
     rows = []
-    for name in ("modern-algos", "modern-algos-fast"):
+    for name in MODERN:
         r = result(name)["result"]
         grid = yaml.safe_load((ROOT / "grids" / f"{name}.yaml").read_text())
         for label, rec in r["recipes"].items():
@@ -401,9 +404,12 @@ def modern_table() -> str:
             steps = budget[algo] if isinstance(budget, dict) else budget
             hyper = (grid.get("hyperparams") or {}).get(algo, {})
             critic = "x".join(map(str, hyper.get("critic_layers", []))) or "64x64"
+            utd = hyper.get("gradient_steps", 1) / hyper.get("train_freq", 1)
+            lr = ", lr to 0" if grid.get("lr_schedule") == "linear" else ""
             rows.append(
                 [
-                    f"{NAMES.get(algo, algo)}, critics {critic}, {steps // 1000}k steps (`{name}.yaml`)",
+                    f"{NAMES.get(algo, algo)}, critics {critic}, {steps // 1000}k steps, "
+                    f"{utd:g} updates per step{lr} (`{name}.yaml`)",
                     _spread(nominal["rise"]),
                     _spread(nominal["offset"]),
                     _spread(nominal["overshoot"]),
@@ -421,7 +427,7 @@ def modern_table() -> str:
         "training CPU-s per seed",
         "median >= the paper's best rows",
     ]
-    sources = " ".join(_source(n) for n in ("modern-algos", "modern-algos-fast"))
+    sources = " ".join(_source(n) for n in MODERN)
     return _table(header, rows, sources)
 
 
