@@ -409,7 +409,7 @@ def modern_table() -> str:
             rows.append(
                 [
                     f"{NAMES.get(algo, algo)}, critics {critic}, {steps // 1000}k steps, "
-                    f"{utd:g} updates per step{lr} (`{name}.yaml`)",
+                    f"{utd:g} update{'' if utd == 1 else 's'} per step{lr} (`{name}.yaml`)",
                     _spread(nominal["rise"]),
                     _spread(nominal["offset"]),
                     _spread(nominal["overshoot"]),
