@@ -5,8 +5,9 @@ For each recipe of the grids (default ``grids/modern-algos.yaml`` and
 ``grids/modern-algos-fast.yaml``: their algorithms, networks and batch), the model is built
 as a trial builds it (``quadsweep.pipeline.train.build_model``), its replay buffer filled
 by ``--warmup`` env steps without training (timed: ``env_step_ms``, the part of a training
-step that no update changes), and then ``model.train`` timed for ``--steps``
-gradient steps (the best of ``--repeats``; replay sampling included, as in training). The
+step that no update changes), and then ``model.train`` timed as training calls it, the
+recipe's ``gradient_steps`` at a time, for ``--steps`` gradient steps (the best of
+``--repeats``; replay sampling and each call's dispatch included). The
 work of a gradient step is counted by ``quadsweep.pipeline.update_flops`` (the dense
 layers' matrix products). Two rooflines are measured in the same run, with XLA on the same
 bound CPU:
@@ -77,14 +78,19 @@ def shapes_of(model, spec) -> Shapes:
 
 
 def time_updates(model, steps: int, repeats: int) -> float:
-    """Seconds per gradient step, the best of ``repeats`` calls of ``steps`` each."""
-    model.train(gradient_steps=steps, batch_size=model.batch_size)  # compiles for this count
+    """Seconds per gradient step as training drives them: ``model.train`` called with the
+    recipe's ``gradient_steps`` (SB3's loop calls it so after every ``train_freq`` env steps),
+    as many calls as make ``steps`` gradient steps; the best of ``repeats``."""
+    per_call = int(model.gradient_steps)
+    calls = max(1, steps // per_call)
+    model.train(gradient_steps=per_call, batch_size=model.batch_size)  # compiles for this count
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        model.train(gradient_steps=steps, batch_size=model.batch_size)
+        for _ in range(calls):
+            model.train(gradient_steps=per_call, batch_size=model.batch_size)
         best = min(best, time.perf_counter() - t0)
-    return best / steps
+    return best / (calls * per_call)
 
 
 def gemm_seconds(found: list[Product], policy_delay: int, loops: int = 200, repeats: int = 5) -> float:
