@@ -382,7 +382,7 @@ def _spread(d: dict) -> str:
 NAMES = {"crossq": "CrossQ", "tqc": "TQC", "droq": "DroQ", "td3": "TD3", "sac": "SAC", "ddpg": "DDPG"}
 
 
-MODERN = ("modern-algos", "modern-algos-fast", "modern-algos-long")
+MODERN = ("modern-algos", "modern-algos-fast", "modern-algos-long", "one-cpu-minute")
 
 
 def modern_table() -> str:

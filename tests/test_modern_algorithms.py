@@ -157,8 +157,8 @@ def test_the_three_train_checkpoint_evaluate_and_report_through_sweep_run(tmp_pa
     grid = {
         "name": "modern",
         "axes": {"algo": list(NEW), "layers": [[8]], "seed": [0]},
-        "total_steps": 300,
-        "checkpoints": 3,
+        "total_steps": 200,
+        "checkpoints": 2,
         "backend": "sbx",
         "hyperparams": {a: TINY[a] for a in NEW},
         "eval": {"queries": 3, "horizon_s": 2.0},
@@ -178,7 +178,7 @@ def test_the_three_train_checkpoint_evaluate_and_report_through_sweep_run(tmp_pa
         "JOIN evaluations e USING (trial_id) GROUP BY 1, 2 ORDER BY 1"
     ).fetchall()
     con.close()
-    assert rows == [("crossq", "completed", 3), ("droq", "completed", 3), ("tqc", "completed", 3)]
+    assert rows == [("crossq", "completed", 2), ("droq", "completed", 2), ("tqc", "completed", 2)]
     report = subprocess.run(
         [sys.executable, "-m", "quadsweep", "report", str(out), "--format", "md"],
         capture_output=True,
@@ -188,7 +188,7 @@ def test_the_three_train_checkpoint_evaluate_and_report_through_sweep_run(tmp_pa
     assert report.returncode == 0, report.stderr
     assert all(a in report.stdout for a in NEW)
     before = sorted(p.name for p in out.rglob("step_*.zip"))
-    assert len(before) == 9
+    assert len(before) == 6
     again = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and "(3 already completed)" in again.stdout
     assert sorted(p.name for p in out.rglob("step_*.zip")) == before

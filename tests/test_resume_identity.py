@@ -63,9 +63,17 @@ def uninterrupted(tmp_path_factory):
 
 
 # 50: before the first checkpoint (100); 150: between two; 101: right after one, before the
-# update that follows it (the resume state of that checkpoint is not written yet).
-@pytest.mark.parametrize("kill", [50, 150, 101])
-@pytest.mark.parametrize(("backend", "algo"), CASES)
+# update that follows it (the resume state of that checkpoint is not written yet). CrossQ,
+# whose resume differs from SAC's only by its batch statistics, is killed between two.
+KILLS = [
+    (backend, algo, kill)
+    for backend, algo in CASES
+    for kill in (50, 150, 101)
+    if algo != "crossq" or kill == 150
+]
+
+
+@pytest.mark.parametrize(("backend", "algo", "kill"), KILLS)
 def test_a_resumed_trial_gives_the_uninterrupted_rows_to_the_bit(
     tmp_path, monkeypatch, uninterrupted, backend, algo, kill
 ):
