@@ -382,7 +382,7 @@ def _spread(d: dict) -> str:
 NAMES = {"crossq": "CrossQ", "tqc": "TQC", "droq": "DroQ", "td3": "TD3", "sac": "SAC", "ddpg": "DDPG"}
 
 
-MODERN = ("modern-algos", "modern-algos-fast", "modern-algos-long", "one-cpu-minute")
+MODERN = ("modern-algos", "modern-algos-fast", "modern-algos-long", "one-cpu-minute", "modern-algos-schedule")
 
 
 def modern_table() -> str:
