@@ -84,11 +84,6 @@ def small_sweep(tmp_path_factory) -> tuple[Path, Path]:
     """A real sweep on Ray of a small grid (two TD3 seeds of 300 steps, 3 checkpoints, PID2)
     and its out dir, left as it ended: the reference the fault tests compare with. Only a
     test marked ``ray`` may use it (it starts a runtime)."""
-    import subprocess
-    import sys
-
-    import yaml
-
     root = tmp_path_factory.mktemp("small_sweep")
     grid = {
         "name": "small",
@@ -100,10 +95,23 @@ def small_sweep(tmp_path_factory) -> tuple[Path, Path]:
         "baselines": ["pid2"],
         "resources": {"workers": 1},
     }
+    path, out, _ = run_grid(grid, root)
+    return path, out
+
+
+def run_grid(grid: dict, root: Path) -> tuple[Path, Path, list[str]]:
+    """``grid`` written to ``root/grid.yaml`` and swept by ``sweep run`` in a process of its
+    own into ``root/out``, which must succeed; the grid's path, the out dir and the command
+    (to run it again)."""
+    import subprocess
+    import sys
+
+    import yaml
+
     path = root / "grid.yaml"
     path.write_text(yaml.safe_dump(grid))
     out = root / "out"
     command = [sys.executable, "-m", "quadsweep", "run", str(path), "--out", str(out)]
     done = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
-    return path, out
+    return path, out, command

@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 import pytest
-import yaml
+from conftest import run_grid
 from test_pipelines import TINY, tiny_spec
 
 from quadsweep.errors import InputError
@@ -164,12 +164,7 @@ def test_the_three_train_checkpoint_evaluate_and_report_through_sweep_run(tmp_pa
         "eval": {"queries": 3, "horizon_s": 2.0},
         "resources": {"workers": 2},
     }
-    path = tmp_path / "grid.yaml"
-    path.write_text(yaml.safe_dump(grid))
-    out = tmp_path / "out"
-    command = [sys.executable, "-m", "quadsweep", "run", str(path), "--out", str(out)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stdout + done.stderr
+    _, out, command = run_grid(grid, tmp_path)
     import duckdb
 
     con = duckdb.connect(str(out / "sweep.duckdb"), read_only=True)
