@@ -21,6 +21,22 @@ training episode is a window at a random time of a 20 s gust schedule, so that i
 gusts as often as an evaluation episode does (the ``paper`` sampler rests 1-3 s before its
 first gust, longer than a 1 s training episode).
 
+### Flights
+``flight_s`` > 0: training episodes are consecutive windows of flights that long (an
+evaluation's 20 s), so that training visits the states evaluation does. Within a flight, the
+vehicle's state, the altitude loop (its integral, hence the thrust at its cap), the
+integrated error, the previous command, the condition, motor 1's cap and the gust schedule
+carry from one episode to the next. A ``multi_axis`` flight draws one query as long as the
+flight (the evaluation's kind: its running-integral filter keeps the angles bounded across
+windows), and each episode is its window of it; the other modes draw a query per episode. A
+flight starts afresh
+at the first reset, after an episode that terminated, after its last window, at a seeded
+reset, and at ``reset(seed=s, options={"episode": i})``, which flies evaluation episode i's disturbances
+(:meth:`CrazyflieAttitudeEnv.control_input` gives a :class:`~quadsweep.env.controllers.Controller` what it
+would see, so a controller driving the env flies that episode step for step). A frame
+stack (``stackK``) still starts afresh in each episode. ``flight_s`` 0 (the default):
+every episode starts from a fresh reset (under wind, at a random time of its schedule).
+
 ### Allocation
 ``allocation``: how the commands reach the motors (:mod:`quadsweep.env.allocation`): ``mixer``, the
 original platform's; or ``desaturate``, which gives the moment that a capped motor 1 cannot
@@ -43,16 +59,17 @@ rollout), then a new training query (``query_mode``: ``original``, ``paper`` or
 draws the disturbances of episode i of an evaluation seeded s instead.
 
 ### Episode end
-Truncated after the episode length (1 s = 34 control steps). Terminated early when the
-rates or velocities leave their params1 bounds, z < -1000, or the state becomes non-finite
-(``info["out_of_bounds"]``, ``info["nonfinite"]``). Euler angles never end an episode.
+Truncated after the episode length (1 s = 34 control steps), in a flight too. Terminated early when the
+state becomes non-finite (``info["nonfinite"]``) and, outside a flight, when the rates or
+velocities leave their params1 bounds or z < -1000 (``info["out_of_bounds"]``, which a flight
+reports and flies on, as evaluation does). Euler angles never end an episode.
 
 ### Version history
 The id's version is :data:`~quadsweep.env.params.MODEL_VERSION` (``CHANGELOG.md`` says what
 each changed).
 * v2: conditions with severities, the paper's wind and failure calibrated; wind training in
   windows of a 20 s gust schedule; observation sets apart from training conditions;
-  allocations.
+  allocations; flights (``flight_s``).
 * v0: the id through model versions 1 and 2, before it followed the model's version.
 """
 
@@ -74,6 +91,7 @@ from quadsweep.env.conditions import (
     sample_episode,
     single,
 )
+from quadsweep.env.controllers import ControlInput
 from quadsweep.env.errors import InputError
 from quadsweep.env.kernels import PWM_MAX, advance_batch
 from quadsweep.env.observations import (
@@ -201,6 +219,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         action_rate_penalty: float = 0.0,
         reward_model: EpisodeReward | None = None,
         allocation: str = "mixer",
+        flight_s: float = 0.0,
     ):
         self.preset = get_preset(model)
         self.allocation = check_allocation(allocation)
@@ -229,6 +248,17 @@ class CrazyflieAttitudeEnv(gym.Env):
             raise InputError(f"episode_s: expected a positive duration, got {episode_s!r}")
         sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
         self._n_steps = n_control_steps(self.episode_s)
+        self.flight_s = float(flight_s)
+        if not (self.flight_s == 0 or self.flight_s >= self.episode_s):
+            raise InputError(
+                f"flight_s: expected 0 (every episode afresh) or a flight at least one episode "
+                f"({self.episode_s:g} s) long, got {flight_s!r}"
+            )
+        # Windows per flight: enough to cover the flight's control steps.
+        flight_steps = n_control_steps(self.flight_s) - 1 if self.flight_s else 0
+        self._flight_windows = -(-flight_steps // self._n_steps)
+        self._window = -1  # the current episode's window in its flight; -1: the next reset starts one
+        self._flight_query: np.ndarray | None = None  # a multi_axis flight's query, all its windows
         self._window_steps = max(n_control_steps(WIND_SCHEDULE_S) - self._n_steps, 1)
         self._P = pack(self.preset.params)
         self._ground = float(self.preset.params.drag_ground_velocity)
@@ -242,37 +272,36 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._cmd = np.zeros((1, 4))
         self._alt = np.zeros(2)  # altitude loop: integral, previous error
         self._thrust = np.zeros(1)
-        self._integral = np.zeros((1, 3))  # the integrated error, reset every episode
+        self._integral = np.zeros((1, 3))  # the integrated error, reset every episode or flight
+        # The integral before the last step's error: in a flight, the next episode's query
+        # judges that sample instead.
+        self._integral_before = np.zeros((1, 3))
         self._flags = np.ones(2, dtype=np.bool_)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         episode = (options or {}).get("episode")
-        rng = self.np_random if episode is None else episode_rng(0 if seed is None else seed, episode)
-        name, severity = self.training.draw(rng, self.preset)
-        # Under wind, training episodes start at a random time of a longer gust schedule;
-        # an evaluation episode (options["episode"]) starts at its beginning.
-        offset = int(rng.integers(self._window_steps)) if name == "wind" and episode is None else 0
-        n_ctl = offset + self._n_steps + 1  # one control row past the end, for the last observation
-        dist = sample_episode(rng, name, severity, self.preset, n_ctl, n_ctl * SUBSTEPS)
-        self._state = dist.initial_state[None, :].copy()
-        self._factor = np.array([dist.failure_factor])
-        self._wind = np.ascontiguousarray(dist.wind[None, offset * SUBSTEPS :])
-        self._gust = np.ascontiguousarray(dist.features[offset:])
-        self._aero = KINDS[name].aero
-        query = sample_training_query(self.np_random, self.query_mode, self.episode_s, self.query_class)
-        if name == "motor_failure" and self.preset.failure_zero_yaw_query:
-            query[:, 2] = 0.0
-        self._query = np.concatenate([query, query[-1:]])
+        continuing = seed is None and episode is None and 0 <= self._window < self._flight_windows - 1
+        if self.flight_s and continuing:
+            self._window += 1
+            name, severity = self._flight_condition
+            self._integral[:] = self._integral_before  # the new query's first error replaces the old one's
+        else:
+            name, severity = self._start_flight(episode, seed)
+        offset = self._offset + max(self._window, 0) * self._n_steps
+        self._wind = np.ascontiguousarray(self._flight_wind[:, offset * SUBSTEPS :])
+        self._gust = np.ascontiguousarray(self._flight_gust[offset:])
+        if self._flight_query is not None:  # one query for the whole flight, cut into windows
+            start = self._window * self._n_steps
+            self._query = self._flight_query[start : start + self._n_steps + 1]
+        else:
+            query = self._training_query(name, self.episode_s)
+            self._query = np.concatenate([query, query[-1:]])
         self._direction = plateau_directions(self._query, self._state[0, 7:10])
         if self.reward_model is not None:
             self.reward_model.reset(self._query, CONTROL_DT)
         self._k = 0
         self._flags[:] = (True, False)
-        self._alt[:] = 0.0
-        self._thrust[0] = 0.0
-        self._integral[:] = 0.0
-        self._prev_cmd[:] = 0.0
         integrate_error(self._state, self._query[0:1], self._integral)
         observation_kernel(
             self._state,
@@ -290,11 +319,74 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._obs,
         )
         info = {"failure_factor": float(self._factor[0]), "condition": name, "severity": severity}
+        if self.flight_s:
+            info["window"] = self._window
         return self._obs[0].copy(), info
+
+    def _start_flight(self, episode: int | None, seed: int | None) -> tuple[str, float]:
+        """Draw a new flight (or, with ``flight_s`` 0, a fresh episode): its condition, start
+        state and disturbances; zero every memory. Returns the condition and severity."""
+        rng = self.np_random if episode is None else episode_rng(0 if seed is None else seed, episode)
+        name, severity = self.training.draw(rng, self.preset)
+        if self.flight_s:
+            self._window, self._offset = 0, 0
+            n_ctl = self._flight_windows * self._n_steps + 1
+        else:
+            # Under wind, fresh training episodes start at a random time of a longer gust
+            # schedule; an evaluation episode (options["episode"]) starts at its beginning.
+            fresh_wind = name == "wind" and episode is None
+            self._offset = int(rng.integers(self._window_steps)) if fresh_wind else 0
+            n_ctl = self._offset + self._n_steps + 1  # one control row past the end, for the last observation
+        dist = sample_episode(rng, name, severity, self.preset, n_ctl, n_ctl * SUBSTEPS)
+        self._flight_query = None
+        if self.flight_s and self.query_mode == "multi_axis":
+            self._flight_query = self._training_query(name, (n_ctl - 1) * CONTROL_DT)
+        self._flight_condition = (name, severity)
+        self._state = dist.initial_state[None, :].copy()
+        self._factor = np.array([dist.failure_factor])
+        self._flight_wind = dist.wind[None]
+        self._flight_gust = dist.features
+        self._aero = KINDS[name].aero
+        self._alt[:] = 0.0
+        self._thrust[0] = 0.0
+        self._integral[:] = 0.0
+        self._prev_cmd[:] = 0.0
+        return name, severity
+
+    def _training_query(self, condition: str, horizon: float) -> np.ndarray:
+        query = sample_training_query(self.np_random, self.query_mode, horizon, self.query_class)
+        if condition == "motor_failure" and self.preset.failure_zero_yaw_query:
+            query[:, 2] = 0.0
+        return query
+
+    @property
+    def episode_steps(self) -> int:
+        """Control steps of one training episode (34 for 1 s)."""
+        return self._n_steps
+
+    def control_input(self) -> ControlInput:
+        """What a :class:`~quadsweep.env.controllers.Controller` would see at this step of an
+        evaluation flying the same episode (copies)."""
+        k = self._k
+        return ControlInput(
+            (k + max(self._window, 0) * self._n_steps) * CONTROL_DT,
+            self._state.copy(),
+            self._query[k : k + 1].copy(),
+            self._thrust.copy(),
+            self._factor.copy(),
+            self._gust[k : k + 1].copy(),
+            self._wind[:, k * SUBSTEPS].copy(),
+        )
+
+    def commands(self) -> np.ndarray:
+        """The PWM commands [thrust, phi, theta, psi] of the last step, after the allocation."""
+        return self._cmd[0].copy()
 
     def step(self, action):
         k = self._k
         j = (k + 1) * SUBSTEPS
+        if self.flight_s:
+            self._integral_before[:] = self._integral
         reward = _train_step(
             self._state,
             np.asarray(action, dtype=np.float64),
@@ -330,8 +422,12 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._k = k + 1
         nonfinite = not self._flags[0]
         oob = bool(self._flags[1])
-        terminated = nonfinite or oob
+        # In a flight, as in evaluation, leaving the bounds ends nothing: an evaluation episode
+        # flies on (a falling vehicle passes 30 m/s in most of PID2's), and its states count.
+        terminated = nonfinite or (oob and not self.flight_s)
         truncated = (not terminated) and self._k >= self._n_steps
+        if terminated:
+            self._window = -1  # the flight ends with the episode
         info = {"out_of_bounds": oob, "nonfinite": nonfinite, "t": self._k * CONTROL_DT}
         return self._obs[0].copy(), (-1.0 if terminated else reward), terminated, truncated, info
 

@@ -95,22 +95,36 @@ def axis_columns(rows: dict[str, np.ndarray]) -> dict[str, float]:
 
 
 def saturation(trace: Trace, model: str, aero: bool = False) -> dict[str, float]:
-    """% of samples with the altitude loop's thrust at its cap, with motor 1's mixed command
-    (thrust - phi/2 - theta/2 - psi, :func:`quadsweep.env.kernels.rotor_omegas`) above its ceiling,
-    and (where drag acts: ``aero``) with the drag and wind's angular acceleration beyond the
-    largest command's on some axis: what the physics took from every controller alike."""
-    c = trace.commands
+    """% of a trace's samples at the caps and beyond authority (:func:`saturation_shares`)."""
+    return saturation_shares(trace.commands, trace.state, trace.failure_factor, trace.wind, model, aero)
+
+
+def saturation_shares(
+    commands: np.ndarray,
+    states: np.ndarray,
+    failure_factor: np.ndarray,
+    wind: np.ndarray,
+    model: str,
+    aero: bool = False,
+) -> dict[str, float]:
+    """% of samples [N, S] with the altitude loop's thrust at its cap, with motor 1's mixed
+    command (thrust - phi/2 - theta/2 - psi, :func:`quadsweep.env.kernels.rotor_omegas`) above its
+    ceiling, and (where drag acts: ``aero``) with the drag and wind's angular acceleration
+    beyond the largest command's on some axis: what the physics took from every controller
+    alike. ``commands`` [N, S, 4] are the PWM commands in force at each sample, ``states``
+    [N, S, 10] and ``wind`` [N, S, 3] the state and wind there, ``failure_factor`` [N]."""
+    c = commands
     pwm1 = c[..., 0] - 0.5 * c[..., 1] - 0.5 * c[..., 2] - c[..., 3]
     params = get_preset(model).params
-    ceiling = params.pwm_max * trace.failure_factor[:, None]
+    ceiling = params.pwm_max * np.asarray(failure_factor)[:, None]
     beyond = 0.0
     if aero:
-        accel = np.empty(trace.state.shape[:2] + (3,))
+        accel = np.empty(states.shape[:2] + (3,))
         aero_accelerations(
-            np.ascontiguousarray(trace.state),
-            np.ascontiguousarray(c),
-            trace.failure_factor,
-            np.ascontiguousarray(trace.wind),
+            np.ascontiguousarray(states, dtype=np.float64),
+            np.ascontiguousarray(c, dtype=np.float64),
+            np.ascontiguousarray(failure_factor, dtype=np.float64),
+            np.ascontiguousarray(wind, dtype=np.float64),
             pack(params),
             accel,
         )
