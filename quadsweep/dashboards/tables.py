@@ -343,6 +343,7 @@ LABELLED_FIELDS = (
     ("overshoot_penalty", "overshoot"),
     ("action_rate_penalty", "action rate"),
     ("lr_schedule", "lr"),
+    ("train_flight_s", "flights"),
 )
 
 

@@ -46,6 +46,7 @@ REWARDS = ("tracking", "stl")
 # How the learning rate moves over a trial (quadsweep.pipeline.schedules): constant, or linear to 0.
 LR_SCHEDULES = ("constant", "linear")
 NOISE_KINDS = ("normal", "ou", "none")
+TRAIN_EPISODE_S = 1.0  # a training episode's length (the env's default episode_s)
 
 
 @functools.cache  # importlib.metadata reads and parses METADATA at every call; trial_id calls this
@@ -226,6 +227,10 @@ class TrialSpec:
     # The learning rate over the trial's steps (pipeline.schedules): constant (SB3's), or
     # linear from the hyperparameters' rate to 0 at total_steps.
     lr_schedule: str = spec_field("constant", added=True)
+    # Training episodes as consecutive windows of flights this long (env.crazyflie_attitude:
+    # the vehicle, the altitude loop, motor 1's cap and the gusts carry between them); 0:
+    # every episode from a fresh reset. The evaluation's horizon_s (20) matches what it judges.
+    train_flight_s: float = spec_field(0.0, added=True)
 
     def __post_init__(self) -> None:
         expect_one_of(self.algo, "algo", ALGORITHMS + BASELINES)
@@ -282,6 +287,13 @@ class TrialSpec:
             )
         expect_one_of(self.reward, "reward", REWARDS)
         expect_one_of(self.lr_schedule, "lr_schedule", LR_SCHEDULES)
+        flight = expect_number(self.train_flight_s, "train_flight_s", 0, "a flight length >= 0 (s)")
+        if flight and flight < TRAIN_EPISODE_S:
+            raise InputError(
+                f"train_flight_s: {flight!r} s is shorter than a training episode ({TRAIN_EPISODE_S:g} s); "
+                f"expected 0 (every episode afresh) or at least {TRAIN_EPISODE_S:g}"
+            )
+        object.__setattr__(self, "train_flight_s", float(flight))  # 20 and 20.0: one trial id
         if self.reward == "stl" and self.overshoot_penalty:
             raise InputError(
                 f"overshoot_penalty: {self.overshoot_penalty!r} shapes the tracking reward; "

@@ -26,7 +26,7 @@ from quadsweep.pipeline.checkpoint import actor_of_model, add_entries
 from quadsweep.pipeline.clock import NO_TIME, TrainTime, clocks
 from quadsweep.pipeline.resume import latest_state, load_state, save_state
 from quadsweep.pipeline.schedules import learning_rate, sbx_scheduled_classes
-from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.spec import TRAIN_EPISODE_S, TrialSpec
 from quadsweep.store.atomic import replacing
 from quadsweep.store.outdir import checkpoint_file
 
@@ -106,6 +106,8 @@ def make_env(spec: TrialSpec) -> gym.Env:
         action_rate_penalty=spec.action_rate_penalty,
         reward_model=reward,
         allocation=spec.allocation,
+        episode_s=TRAIN_EPISODE_S,
+        flight_s=spec.train_flight_s,
     )
     return with_frame_stack(env)
 

@@ -22,6 +22,7 @@ reward: tracking           # or stl: the attitude spec's clause margins at every
 action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
 allocation: mixer          # or desaturate: a capped motor 1's share made by the others (env.allocation)
 lr_schedule: constant      # or linear: the learning rate falls to 0 at total_steps (pipeline.schedules)
+train_flight_s: 0          # or 20: training episodes as windows of evaluation-length flights
 eval: {queries: 100, query_class: easy, test_conditions: [nominal, motor_failure, {wind: [0, 3]}],
        stl_preset: published, eval_seed: 0}
 baselines: [pid1, pid2]    # evaluated once, no training

@@ -160,6 +160,15 @@ FIELDS: tuple[GridField, ...] = (
         bad=["cosine"],
     ),
     GridField(
+        "axes.train_flight_s",
+        "list of numbers",
+        "The top-level `train_flight_s` as an axis of this block: e.g. `[0, 20]` compares fresh "
+        "episodes with flights on the same seeds.",
+        "the top level's",
+        "0, or ≥ 1",
+        bad=[0.5],
+    ),
+    GridField(
         "axes.train_query_class",
         "list of texts",
         "The top-level `train_query_class` as an axis of this block.",
@@ -304,6 +313,17 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "lr_schedule"),
         _one_of(LR_SCHEDULES),
         bad="cosine",
+        to="trial",
+    ),
+    GridField(
+        "train_flight_s",
+        "number",
+        "Training episodes (1 s) as consecutive windows of flights this long, with the vehicle's "
+        "state, the altitude loop, motor 1's cap and the gusts carried from one to the next: `20`, "
+        "the evaluation's horizon, trains on the states evaluation visits. 0: every episode afresh.",
+        _default(TrialSpec, "train_flight_s"),
+        "0, or ≥ 1",
+        bad=0.5,
         to="trial",
     ),
     GridField(

@@ -1,0 +1,55 @@
+# Robust training on the paper's vehicle (bench/robust.py runs it): grids/robust.yaml's TD3
+# recipe with the plain mixer (allocation: mixer), where a capped motor 1 loses its share of
+# the moment. Each condition's network is trained on fresh 1 s episodes (train_flight_s 0, as
+# grids/robust.yaml) and on windows of 20 s flights (train_flight_s 20: the vehicle, the
+# altitude loop and its thrust cap, motor 1's cap and the gusts carried from one 1 s episode
+# to the next, so that training visits the states the 20 s evaluation does:
+# quadsweep.env.crazyflie_attitude, "Flights"). Fresh episodes never bring the thrust to its cap
+# (0.0% of their steps under PID2); flights do as often as evaluation does (about 40%).
+# Seeds 0-4 for every recipe (the issue's five).
+name: robust-vehicle
+allocation: mixer
+axes:
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3]
+    train_condition: [nominal]
+    train_flight_s: [0, 20]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+failure]
+    train_condition: [motor_failure]
+    train_flight_s: [0, 20]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind]
+    train_condition: [wind@1.5]
+    train_flight_s: [20]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind+failure]
+    train_condition:
+      - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
+    train_flight_s: [20]
+    seed: [0, 1, 2, 3, 4]
+total_steps: 240000
+checkpoints: 16
+model: paper
+backend: sbx
+query_mode: multi_axis
+overshoot_penalty: 2.0
+hyperparams:
+  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8, gamma: 0.9}
+action_noise:
+  td3: {kind: normal, sigma: 0.1}
+eval:
+  queries: 100
+  query_class: easy
+  test_conditions: [nominal, motor_failure, wind]
+  stl_preset: published
+  eval_seed: 0
+baselines: [pid1, pid2]
+resources: {workers: 2, cpus_per_trial: 1}
