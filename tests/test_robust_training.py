@@ -492,3 +492,31 @@ def test_the_action_rate_penalty_charges_each_change_of_the_commands():
     assert TrialSpec(algo="td3", action_rate_penalty=0.1).trial_id != TrialSpec(algo="td3").trial_id
     with pytest.raises(input_errors(), match="action_rate_penalty: expected a weight >= 0, got -1"):
         TrialSpec(algo="td3", action_rate_penalty=-1)
+
+
+def test_the_stl_margins_as_a_shaping_term_add_to_the_tracking_reward():
+    """stl_reward_weight w: the recipe's reward (tracking with its overshoot shaping) + w x the
+    STL reward of the same step, on the same episode; its own trial id; refused beside reward stl."""
+    from quadsweep.pipeline.train import make_env
+    from quadsweep.stl.reward import StlReward
+
+    rng = np.random.default_rng(4)
+    actions = rng.uniform(-1, 1, size=(20, 3)).astype(np.float32)
+    recipe = TrialSpec(algo="td3", query_mode="multi_axis", overshoot_penalty=2.0)
+    shaped = TrialSpec(algo="td3", query_mode="multi_axis", overshoot_penalty=2.0, stl_reward_weight=0.5)
+    a, b = make_env(recipe).unwrapped, make_env(shaped).unwrapped
+    a.reset(seed=3)
+    b.reset(seed=3)
+    stl = StlReward(shaped.eval.stl_preset)
+    stl.reset(b._query, 0.03)
+    for k, action in enumerate(actions):
+        _, r0, done, *_ = a.step(action)
+        _, r1, _, *_ = b.step(action)
+        if done:
+            break
+        assert r1 == pytest.approx(r0 + 0.5 * stl(k + 1, b._state[0, 7:10], b._query[k + 1]))
+    assert shaped.trial_id != recipe.trial_id and "stl_reward_weight" not in json.loads(recipe.canonical())
+    with pytest.raises(input_errors(), match="stl_reward_weight: 1.0 adds the STL margins"):
+        TrialSpec(algo="td3", reward="stl", stl_reward_weight=1.0)
+    with pytest.raises(input_errors(), match="stl_reward_weight: expected a weight >= 0, got -1"):
+        TrialSpec(algo="td3", stl_reward_weight=-1)

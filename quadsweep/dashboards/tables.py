@@ -342,6 +342,7 @@ LABELLED_FIELDS = (
     ("reward", "reward"),
     ("overshoot_penalty", "overshoot"),
     ("action_rate_penalty", "action rate"),
+    ("stl_reward_weight", "stl shaping"),
     ("lr_schedule", "lr"),
     ("train_flight_s", "flights"),
 )

@@ -49,7 +49,8 @@ target on the current plateau's step costs 1 + w times as much (:mod:`quadsweep.
 ``action_rate_penalty`` c > 0, every step's change of the normalised commands costs
 ``c |a_t - a_(t-1)|_1`` rad/s of error (a_(-1) = 0), against bang-bang policies. A
 ``reward_model`` (:class:`quadsweep.env.reward.EpisodeReward`, e.g. the STL reward of
-``quadsweep.stl.reward``) replaces it; -1 when an episode terminates early either way.
+``quadsweep.stl.reward``) replaces it, or with ``reward_model_weight`` w adds w times its
+reward to it; -1 when an episode terminates early either way.
 
 ### Starting state
 z U[0, 1], u, v, w U[-1, 1], phi, theta U[-0.3, 0.3], psi U[-1, 1], p = q = r = 0, then the
@@ -220,6 +221,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         reward_model: EpisodeReward | None = None,
         allocation: str = "mixer",
         flight_s: float = 0.0,
+        reward_model_weight: float | None = None,
     ):
         self.preset = get_preset(model)
         self.allocation = check_allocation(allocation)
@@ -242,6 +244,10 @@ class CrazyflieAttitudeEnv(gym.Env):
         if not self.action_rate_penalty >= 0:
             raise InputError(f"action_rate_penalty: expected a weight >= 0, got {action_rate_penalty!r}")
         self.reward_model = reward_model  # None: the tracking reward (quadsweep.env.reward)
+        # None: the model's reward replaces the tracking reward; w: the tracking reward + w x it.
+        self.reward_model_weight = None if reward_model_weight is None else float(reward_model_weight)
+        if self.reward_model_weight is not None and not self.reward_model_weight > 0:
+            raise InputError(f"reward_model_weight: expected a weight > 0, got {reward_model_weight!r}")
         if not self.overshoot_penalty >= 0:
             raise InputError(f"overshoot_penalty: expected a weight >= 0, got {overshoot_penalty!r}")
         if not self.episode_s > 0:
@@ -418,7 +424,9 @@ class CrazyflieAttitudeEnv(gym.Env):
             *_NO_RECORD,
         )
         if self.reward_model is not None:  # the sample after the step: its rates, its query
-            reward = self.reward_model(k + 1, self._state[0, 7:10], self._query[k + 1])
+            model_reward = self.reward_model(k + 1, self._state[0, 7:10], self._query[k + 1])
+            w = self.reward_model_weight
+            reward = model_reward if w is None else reward + w * model_reward
         self._k = k + 1
         nonfinite = not self._flags[0]
         oob = bool(self._flags[1])

@@ -221,6 +221,9 @@ class TrialSpec:
     reward: str = spec_field("tracking", added=True)
     # The reward's action-rate weight (env.reward; 0: none): c |a_t - a_(t-1)|_1 per step.
     action_rate_penalty: float = spec_field(0.0, added=True)
+    # With reward tracking, the weight w of the STL reward's clause margins (stl.reward) added
+    # to the tracking reward and its shaping, as a shaping term (0: none).
+    stl_reward_weight: float = spec_field(0.0, added=True)
     # How the commands reach the motors (env.allocation), in training and evaluation alike:
     # the vehicle's, so a baseline flies with it too.
     allocation: str = spec_field("mixer", training=False, added=True)
@@ -304,6 +307,13 @@ class TrialSpec:
             raise InputError(
                 f"action_rate_penalty: {rate!r} shapes the tracking reward; expected 0 with reward stl"
             )
+        stl_weight = expect_number(self.stl_reward_weight, "stl_reward_weight", 0, "a weight >= 0")
+        if self.reward == "stl" and stl_weight:
+            raise InputError(
+                f"stl_reward_weight: {stl_weight!r} adds the STL margins to the tracking reward; "
+                "expected 0 with reward stl (the margins alone)"
+            )
+        object.__setattr__(self, "stl_reward_weight", float(stl_weight))
         penalty = expect_number(self.overshoot_penalty, "overshoot_penalty", 0, "a weight >= 0")
         # 2 and 2.0 are one weight, and one trial id
         object.__setattr__(self, "overshoot_penalty", penalty)

@@ -90,9 +90,10 @@ def _relu(backend: str):
 
 def make_env(spec: TrialSpec) -> gym.Env:
     """The training env of a trial (frame-stacked for a ``stackK`` observation set; with the
-    attitude spec's reward for ``reward: stl``, judged by the evaluation's STL preset)."""
+    attitude spec's reward for ``reward: stl``, or added to the tracking reward with
+    ``stl_reward_weight``, judged by the evaluation's STL preset)."""
     reward = None
-    if spec.reward == "stl":
+    if spec.reward == "stl" or spec.stl_reward_weight:
         from quadsweep.stl.reward import StlReward
 
         reward = StlReward(spec.eval.stl_preset)
@@ -108,6 +109,7 @@ def make_env(spec: TrialSpec) -> gym.Env:
         allocation=spec.allocation,
         episode_s=TRAIN_EPISODE_S,
         flight_s=spec.train_flight_s,
+        reward_model_weight=spec.stl_reward_weight or None,
     )
     return with_frame_stack(env)
 

@@ -20,6 +20,7 @@ train_query_class: easy    # the class of multi_axis training queries (easy, med
 overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (quadsweep.env.reward)
 reward: tracking           # or stl: the attitude spec's clause margins at every step (quadsweep.stl.reward)
 action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
+stl_reward_weight: 0       # reward shaping: w times the STL reward's clause margins added
 allocation: mixer          # or desaturate: a capped motor 1's share made by the others (env.allocation)
 lr_schedule: constant      # or linear: the learning rate falls to 0 at total_steps (pipeline.schedules)
 train_flight_s: 0          # or 20: training episodes as windows of evaluation-length flights

@@ -152,6 +152,14 @@ FIELDS: tuple[GridField, ...] = (
         bad=[-1],
     ),
     GridField(
+        "axes.stl_reward_weight",
+        "list of numbers",
+        "The top-level `stl_reward_weight` as an axis of this block.",
+        "the top level's",
+        "≥ 0",
+        bad=[-1],
+    ),
+    GridField(
         "axes.lr_schedule",
         "list of texts",
         "The top-level `lr_schedule` as an axis of this block.",
@@ -291,6 +299,16 @@ FIELDS: tuple[GridField, ...] = (
         "number",
         "Tracking-reward shaping: each step's command change costs c |a_t - a_(t-1)|_1.",
         _default(TrialSpec, "action_rate_penalty"),
+        "≥ 0",
+        bad=-1,
+        to="trial",
+    ),
+    GridField(
+        "stl_reward_weight",
+        "number",
+        "With `reward: tracking`, the STL reward's clause margins (`reward: stl`) times w added to "
+        "the tracking reward and its shaping: the spec as a shaping term.",
+        _default(TrialSpec, "stl_reward_weight"),
         "≥ 0",
         bad=-1,
         to="trial",
