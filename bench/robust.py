@@ -19,7 +19,12 @@ resumes) the sweep; ``--query-class medium`` judges the same checkpoints on hard
 queries; ``--curves N`` also tests every selected checkpoint at N severities from 0 to 1.5x
 the default of each condition (the severity curves); ``--fly desaturate`` tests the same
 checkpoints and PIDs with another allocation than they were trained with (a what-if,
-flagged in the output).
+flagged in the output). ``--training-episodes N`` (default 200; 0: none) flies each selected
+checkpoint through N episodes of its own training env and sets the shares of steps at the
+physics' limits there (the thrust at its cap, motor 1 capped, wind beyond authority) beside
+the same shares of its evaluation episodes under each condition it was trained under, at the
+severity it was trained at (``training_vs_evaluation``, medians over seeds): whether training
+visited the states evaluation judges.
 """
 
 from __future__ import annotations
@@ -40,12 +45,14 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 import numpy as np  # noqa: E402
 
 from quadsweep.dashboards.tables import recipe_label  # noqa: E402
-from quadsweep.env.conditions import Condition  # noqa: E402
+from quadsweep.env.conditions import Condition, SeverityRange  # noqa: E402
 from quadsweep.env.params import get_preset  # noqa: E402
 from quadsweep.env.pid import make_controller  # noqa: E402
-from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
+from quadsweep.pipeline.evaluate import controller_for, evaluate_controller  # noqa: E402
 from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
+from quadsweep.pipeline.train import make_env  # noqa: E402
 from quadsweep.pipeline.trial import checkpoint_controller, flying  # noqa: E402
+from quadsweep.pipeline.windows import fly_training_env, training_shares  # noqa: E402
 from quadsweep.stl.observers import (  # noqa: E402
     OFFSET_VIOLATIONS,
     OVERSHOOT_VIOLATIONS,
@@ -55,10 +62,12 @@ from quadsweep.stl.observers import (  # noqa: E402
 )
 from quadsweep.store import schema as S  # noqa: E402
 from quadsweep.store.database import read_rows  # noqa: E402
+from quadsweep.store.outdir import OutDir  # noqa: E402
 from quadsweep.sweep.grid import parse_grid  # noqa: E402
 from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+SHARES = (S.THRUST_SATURATED, S.MOTOR1_CAPPED, S.BEYOND_AUTHORITY)
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", "ok_sum": "ok_sum"}
 
 
@@ -104,6 +113,30 @@ def ceiling(episodes: list[dict]) -> dict:
     return {**{c: out[c] for c in OK}, "ok_sum": sum(out[c] for c in OK), **{c: out[c] for c in S.AXIS_OK}}
 
 
+def training_vs_evaluation(
+    out: Path, spec: TrialSpec, step: int, episodes: int, test_eval
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Per condition the checkpoint was trained under: its shares of steps at the physics'
+    limits over ``episodes`` episodes of its training env (seeded by the test seed), and over
+    its evaluation episodes under that condition at the trained severity (test queries)."""
+    policy = controller_for(
+        str(OutDir(out).checkpoint(spec.trial_id, step)), spec.obs, spec.train_condition, spec.model
+    )
+    env = make_env(spec).unwrapped  # the env allocates; the policy flies it unallocated
+    samples = fly_training_env(env, policy, episodes, test_eval.eval_seed)
+    out_shares = {}
+    for member in spec.training.members:
+        if member.weight <= 0 or isinstance(member.severity, SeverityRange):
+            continue  # a severity range has no one evaluation to set beside it
+        cond = Condition(member.name, member.severity)
+        evaluated = evaluate_controller(checkpoint_controller(out, spec, step), test_eval, cond, spec.model)
+        trained = training_shares(samples, spec.model, member.name)
+        out_shares[cond.label(_preset(spec))] = {
+            k: {"training": trained[k], "evaluation": evaluated.metrics[k]} for k in SHARES
+        }
+    return out_shares
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
@@ -120,6 +153,12 @@ def main() -> None:
     )
     parser.add_argument(
         "--fly", default=None, help="test every checkpoint and PID with this allocation instead (what-if)"
+    )
+    parser.add_argument(
+        "--training-episodes",
+        type=int,
+        default=200,
+        help="fly each selected checkpoint through N episodes of its training env (0: none)",
     )
     args = parser.parse_args()
     data = yaml.safe_load(args.grid.read_text())
@@ -158,15 +197,17 @@ def main() -> None:
             label = recipe_label(
                 {"algo": spec.algo, "layers": spec.layers_text(), "obs": spec.obs, **_recipe_fields(spec)}
             )
-            entry = recipes.setdefault(label, {"seeds": [], "by_condition": {}, "cpu_s": []})
+            entry = recipes.setdefault(label, {"seeds": [], "by_condition": {}, "cpu_s": [], "shares": []})
             entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
             entry["cpu_s"].append(mine[0]["train_cpu_s"])
             flown = dataclasses.replace(spec, allocation=args.fly, identity=trial_id) if args.fly else spec
             controller = checkpoint_controller(out, flown, step)
+            ev = dataclasses.replace(
+                spec.eval, eval_seed=args.test_seed, query_class=args.query_class or spec.eval.query_class
+            )
+            if args.training_episodes and not args.fly:
+                entry["shares"].append(training_vs_evaluation(out, spec, step, args.training_episodes, ev))
             for cond in conditions:
-                ev = dataclasses.replace(
-                    spec.eval, eval_seed=args.test_seed, query_class=args.query_class or spec.eval.query_class
-                )
                 evaluation = evaluate_controller(controller, ev, cond, spec.model)
                 label_c = cond.label(_preset(spec))
                 entry["by_condition"].setdefault(label_c, []).append(judged(evaluation.metrics))
@@ -204,6 +245,18 @@ def main() -> None:
             "seeds": entry["seeds"],
             "train_cpu_s_median": statistics.median(entry["cpu_s"]),
         }
+        if entry["shares"]:
+            first = entry["shares"][0]
+            summary["training_vs_evaluation"] = {
+                cond: {
+                    SHORT.get(k, k): {
+                        side: round(statistics.median(s[cond][k][side] for s in entry["shares"]), 2)
+                        for side in ("training", "evaluation")
+                    }
+                    for k in first[cond]
+                }
+                for cond in first
+            }
         for cond, runs in entry["by_condition"].items():
             summary[cond] = {
                 SHORT.get(k, k): {
@@ -238,7 +291,8 @@ def _print_table(result: dict) -> None:
         for name, key in (("PID2", "pid2"), ("ceiling (best of every controller here)", "ceiling"))
     ]
     rows += [
-        (label, {c: v for c, v in s.items() if isinstance(v, dict)}) for label, s in result["recipes"].items()
+        (label, {c: v for c, v in s.items() if isinstance(v, dict) and c != "training_vs_evaluation"})
+        for label, s in result["recipes"].items()
     ]
     for label, by_cond in rows:
         print(label)
@@ -249,6 +303,11 @@ def _print_table(result: dict) -> None:
                 if k in SHORT.values()
             )
             print(f"  {cond:>14}: {cells}")
+    print("% of steps at the physics' limits, training episodes / evaluation (median over seeds)")
+    for label, s in result["recipes"].items():
+        for cond, shares in s.get("training_vs_evaluation", {}).items():
+            cells = "  ".join(f"{k} {v['training']:.1f} / {v['evaluation']:.1f}" for k, v in shares.items())
+            print(f"  {label} under {cond}: {cells}")
 
 
 if __name__ == "__main__":
