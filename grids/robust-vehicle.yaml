@@ -1,11 +1,18 @@
 # Robust training on the paper's vehicle (bench/robust.py runs it): grids/robust.yaml's TD3
 # recipe with the plain mixer (allocation: mixer), where a capped motor 1 loses its share of
-# the moment. Each condition's network is trained on fresh 1 s episodes (train_flight_s 0, as
-# grids/robust.yaml) and on windows of 20 s flights (train_flight_s 20: the vehicle, the
-# altitude loop and its thrust cap, motor 1's cap and the gusts carried from one 1 s episode
-# to the next, so that training visits the states the 20 s evaluation does:
-# quadsweep.env.crazyflie_attitude, "Flights"). Fresh episodes never bring the thrust to its cap
-# (0.0% of their steps under PID2); flights do as often as evaluation does (about 40%).
+# the moment. Each recipe is trained on fresh 1 s episodes (train_flight_s 0, as
+# grids/robust.yaml) and on consecutive 1 s windows of 20 s flights (train_flight_s 20: the
+# vehicle, the altitude loop and its thrust cap, motor 1's cap and the gusts carried from one
+# episode to the next, so that training visits the states the 20 s evaluation does:
+# quadsweep.env.crazyflie_attitude, "Flights"). Fresh episodes never bring the thrust to its
+# cap (0.0% of their steps under PID2); flights do as often as evaluation does (about 40%).
+# - Failure training draws motor 1's loss per episode from [0, 0.2] (the paper's 80-100%):
+#   at the fixed 0.2 the failure feature never reads "no loss", and the network fails nominal
+#   (seed 0, flights: OK sum 190 nominal). err3+failure+thrust also observes the altitude
+#   loop's thrust, without which a network cannot know when motor 1 is at its ceiling.
+# - stl_reward_weight: the STL reward's clause margins (reward: stl) added to the recipe's
+#   reward as a shaping term, at two weights, on fresh episodes (the STL reward opens its
+#   windows over one episode's query).
 # Seeds 0-4 for every recipe (the issue's five).
 name: robust-vehicle
 allocation: mixer
@@ -18,22 +25,28 @@ axes:
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
     layers: [[64, 64]]
-    obs: [err3+failure]
-    train_condition: [motor_failure]
+    obs: [err3+failure, err3+failure+thrust]
+    train_condition: [{motor_failure: {uniform: [0, 0.2]}}]
     train_flight_s: [0, 20]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
     layers: [[64, 64]]
     obs: [err3+wind]
     train_condition: [wind@1.5]
+    train_flight_s: [0, 20]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind+failure+thrust]
+    train_condition:
+      - {mixture: {nominal: 0.5, motor_failure: {weight: 0.25, severity: {uniform: [0, 0.2]}}, wind: {weight: 0.25, severity: 1.5}}}
     train_flight_s: [20]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
     layers: [[64, 64]]
-    obs: [err3+wind+failure]
-    train_condition:
-      - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
-    train_flight_s: [20]
+    obs: [err3]
+    train_condition: [nominal]
+    stl_reward_weight: [0.02, 0.2]
     seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
