@@ -6,10 +6,14 @@
 # episode to the next, so that training visits the states the 20 s evaluation does:
 # quadsweep.env.crazyflie_attitude, "Flights"). Fresh episodes never bring the thrust to its
 # cap (0.0% of their steps under PID2); flights do as often as evaluation does (about 40%).
-# - Failure training draws motor 1's loss per episode from [0, 0.2] (the paper's 80-100%):
-#   at the fixed 0.2 the failure feature never reads "no loss", and the network fails nominal
-#   (seed 0, flights: OK sum 190 nominal). err3+failure+thrust also observes the altitude
-#   loop's thrust, without which a network cannot know when motor 1 is at its ceiling.
+# - Failure training is a mixture: half the flights nominal, half under motor 1's default loss
+#   (0.2), whose ceiling equals the altitude loop's thrust cap, so the cap binds in those
+#   flights as in the evaluation. Trained at 0.2 alone the failure feature never reads "no
+#   loss" and the network fails nominal (seed 0, flights: OK sum 190 nominal); a loss drawn
+#   from [0, 0.2] meets the cap only above 0.18 (motor 1's headroom above the thrust cap is
+#   65,535 (1 - loss) - 52,428 against at most 1,400 PWM of attitude command).
+#   err3+failure+thrust also observes the altitude loop's thrust, without which a network
+#   cannot know when motor 1 is at its ceiling.
 # - stl_reward_weight: the STL reward's clause margins (reward: stl) added to the recipe's
 #   reward as a shaping term, at two weights, on fresh episodes (the STL reward opens its
 #   windows over one episode's query).
@@ -26,7 +30,7 @@ axes:
   - algo: [td3]
     layers: [[64, 64]]
     obs: [err3+failure, err3+failure+thrust]
-    train_condition: [{motor_failure: {uniform: [0, 0.2]}}]
+    train_condition: [{mixture: {nominal: 0.5, motor_failure: 0.5}}]
     train_flight_s: [0, 20]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
@@ -39,7 +43,7 @@ axes:
     layers: [[64, 64]]
     obs: [err3+wind+failure+thrust]
     train_condition:
-      - {mixture: {nominal: 0.5, motor_failure: {weight: 0.25, severity: {uniform: [0, 0.2]}}, wind: {weight: 0.25, severity: 1.5}}}
+      - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
     train_flight_s: [20]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
