@@ -19,7 +19,9 @@ resumes) the sweep; ``--query-class medium`` judges the same checkpoints on hard
 queries; ``--curves N`` also tests every selected checkpoint at N severities from 0 to 1.5x
 the default of each condition (the severity curves); ``--fly desaturate`` tests the same
 checkpoints and PIDs with another allocation than they were trained with (a what-if,
-flagged in the output). ``--training-episodes N`` (default 200; 0: none) flies each selected
+flagged in the output); ``--fly desaturate-in-range`` shifts their commands as ``desaturate`` does
+and clips them to the action's range (``CMD_LIMITS``): what the one correction a network could
+command itself buys, on the plain mixer. ``--training-episodes N`` (default 200; 0: none) flies each selected
 checkpoint through N episodes of its own training env and sets the shares of steps at the
 physics' limits there (the thrust at its cap, motor 1 capped, wind beyond authority) beside
 the same shares of its evaluation episodes under each condition it was trained under, at the
@@ -45,8 +47,9 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 import numpy as np  # noqa: E402
 
 from quadsweep.dashboards.tables import recipe_label  # noqa: E402
+from quadsweep.env.allocation import desaturate  # noqa: E402
 from quadsweep.env.conditions import Condition, SeverityRange  # noqa: E402
-from quadsweep.env.params import get_preset  # noqa: E402
+from quadsweep.env.params import CMD_LIMITS, get_preset  # noqa: E402
 from quadsweep.env.pid import make_controller  # noqa: E402
 from quadsweep.pipeline.evaluate import controller_for, evaluate_controller  # noqa: E402
 from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
@@ -67,6 +70,34 @@ from quadsweep.sweep.grid import parse_grid  # noqa: E402
 from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+IN_RANGE = "desaturate-in-range"  # --fly: the desaturating shift within the action's range
+
+
+class InRange:
+    """A controller on the plain mixer whose commands are shifted as ``desaturate`` shifts
+    them, then clipped to the action's range: a correction within what a policy can command."""
+
+    def __init__(self, controller, pwm_max: float):
+        self.controller, self.pwm_max = controller, pwm_max
+        self.limits = np.asarray(CMD_LIMITS)
+
+    def reset(self, n: int) -> None:
+        self.controller.reset(n)
+
+    def __call__(self, inp) -> np.ndarray:
+        cmd = np.array(self.controller(inp), dtype=np.float64)
+        desaturate(cmd, np.ascontiguousarray(inp.failure_factor, dtype=np.float64), self.pwm_max)
+        cmd[:, 1:] = np.clip(cmd[:, 1:], -self.limits, self.limits)
+        return cmd
+
+
+def flown_as(args, spec: TrialSpec, controller):
+    """``controller`` (on ``spec``'s vehicle) as ``--fly`` asks: unchanged, or in range."""
+    if args.fly == IN_RANGE:
+        return InRange(controller, _preset(spec).params.pwm_max)
+    return controller
+
+
 SHARES = (S.THRUST_SATURATED, S.MOTOR1_CAPPED, S.BEYOND_AUTHORITY)
 SHORT = {S.OK_RISE: "rise", S.OK_OFFSET: "offset", S.OK_OVERSHOOT: "overshoot", "ok_sum": "ok_sum"}
 
@@ -200,8 +231,9 @@ def main() -> None:
             entry = recipes.setdefault(label, {"seeds": [], "by_condition": {}, "cpu_s": [], "shares": []})
             entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
             entry["cpu_s"].append(mine[0]["train_cpu_s"])
-            flown = dataclasses.replace(spec, allocation=args.fly, identity=trial_id) if args.fly else spec
-            controller = checkpoint_controller(out, flown, step)
+            other = args.fly not in (None, IN_RANGE)
+            flown = dataclasses.replace(spec, allocation=args.fly, identity=trial_id) if other else spec
+            controller = flown_as(args, spec, checkpoint_controller(out, flown, step))
             ev = dataclasses.replace(
                 spec.eval, eval_seed=args.test_seed, query_class=args.query_class or spec.eval.query_class
             )
@@ -220,10 +252,10 @@ def main() -> None:
         for cond in conditions:
             label_c = cond.label(_preset(spec0))
             for name in ("pid2", "pid1"):
-                vehicle = dataclasses.replace(spec0, allocation=args.fly or spec0.allocation)
-                evaluation = evaluate_controller(
-                    flying(vehicle, make_controller(name)), test_eval, cond, spec0.model
-                )
+                other = args.fly not in (None, IN_RANGE)
+                vehicle = dataclasses.replace(spec0, allocation=args.fly if other else spec0.allocation)
+                pid = flown_as(args, spec0, flying(vehicle, make_controller(name)))
+                evaluation = evaluate_controller(pid, test_eval, cond, spec0.model)
                 episodes.setdefault(label_c, []).append(evaluation.episodes)
                 if name == "pid2":
                     pid2[label_c] = judged(evaluation.metrics)
