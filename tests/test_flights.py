@@ -11,6 +11,7 @@ from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
 from quadsweep.env.params import SUBSTEPS
 from quadsweep.env.pid import make_controller
 from quadsweep.env.queries import n_control_steps
+from quadsweep.env.reward import REWARD_SCALE, overshoot_error, plateau_directions
 from quadsweep.env.rollout import Disturbances, rollout, sample_disturbances
 from quadsweep.pipeline.evaluate import saturation
 from quadsweep.pipeline.spec import EvalSpec
@@ -52,6 +53,40 @@ def test_a_flight_reproduces_the_evaluation_episode_step_for_step(condition):
     np.testing.assert_allclose(np.array(states), expected, rtol=1e-9, atol=1e-9)
     if condition == "wind":  # the flight's gusts are the episode's, carried into every window
         assert np.abs(trace.wind).max() > 0
+
+
+def test_a_flights_overshoot_shaping_follows_the_flights_plateaus():
+    """Every step's reward in a flight is the recipe's (overshoot_penalty 2) over the whole
+    flight: a plateau that began in an earlier window keeps the sign of its own step, never
+    one drawn from the rates at the window's start (which sit near its value)."""
+    env = CrazyflieAttitudeEnv(query_mode="multi_axis", flight_s=20.0, overshoot_penalty=2.0)
+    pid = make_controller("pid2")
+    pid.reset(1)
+    env.reset(seed=5, options={"episode": 0})
+    rates, queries, rewards = [env._state[0, 7:10].copy()], [], []
+    for _ in range(20):
+        for _ in range(env.episode_steps):
+            inp = env.control_input()
+            queries.append(inp.query[0])
+            _, reward, terminated, truncated, _ = env.step(pid(inp)[0, 1:] / np.array([400.0, 400.0, 1000.0]))
+            rewards.append(reward)
+            rates.append(env._state[0, 7:10].copy())  # the rates after the step, which it judges
+            assert not terminated
+            if truncated:
+                break
+        env.reset()
+    q, x = np.array(queries), np.array(rates)
+    direction = plateau_directions(q, x[0])
+    errors = [
+        np.abs(q[k] - x[k + 1]).sum() + 2.0 * overshoot_error(x[k + 1], q[k], direction[k])
+        for k in range(len(q))
+    ]
+    np.testing.assert_allclose(
+        rewards, np.maximum(-1.0, -np.array(errors) / REWARD_SCALE), rtol=1e-9, atol=1e-12
+    )
+    # what each window alone would say: wrong somewhere, the case this test is about
+    alone = [plateau_directions(q[w : w + 34], x[w]) != direction[w : w + 34] for w in range(34, 680, 34)]
+    assert np.mean(alone) > 0.01
 
 
 def test_fresh_episodes_never_meet_the_cap_and_flights_do():

@@ -300,10 +300,13 @@ class CrazyflieAttitudeEnv(gym.Env):
         if self._flight_query is not None:  # one query for the whole flight, cut into windows
             start = self._window * self._n_steps
             self._query = self._flight_query[start : start + self._n_steps + 1]
+            # A plateau that began in an earlier window keeps the sign of its own step: the
+            # rates at the window's start, already near its value, would give it a random one.
+            self._direction = self._flight_direction[start : start + self._n_steps + 1]
         else:
             query = self._training_query(name, self.episode_s)
             self._query = np.concatenate([query, query[-1:]])
-        self._direction = plateau_directions(self._query, self._state[0, 7:10])
+            self._direction = plateau_directions(self._query, self._state[0, 7:10])
         if self.reward_model is not None:
             self.reward_model.reset(self._query, CONTROL_DT)
         self._k = 0
@@ -349,6 +352,8 @@ class CrazyflieAttitudeEnv(gym.Env):
             self._flight_query = self._training_query(name, (n_ctl - 1) * CONTROL_DT)
         self._flight_condition = (name, severity)
         self._state = dist.initial_state[None, :].copy()
+        if self._flight_query is not None:
+            self._flight_direction = plateau_directions(self._flight_query, self._state[0, 7:10])
         self._factor = np.array([dist.failure_factor])
         self._flight_wind = dist.wind[None]
         self._flight_gust = dist.features
