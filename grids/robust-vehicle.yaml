@@ -15,7 +15,7 @@
 #   err3+failure+thrust also observes the altitude loop's thrust, without which a network
 #   cannot know when motor 1 is at its ceiling.
 # - stl_reward_weight: the STL reward's clause margins (reward: stl) added to the recipe's
-#   reward as a shaping term, at two weights, on fresh episodes (the STL reward opens its
+#   reward as a shaping term, at one weight (0.1), on fresh episodes (the STL reward opens its
 #   windows over one episode's query).
 # Seeds 0-4 for every recipe (the issue's five).
 name: robust-vehicle
@@ -23,14 +23,14 @@ allocation: mixer
 axes:
   - algo: [td3]
     layers: [[64, 64]]
-    obs: [err3]
-    train_condition: [nominal]
+    obs: [err3+failure, err3+failure+thrust]
+    train_condition: [{mixture: {nominal: 0.5, motor_failure: 0.5}}]
     train_flight_s: [0, 20]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
     layers: [[64, 64]]
-    obs: [err3+failure, err3+failure+thrust]
-    train_condition: [{mixture: {nominal: 0.5, motor_failure: 0.5}}]
+    obs: [err3]
+    train_condition: [nominal]
     train_flight_s: [0, 20]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
@@ -50,7 +50,7 @@ axes:
     layers: [[64, 64]]
     obs: [err3]
     train_condition: [nominal]
-    stl_reward_weight: [0.02, 0.2]
+    stl_reward_weight: [0.1]
     seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
