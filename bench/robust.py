@@ -27,6 +27,8 @@ physics' limits there (the thrust at its cap, motor 1 capped, wind beyond author
 the same shares of its evaluation episodes under each condition it was trained under, at the
 severity it was trained at (``training_vs_evaluation``, medians over seeds): whether training
 visited the states evaluation judges.
+Each recipe also carries its training curve: per checkpoint, the median over seeds of the
+validation OK sum over its training conditions (``validation_ok_sum``).
 """
 
 from __future__ import annotations
@@ -116,6 +118,16 @@ def select(rows: list[dict], conditions: set[str]) -> tuple[int, float]:
     scored = [(statistics.mean(v.values()), step) for step, v in by_step.items() if set(v) == conditions]
     score, step = max(scored, key=lambda x: (x[0] if x[0] == x[0] else -1.0, x[1]))
     return step, score
+
+
+def validation_curve(rows: list[dict], conditions: set[str]) -> dict[int, float]:
+    """Per checkpoint step, the validation OK sum averaged over ``conditions``: how the
+    training went, on the queries selection sees."""
+    by_step: dict[int, list[float]] = {}
+    for r in rows:
+        if r["test_condition"] in conditions:
+            by_step.setdefault(r["checkpoint_step"], []).append(r["ok_sum"])
+    return {step: statistics.mean(v) for step, v in by_step.items() if len(v) == len(conditions)}
 
 
 def judged(metrics: dict) -> dict:
@@ -214,7 +226,8 @@ def main() -> None:
         run_sweep(grid, out, echo=lambda _: None)
         rows = read_rows(
             out,
-            "SELECT e.trial_id, e.checkpoint_step, e.test_condition, e.stl_score, t.spec_json, "
+            "SELECT e.trial_id, e.checkpoint_step, e.test_condition, e.stl_score, "
+            "e.ok_rise + e.ok_offset + e.ok_overshoot AS ok_sum, t.spec_json, "
             "t.train_cpu_s FROM evaluations e JOIN trials t USING (trial_id)",
         )
         ours = {t.trial_id: t for t in grid.trials}
@@ -228,7 +241,10 @@ def main() -> None:
             label = recipe_label(
                 {"algo": spec.algo, "layers": spec.layers_text(), "obs": spec.obs, **_recipe_fields(spec)}
             )
-            entry = recipes.setdefault(label, {"seeds": [], "by_condition": {}, "cpu_s": [], "shares": []})
+            entry = recipes.setdefault(
+                label, {"seeds": [], "by_condition": {}, "cpu_s": [], "shares": [], "curves": []}
+            )
+            entry["curves"].append(validation_curve(mine, selection_conditions(spec)))
             entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
             entry["cpu_s"].append(mine[0]["train_cpu_s"])
             other = args.fly not in (None, IN_RANGE)
@@ -276,6 +292,11 @@ def main() -> None:
         summary = {
             "seeds": entry["seeds"],
             "train_cpu_s_median": statistics.median(entry["cpu_s"]),
+            # per checkpoint step: the median over seeds of the validation OK sum
+            "validation_ok_sum": {
+                step: round(statistics.median(c[step] for c in entry["curves"] if step in c), 1)
+                for step in sorted(set().union(*entry["curves"]))
+            },
         }
         if entry["shares"]:
             first = entry["shares"][0]
