@@ -44,7 +44,7 @@ axes:
     obs: [err3+wind+failure+thrust]
     train_condition:
       - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
-    train_flight_s: [20]
+    train_flight_s: [0, 20]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
     layers: [[64, 64]]
