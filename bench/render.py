@@ -373,8 +373,6 @@ def quickstart_table() -> str:
     return _table(header, rows, _source("quickstart"))
 
 
-
-
 def _spread(d: dict) -> str:
     return f"{d['median']:.2f} [{d['min']:.2f}, {d['max']:.2f}]"
 
@@ -473,6 +471,94 @@ def update_cost_table() -> str:
     return _table(header, rows, _source("update-cost"))
 
 
+CONDITION_NAMES = {"nominal": "nominal", "motor_failure": "motor failure (0.2)", "wind": "wind (3 m/s)"}
+
+
+def _recipe_name(label: str) -> str:
+    """A robust recipe's label without what every recipe of the grid shares (TD3 64x64, the
+    overshoot shaping, the hash): what it observes, trains under and on which episodes."""
+    name = re.sub(r" \[[0-9a-f]+\]$", "", label).replace("td3 64x64 ", "").replace(" overshoot 2", "")
+    return name.replace("flights 20", "on 20 s flights")
+
+
+def _judged(cell: dict) -> str:
+    """OK rise / offset / overshoot (OK sum), medians over seeds, with the sum's IQM and CI."""
+    ok = [
+        cell[k]["median"] if isinstance(cell[k], dict) else cell[k] for k in ("rise", "offset", "overshoot")
+    ]
+    total = cell["ok_sum"]
+    if not isinstance(total, dict):
+        return f"{_ok(ok)} ({total:.1f})"
+    lo, hi = total["iqm_ci"]
+    return f"{_ok(ok)} ({total['median']:.1f}; IQM {total['iqm']:.1f} [{lo:.1f}, {hi:.1f}])"
+
+
+def _robust_grid_table(name: str) -> str:
+    r = result(name)["result"]
+    conditions = list(r["pid2"])
+    rows = []
+    for label, recipe in r["recipes"].items():
+        cells = [_judged(recipe[c]) for c in conditions]
+        rows.append([_recipe_name(label), *cells, f"{recipe['train_cpu_s_median']:.0f}"])
+    rows.append(["PID2", *(_judged(r["pid2"][c]) for c in conditions), ""])
+    rows.append(
+        ["ceiling (best of every controller here)", *(_judged(r["ceiling"][c]) for c in conditions), ""]
+    )
+    header = ["recipe (observes, trained under, episodes)", *(CONDITION_NAMES.get(c, c) for c in conditions)]
+    header.append("training CPU-s")
+    what = f"{r['query_class']} test queries (seed {r['test_seed']}), allocation {r['allocation']}"
+    return _table(header, rows, f"{what}; median of 5 seeds. " + _source(name))
+
+
+def robust_vehicle_table() -> str:
+    """``bench/robust.py --grid grids/robust-vehicle.yaml``: every recipe under every condition."""
+    return _robust_grid_table("robust-vehicle")
+
+
+def robust_vehicle_medium_table() -> str:
+    """The same checkpoints on medium test queries."""
+    return _robust_grid_table("robust-vehicle-medium")
+
+
+def robust_vehicle_shares_table() -> str:
+    """Per recipe and training condition: the shares of steps at the physics' limits in its
+    training episodes against its evaluation's, medians over seeds."""
+    r = result("robust-vehicle")["result"]
+    rows = []
+    for label, recipe in r["recipes"].items():
+        for cond, shares in recipe.get("training_vs_evaluation", {}).items():
+            cells = [f"{v['training']:.1f} / {v['evaluation']:.1f}" for v in shares.values()]
+            rows.append([_recipe_name(label), cond, *cells])
+    header = ["recipe", "condition", "thrust at its cap, %", "motor 1 capped, %", "wind beyond authority, %"]
+    return _table(header, rows, "Training episodes / evaluation episodes. " + _source("robust-vehicle"))
+
+
+def trained_under_failure_table() -> str:
+    """The paper's failure-trained rows beside this grid's failure-trained recipes and the
+    nominal-trained ones, tested under motor failure and nominal (OK columns)."""
+    published = json.loads((ROOT / "quadsweep" / "dashboards" / "published_tables.json").read_text())
+    r = result("robust-vehicle")["result"]
+    rows = []
+    for table, cond in (("failnonnomnonnom", "motor_failure"), ("failnonnomnom", "nominal")):
+        for row in published["tables"][table]:
+            rows.append(
+                [
+                    CONDITION_NAMES[cond],
+                    f"the paper's {row['controller'].upper()}, trained under failure",
+                    _ok(row),
+                ]
+            )
+        for label, recipe in r["recipes"].items():
+            if "motor_failure" in label or _recipe_name(label) in ("err3", "err3 on 20 s flights"):
+                rows.append([CONDITION_NAMES[cond], _recipe_name(label), _judged(recipe[cond])])
+    header = ["tested under", "controller", "OK rise / offset / overshoot"]
+    source = (
+        "The paper's rows: `quadsweep/dashboards/published_tables.json` (`original` model, "
+        "selected on its test queries). "
+    )
+    return _table(header, rows, source + _source("robust-vehicle"))
+
+
 TABLES: dict[str, Callable[[], str]] = {
     "modern": modern_table,
     "update-cost": update_cost_table,
@@ -481,6 +567,10 @@ TABLES: dict[str, Callable[[], str]] = {
     "verify": verify_table,
     "readme": readme_table,
     "robust": robust_table,
+    "robust-vehicle": robust_vehicle_table,
+    "robust-vehicle-medium": robust_vehicle_medium_table,
+    "robust-vehicle-shares": robust_vehicle_shares_table,
+    "trained-under-failure": trained_under_failure_table,
 }
 
 
