@@ -559,6 +559,38 @@ def trained_under_failure_table() -> str:
     return _table(header, rows, source + _source("robust-vehicle"))
 
 
+def robust_vehicle_curves_table() -> str:
+    """Each recipe's training curve: the median validation OK sum at every fourth checkpoint."""
+    r = result("robust-vehicle")["result"]
+    steps = sorted({int(k) for recipe in r["recipes"].values() for k in recipe["validation_ok_sum"]})
+    shown = steps[3::4]
+    rows = [
+        [_recipe_name(label), *(recipe["validation_ok_sum"].get(str(k), "") for k in shown)]
+        for label, recipe in r["recipes"].items()
+    ]
+    header = ["recipe", *(f"{k // 1000}k steps" for k in shown)]
+    note = "Validation queries (eval seed 0), OK sum averaged over the recipe's training conditions. "
+    return _table(header, rows, note + _source("robust-vehicle"))
+
+
+def robust_vehicle_in_range_table() -> str:
+    """Under motor failure: every recipe and PID2 on the plain mixer, with the desaturating
+    shift clipped to the action's range, and with the desaturating mixer."""
+    runs = {
+        "plain mixer": result("robust-vehicle")["result"],
+        "the shift within the action's range": result("robust-vehicle-in-range")["result"],
+        "`allocation: desaturate`": result("robust-vehicle-desaturate")["result"],
+    }
+    labels = list(runs["plain mixer"]["recipes"])
+    rows = [
+        [_recipe_name(label), *(_judged(run["recipes"][label]["motor_failure"]) for run in runs.values())]
+        for label in labels
+    ]
+    rows.append(["PID2", *(_judged(run["pid2"]["motor_failure"]) for run in runs.values())])
+    sources = " ".join(_source(n) for n in ("robust-vehicle-in-range", "robust-vehicle-desaturate"))
+    return _table(["under motor failure (0.2)", *runs], rows, sources)
+
+
 TABLES: dict[str, Callable[[], str]] = {
     "modern": modern_table,
     "update-cost": update_cost_table,
@@ -571,6 +603,8 @@ TABLES: dict[str, Callable[[], str]] = {
     "robust-vehicle-medium": robust_vehicle_medium_table,
     "robust-vehicle-shares": robust_vehicle_shares_table,
     "trained-under-failure": trained_under_failure_table,
+    "robust-vehicle-curves": robust_vehicle_curves_table,
+    "robust-vehicle-in-range": robust_vehicle_in_range_table,
 }
 
 
