@@ -474,11 +474,23 @@ def update_cost_table() -> str:
 CONDITION_NAMES = {"nominal": "nominal", "motor_failure": "motor failure (0.2)", "wind": "wind (3 m/s)"}
 
 
+# The mixtures of grids/robust-vehicle.yaml, by what their networks observe (a label says
+# only "mixture").
+MIXTURES = {
+    "err3+failure ": "nominal / motor failure 0.5 / 0.5",
+    "err3+failure+thrust ": "nominal / motor failure 0.5 / 0.5",
+    "err3+wind+failure+thrust ": "nominal / motor failure / wind at 1.5 0.5 / 0.25 / 0.25",
+}
+
+
 def _recipe_name(label: str) -> str:
     """A robust recipe's label without what every recipe of the grid shares (TD3 64x64, the
     overshoot shaping, the hash): what it observes, trains under and on which episodes."""
     name = re.sub(r" \[[0-9a-f]+\]$", "", label).replace("td3 64x64 ", "").replace(" overshoot 2", "")
-    return name.replace("flights 20", "on 20 s flights")
+    for obs, mixture in MIXTURES.items():
+        if name.startswith(obs + "trained mixture"):
+            name = name.replace("trained mixture", f"trained {mixture}")
+    return name.replace("trained wind", "trained under wind at 1.5").replace("flights 20", "on 20 s flights")
 
 
 def _judged(cell: dict) -> str:
@@ -549,7 +561,9 @@ def trained_under_failure_table() -> str:
                 ]
             )
         for label, recipe in r["recipes"].items():
-            if "motor_failure" in label or _recipe_name(label) in ("err3", "err3 on 20 s flights"):
+            if label.startswith(
+                ("td3 64x64 err3+failure ", "td3 64x64 err3+failure+thrust ")
+            ) or _recipe_name(label) in ("err3", "err3 on 20 s flights"):
                 rows.append([CONDITION_NAMES[cond], _recipe_name(label), _judged(recipe[cond])])
     header = ["tested under", "controller", "OK rise / offset / overshoot"]
     source = (
