@@ -14,6 +14,8 @@
 #   65,535 (1 - loss) - 52,428 against at most 1,400 PWM of attitude command).
 #   err3+failure+thrust also observes the altitude loop's thrust, without which a network
 #   cannot know when motor 1 is at its ceiling.
+# - train_flight_s 5: flights that end before the thrust cap binds for long (PID2 under
+#   failure: at its cap 0.5% of the first 2 s, 8-12% of the next 4, 76% of the last 2).
 # - stl_reward_weight: the STL reward's clause margins (reward: stl) added to the recipe's
 #   reward as a shaping term, at one weight (0.1), on fresh episodes (the STL reward opens its
 #   windows over one episode's query).
@@ -32,6 +34,18 @@ axes:
     obs: [err3]
     train_condition: [nominal]
     train_flight_s: [0, 20]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+failure]
+    train_condition: [{mixture: {nominal: 0.5, motor_failure: 0.5}}]
+    train_flight_s: [5]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3]
+    train_condition: [nominal]
+    train_flight_s: [5]
     seed: [0, 1, 2, 3, 4]
   - algo: [td3]
     layers: [[64, 64]]
