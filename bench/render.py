@@ -490,7 +490,8 @@ def _recipe_name(label: str) -> str:
     for obs, mixture in MIXTURES.items():
         if name.startswith(obs + "trained mixture"):
             name = name.replace("trained mixture", f"trained {mixture}")
-    return name.replace("trained wind", "trained under wind at 1.5").replace("flights 20", "on 20 s flights")
+    name = name.replace("trained wind", "trained under wind at 1.5")
+    return re.sub(r"flights (\d+)", r"on \1 s flights", name)
 
 
 def _judged(cell: dict) -> str:
