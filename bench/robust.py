@@ -157,11 +157,12 @@ def ceiling(episodes: list[dict]) -> dict:
 
 
 def training_vs_evaluation(
-    out: Path, spec: TrialSpec, step: int, episodes: int, test_eval
+    out: Path, spec: TrialSpec, step: int, episodes: int, test_eval, evaluated: dict[str, dict]
 ) -> dict[str, dict[str, dict[str, float]]]:
     """Per condition the checkpoint was trained under: its shares of steps at the physics'
     limits over ``episodes`` episodes of its training env (seeded by the test seed), and over
-    its evaluation episodes under that condition at the trained severity (test queries)."""
+    its evaluation episodes under that condition at the trained severity (test queries; from
+    ``evaluated``, the metrics by condition label, where the test conditions hold it)."""
     policy = controller_for(
         str(OutDir(out).checkpoint(spec.trial_id, step)), spec.obs, spec.train_condition, spec.model
     )
@@ -172,11 +173,12 @@ def training_vs_evaluation(
         if member.weight <= 0 or isinstance(member.severity, SeverityRange):
             continue  # a severity range has no one evaluation to set beside it
         cond = Condition(member.name, member.severity)
-        evaluated = evaluate_controller(checkpoint_controller(out, spec, step), test_eval, cond, spec.model)
+        label = cond.label(_preset(spec))
+        if label not in evaluated:
+            controller = checkpoint_controller(out, spec, step)
+            evaluated[label] = evaluate_controller(controller, test_eval, cond, spec.model).metrics
         trained = training_shares(samples, spec.model, member.name)
-        out_shares[cond.label(_preset(spec))] = {
-            k: {"training": trained[k], "evaluation": evaluated.metrics[k]} for k in SHARES
-        }
+        out_shares[label] = {k: {"training": trained[k], "evaluation": evaluated[label][k]} for k in SHARES}
     return out_shares
 
 
@@ -204,6 +206,7 @@ def main() -> None:
         help="fly each selected checkpoint through N episodes of its training env (0: none)",
     )
     args = parser.parse_args()
+    other_vehicle = args.fly not in (None, IN_RANGE)  # --fly names an allocation
     data = yaml.safe_load(args.grid.read_text())
     if args.seeds:
         blocks = data["axes"] if isinstance(data["axes"], list) else [data["axes"]]
@@ -247,19 +250,23 @@ def main() -> None:
             entry["curves"].append(validation_curve(mine, selection_conditions(spec)))
             entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
             entry["cpu_s"].append(mine[0]["train_cpu_s"])
-            other = args.fly not in (None, IN_RANGE)
-            flown = dataclasses.replace(spec, allocation=args.fly, identity=trial_id) if other else spec
+            flown = (
+                dataclasses.replace(spec, allocation=args.fly, identity=trial_id) if other_vehicle else spec
+            )
             controller = flown_as(args, spec, checkpoint_controller(out, flown, step))
             ev = dataclasses.replace(
                 spec.eval, eval_seed=args.test_seed, query_class=args.query_class or spec.eval.query_class
             )
-            if args.training_episodes and not args.fly:
-                entry["shares"].append(training_vs_evaluation(out, spec, step, args.training_episodes, ev))
+            evaluated = {}
             for cond in conditions:
                 evaluation = evaluate_controller(controller, ev, cond, spec.model)
                 label_c = cond.label(_preset(spec))
+                evaluated[label_c] = evaluation.metrics
                 entry["by_condition"].setdefault(label_c, []).append(judged(evaluation.metrics))
                 episodes.setdefault(label_c, []).append(evaluation.episodes)
+            if args.training_episodes and not args.fly:
+                shares = training_vs_evaluation(out, spec, step, args.training_episodes, ev, evaluated)
+                entry["shares"].append(shares)
         spec0 = grid.trials[0]
         test_eval = dataclasses.replace(
             spec0.eval, eval_seed=args.test_seed, query_class=args.query_class or spec0.eval.query_class
@@ -268,8 +275,9 @@ def main() -> None:
         for cond in conditions:
             label_c = cond.label(_preset(spec0))
             for name in ("pid2", "pid1"):
-                other = args.fly not in (None, IN_RANGE)
-                vehicle = dataclasses.replace(spec0, allocation=args.fly if other else spec0.allocation)
+                vehicle = dataclasses.replace(
+                    spec0, allocation=args.fly if other_vehicle else spec0.allocation
+                )
                 pid = flown_as(args, spec0, flying(vehicle, make_controller(name)))
                 evaluation = evaluate_controller(pid, test_eval, cond, spec0.model)
                 episodes.setdefault(label_c, []).append(evaluation.episodes)
