@@ -1,4 +1,4 @@
-"""Benchmark of the dry run's rate timing bound to one CPU (``quadsweep.sweep.estimate.on_one_cpu``)
+"""Benchmark of the dry run's rate timing bound to one CPU (``quadsweep.sweep.cpus.on_one_cpu``)
 against the same timing unbound: ``quadsweep.sweep.estimate.measure_rate`` on the network the dry run
 times for ``grids/paper-fast.yaml`` (each algorithm's largest, 64x64x64x64, err3, nominal),
 bound and unbound by turns ``--repeats`` times in one process, so each ratio is of one

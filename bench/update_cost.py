@@ -39,7 +39,7 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 from quadsweep.pipeline.algorithms import OFF_POLICY, algorithm  # noqa: E402
 from quadsweep.pipeline.train import build_model, make_env  # noqa: E402
 from quadsweep.pipeline.update_flops import Product, Shapes, products, update_flops  # noqa: E402
-from quadsweep.sweep.estimate import on_one_cpu  # noqa: E402
+from quadsweep.sweep.cpus import on_one_cpu  # noqa: E402
 from quadsweep.sweep.grid import parse_grid  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -216,7 +216,7 @@ def test_a_rate_is_measured_with_every_thread_on_one_cpu_and_the_binding_given_b
     import os
     import threading
 
-    from quadsweep.sweep.estimate import on_one_cpu
+    from quadsweep.sweep.cpus import on_one_cpu
 
     allowed = os.sched_getaffinity(0)
     if len(allowed) < 2:

@@ -4,6 +4,7 @@ existing cluster (`--address`)."""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import re
@@ -24,6 +25,7 @@ import yaml
 from typer.testing import CliRunner
 
 from quadsweep.cli.app import app
+from quadsweep.sweep.cpus import CAN_BIND, LOCK_DIR_VARIABLE
 from quadsweep.sweep.grid import GridError, load_grid, parse_grid
 from quadsweep.sweep.ownership import live_owner
 
@@ -375,7 +377,12 @@ def local_cluster(tmp_path: Path, cpus: int):
     ray_cli = str(Path(sys.executable).parent / "ray")
     token = tmp_path / "token"
     token.write_text("quadsweep-test-token-" + os.urandom(8).hex())
-    env = {**os.environ, "RAY_AUTH_TOKEN_PATH": str(token), "RAY_USAGE_STATS_ENABLED": "0"}
+    env = {
+        **os.environ,
+        "RAY_AUTH_TOKEN_PATH": str(token),
+        "RAY_USAGE_STATS_ENABLED": "0",
+        LOCK_DIR_VARIABLE: str(tmp_path / "cpu-locks"),  # where its trials would claim CPUs
+    }
     port = free_port()
     temp = Path(f"/tmp/qs-cluster-{port}")  # Ray's sockets need a short path
     head = subprocess.Popen(
@@ -462,6 +469,49 @@ def test_sweep_on_an_existing_cluster_uses_the_clusters_cpus(tmp_path):
     assert db_rows(out, "SELECT count(*) FROM trials WHERE status = 'completed'") == [(4,)]
     assert max_overlap(out) >= 3  # more than this 2-core machine's count would allow
     assert not (out / ".ray").exists()  # the cluster's temp dir, not ours
+    assert not (tmp_path / "cpu-locks").exists()  # a cluster's CPUs are not this machine's to claim
+
+
+def held_locks(directory: Path) -> set[str]:
+    """The CPU claims that some process holds in ``directory`` now."""
+    held = set()
+    for path in directory.glob("cpu*.lock"):
+        with path.open("a") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                held.add(path.name)
+            else:
+                fcntl.flock(f, fcntl.LOCK_UN)
+    return held
+
+
+@pytest.mark.skipif(not CAN_BIND or len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs to bind")
+def test_trials_of_the_embedded_runtime_run_on_cpus_they_claim_and_give_back(tmp_path):
+    grid = tiny_grid(
+        tmp_path,
+        total_steps=3000,
+        checkpoints=3,
+        baselines=[],
+        axes={"algo": ["td3"], "layers": [[8]], "seed": [0]},
+    )
+    out, locks = tmp_path / "out", tmp_path / "cpu-locks"
+    proc = subprocess.Popen(
+        sweep_cmd(grid, out),
+        env={**os.environ, LOCK_DIR_VARIABLE: str(locks)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    seen: set[str] = set()
+    while proc.poll() is None:
+        seen |= held_locks(locks)
+        time.sleep(0.1)
+    output = proc.stdout.read()
+    assert proc.returncode == 0, output
+    assert len(seen) == 1, output  # the one trial held one CPU's claim while it ran
+    assert held_locks(locks) == set()  # and gave it back
+    assert db_rows(out, "SELECT count(*) FROM trials WHERE status = 'completed'") == [(1,)]
 
 
 def test_ctrl_c_stops_cleanly_and_the_rerun_resumes(tmp_path):

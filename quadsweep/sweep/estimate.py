@@ -43,6 +43,7 @@ import numpy as np
 
 from quadsweep.pipeline.spec import TrialSpec
 from quadsweep.sweep import machine_rates
+from quadsweep.sweep.cpus import on_one_cpu
 from quadsweep.sweep.grid import Grid
 
 
@@ -127,31 +128,6 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
 
 
 WINDOWS = 3
-
-
-@contextlib.contextmanager
-def on_one_cpu():
-    """Every thread of this process bound to one of its CPUs while the block runs, and back to
-    what it had after. A trial of one CPU shares the machine with the others, so the threads
-    of JAX's and torch's pools have no idle core to spin on; measured alone on an idle
-    machine, they do and bill it (``bench/rate_binding.py``; docs/bill.md, "The dry run").
-    Threads started inside inherit the binding; all are given back the old set on leaving.
-    Where the OS cannot bind, a no-op."""
-    if not hasattr(os, "sched_setaffinity"):
-        yield
-        return
-    allowed = os.sched_getaffinity(0)
-
-    def bind(cpus: set[int]) -> None:
-        for tid in os.listdir("/proc/self/task"):
-            with contextlib.suppress(OSError):  # a thread that ended meanwhile
-                os.sched_setaffinity(int(tid), cpus)
-
-    bind({min(allowed)})
-    try:
-        yield
-    finally:
-        bind(allowed)
 
 
 def measure_rate(

@@ -23,7 +23,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -39,6 +39,7 @@ from quadsweep.pipeline.trial import (
 from quadsweep.store.atomic import DiskFull
 from quadsweep.store.database import DatabaseBusy, db_path, ingest
 from quadsweep.store.outdir import OutDir
+from quadsweep.sweep.cpus import claimed_cpus
 from quadsweep.sweep.grid import Grid, TuneSpec, spec_of_config
 from quadsweep.sweep.ownership import own_out_dir
 from quadsweep.sweep.status import write_plan
@@ -123,8 +124,12 @@ def _trainable(config: dict) -> None:
     # A scheduler stops a trial at the report of its last step (max_t): that report comes
     # after run_trial has recorded the trial as completed, never before.
     last: list[dict] = []
+    # On the embedded runtime, the trial's threads on CPUs no other trial holds (before JAX
+    # starts: it sizes its pools from them); on a cluster, where the OS put them.
+    binding = claimed_cpus(config["cpus"]) if config.get("bind") else nullcontext()
     try:
-        run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
+        with binding:
+            run_trial(spec, out, threads=config["cpus"], report=report, raise_errors=True)
     except DiskFull as exc:  # the driver halts the sweep: a retry would meet the same disk
         from quadsweep.sweep.callbacks import DISK_FULL
 
@@ -422,7 +427,13 @@ def _run_owned(
             for i, (trials, space, samples) in enumerate(_tune_runs(grid, pending, replays)):
                 tuner = tune.Tuner(
                     tune.with_resources(_trainable, {"cpu": cpus}),
-                    param_space={"trial": trials, "search": space, "out": str(out), "cpus": cpus},
+                    param_space={
+                        "trial": trials,
+                        "search": space,
+                        "out": str(out),
+                        "cpus": cpus,
+                        "bind": address is None,
+                    },
                     tune_config=_tune_config(
                         grid.tune, grid, concurrency, searched=bool(space), samples=samples
                     ),

@@ -1,0 +1,112 @@
+"""Binding a process's threads to CPUs: a trial of the embedded runtime on CPUs of its own,
+and the dry run's rate timed on one CPU as such a trial runs.
+
+A one-CPU trial still has more threads than its one: JAX's CPU client sizes its pools from
+the CPUs the process may use, and torch's and XLA's workers spin for a while before they
+sleep. Unbound, those threads run on the other cores beside the trial's own and bill it
+there, and they take those cores from the trial next to it. Bound before JAX starts, a
+trial bills less CPU and less wall time, and trains the same parameters bit for bit
+(``bench/cpu_binding.py``; docs/bill.md, "Trials on CPUs of their own").
+
+Which CPUs are whose is kept in lock files of the machine's temp dir, one per CPU, held with
+``flock`` for as long as a trial runs: every sweep on the machine (of the same user) sees
+the same claims, and a process that dies gives its CPUs back with its file descriptors.
+A trial that finds too few free CPUs runs unbound, as before. On a cluster the sweep binds
+nothing: its nodes' CPUs are shared in ways one node's lock files do not know (containers
+with their own temp dirs, quotas without CPU sets). Where the OS cannot bind (macOS,
+Windows), nothing is bound."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # Windows
+    fcntl = None
+
+CAN_BIND = hasattr(os, "sched_setaffinity") and fcntl is not None
+
+
+LOCK_DIR_VARIABLE = "QUADSWEEP_CPU_LOCKS"
+
+
+def lock_dir() -> Path:
+    """Where the machine's CPU claims are kept: ``$QUADSWEEP_CPU_LOCKS`` (say, a dir that the
+    containers of one host all mount), else one dir of the temp dir per user (another user's
+    files are not ours to lock)."""
+    named = os.environ.get(LOCK_DIR_VARIABLE)
+    return Path(named) if named else Path(tempfile.gettempdir()) / f"quadsweep-cpus-{os.getuid()}"
+
+
+def bind_threads(cpus: set[int]) -> None:
+    """Every thread of this process bound to ``cpus``; threads started later inherit it."""
+    for tid in os.listdir("/proc/self/task"):
+        with contextlib.suppress(OSError):  # a thread that ended meanwhile
+            os.sched_setaffinity(int(tid), cpus)
+
+
+@contextlib.contextmanager
+def on_one_cpu() -> Iterator[None]:
+    """Every thread of this process on one of its CPUs while the block runs, and back to what
+    it had after: a rate measured so is the rate of a bound trial (``bench/rate_binding.py``).
+    Claims nothing: the dry run measures for a moment, in its own process."""
+    if not hasattr(os, "sched_setaffinity"):
+        yield
+        return
+    allowed = os.sched_getaffinity(0)
+    bind_threads({min(allowed)})
+    try:
+        yield
+    finally:
+        bind_threads(allowed)
+
+
+def _claim(cpu: int, directory: Path) -> int | None:
+    """A file descriptor holding ``cpu``'s lock, or None when another process holds it."""
+    fd = os.open(directory / f"cpu{cpu}.lock", os.O_RDWR | os.O_CREAT, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
+@contextlib.contextmanager
+def claimed_cpus(count: int, directory: Path | None = None) -> Iterator[frozenset[int]]:
+    """``count`` CPUs of this process's set that no other trial on the machine holds, every
+    thread bound to them while the block runs, and all given back after. Yields the CPUs
+    bound, or an empty set (nothing bound) when fewer than ``count`` are free or the OS
+    cannot bind."""
+    if not CAN_BIND:
+        yield frozenset()
+        return
+    directory = directory or lock_dir()
+    directory.mkdir(parents=True, exist_ok=True, mode=0o700)
+    allowed = os.sched_getaffinity(0)
+    held: dict[int, int] = {}
+    try:
+        for cpu in sorted(allowed):
+            if len(held) == count:
+                break
+            if (fd := _claim(cpu, directory)) is not None:
+                held[cpu] = fd
+        if len(held) < count:
+            for fd in held.values():
+                os.close(fd)
+            held.clear()
+            yield frozenset()
+            return
+        bind_threads(set(held))
+        try:
+            yield frozenset(held)
+        finally:
+            bind_threads(allowed)
+    finally:
+        for fd in held.values():
+            os.close(fd)  # closing the descriptor releases its lock
