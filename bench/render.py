@@ -380,7 +380,14 @@ def _spread(d: dict) -> str:
 NAMES = {"crossq": "CrossQ", "tqc": "TQC", "droq": "DroQ", "td3": "TD3", "sac": "SAC", "ddpg": "DDPG"}
 
 
-MODERN = ("modern-algos", "modern-algos-fast", "modern-algos-long", "one-cpu-minute", "modern-algos-schedule")
+MODERN = (
+    "modern-algos",
+    "modern-algos-fast",
+    "modern-algos-long",
+    "one-cpu-minute",
+    "modern-algos-schedule",
+    "td3-minute",
+)
 
 
 def modern_table() -> str:
@@ -402,12 +409,16 @@ def modern_table() -> str:
             steps = budget[algo] if isinstance(budget, dict) else budget
             hyper = (grid.get("hyperparams") or {}).get(algo, {})
             critic = "x".join(map(str, hyper.get("critic_layers", []))) or "64x64"
-            utd = hyper.get("gradient_steps", 1) / hyper.get("train_freq", 1)
+            calls, per_call = hyper.get("train_freq", 1), hyper.get("gradient_steps", 1)
+            utd = per_call / calls
+            grouped = f" ({per_call} every {calls})" if calls > 1 else ""
             lr = ", lr to 0" if grid.get("lr_schedule") == "linear" else ""
+            penalty = grid.get("overshoot_penalty", 2.0)
+            shaped = f", penalty {penalty:g}" if penalty != 2.0 else ""
             rows.append(
                 [
                     f"{NAMES.get(algo, algo)}, critics {critic}, {steps // 1000}k steps, "
-                    f"{utd:g} update{'' if utd == 1 else 's'} per step{lr} (`{name}.yaml`)",
+                    f"{utd:g} update{'' if utd == 1 else 's'} per step{grouped}{lr}{shaped} (`{name}.yaml`)",
                     _spread(nominal["rise"]),
                     _spread(nominal["offset"]),
                     _spread(nominal["overshoot"]),
@@ -469,6 +480,38 @@ def update_cost_table() -> str:
         "floor / step",
     ]
     return _table(header, rows, _source("update-cost"))
+
+
+def cpu_binding_table() -> str:
+    """``docs/bill.md``: ``bench/cpu_binding.py``, a trial's training bound to a CPU of its own
+    and unbound, by turns, as many at once as a sweep runs here."""
+    r = result("cpu-binding")["result"]
+    rows = [
+        [
+            kind,
+            f"{r[kind]['cpu_s']:.2f}",
+            f"{r[kind]['wall_s']:.2f}",
+            f"{r[kind]['threads']:g}",
+        ]
+        for kind in ("bound", "unbound")
+    ]
+    rows.append(
+        [
+            "unbound over bound (median of the pairs)",
+            f"{r['unbound_over_bound_cpu_s']:.3f}",
+            f"{r['unbound_over_bound_wall_s']:.3f}",
+            "same parameters" if r["same_parameters"] else "parameters differ",
+        ]
+    )
+    hyper = ", ".join(f"{k} {v}" for k, v in r["hyperparams"].items())
+    header = [
+        f"{r['algo']} of `{r['grid']}`{' (' + hyper + ')' if hyper else ''}, {r['steps']:,} steps, "
+        f"{r['concurrent']} at once, {r['repeats']} turns",
+        "training CPU-s",
+        "training wall s",
+        "threads",
+    ]
+    return _table(header, rows, _source("cpu-binding"))
 
 
 CONDITION_NAMES = {"nominal": "nominal", "motor_failure": "motor failure (0.2)", "wind": "wind (3 m/s)"}
@@ -609,6 +652,7 @@ def robust_vehicle_in_range_table() -> str:
 TABLES: dict[str, Callable[[], str]] = {
     "modern": modern_table,
     "update-cost": update_cost_table,
+    "cpu-binding": cpu_binding_table,
     "benchmarks": benchmarks_table,
     "quickstart": quickstart_table,
     "verify": verify_table,
