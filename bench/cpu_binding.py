@@ -1,16 +1,16 @@
 """Benchmark of a trial bound to a CPU of its own (``quadsweep.sweep.cpus.claimed_cpus``, what
 ``sweep run`` does on its embedded runtime) against the same trial unbound: the training of
 one trial of ``--grid`` (default ``grids/one-cpu-minute.yaml``, its first ``--algo`` trial)
-for ``--steps`` env steps, ``--concurrent`` runs at once (default 2: a sweep's two trials on
-a 2-core machine), each in a fresh process (JAX sizes its pools when it starts, so binding
-must come first), bound and unbound by turns ``--repeats`` times, so each ratio is of one
-machine state. Measured per run: the training's process CPU and wall time as a
-trial bills them (``quadsweep.pipeline.train.train``, checkpoint work excluded), the threads
-the process ended with, and a hash of the trained parameters (the two must train the same
-network, bit for bit).
+for ``--steps`` env steps (``bench/training_run.py``), ``--concurrent`` runs at once
+(default 2: a sweep's two trials on a 2-core machine), each in a fresh process (JAX sizes
+its pools when it starts, so binding must come first), bound and unbound by turns
+``--repeats`` times, so each ratio is of one machine state. Measured per run: the training's
+process CPU and wall time as a trial bills them (``quadsweep.pipeline.train.train``,
+checkpoint work excluded), the threads the process ended with, and a hash of the trained
+parameters (the two must train the same network, bit for bit).
 
 Usage: ``python bench/cpu_binding.py [--json] [--grid G] [--algo td3] [--steps 96000]
-[--repeats 3] [--concurrent 2] [--hyperparams '{"train_freq": 32, "gradient_steps": 16}']``; the last line is
+[--repeats 3] [--concurrent 2] [--hyperparams '{"gradient_steps": 16}']``; the last line is
 one JSON object: the medians of each and of the per-repeat ratios (unbound over bound: above
 1, binding bills less).
 """
@@ -18,71 +18,26 @@ one JSON object: the medians of each and of the per-repeat ratios (unbound over 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import dataclasses
-import hashlib
 import json
 import os
 import statistics
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
+import training_run  # noqa: I001 (this folder's helpers, before it leaves the path)
+from common import report
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def child(grid: str, algo: str, steps: int, hyperparams: dict, bind: bool) -> dict:
-    """One training run in this process, bound first or not; what it cost and trained."""
-    from quadsweep.sweep.cpus import claimed_cpus
-
-    # as quadsweep.pipeline.trial sets it for a one-CPU trial, before JAX starts
-    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
-    with claimed_cpus(1) if bind else contextlib.nullcontext() as cpus:
-        if bind and not cpus:
-            raise SystemExit("no free CPU to bind to (another trial holds every one)")
-        import jax
-        import numpy as np
-
-        from quadsweep.pipeline import train as T
-        from quadsweep.sweep.grid import load_grid
-
-        spec = next(t for t in load_grid(ROOT / grid).all_trials if t.algo == algo)
-        spec = dataclasses.replace(
-            spec, total_steps=steps, checkpoints=1, hyperparams={**spec.hyperparams, **hyperparams}
-        )
-        built = []
-        build = T.build_model
-        T.build_model = lambda s, env, fast=True: built.append(build(s, env, fast)) or built[-1]
-        with tempfile.TemporaryDirectory() as directory:
-            trained = T.train(spec, Path(directory), lambda *a: None)
-        policy = built[0].policy
-        leaves = jax.tree_util.tree_leaves((policy.actor_state.params, policy.qf_state.params))
-        digest = hashlib.sha256(b"".join(np.asarray(x).tobytes() for x in leaves)).hexdigest()[:16]
-        return {
-            "cpu_s": trained.time.cpu_s,
-            "wall_s": trained.time.wall_s,
-            "threads": len(os.listdir("/proc/self/task")),
-            "params": digest,
-            "cpus": sorted(cpus or os.sched_getaffinity(0)),
-        }
-
-
 def run(args: argparse.Namespace, bind: bool) -> list[dict]:
     """``--concurrent`` training runs at once, bound or not; their results."""
-    command = [
-        sys.executable,
-        __file__,
-        "--child",
-        "--grid", args.grid,
-        "--algo", args.algo,
-        "--steps", str(args.steps),
-        "--hyperparams", args.hyperparams,
-    ] + (["--bind"] if bind else [])  # fmt: skip
+    command = training_run.command(
+        args.grid, algo=args.algo, steps=args.steps, hyperparams=args.hyperparams, bind=bind
+    )
     procs = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(args.concurrent)]
     found = []
     for proc in procs:
@@ -102,12 +57,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--concurrent", type=int, default=2, help="runs at once, as a sweep's trials")
     parser.add_argument("--hyperparams", default="{}", help="JSON, over the trial's own")
-    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--bind", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.child:
-        print(json.dumps(child(args.grid, args.algo, args.steps, json.loads(args.hyperparams), args.bind)))
-        return
     runs: dict[str, list[dict]] = {"bound": [], "unbound": []}
     for _ in range(args.repeats):
         for bind in (True, False):
