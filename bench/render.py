@@ -133,6 +133,8 @@ def readme_table() -> str:
     wind = rob["ok_sum_under_wind_3"]
     lost = rob["points_lost_by_wind_training"]
     u = utd["updates_per_step_at_256"]
+    (minute,) = result("td3-minute")["result"]["recipes"].values()
+    reached = ", at or above both of the paper's best rows" if minute["reaches_paper_best"] else ""
     rows = [
         [
             "`make run`: the report's best network on fresh test queries (OK rise / offset / overshoot)",
@@ -185,9 +187,12 @@ def readme_table() -> str:
             "study-sample",
         ],
         [
-            "the dry run's rate timed on one CPU over unbound (steps per CPU-second)",
-            _ratios(result("rate-binding")["result"]["bound_over_unbound"]),
-            "rate-binding",
+            "TD3 at 16 updates every 32 steps, median of 5 seeds, test queries "
+            "([the recipes](docs/recipes.md#the-algorithms-since-the-paper))",
+            f"{_ok([minute['nominal'][c]['median'] for c in ('rise', 'offset', 'overshoot')])} in "
+            f"{minute['train_cpu_s_median']:.0f} CPU-s of training per seed (trials bound to a CPU "
+            f"each){reached}",
+            "td3-minute",
         ],
         [
             "training steps per CPU-second, quadsweep's SBX policies over SBX's own",
@@ -387,6 +392,8 @@ MODERN = (
     "one-cpu-minute",
     "modern-algos-schedule",
     "td3-minute",
+    "td3-minute-batch128",
+    "td3-minute-192k",
 )
 
 
@@ -413,8 +420,10 @@ def modern_table() -> str:
             utd = per_call / calls
             grouped = f" ({per_call} every {calls})" if calls > 1 else ""
             lr = ", lr to 0" if grid.get("lr_schedule") == "linear" else ""
-            penalty = grid.get("overshoot_penalty", 2.0)
+            penalty = float(re.search(r" overshoot ([\d.]+)", label).group(1))  # an axis, or the grid's
             shaped = f", penalty {penalty:g}" if penalty != 2.0 else ""
+            if hyper.get("batch_size", 256) != 256:
+                shaped += f", batch {hyper['batch_size']}"
             rows.append(
                 [
                     f"{NAMES.get(algo, algo)}, critics {critic}, {steps // 1000}k steps, "

@@ -1,16 +1,18 @@
 """The cost of one gradient step of each off-policy algorithm, against what the CPU's matrix
 multiplies allow, measured in one run on one CPU (as a trial runs).
 
-For each recipe of the grids (default ``grids/modern-algos.yaml`` and
-``grids/modern-algos-fast.yaml``: their algorithms, networks and batch), the model is built
-as a trial builds it (``quadsweep.pipeline.train.build_model``), its replay buffer filled
-by ``--warmup`` env steps without training (timed: ``env_step_ms``, the part of a training
-step that no update changes), and then ``model.train`` timed as training calls it, the
-recipe's ``gradient_steps`` at a time, for ``--steps`` gradient steps (the best of
-``--repeats``; replay sampling and each call's dispatch included). The
-work of a gradient step is counted by ``quadsweep.pipeline.update_flops`` (the dense
-layers' matrix products). Two rooflines are measured in the same run, with XLA on the same
-bound CPU:
+For each recipe of the grids (default ``grids/modern-algos.yaml``,
+``grids/modern-algos-fast.yaml`` and ``grids/td3-minute.yaml``: their algorithms, networks,
+batch and updates per call), the model is built as a trial builds it
+(``quadsweep.pipeline.train.build_model``), its replay buffer filled by ``--warmup`` env
+steps of random actions, then ``--warmup`` env steps more with the policy acting as in
+training and no update (timed: ``env_step_ms``, the part of a training step that no update
+changes: the policy's action and noise, the env, the buffer), and then ``model.train`` timed
+as training calls it, the recipe's ``gradient_steps`` at a time, for ``--steps`` gradient
+steps (the best of ``--repeats``; replay sampling and each call's dispatch included). The
+work of a gradient step is counted by ``quadsweep.pipeline.update_flops`` (the dense layers'
+matrix products). Two rooflines are measured in the same run, with XLA on the same bound
+CPU:
 
 - ``peak_gflops``: a square float32 GEMM (``--peak-size``), the CPU's matrix-multiply rate;
 - ``gemm_floor_ms``: the update's own products (every forward, input-gradient and
@@ -46,6 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import report  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_GRIDS = ("modern-algos", "modern-algos-fast", "td3-minute")
 
 
 def recipes(grid: Path, algos: list[str] | None) -> dict[str, object]:
@@ -141,11 +144,16 @@ def peak_gflops(size: int) -> float:
 def measure(spec, args) -> dict:
     """One recipe's gradient step: its shapes, its time, its work and its floor."""
     model = build_model(spec, make_env(spec))
-    model.learning_starts = 10 * args.warmup  # fills the buffer, trains nothing yet
-    model.learn(args.warmup // 4)  # compiles the step
+    model.learning_starts = 10 * args.warmup  # random actions fill the buffer, nothing trains
+    model.learn(args.warmup)
+    # Then the policy acts as it does in training (its action, its noise) with no update:
+    # before learning_starts SB3 samples actions without the policy.
+    per_call, model.gradient_steps, model.learning_starts = model.gradient_steps, 0, 0
+    model.learn(args.warmup // 4, reset_num_timesteps=False)  # compiles the policy's step
     t0 = time.perf_counter()
     model.learn(args.warmup, reset_num_timesteps=False)
     env_step = (time.perf_counter() - t0) / args.warmup
+    model.gradient_steps = per_call
     s = shapes_of(model, spec)
     delay = int(getattr(model, "policy_delay", 1))
     utd = model.gradient_steps / model.train_freq.frequency
@@ -181,7 +189,7 @@ def main() -> None:
         type=Path,
         action="append",
         default=None,
-        help="default: grids/modern-algos.yaml and grids/modern-algos-fast.yaml",
+        help=f"default: {', '.join(f'grids/{n}.yaml' for n in DEFAULT_GRIDS)}",
     )
     parser.add_argument("--algo", nargs="*", default=None)
     parser.add_argument("--steps", type=int, default=240, help="gradient steps per timed call")
@@ -189,7 +197,7 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=2000, help="env steps that fill the buffer")
     parser.add_argument("--peak-size", type=int, default=512)
     args = parser.parse_args()
-    named = args.grid or [ROOT / "grids" / f"{n}.yaml" for n in ("modern-algos", "modern-algos-fast")]
+    named = args.grid or [ROOT / "grids" / f"{n}.yaml" for n in DEFAULT_GRIDS]
     grids = [g.resolve() for g in named]
     shown = [str(g.relative_to(ROOT) if g.is_relative_to(ROOT) else g) for g in grids]
     result: dict[str, object] = {"grids": shown}

@@ -1,11 +1,13 @@
-# The README's `make run`: the paper-level recipe of grids/paper-level.yaml on TD3, two
-# seeds, both PIDs, on a 2-core laptop in about 5 minutes after the install (bench/quickstart.py
-# measures it, and the admitted network's OK columns on fresh test queries). The recipe:
-# - SBX (JAX) with 8 gradient updates every 8 steps: SB3's updates per step, several times
-#   the steps per second (the sbx extra, which `make install` installs);
+# The README's `make run`: the cheapest recipe measured at the paper's best rows
+# (grids/td3-minute.yaml, docs/recipes.md) on TD3, two seeds, both PIDs, on a 2-core laptop in
+# a few minutes after the install (bench/quickstart.py measures it, and the admitted network's
+# OK columns on fresh test queries). The recipe:
+# - SBX (JAX) with 16 gradient updates every 32 steps: one update per 2 env steps, each call
+#   of the trainer making 16 of them for one dispatch (the sbx extra, which `make install`
+#   installs);
 # - multi-axis training queries, as the evaluation commands them;
-# - overshoot_penalty 2: going past the target costs 3x what falling short does;
-# - learning rate 1e-3 and Gaussian action noise 0.1;
+# - overshoot_penalty 1.5: going past the target costs 2.5x what falling short does;
+# - learning rate 1e-3 falling linearly to 0 at the last step, Gaussian action noise 0.1;
 # - err3 and 64x64, gamma 0.99; 12 checkpoints, each judged on the validation queries
 #   (eval seed 0), nominal and under motor failure (the report's robustness table).
 name: quickstart
@@ -20,9 +22,10 @@ checkpoints: 12
 model: paper
 backend: sbx
 query_mode: multi_axis
-overshoot_penalty: 2.0
+overshoot_penalty: 1.5
+lr_schedule: linear
 hyperparams:
-  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
+  td3: {learning_rate: 0.001, train_freq: 32, gradient_steps: 16}
 action_noise:
   td3: {kind: normal, sigma: 0.1}
 eval:

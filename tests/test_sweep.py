@@ -94,17 +94,12 @@ def test_quality_grids_parse_and_expand():
 
 def test_quickstart_grid_parses_and_expands_to_the_recipe():
     quick = load_grid(ROOT / "grids" / "quickstart.yaml")
-    level = load_grid(ROOT / "grids" / "paper-level.yaml")
-    td3 = next(t for t in level.trials if t.algo == "td3" and t.train_condition == "nominal")
+    measured = load_grid(ROOT / "grids" / "td3-minute.yaml").trials[0]  # the recipe docs/recipes.md measured
     assert [t.seed for t in quick.trials] == [0, 1] and [b.algo for b in quick.baselines] == ["pid1", "pid2"]
-    for t in quick.trials:  # paper-level's TD3 recipe, on the quickstart's budget
-        assert (t.backend, t.query_mode, t.overshoot_penalty) == ("sbx", "multi_axis", 2.0)
-        assert (t.layers, t.obs, t.hyperparams, t.action_noise) == (
-            td3.layers,
-            td3.obs,
-            td3.hyperparams,
-            td3.action_noise,
-        )
+    same = ("backend", "query_mode", "overshoot_penalty", "lr_schedule", "total_steps", "layers", "obs")
+    for t in quick.trials:  # that recipe, on two seeds with the quickstart's checkpoints
+        assert [getattr(t, f) for f in same] == [getattr(measured, f) for f in same]
+        assert (t.hyperparams, t.action_noise) == (measured.hyperparams, measured.action_noise)
     conditions = {c.name for c in quick.trials[0].eval.test_conditions}
     assert "nominal" in conditions and conditions - {"nominal"}  # the robustness table has a row
     assert quick.resources.workers == 2
