@@ -133,12 +133,12 @@ def readme_table() -> str:
     wind = rob["ok_sum_under_wind_3"]
     lost = rob["points_lost_by_wind_training"]
     u = utd["updates_per_step_at_256"]
-    (minute,) = result("td3-minute")["result"]["recipes"].values()
+    (minute,) = result("td3-minute-batch128")["result"]["recipes"].values()
     reached = ", at or above both of the paper's best rows" if minute["reaches_paper_best"] else ""
     rows = [
         [
             "`make run`: the report's best network on fresh test queries (OK rise / offset / overshoot)",
-            f"{_ok(q['best_test'])} (PID2 {_ok(q['pid2_test'])}), in {q['wall_s']} s",
+            f"{_ok(q['test']['network'])} (PID2 {_ok(q['test']['pid2'])}), in {q['wall_s']:.0f} s",
             "quickstart",
         ],
         [
@@ -187,12 +187,12 @@ def readme_table() -> str:
             "study-sample",
         ],
         [
-            "TD3 at 16 updates every 32 steps, median of 5 seeds, test queries "
+            "TD3 at 16 updates every 32 steps, batch 128, median of 5 seeds, test queries "
             "([the recipes](docs/recipes.md#the-algorithms-since-the-paper))",
             f"{_ok([minute['nominal'][c]['median'] for c in ('rise', 'offset', 'overshoot')])} in "
             f"{minute['train_cpu_s_median']:.0f} CPU-s of training per seed (trials bound to a CPU "
             f"each){reached}",
-            "td3-minute",
+            "td3-minute-batch128",
         ],
         [
             "training steps per CPU-second, quadsweep's SBX policies over SBX's own",
@@ -358,21 +358,44 @@ def benchmarks_table() -> str:
 
 
 def quickstart_table() -> str:
-    """``make run``'s figures (``bench/quickstart.py``)."""
+    """``make run``'s figures (``bench/quickstart.py``): the report's best network on the
+    validation queries and on fresh test queries, PID2 beside it, and each seed's selection."""
     q = result("quickstart")["result"]
-    v, t, p = q["best_validation"], q["best_test"], q["pid2_test"]
+    best, val, test = q["best"], q["validation"], q["test"]
 
     def cols(d):
-        return [f"{d['ok_rise']:.2f}", f"{d['ok_offset']:.2f}", f"{d['ok_overshoot']:.2f}", f"{d['chatter']}"]
+        return [
+            f"{d['ok_rise']:.2f}",
+            f"{d['ok_offset']:.2f}",
+            f"{d['ok_overshoot']:.2f}",
+            f"{d['chatter']:.3f}",
+        ]
+
+    def admitted(r):
+        return "admitted" if r["admitted"] else "not admitted"
 
     rows = [
         [
-            f"the report's best network ({v['checkpoint']}), validation queries",
-            f"{q['wall_s']} s; fresh clone {q['wall_s_fresh_clone']} s",
-            *cols(v),
+            f"the report's best network (trial `{best['trial_id']}` @ {best['checkpoint_step'] // 1000}k, "
+            f"{admitted(best)}), validation queries",
+            f"{q['wall_s']:.0f} s",
+            *cols(val["network"]),
         ],
-        ["the same checkpoint on fresh test queries (`--test-seed 1000`)", "", *cols(t)],
-        ["PID2, test queries", "", *cols(p)],
+        [
+            f"the same checkpoint on fresh test queries (`--test-seed {test['test_seed']}`)",
+            "",
+            *cols(test["network"]),
+        ],
+        ["PID2, test queries", "", *cols(test["pid2"])],
+        *(
+            [
+                f"a seed's selection: trial `{r['trial_id']}` @ {r['checkpoint_step'] // 1000}k "
+                f"({admitted(r)}), validation",
+                "",
+                *cols(r),
+            ]
+            for r in q["per_seed"]
+        ),
     ]
     header = ["`make run`", "wall time", "OK rise", "OK offset", "OK overshoot", "chatter"]
     return _table(header, rows, _source("quickstart"))
@@ -394,6 +417,8 @@ MODERN = (
     "td3-minute",
     "td3-minute-batch128",
     "td3-minute-192k",
+    "td3-linear-penalty",
+    "modern-algos-levers",
 )
 
 
@@ -447,6 +472,42 @@ def modern_table() -> str:
     ]
     sources = " ".join(_source(n) for n in MODERN)
     return _table(header, rows, sources)
+
+
+def train_cost_table() -> str:
+    """``docs/recipes.md``: ``bench/train_cost.py``, TD3's recipes trained in full by turns,
+    bound, two at once: their training CPU side by side in one run."""
+    import yaml
+
+    r = result("train-cost")["result"]
+    rows = []
+    for name, g in r["grids"].items():
+        path, _, trial = name.partition(":")
+        grid = yaml.safe_load((ROOT / path).read_text())
+        hyper = (grid.get("hyperparams") or {}).get(r["algo"], {})
+        calls, per_call = hyper.get("train_freq", 1), hyper.get("gradient_steps", 1)
+        batch = hyper.get("batch_size", 256)
+        rows.append(
+            [
+                f"`{path}`" + (f" (trial `{trial}`)" if trial else ""),
+                f"{g['steps'] // 1000}k",
+                f"{per_call} every {calls}",
+                batch,
+                f"{g['cpu_s']:.1f}",
+                ", ".join(f"{c:.0f}" for c in g["cpu_s_runs"]),
+                f"{g['cpu_over_first']:.3f}",
+            ]
+        )
+    header = [
+        f"{r['algo']} recipe, {r['concurrent']} at once, {r['repeats']} turns",
+        "steps",
+        "updates",
+        "batch",
+        "training CPU-s (median)",
+        "each run",
+        "over the first (median of turns)",
+    ]
+    return _table(header, rows, _source("train-cost"))
 
 
 def update_cost_table() -> str:
@@ -661,6 +722,7 @@ def robust_vehicle_in_range_table() -> str:
 TABLES: dict[str, Callable[[], str]] = {
     "modern": modern_table,
     "update-cost": update_cost_table,
+    "train-cost": train_cost_table,
     "cpu-binding": cpu_binding_table,
     "benchmarks": benchmarks_table,
     "quickstart": quickstart_table,

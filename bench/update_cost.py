@@ -2,17 +2,17 @@
 multiplies allow, measured in one run on one CPU (as a trial runs).
 
 For each recipe of the grids (default ``grids/modern-algos.yaml``,
-``grids/modern-algos-fast.yaml`` and ``grids/td3-minute.yaml``: their algorithms, networks,
-batch and updates per call), the model is built as a trial builds it
-(``quadsweep.pipeline.train.build_model``), its replay buffer filled by ``--warmup`` env
-steps of random actions, then ``--warmup`` env steps more with the policy acting as in
-training and no update (timed: ``env_step_ms``, the part of a training step that no update
-changes: the policy's action and noise, the env, the buffer), and then ``model.train`` timed
-as training calls it, the recipe's ``gradient_steps`` at a time, for ``--steps`` gradient
-steps (the best of ``--repeats``; replay sampling and each call's dispatch included). The
-work of a gradient step is counted by ``quadsweep.pipeline.update_flops`` (the dense layers'
-matrix products). Two rooflines are measured in the same run, with XLA on the same bound
-CPU:
+``grids/modern-algos-fast.yaml``, ``grids/td3-minute.yaml`` and
+``grids/td3-minute-batch128.yaml``: their algorithms, networks, batch and updates per call),
+the model is built as a trial builds it (``quadsweep.pipeline.train.build_model``), its
+replay buffer filled by ``--warmup`` env steps of random actions, then ``--warmup`` env
+steps more with the policy acting as in training and no update (timed: ``env_step_ms``, the
+part of a training step that no update changes: the policy's action and noise, the env, the
+buffer), and then ``model.train`` timed as training calls it, the recipe's
+``gradient_steps`` at a time, for ``--steps`` gradient steps (the best of ``--repeats``;
+replay sampling and each call's dispatch included). The work of a gradient step is counted
+by ``quadsweep.pipeline.update_flops`` (the dense layers' matrix products). Two rooflines
+are measured in the same run, with XLA on the same bound CPU:
 
 - ``peak_gflops``: a square float32 GEMM (``--peak-size``), the CPU's matrix-multiply rate;
 - ``gemm_floor_ms``: the update's own products (every forward, input-gradient and
@@ -48,7 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import report  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_GRIDS = ("modern-algos", "modern-algos-fast", "td3-minute")
+DEFAULT_GRIDS = ("modern-algos", "modern-algos-fast", "td3-minute", "td3-minute-batch128")
 
 
 def recipes(grid: Path, algos: list[str] | None) -> dict[str, object]:

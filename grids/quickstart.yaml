@@ -1,10 +1,10 @@
 # The README's `make run`: the cheapest recipe measured at the paper's best rows
-# (grids/td3-minute.yaml, docs/recipes.md) on TD3, two seeds, both PIDs, on a 2-core laptop in
+# (grids/td3-minute-batch128.yaml, docs/recipes.md) on TD3, two seeds, both PIDs, on a 2-core laptop in
 # a few minutes after the install (bench/quickstart.py measures it, and the admitted network's
 # OK columns on fresh test queries). The recipe:
 # - SBX (JAX) with 16 gradient updates every 32 steps: one update per 2 env steps, each call
-#   of the trainer making 16 of them for one dispatch (the sbx extra, which `make install`
-#   installs);
+#   of the trainer making 16 of them for one dispatch, at batch 128 (the sbx extra, which
+#   `make install` installs);
 # - multi-axis training queries, as the evaluation commands them;
 # - overshoot_penalty 1.5: going past the target costs 2.5x what falling short does;
 # - learning rate 1e-3 falling linearly to 0 at the last step, Gaussian action noise 0.1;
@@ -25,7 +25,7 @@ query_mode: multi_axis
 overshoot_penalty: 1.5
 lr_schedule: linear
 hyperparams:
-  td3: {learning_rate: 0.001, train_freq: 32, gradient_steps: 16}
+  td3: {learning_rate: 0.001, train_freq: 32, gradient_steps: 16, batch_size: 128}
 action_noise:
   td3: {kind: normal, sigma: 0.1}
 eval:

@@ -94,7 +94,7 @@ def test_quality_grids_parse_and_expand():
 
 def test_quickstart_grid_parses_and_expands_to_the_recipe():
     quick = load_grid(ROOT / "grids" / "quickstart.yaml")
-    measured = load_grid(ROOT / "grids" / "td3-minute.yaml").trials[0]  # the recipe docs/recipes.md measured
+    measured = load_grid(ROOT / "grids" / "td3-minute-batch128.yaml").trials[0]  # docs/recipes.md measures it
     assert [t.seed for t in quick.trials] == [0, 1] and [b.algo for b in quick.baselines] == ["pid1", "pid2"]
     same = ("backend", "query_mode", "overshoot_penalty", "lr_schedule", "total_steps", "layers", "obs")
     for t in quick.trials:  # that recipe, on two seeds with the quickstart's checkpoints
