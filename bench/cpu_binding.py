@@ -21,7 +21,6 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
@@ -38,14 +37,7 @@ def run(args: argparse.Namespace, bind: bool) -> list[dict]:
     command = training_run.command(
         args.grid, algo=args.algo, steps=args.steps, hyperparams=args.hyperparams, bind=bind
     )
-    procs = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(args.concurrent)]
-    found = []
-    for proc in procs:
-        stdout, _ = proc.communicate()
-        if proc.returncode != 0:
-            raise SystemExit(f"a training run failed (exit {proc.returncode})")
-        found.append(json.loads(stdout.strip().splitlines()[-1]))
-    return found
+    return training_run.run_at_once(command, args.concurrent)
 
 
 def main() -> None:

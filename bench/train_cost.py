@@ -15,9 +15,7 @@ grid's CPU over the first grid's.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import subprocess
 import sys
 
 import training_run
@@ -29,14 +27,7 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 def run_at_once(grid: str, algo: str, concurrent: int) -> list[dict]:
     path, _, trial = grid.partition(":")
     command = training_run.command(path, trial=trial or None, algo=algo, bind=True)
-    procs = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(concurrent)]
-    found = []
-    for proc in procs:
-        stdout, _ = proc.communicate()
-        if proc.returncode != 0:
-            raise SystemExit(f"{grid}: a training run failed (exit {proc.returncode})")
-        found.append(json.loads(stdout.strip().splitlines()[-1]))
-    return found
+    return training_run.run_at_once(command, concurrent)
 
 
 def main() -> None:

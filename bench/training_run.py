@@ -21,6 +21,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -75,6 +76,18 @@ def command(grid: str, *, trial: str | None = None, algo: str = "td3", steps: in
         sys.executable, __file__, "--grid", grid, "--algo", algo, "--steps", str(steps),
         "--hyperparams", hyperparams, *(["--trial", trial] if trial else []), *(["--bind"] if bind else []),
     ]  # fmt: skip
+
+
+def run_at_once(command: list[str], count: int) -> list[dict]:
+    """``count`` processes of ``command`` at once; the JSON object each printed last."""
+    procs = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(count)]
+    found = []
+    for proc in procs:
+        stdout, _ = proc.communicate()
+        if proc.returncode != 0:
+            raise SystemExit(f"a training run failed (exit {proc.returncode}): {' '.join(command)}")
+        found.append(json.loads(stdout.strip().splitlines()[-1]))
+    return found
 
 
 def main() -> None:
