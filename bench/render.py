@@ -419,6 +419,7 @@ MODERN = (
     "td3-minute-192k",
     "td3-linear-penalty",
     "modern-algos-levers",
+    "modern-algos-longer",
 )
 
 
