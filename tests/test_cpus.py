@@ -63,6 +63,7 @@ def test_a_claim_binds_every_thread_to_a_cpu_no_one_else_holds_and_gives_it_back
         assert os.sched_getaffinity(0) == allowed  # given back
     finally:
         release(other)
+    assert list(tmp_path.iterdir()) == []  # every claim given back took its file with it
 
 
 def test_with_too_few_free_cpus_nothing_is_bound_and_nothing_is_held(tmp_path):

@@ -10,7 +10,9 @@ trial bills less CPU and less wall time, and trains the same parameters bit for 
 
 Which CPUs are whose is kept in lock files of the machine's temp dir, one per CPU, held with
 ``flock`` for as long as a trial runs: every sweep on the machine (of the same user) sees
-the same claims, and a process that dies gives its CPUs back with its file descriptors.
+the same claims, and a process that dies gives its CPUs back with its file descriptors. A
+claim given back removes its file (and the temp dir's lock dir once it is empty), so a
+sweep leaves nothing in the temp dir.
 A trial that finds too few free CPUs runs unbound, as before. On a cluster the sweep binds
 nothing: its nodes' CPUs are shared in ways one node's lock files do not know (containers
 with their own temp dirs, quotas without CPU sets). Where the OS cannot bind (macOS,
@@ -68,13 +70,38 @@ def on_one_cpu() -> Iterator[None]:
 
 def _claim(cpu: int, directory: Path) -> int | None:
     """A file descriptor holding ``cpu``'s lock, or None when another process holds it."""
-    fd = os.open(directory / f"cpu{cpu}.lock", os.O_RDWR | os.O_CREAT, 0o600)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(fd)
-        return None
-    return fd
+    path = directory / f"cpu{cpu}.lock"
+    for _ in range(8):  # the last holder may unlink the file between our open and our lock
+        directory.mkdir(parents=True, exist_ok=True, mode=0o700)
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+        except FileNotFoundError:  # the dir was removed meanwhile
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            return None
+        try:
+            current = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            current = False
+        if current:
+            return fd
+        os.close(fd)  # we locked a file its holder had unlinked: the claim is the new file's
+    return None
+
+
+def _release(cpu: int, fd: int, directory: Path, remove_dir: bool) -> None:
+    """Give ``cpu`` back and leave nothing behind: the file goes while we still hold it (a
+    process that locks the old file after us sees it gone, and claims afresh), then the
+    lock, then the dir if it is the temp dir's and empty."""
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(directory / f"cpu{cpu}.lock")
+    os.close(fd)
+    if remove_dir:
+        with contextlib.suppress(OSError):  # another claim's file is there, or the dir is gone
+            directory.rmdir()
 
 
 @contextlib.contextmanager
@@ -86,8 +113,8 @@ def claimed_cpus(count: int, directory: Path | None = None) -> Iterator[frozense
     if not CAN_BIND:
         yield frozenset()
         return
+    remove_dir = directory is None and LOCK_DIR_VARIABLE not in os.environ  # the temp dir's own
     directory = directory or lock_dir()
-    directory.mkdir(parents=True, exist_ok=True, mode=0o700)
     allowed = os.sched_getaffinity(0)
     held: dict[int, int] = {}
     try:
@@ -97,8 +124,8 @@ def claimed_cpus(count: int, directory: Path | None = None) -> Iterator[frozense
             if (fd := _claim(cpu, directory)) is not None:
                 held[cpu] = fd
         if len(held) < count:
-            for fd in held.values():
-                os.close(fd)
+            for cpu, fd in held.items():
+                _release(cpu, fd, directory, remove_dir)
             held.clear()
             yield frozenset()
             return
@@ -108,5 +135,5 @@ def claimed_cpus(count: int, directory: Path | None = None) -> Iterator[frozense
         finally:
             bind_threads(allowed)
     finally:
-        for fd in held.values():
-            os.close(fd)  # closing the descriptor releases its lock
+        for cpu, fd in held.items():
+            _release(cpu, fd, directory, remove_dir)
