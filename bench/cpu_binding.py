@@ -22,14 +22,11 @@ import json
 import os
 import statistics
 import sys
-from pathlib import Path
 
 import training_run  # noqa: I001 (this folder's helpers, before it leaves the path)
 from common import report
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(args: argparse.Namespace, bind: bool) -> list[dict]:

@@ -12,11 +12,10 @@ Which CPUs are whose is kept in lock files of the machine's temp dir, one per CP
 ``flock`` for as long as a trial runs: every sweep on the machine (of the same user) sees
 the same claims, and a process that dies gives its CPUs back with its file descriptors. A
 claim given back removes its file (and the temp dir's lock dir once it is empty), so a
-sweep leaves nothing in the temp dir.
-A trial that finds too few free CPUs runs unbound, as before. On a cluster the sweep binds
-nothing: its nodes' CPUs are shared in ways one node's lock files do not know (containers
-with their own temp dirs, quotas without CPU sets). Where the OS cannot bind (macOS,
-Windows), nothing is bound."""
+sweep leaves nothing in the temp dir. A trial that finds too few free CPUs runs unbound, as
+before. On a cluster the sweep binds nothing: its nodes' CPUs are shared in ways one node's
+lock files do not know (containers with their own temp dirs, quotas without CPU sets). Where
+the OS cannot bind (macOS, Windows), nothing is bound."""
 
 from __future__ import annotations
 
@@ -68,9 +67,13 @@ def on_one_cpu() -> Iterator[None]:
         bind_threads(allowed)
 
 
+def _lock_path(directory: Path, cpu: int) -> Path:
+    return directory / f"cpu{cpu}.lock"
+
+
 def _claim(cpu: int, directory: Path) -> int | None:
     """A file descriptor holding ``cpu``'s lock, or None when another process holds it."""
-    path = directory / f"cpu{cpu}.lock"
+    path = _lock_path(directory, cpu)
     for _ in range(8):  # the last holder may unlink the file between our open and our lock
         directory.mkdir(parents=True, exist_ok=True, mode=0o700)
         try:
@@ -97,7 +100,7 @@ def _release(cpu: int, fd: int, directory: Path, remove_dir: bool) -> None:
     process that locks the old file after us sees it gone, and claims afresh), then the
     lock, then the dir if it is the temp dir's and empty."""
     with contextlib.suppress(FileNotFoundError):
-        os.unlink(directory / f"cpu{cpu}.lock")
+        os.unlink(_lock_path(directory, cpu))
     os.close(fd)
     if remove_dir:
         with contextlib.suppress(OSError):  # another claim's file is there, or the dir is gone
