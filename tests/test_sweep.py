@@ -63,6 +63,25 @@ def test_grid_expansion_counts_and_stable_ids():
     assert [(t.algo, t.total_steps) for t in both.trials] == [("sac", 1000), ("td3", 3000)]
 
 
+def test_a_block_of_its_own_budget_trains_it_and_the_others_train_the_top_levels():
+    grid = {
+        "name": "budgets",
+        "axes": [{"algo": ["td3"]}, {"algo": ["td3"], "seed": [1], "total_steps": [2000, 4000]}],
+        "total_steps": {"td3": 3000},
+        "checkpoints": 2,
+    }
+    top, short, longer = parse_grid(grid).trials
+    assert (top.total_steps, short.total_steps, longer.total_steps) == (3000, 2000, 4000)
+    # a budget spelled as an axis is the top level's trial: only its value is in the id
+    axis = parse_grid({**grid, "axes": [{"algo": ["td3"], "total_steps": [3000]}]}).trials[0]
+    assert axis.trial_id == top.trial_id
+    # a block of its own budget needs no top-level entry for its algorithm
+    own = {"name": "own", "axes": [{"algo": ["sac"], "total_steps": [2000]}], "total_steps": {"td3": 10}}
+    assert [t.total_steps for t in parse_grid(own).trials] == [2000]
+    with pytest.raises(GridError, match=r"^axes\[1\]\.total_steps\[1\]: 3001 is not divisible into 2"):
+        parse_grid({**grid, "axes": [{"algo": ["td3"]}, {"algo": ["td3"], "total_steps": [2000, 3001]}]})
+
+
 @pytest.mark.parametrize("path", sorted((ROOT / "grids").glob("*.yaml")), ids=lambda p: p.name)
 def test_every_shipped_grid_parses_and_has_trials(path):
     assert load_grid(path).trials

@@ -200,7 +200,10 @@ def _expand_block(axes: Any, path: str) -> list[Point]:
     values["train_condition"] = conditions
     seeds = _list(axes.get("seed", [0]), f"{path}.seed")
     values["seed"] = [(expect_int(s, f"{path}.seed[{i}]"), f"{path}.seed[{i}]") for i, s in enumerate(seeds)]
-    for key in SHAPING_AXES:  # checked by the trial itself, its error worded with this path
+    if "total_steps" in axes:  # checked by the trial itself, its error worded with this path
+        budgets = _list(axes["total_steps"], f"{path}.total_steps")
+        values["total_steps"] = [(v, f"{path}.total_steps[{i}]") for i, v in enumerate(budgets)]
+    for key in SHAPING_AXES:
         if key in axes:
             values[key] = [(v, f"{path}.{key}[{i}]") for i, v in enumerate(_list(axes[key], f"{path}.{key}"))]
     points = []
@@ -252,7 +255,11 @@ def _parse(data: Any, source: str) -> Grid:
     noise = _by_algo(data.get("action_noise"), "action_noise")
     noise = {algo: _noise(value, f"action_noise.{algo}") for algo, value in noise.items()}
     common = {k: data[k] for k in TRIAL_KEYS if k in data}
-    steps = _steps_by_algo(data.get("total_steps", TrialSpec.total_steps), {p.fields["algo"] for p in points})
+    # A block's total_steps axis is its budget; the top level's is every other block's.
+    steps = _steps_by_algo(
+        data.get("total_steps", TrialSpec.total_steps),
+        {p.fields["algo"] for p in points if "total_steps" not in p.fields},
+    )
     tune_spec = _tune(data.get("tune"), data, ev)
     if any(space.values()) and tune_spec.search == "none":
         algo, name = next((a, n) for a, d in space.items() for n in d)
@@ -270,9 +277,9 @@ def _parse(data: Any, source: str) -> Grid:
     for point in points:
         algo = point.fields["algo"]
         kw = {
+            "total_steps": steps.get(algo),
             **point.fields,
             **common,
-            "total_steps": steps[algo],
             "eval": ev,
             "hyperparams": dict(hyper.get(algo, {})),
             "study": tune_spec.study,

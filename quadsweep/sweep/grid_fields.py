@@ -186,6 +186,15 @@ FIELDS: tuple[GridField, ...] = (
         context={"query_mode": "multi_axis"},
     ),
     GridField(
+        "axes.total_steps",
+        "list of integers",
+        "Environment steps per trial in this block: e.g. `[240000, 480000]` compares budgets on "
+        "the same seeds. The top-level `total_steps` is the budget of the blocks without it.",
+        "the top level's",
+        "≥ 1, divisible into `checkpoints`",
+        bad=[0],
+    ),
+    GridField(
         "total_steps",
         "integer, or mapping by algorithm",
         "Environment steps per trial, e.g. `{sac: 120000, td3: 240000}`.",
