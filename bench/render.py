@@ -605,7 +605,15 @@ def _recipe_name(label: str) -> str:
         if name.startswith(obs + "trained mixture"):
             name = name.replace("trained mixture", f"trained {mixture}")
     name = name.replace("trained wind", "trained under wind at 1.5")
+    name = name.replace(" lr linear", ", lr falling to 0")
     return re.sub(r"flights (\d+)", r"on \1 s flights", name)
+
+
+def _named(run: dict, label: str) -> str:
+    """A robust recipe's name, with its budget where it is not the grid's."""
+    steps = run["recipes"][label].get("total_steps", run.get("total_steps"))
+    name = _recipe_name(label)
+    return name if steps == run.get("total_steps") else f"{name}, {steps // 1000}k steps"
 
 
 def _judged(cell: dict) -> str:
@@ -626,7 +634,7 @@ def _robust_grid_table(name: str) -> str:
     rows = []
     for label, recipe in r["recipes"].items():
         cells = [_judged(recipe[c]) for c in conditions]
-        rows.append([_recipe_name(label), *cells, f"{recipe['train_cpu_s_median']:.0f}"])
+        rows.append([_named(r, label), *cells, f"{recipe['train_cpu_s_median']:.0f}"])
     rows.append(["PID2", *(_judged(r["pid2"][c]) for c in conditions), ""])
     rows.append(
         ["ceiling (best of every controller here)", *(_judged(r["ceiling"][c]) for c in conditions), ""]
@@ -655,7 +663,7 @@ def robust_vehicle_shares_table() -> str:
     for label, recipe in r["recipes"].items():
         for cond, shares in recipe.get("training_vs_evaluation", {}).items():
             cells = [f"{v['training']:.1f} / {v['evaluation']:.1f}" for v in shares.values()]
-            rows.append([_recipe_name(label), cond, *cells])
+            rows.append([_named(r, label), cond, *cells])
     header = ["recipe", "condition", "thrust at its cap, %", "motor 1 capped, %", "wind beyond authority, %"]
     return _table(header, rows, "Training episodes / evaluation episodes. " + _source("robust-vehicle"))
 
@@ -679,7 +687,7 @@ def trained_under_failure_table() -> str:
             if label.startswith(
                 ("td3 64x64 err3+failure ", "td3 64x64 err3+failure+thrust ")
             ) or _recipe_name(label) in ("err3", "err3 on 20 s flights"):
-                rows.append([CONDITION_NAMES[cond], _recipe_name(label), _judged(recipe[cond])])
+                rows.append([CONDITION_NAMES[cond], _named(r, label), _judged(recipe[cond])])
     header = ["tested under", "controller", "OK rise / offset / overshoot"]
     source = (
         "The paper's rows: `quadsweep/dashboards/published_tables.json` (`original` model, "
@@ -692,9 +700,9 @@ def robust_vehicle_curves_table() -> str:
     """Each recipe's training curve: the median validation OK sum at every fourth checkpoint."""
     r = result("robust-vehicle")["result"]
     steps = sorted({int(k) for recipe in r["recipes"].values() for k in recipe["validation_ok_sum"]})
-    shown = steps[3::4]
+    shown = [k for k in steps if k % 60_000 == 0]
     rows = [
-        [_recipe_name(label), *(recipe["validation_ok_sum"].get(str(k), "") for k in shown)]
+        [_named(r, label), *(recipe["validation_ok_sum"].get(str(k), "") for k in shown)]
         for label, recipe in r["recipes"].items()
     ]
     header = ["recipe", *(f"{k // 1000}k steps" for k in shown)]
@@ -712,7 +720,10 @@ def robust_vehicle_in_range_table() -> str:
     }
     labels = list(runs["plain mixer"]["recipes"])
     rows = [
-        [_recipe_name(label), *(_judged(run["recipes"][label]["motor_failure"]) for run in runs.values())]
+        [
+            _named(runs["plain mixer"], label),
+            *(_judged(run["recipes"][label]["motor_failure"]) for run in runs.values()),
+        ]
         for label in labels
     ]
     rows.append(["PID2", *(_judged(run["pid2"]["motor_failure"]) for run in runs.values())])

@@ -250,6 +250,7 @@ def main() -> None:
             entry["curves"].append(validation_curve(mine, selection_conditions(spec)))
             entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
             entry["cpu_s"].append(mine[0]["train_cpu_s"])
+            entry["total_steps"] = spec.total_steps
             flown = (
                 dataclasses.replace(spec, allocation=args.fly, identity=trial_id) if other_vehicle else spec
             )
@@ -289,6 +290,7 @@ def main() -> None:
         "query_class": test_eval.query_class,
         "selection": "highest validation STL score averaged over the recipe's training conditions",
         "allocation": args.fly or spec0.allocation,
+        "total_steps": data.get("total_steps"),  # the grid's budget; a recipe's own is beside it
         "flown_instead_of_trained": bool(args.fly and args.fly != spec0.allocation),
         "pid2": {c: {SHORT.get(k, k): round(v, 2) for k, v in m.items()} for c, m in pid2.items()},
         "ceiling": {
@@ -300,6 +302,7 @@ def main() -> None:
         summary = {
             "seeds": entry["seeds"],
             "train_cpu_s_median": statistics.median(entry["cpu_s"]),
+            "total_steps": entry["total_steps"],
             # per checkpoint step: the median over seeds of the validation OK sum
             "validation_ok_sum": {
                 step: round(statistics.median(c[step] for c in entry["curves"] if step in c), 1)

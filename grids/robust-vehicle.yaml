@@ -19,6 +19,10 @@
 # - stl_reward_weight: the STL reward's clause margins (reward: stl) added to the recipe's
 #   reward as a shaping term, at one weight (0.1), on fresh episodes (the STL reward opens its
 #   windows over one episode's query).
+# - Twice the budget with the learning rate falling to 0 (total_steps and lr_schedule as axes
+#   of their blocks), the levers that took the nominal recipe above the paper's rows
+#   (grids/td3-minute.yaml), for the wind-trained network and the mixture of all three, on
+#   fresh episodes: both still rose at 240k steps.
 # Seeds 0-4 for every recipe (the issue's five).
 name: robust-vehicle
 allocation: mixer
@@ -65,6 +69,21 @@ axes:
     obs: [err3]
     train_condition: [nominal]
     stl_reward_weight: [0.1]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind]
+    train_condition: [wind@1.5]
+    total_steps: [480000]
+    lr_schedule: [linear]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind+failure+thrust]
+    train_condition:
+      - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
+    total_steps: [480000]
+    lr_schedule: [linear]
     seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
