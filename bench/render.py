@@ -420,6 +420,7 @@ MODERN = (
     "td3-linear-penalty",
     "modern-algos-levers",
     "modern-algos-longer",
+    "tqc-droq-longer",
 )
 
 
