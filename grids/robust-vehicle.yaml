@@ -21,8 +21,8 @@
 #   windows over one episode's query).
 # - Twice the budget with the learning rate falling to 0 (total_steps and lr_schedule as axes
 #   of their blocks), the levers that took the nominal recipe above the paper's rows
-#   (grids/td3-minute.yaml), for the wind-trained network and the mixture of all three, on
-#   fresh episodes: both still rose at 240k steps.
+#   (grids/td3-minute.yaml), for the wind-trained network, the failure-trained one and the
+#   mixture of all three, on fresh episodes: they still rose at 240k steps.
 # Seeds 0-4 for every recipe (the issue's five).
 name: robust-vehicle
 allocation: mixer
@@ -74,6 +74,13 @@ axes:
     layers: [[64, 64]]
     obs: [err3+wind]
     train_condition: [wind@1.5]
+    total_steps: [480000]
+    lr_schedule: [linear]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+failure]
+    train_condition: [{mixture: {nominal: 0.5, motor_failure: 0.5}}]
     total_steps: [480000]
     lr_schedule: [linear]
     seed: [0, 1, 2, 3, 4]
