@@ -698,7 +698,7 @@ def trained_under_failure_table() -> str:
 
 
 def robust_vehicle_curves_table() -> str:
-    """Each recipe's training curve: the median validation OK sum at every fourth checkpoint."""
+    """Each recipe's training curve: the median validation OK sum every 60k steps."""
     r = result("robust-vehicle")["result"]
     steps = sorted({int(k) for recipe in r["recipes"].values() for k in recipe["validation_ok_sum"]})
     shown = [k for k in steps if k % 60_000 == 0]

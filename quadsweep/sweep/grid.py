@@ -200,7 +200,9 @@ def _expand_block(axes: Any, path: str) -> list[Point]:
     values["train_condition"] = conditions
     seeds = _list(axes.get("seed", [0]), f"{path}.seed")
     values["seed"] = [(expect_int(s, f"{path}.seed[{i}]"), f"{path}.seed[{i}]") for i, s in enumerate(seeds)]
-    if "total_steps" in axes:  # checked by the trial itself, its error worded with this path
+    # The budget and the shaping axes are checked by the trial itself, its error worded with
+    # the axis value's path.
+    if "total_steps" in axes:
         budgets = _list(axes["total_steps"], f"{path}.total_steps")
         values["total_steps"] = [(v, f"{path}.total_steps[{i}]") for i, v in enumerate(budgets)]
     for key in SHAPING_AXES:
