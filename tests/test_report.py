@@ -393,6 +393,23 @@ def test_recipes_that_differ_only_in_their_reward_have_labels_that_say_so():
     assert len({paper, shaped, stl}) == 3
 
 
+def test_a_recipe_trained_under_a_mixture_is_labelled_by_its_members_and_weights():
+    """Two mixtures of the same members with other weights read apart, not only by their hash."""
+
+    def label(**kw) -> str:
+        spec = TrialSpec.from_dict({"algo": "td3", "obs": "err3+failure", "eval": EVAL, **kw})
+        row = {"algo": "td3", "layers": spec.layers_text(), "obs": spec.obs}
+        return recipe_label({**row, "train_condition": spec.train_condition, "spec_json": spec.canonical()})
+
+    half = label(train_condition="mixture", train_mixture={"nominal": 0.5, "motor_failure": 0.5})
+    quarter = label(train_condition="mixture", train_mixture={"nominal": 0.75, "motor_failure": 0.25})
+    assert half.startswith("td3 64x64 err3+failure trained motor_failure 0.5 + nominal 0.5 [")
+    assert quarter.startswith("td3 64x64 err3+failure trained motor_failure 0.25 + nominal 0.75 [")
+    assert label(train_condition="wind", train_severity=1.5, obs="err3+wind").startswith(
+        "td3 64x64 err3+wind trained wind@1.5 ["
+    )
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     values=st.lists(st.floats(0, 100, allow_nan=False), min_size=1, max_size=12),

@@ -179,6 +179,17 @@ def test_wind_training_episodes_meet_gusts_as_evaluation_episodes_do():
     assert abs(train_fraction - eval_fraction) < 0.08
 
 
+def test_a_training_distribution_is_labelled_by_its_members_weights_and_severities():
+    """The label a report names a recipe by: a default severity is left out, another is not."""
+    paper = get_preset("paper")
+    assert single("wind").label(paper) == "wind"
+    assert single("wind", 1.5).label(paper) == "wind@1.5"
+    assert single("motor_failure", {"uniform": [0, 0.2]}).label(paper) == "motor_failure@0-0.2"
+    members = {"nominal": 0.5, "wind": {"weight": 0.25, "severity": 1.5}, "motor_failure": 0.25}
+    mix = parse_mixture(members, "m")
+    assert mix.label(paper) == "nominal 0.5 + wind@1.5 0.25 + motor_failure 0.25"
+
+
 def test_a_mixture_draws_its_conditions_per_episode_with_its_weights_and_its_seed():
     mix = parse_mixture(
         {"nominal": 0.5, "motor_failure": 0.25, "wind": {"weight": 0.25, "severity": {"uniform": [1, 2]}}},

@@ -349,10 +349,13 @@ LABELLED_FIELDS = (
 
 
 def recipe_label(row: dict) -> str:
+    """A recipe's readable name: the network, what it observes and trains under (a mixture
+    with its weights), the labelled fields it sets, and the hash of its seedless spec."""
     label = f"{row['algo']} {row['layers']} {row['obs']}"
-    if row["train_condition"] != "nominal":
-        label += f" trained {row['train_condition']}"
     spec = _recipe_spec(row)
+    if row["train_condition"] != "nominal":
+        trial = TrialSpec.from_stored(json.loads(row["spec_json"]))
+        label += f" trained {trial.training.label(get_preset(trial.model))}"
     for key, name in LABELLED_FIELDS:
         value = spec.get(key)
         if value not in (None, 0, "tracking"):

@@ -218,6 +218,19 @@ class TrainingDistribution:
             return member.name, float(rng.uniform(sev.low, sev.high))
         return member.name, Condition(member.name, sev).resolved(preset)
 
+    def label(self, preset: ModelPreset) -> str:
+        """``wind@1.5`` (:meth:`Condition.label`), ``motor_failure@0-0.2`` for a drawn severity,
+        and a mixture's members with their weights: ``nominal 0.5 + motor_failure 0.5``."""
+
+        def member(m: TrainingMember) -> str:
+            if isinstance(m.severity, SeverityRange):
+                return f"{m.name}@{m.severity.low:g}-{m.severity.high:g}"
+            return Condition(m.name, m.severity).label(preset)
+
+        if not self.is_mixture:
+            return member(self.members[0])
+        return " + ".join(f"{member(m)} {m.weight:g}" for m in self.members)
+
     def max_severity(self, name: str, preset: ModelPreset) -> float:
         """The largest severity of ``name`` this distribution can draw (0 if never drawn)."""
         out = 0.0
