@@ -23,6 +23,9 @@
 #   of their blocks), the levers that took the nominal recipe above the paper's rows
 #   (grids/td3-minute.yaml), for the wind-trained network, the failure-trained one and the
 #   mixture of all three, on fresh episodes: they still rose at 240k steps.
+# - The STL shaping at two smaller weights (0.01, 0.03), where 0.1 lost to the recipe; and
+#   the wind-trained network on gusts drawn per episode from [0, 3] m/s, the test's 3 at
+#   their top, against 1.5 fixed.
 # Seeds 0-4 for every recipe (the issue's five).
 name: robust-vehicle
 allocation: mixer
@@ -91,6 +94,17 @@ axes:
       - {mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, severity: 1.5}}}
     total_steps: [480000]
     lr_schedule: [linear]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3]
+    train_condition: [nominal]
+    stl_reward_weight: [0.01, 0.03]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind]
+    train_condition: [{wind: {uniform: [0, 3]}}]
     seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
