@@ -589,24 +589,12 @@ def cpu_binding_table() -> str:
 CONDITION_NAMES = {"nominal": "nominal", "motor_failure": "motor failure (0.2)", "wind": "wind (3 m/s)"}
 
 
-# The mixtures of grids/robust-vehicle.yaml, by what their networks observe (a label says
-# only "mixture").
-MIXTURES = {
-    "err3+failure ": "nominal / motor failure 0.5 / 0.5",
-    "err3+failure+thrust ": "nominal / motor failure 0.5 / 0.5",
-    "err3+wind+failure+thrust ": "nominal / motor failure / wind at 1.5 0.5 / 0.25 / 0.25",
-}
-
-
 def _recipe_name(label: str) -> str:
     """A robust recipe's label without what every recipe of the grid shares (TD3 64x64, the
     overshoot shaping, the hash): what it observes, trains under and on which episodes."""
     name = re.sub(r" \[[0-9a-f]+\]$", "", label).replace("td3 64x64 ", "").replace(" overshoot 2", "")
-    for obs, mixture in MIXTURES.items():
-        if name.startswith(obs + "trained mixture"):
-            name = name.replace("trained mixture", f"trained {mixture}")
-    name = name.replace("trained wind", "trained under wind at 1.5")
-    name = name.replace(" lr linear", ", lr falling to 0")
+    name = re.sub(r"@([0-9.]+)", r" at \1", name).replace("motor_failure", "motor failure")
+    name = name.replace(" trained ", " trained under ").replace(" lr linear", ", lr falling to 0")
     return re.sub(r"flights (\d+)", r"on \1 s flights", name)
 
 
