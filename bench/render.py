@@ -421,6 +421,7 @@ MODERN = (
     "modern-algos-levers",
     "modern-algos-longer",
     "tqc-droq-longer",
+    "tqc-droq-longest",
 )
 
 
