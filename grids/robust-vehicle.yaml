@@ -106,6 +106,13 @@ axes:
     obs: [err3+wind]
     train_condition: [{wind: {uniform: [0, 3]}}]
     seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind]
+    train_condition: [wind@1.0, wind@2.0]
+    total_steps: [480000]
+    lr_schedule: [linear]
+    seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
 model: paper
