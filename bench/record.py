@@ -5,9 +5,10 @@ these files (``bench/render.py``), so that a figure is stated once.
 Usage: ``python bench/record.py NAME [--beside TEXT] -- python bench/X.py --json ...``
 
 The file holds ``result`` (the benchmark's object) and its provenance: the command, the
-commit and whether the tree had uncommitted changes, the time, the machine's CPUs and load
-before the run, and ``beside``: what else ran on the machine meanwhile (its figures in
-CPU-seconds are fair beside other work; its wall-clock figures are not).
+commit and the tracked files changed since it (``changed``, ``dirty`` if any; a result file
+is output, not one of them), the time, the machine's CPUs and load before the run, and
+``beside``: what else ran on the machine meanwhile (its figures in CPU-seconds are fair
+beside other work; its wall-clock figures are not).
 """
 
 from __future__ import annotations
@@ -28,12 +29,20 @@ def _git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
 
+def changed_sources(paths: list[str]) -> list[str]:
+    """The changed tracked files that can move a figure: a result file is what a benchmark
+    wrote, so a record written just before this one does not make this one's tree dirty."""
+    return [p for p in paths if p and not p.startswith("docs/results/")]
+
+
 def provenance(command: list[str], beside: str) -> dict:
+    changed = changed_sources(_git("diff", "--name-only", "HEAD").splitlines())
     return {
         "provenance": "measured",
         "command": " ".join(command),
         "commit": _git("rev-parse", "--short=12", "HEAD"),
-        "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "dirty": bool(changed),
+        "changed": changed,
         "recorded": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "cpus": os.cpu_count(),
         "load_before": round(os.getloadavg()[0], 2),

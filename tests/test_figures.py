@@ -14,6 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
+import record  # noqa: E402  (bench/record.py)
 import render  # noqa: E402  (bench/render.py)
 
 sys.path.remove(str(ROOT / "bench"))
@@ -112,3 +113,8 @@ def test_the_readme_is_short_and_its_cells_too():
     assert len(lines) <= 200
     long = [n for n, ln in enumerate(lines, 1) if ln.startswith("|") and max(map(len, ln.split("|"))) > 200]
     assert long == [], f"README table cells over 200 characters on lines {long}"
+
+
+def test_a_record_is_dirty_for_changed_code_not_for_an_earlier_record():
+    assert record.changed_sources(["docs/results/robust-vehicle.json", ""]) == []
+    assert record.changed_sources(["docs/results/a.json", "grids/robust.yaml"]) == ["grids/robust.yaml"]
