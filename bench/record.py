@@ -5,8 +5,8 @@ these files (``bench/render.py``), so that a figure is stated once.
 Usage: ``python bench/record.py NAME [--beside TEXT] -- python bench/X.py --json ...``
 
 The file holds ``result`` (the benchmark's object) and its provenance: the command, the
-commit and the tracked files changed since it (``changed``, ``dirty`` if any; a result file
-is output, not one of them), the time, the machine's CPUs and load before the run, and
+commit and the tracked files changed since it (``changed``, ``dirty`` if any; the docs and
+the result files are not among them), the time, the machine's CPUs and load before the run, and
 ``beside``: what else ran on the machine meanwhile (its figures in CPU-seconds are fair
 beside other work; its wall-clock figures are not).
 """
@@ -30,9 +30,9 @@ def _git(*args: str) -> str:
 
 
 def changed_sources(paths: list[str]) -> list[str]:
-    """The changed tracked files that can move a figure: a result file is what a benchmark
-    wrote, so a record written just before this one does not make this one's tree dirty."""
-    return [p for p in paths if p and not p.startswith("docs/results/")]
+    """The changed tracked files that can move a figure. The docs cannot, and a result file is
+    what a benchmark wrote: a record written just before this one does not make it dirty."""
+    return [p for p in paths if p and not p.startswith("docs/") and not p.endswith(".md")]
 
 
 def provenance(command: list[str], beside: str) -> dict:

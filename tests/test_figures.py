@@ -115,6 +115,6 @@ def test_the_readme_is_short_and_its_cells_too():
     assert long == [], f"README table cells over 200 characters on lines {long}"
 
 
-def test_a_record_is_dirty_for_changed_code_not_for_an_earlier_record():
-    assert record.changed_sources(["docs/results/robust-vehicle.json", ""]) == []
+def test_a_record_is_dirty_for_changed_code_not_for_docs_or_an_earlier_record():
+    assert record.changed_sources(["docs/results/robust-vehicle.json", "docs/recipes.md", "README.md"]) == []
     assert record.changed_sources(["docs/results/a.json", "grids/robust.yaml"]) == ["grids/robust.yaml"]
