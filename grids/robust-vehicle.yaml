@@ -113,6 +113,13 @@ axes:
     total_steps: [480000]
     lr_schedule: [linear]
     seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[128, 128]]
+    obs: [err3+wind]
+    train_condition: [wind@1.5]
+    total_steps: [480000]
+    lr_schedule: [linear]
+    seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
 model: paper
