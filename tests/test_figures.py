@@ -118,3 +118,24 @@ def test_the_readme_is_short_and_its_cells_too():
 def test_a_record_is_dirty_for_changed_code_not_for_docs_or_an_earlier_record():
     assert record.changed_sources(["docs/results/robust-vehicle.json", "docs/recipes.md", "README.md"]) == []
     assert record.changed_sources(["docs/results/a.json", "grids/robust.yaml"]) == ["grids/robust.yaml"]
+
+
+@pytest.mark.parametrize(
+    ("label", "name"),
+    [
+        (
+            "td3 64x64 err3+wind trained wind@0-3 overshoot 2 [9e8b7a]",
+            "err3+wind trained under wind drawn per episode from [0, 3]",
+        ),
+        (
+            "td3 128x128 err3+wind trained wind@1.5 overshoot 2 lr linear [0a1b2c]",
+            "err3+wind (128x128) trained under wind at 1.5, lr falling to 0",
+        ),
+        (
+            "td3 64x64 err3+failure trained motor_failure 0.5 + nominal 0.5 overshoot 2 flights 20 [3e6dc3]",
+            "err3+failure trained under motor failure 0.5 + nominal 0.5 on 20 s flights",
+        ),
+    ],
+)
+def test_a_robust_recipe_is_named_by_what_sets_it_apart(label, name):
+    assert render._recipe_name(label) == name
