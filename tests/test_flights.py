@@ -11,7 +11,7 @@ from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
 from quadsweep.env.params import SUBSTEPS
 from quadsweep.env.pid import make_controller
 from quadsweep.env.queries import n_control_steps
-from quadsweep.env.reward import REWARD_SCALE, overshoot_error, plateau_directions
+from quadsweep.env.reward import REWARD_SCALE, OvershootMeasure, overshoot_error, overshoot_weights
 from quadsweep.env.rollout import Disturbances, rollout, sample_disturbances
 from quadsweep.pipeline.evaluate import saturation
 from quadsweep.pipeline.spec import EvalSpec
@@ -55,11 +55,15 @@ def test_a_flight_reproduces_the_evaluation_episode_step_for_step(condition):
         assert np.abs(trace.wind).max() > 0
 
 
-def test_a_flights_overshoot_shaping_follows_the_flights_plateaus():
+@pytest.mark.parametrize("measure", list(OvershootMeasure))
+def test_a_flights_overshoot_shaping_follows_the_flights_plateaus(measure):
     """Every step's reward in a flight is the recipe's (overshoot_penalty 2) over the whole
-    flight: a plateau that began in an earlier window keeps the sign of its own step, never
-    one drawn from the rates at the window's start (which sit near its value)."""
-    env = CrazyflieAttitudeEnv(query_mode="multi_axis", flight_s=20.0, overshoot_penalty=2.0)
+    flight: a plateau that began in an earlier window keeps its own step (its sign, and its
+    size for the relative measure), never one drawn from the rates at the window's start
+    (which sit near its value)."""
+    env = CrazyflieAttitudeEnv(
+        query_mode="multi_axis", flight_s=20.0, overshoot_penalty=2.0, overshoot_measure=measure
+    )
     pid = make_controller("pid2")
     pid.reset(1)
     env.reset(seed=5, options={"episode": 0})
@@ -76,16 +80,18 @@ def test_a_flights_overshoot_shaping_follows_the_flights_plateaus():
                 break
         env.reset()
     q, x = np.array(queries), np.array(rates)
-    direction = plateau_directions(q, x[0])
+    weight = overshoot_weights(q, x[0], measure)
     errors = [
-        np.abs(q[k] - x[k + 1]).sum() + 2.0 * overshoot_error(x[k + 1], q[k], direction[k])
+        np.abs(q[k] - x[k + 1]).sum() + 2.0 * overshoot_error(x[k + 1], q[k], weight[k])
         for k in range(len(q))
     ]
     np.testing.assert_allclose(
         rewards, np.maximum(-1.0, -np.array(errors) / REWARD_SCALE), rtol=1e-9, atol=1e-12
     )
     # what each window alone would say: wrong somewhere, the case this test is about
-    alone = [plateau_directions(q[w : w + 34], x[w]) != direction[w : w + 34] for w in range(34, 680, 34)]
+    alone = [
+        overshoot_weights(q[w : w + 34], x[w], measure) != weight[w : w + 34] for w in range(34, 680, 34)
+    ]
     assert np.mean(alone) > 0.01
 
 

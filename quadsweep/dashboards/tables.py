@@ -341,6 +341,7 @@ def recipe_key(row: dict) -> str:
 LABELLED_FIELDS = (
     ("reward", "reward"),
     ("overshoot_penalty", "overshoot"),
+    ("overshoot_measure", "measured"),
     ("action_rate_penalty", "action rate"),
     ("stl_reward_weight", "stl shaping"),
     ("lr_schedule", "lr"),

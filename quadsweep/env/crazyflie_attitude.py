@@ -45,7 +45,8 @@ make to the other three motors (it changes nothing while motor 1 is below its ce
 ### Reward
 ``max(-1, -|query - (p, q, r)|_1 / (3 pi))`` after each 0.03 s control step
 (:func:`quadsweep.env.reward.tracking_reward`); with ``overshoot_penalty`` w > 0, going past the
-target on the current plateau's step costs 1 + w times as much (:mod:`quadsweep.env.reward`); with
+target on the current plateau's step costs 1 + w times as much (:mod:`quadsweep.env.reward`),
+counted in rad/s or, with ``overshoot_measure`` ``relative``, as a share of the step; with
 ``action_rate_penalty`` c > 0, every step's change of the normalised commands costs
 ``c |a_t - a_(t-1)|_1`` rad/s of error (a_(-1) = 0), against bang-bang policies. A
 ``reward_model`` (:class:`quadsweep.env.reward.EpisodeReward`, e.g. the STL reward of
@@ -70,7 +71,7 @@ The id's version is :data:`~quadsweep.env.params.MODEL_VERSION` (``CHANGELOG.md`
 each changed).
 * v2: conditions with severities, the paper's wind and failure calibrated; wind training in
   windows of a 20 s gust schedule; observation sets apart from training conditions;
-  allocations; flights (``flight_s``).
+  allocations; flights (``flight_s``); the overshoot shaping's relative measure.
 * v0: the id through model versions 1 and 2, before it followed the model's version.
 """
 
@@ -106,7 +107,14 @@ from quadsweep.env.observations import (
 from quadsweep.env.params import CMD_LIMITS, CONTROL_DT, SIM_DT, SUBSTEPS, THRUST_MAX, get_preset, pack
 from quadsweep.env.pid import altitude_pid_kernel
 from quadsweep.env.queries import n_control_steps, sample_training_query
-from quadsweep.env.reward import EpisodeReward, overshoot_error, plateau_directions, tracking_reward
+from quadsweep.env.reward import (
+    OVERSHOOT_MEASURES,
+    EpisodeReward,
+    OvershootMeasure,
+    overshoot_error,
+    overshoot_weights,
+    tracking_reward,
+)
 
 _NO_RECORD = np.empty((1, 0, 10)), np.empty((1, 0, 4))
 WIND_SCHEDULE_S = 20.0  # a wind training episode is a window of a schedule this long
@@ -118,7 +126,7 @@ def _train_step(
     action,
     scale,
     query,
-    direction,
+    overshoot_weight,
     penalty,
     rate_penalty,
     next_query,
@@ -183,7 +191,7 @@ def _train_step(
     for a in range(3):
         err += abs(query[a] - state[0, 7 + a])
     if penalty > 0.0:
-        err += penalty * overshoot_error(state[0, 7:10], query, direction)
+        err += penalty * overshoot_error(state[0, 7:10], query, overshoot_weight)
     err += rate_penalty * change
     integrate_error(state, next_query, integral)
     observation_kernel(
@@ -222,6 +230,7 @@ class CrazyflieAttitudeEnv(gym.Env):
         allocation: str = "mixer",
         flight_s: float = 0.0,
         reward_model_weight: float | None = None,
+        overshoot_measure: str = "absolute",
     ):
         self.preset = get_preset(model)
         self.allocation = check_allocation(allocation)
@@ -250,6 +259,12 @@ class CrazyflieAttitudeEnv(gym.Env):
             raise InputError(f"reward_model_weight: expected a weight > 0, got {reward_model_weight!r}")
         if not self.overshoot_penalty >= 0:
             raise InputError(f"overshoot_penalty: expected a weight >= 0, got {overshoot_penalty!r}")
+        if overshoot_measure not in OVERSHOOT_MEASURES:
+            raise InputError(
+                f"overshoot_measure: unknown value {overshoot_measure!r}; "
+                f"expected one of {', '.join(OVERSHOOT_MEASURES)}"
+            )
+        self.overshoot_measure = OvershootMeasure(overshoot_measure)
         if not self.episode_s > 0:
             raise InputError(f"episode_s: expected a positive duration, got {episode_s!r}")
         sample_training_query(np.random.default_rng(0), self.query_mode, 0.1, query_class)
@@ -300,13 +315,15 @@ class CrazyflieAttitudeEnv(gym.Env):
         if self._flight_query is not None:  # one query for the whole flight, cut into windows
             start = self._window * self._n_steps
             self._query = self._flight_query[start : start + self._n_steps + 1]
-            # A plateau that began in an earlier window keeps the sign of its own step: the
+            # A plateau that began in an earlier window keeps its own step (sign and size): the
             # rates at the window's start, already near its value, would give it a random one.
-            self._direction = self._flight_direction[start : start + self._n_steps + 1]
+            self._overshoot_weight = self._flight_overshoot_weight[start : start + self._n_steps + 1]
         else:
             query = self._training_query(name, self.episode_s)
             self._query = np.concatenate([query, query[-1:]])
-            self._direction = plateau_directions(self._query, self._state[0, 7:10])
+            self._overshoot_weight = overshoot_weights(
+                self._query, self._state[0, 7:10], self.overshoot_measure
+            )
         if self.reward_model is not None:
             self.reward_model.reset(self._query, CONTROL_DT)
         self._k = 0
@@ -353,7 +370,9 @@ class CrazyflieAttitudeEnv(gym.Env):
         self._flight_condition = (name, severity)
         self._state = dist.initial_state[None, :].copy()
         if self._flight_query is not None:
-            self._flight_direction = plateau_directions(self._flight_query, self._state[0, 7:10])
+            self._flight_overshoot_weight = overshoot_weights(
+                self._flight_query, self._state[0, 7:10], self.overshoot_measure
+            )
         self._factor = np.array([dist.failure_factor])
         self._flight_wind = dist.wind[None]
         self._flight_gust = dist.features
@@ -403,7 +422,7 @@ class CrazyflieAttitudeEnv(gym.Env):
             np.asarray(action, dtype=np.float64),
             self._scale,
             self._query[k],
-            self._direction[k],
+            self._overshoot_weight[k],
             self.overshoot_penalty,
             self.action_rate_penalty,
             self._query[k + 1 : k + 2],

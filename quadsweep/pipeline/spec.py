@@ -26,6 +26,7 @@ from quadsweep.env.observations import BASE_SETS, check_obs_set, is_paper_layout
 from quadsweep.env.params import MODEL_VERSION, get_preset
 from quadsweep.env.params import PRESETS as MODEL_PRESETS
 from quadsweep.env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
+from quadsweep.env.reward import OVERSHOOT_MEASURES
 from quadsweep.errors import InputError, expect_int, expect_number, expect_one_of
 from quadsweep.pipeline.algorithms import ALGORITHMS, DEFAULT_NOISE, algorithm, check_policy_hyperparams
 from quadsweep.stl.observers import PRESETS as STL_PRESETS
@@ -216,6 +217,9 @@ class TrialSpec:
     backend: str = spec_field("sb3", added=True)
     # The reward's overshoot shaping weight (env.reward; 0: the paper's reward).
     overshoot_penalty: float = spec_field(0.0, added=True)
+    # What that shaping counts (env.reward.OvershootMeasure): rad/s past the target, or the
+    # excess as a share of the plateau's step, as the STL overshoot clause judges it.
+    overshoot_measure: str = spec_field("absolute", added=True)
     # tracking: the paper's reward (with overshoot_penalty); stl: the attitude spec's clause
     # margins at every step (stl.reward), judged by the same spec as the evaluation.
     reward: str = spec_field("tracking", added=True)
@@ -315,6 +319,12 @@ class TrialSpec:
             )
         object.__setattr__(self, "stl_reward_weight", float(stl_weight))
         penalty = expect_number(self.overshoot_penalty, "overshoot_penalty", 0, "a weight >= 0")
+        expect_one_of(self.overshoot_measure, "overshoot_measure", OVERSHOOT_MEASURES)
+        if self.overshoot_measure != "absolute" and not penalty:
+            raise InputError(
+                f"overshoot_measure: {self.overshoot_measure!r} measures the overshoot_penalty's "
+                "excess; this trial's overshoot_penalty is 0 (expected a weight > 0)"
+            )
         # 2 and 2.0 are one weight, and one trial id
         object.__setattr__(self, "overshoot_penalty", penalty)
         object.__setattr__(self, "action_rate_penalty", rate)

@@ -104,6 +104,7 @@ def make_env(spec: TrialSpec) -> gym.Env:
         query_mode=spec.query_mode,
         query_class=spec.train_query_class,
         overshoot_penalty=spec.overshoot_penalty,
+        overshoot_measure=spec.overshoot_measure,
         action_rate_penalty=spec.action_rate_penalty,
         reward_model=reward,
         allocation=spec.allocation,

@@ -18,6 +18,7 @@ backend: sb3               # or sbx: SBX, SB3's JAX twin (the sbx extra)
 query_mode: null           # the model preset's training queries
 train_query_class: easy    # the class of multi_axis training queries (easy, medium, hard)
 overshoot_penalty: 0       # reward shaping: going past the target costs 1 + w times (quadsweep.env.reward)
+overshoot_measure: absolute  # or relative: that excess as a share of the plateau's step
 reward: tracking           # or stl: the attitude spec's clause margins at every step (quadsweep.stl.reward)
 action_rate_penalty: 0     # reward shaping: each step's command change costs c |a_t - a_(t-1)|_1
 stl_reward_weight: 0       # reward shaping: w times the STL reward's clause margins added

@@ -26,6 +26,7 @@ from quadsweep.env.conditions import CONDITIONS
 from quadsweep.env.observations import BASE_SETS, FEATURE_TOKENS
 from quadsweep.env.params import PRESETS
 from quadsweep.env.queries import QUERY_CLASSES, TRAIN_QUERY_MODES
+from quadsweep.env.reward import OVERSHOOT_MEASURES
 from quadsweep.pipeline.spec import (
     ALGORITHMS,
     BACKENDS,
@@ -150,6 +151,14 @@ FIELDS: tuple[GridField, ...] = (
         "the top level's",
         "≥ 0",
         bad=[-1],
+    ),
+    GridField(
+        "axes.overshoot_measure",
+        "list of texts",
+        "The top-level `overshoot_measure` as an axis of this block.",
+        "the top level's",
+        _one_of(OVERSHOOT_MEASURES),
+        bad=["percent"],
     ),
     GridField(
         "axes.stl_reward_weight",
@@ -301,6 +310,16 @@ FIELDS: tuple[GridField, ...] = (
         _default(TrialSpec, "overshoot_penalty"),
         "≥ 0",
         bad=-1,
+        to="trial",
+    ),
+    GridField(
+        "overshoot_measure",
+        "text",
+        "What the overshoot shaping counts: `absolute`, rad/s past the target; `relative`, the excess "
+        "as a share of the plateau's step (x 0.1 rad/s), as the STL overshoot clause judges it.",
+        _default(TrialSpec, "overshoot_measure"),
+        _one_of(OVERSHOOT_MEASURES),
+        bad="percent",
         to="trial",
     ),
     GridField(
