@@ -26,6 +26,9 @@
 # - The STL shaping at two smaller weights (0.01, 0.03), where 0.1 lost to the recipe; and
 #   the wind-trained network on gusts drawn per episode from [0, 3] m/s, the test's 3 at
 #   their top, against 1.5 fixed.
+# - The overshoot shaping measured relative to the plateau's step (overshoot_measure:
+#   relative), as the STL overshoot clause judges it: on medium queries the networks fail the
+#   clause most on small steps, whose tolerance the absolute measure makes cheap to exceed.
 # Seeds 0-4 for every recipe (the issue's five).
 name: robust-vehicle
 allocation: mixer
@@ -119,6 +122,12 @@ axes:
     train_condition: [wind@1.5]
     total_steps: [480000]
     lr_schedule: [linear]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3]
+    train_condition: [nominal]
+    overshoot_measure: [relative]
     seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
