@@ -593,7 +593,9 @@ CONDITION_NAMES = {"nominal": "nominal", "motor_failure": "motor failure (0.2)",
 def _recipe_name(label: str) -> str:
     """A robust recipe's label without what every recipe of the grid shares (TD3, 64x64, the
     overshoot shaping, the hash): what it observes, trains under and on which episodes."""
-    name = re.sub(r" \[[0-9a-f]+\]$", "", label).replace(" overshoot 2", "")
+    name = re.sub(r" \[[0-9a-f]+\]$", "", label)
+    name = name.replace(" overshoot 2 measured relative", ", overshoot measured relative to the step")
+    name = name.replace(" overshoot 2", "")
     name = re.sub(r"^td3 (\d+x\d+) (\S+)", lambda m: m[2] if m[1] == "64x64" else f"{m[2]} ({m[1]})", name)
     name = re.sub(r"@([0-9.]+)-([0-9.]+)", r" drawn per episode from [\1, \2]", name)
     name = re.sub(r"@([0-9.]+)", r" at \1", name).replace("motor_failure", "motor failure")
@@ -702,6 +704,23 @@ def robust_vehicle_curves_table() -> str:
     return _table(header, rows, note + _source("robust-vehicle"))
 
 
+def robust_vehicle_envelope_table() -> str:
+    """Per recipe and condition: its median OK sum over seeds beside the best of its own seeds
+    per episode and axis (the ceiling's envelope, over those seeds alone)."""
+    r = result("robust-vehicle")["result"]
+    conditions = list(r["pid2"])
+    rows = []
+    for label, recipe in r["recipes"].items():
+        envelope = recipe["seeds_ceiling_ok_sum"]
+        cells = [f"{recipe[c]['ok_sum']['median']:.1f} / {envelope[c]:.1f}" for c in conditions]
+        rows.append([_named(r, label), *cells])
+    ceiling = [f"{r['ceiling'][c]['ok_sum']:.1f}" for c in conditions]
+    rows.append(["ceiling (best of every controller here)", *ceiling])
+    header = ["recipe", *(CONDITION_NAMES.get(c, c) for c in conditions)]
+    note = "OK sum: median of 5 seeds / the best of those 5 per episode and axis. "
+    return _table(header, rows, note + _source("robust-vehicle"))
+
+
 def robust_vehicle_in_range_table() -> str:
     """Under motor failure: every recipe and PID2 on the plain mixer, with the desaturating
     shift clipped to the action's range, and with the desaturating mixer."""
@@ -739,6 +758,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "trained-under-failure": trained_under_failure_table,
     "robust-vehicle-curves": robust_vehicle_curves_table,
     "robust-vehicle-in-range": robust_vehicle_in_range_table,
+    "robust-vehicle-envelope": robust_vehicle_envelope_table,
 }
 
 

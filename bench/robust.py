@@ -9,7 +9,8 @@ queries (``--test-seed``, default 1000) under each test condition of the grid. P
 recipe and test condition: the median, minimum and maximum over seeds of the three OK
 columns and of their sum (``ok_sum``), PID2's row, and the ceiling: per (episode, axis), the
 best that any controller judged here (every recipe's selected checkpoints, both PIDs) did
-on the same queries and disturbances, aggregated as the paper's columns. Every column also
+on the same queries and disturbances, aggregated as the paper's columns, and per recipe the
+same over its own seeds alone (``seeds_ceiling_ok_sum``). Every column also
 comes per axis (roll, pitch, yaw), with the share of samples where the altitude loop's thrust
 and motor 1 were at their caps. The last line is one JSON object.
 
@@ -245,7 +246,8 @@ def main() -> None:
                 {"algo": spec.algo, "layers": spec.layers_text(), "obs": spec.obs, **_recipe_fields(spec)}
             )
             entry = recipes.setdefault(
-                label, {"seeds": [], "by_condition": {}, "cpu_s": [], "shares": [], "curves": []}
+                label,
+                {"seeds": [], "by_condition": {}, "episodes": {}, "cpu_s": [], "shares": [], "curves": []},
             )
             entry["curves"].append(validation_curve(mine, selection_conditions(spec)))
             entry["seeds"].append({"seed": spec.seed, "step": step, "validation_score": score})
@@ -265,6 +267,7 @@ def main() -> None:
                 evaluated[label_c] = evaluation.metrics
                 entry["by_condition"].setdefault(label_c, []).append(judged(evaluation.metrics))
                 episodes.setdefault(label_c, []).append(evaluation.episodes)
+                entry["episodes"].setdefault(label_c, []).append(evaluation.episodes)
             if args.training_episodes and not args.fly:
                 shares = training_vs_evaluation(out, spec, step, args.training_episodes, ev, evaluated)
                 entry["shares"].append(shares)
@@ -321,6 +324,12 @@ def main() -> None:
                 }
                 for cond in first
             }
+        # The same envelope as the ceiling's over this recipe's own seeds: how far above its
+        # median a per-episode best of equally trained networks lies, which the ceiling of
+        # every controller here includes.
+        summary["seeds_ceiling_ok_sum"] = {
+            cond: round(ceiling(eps)["ok_sum"], 2) for cond, eps in entry["episodes"].items()
+        }
         for cond, runs in entry["by_condition"].items():
             summary[cond] = {
                 SHORT.get(k, k): {

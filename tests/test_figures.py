@@ -132,6 +132,10 @@ def test_a_record_is_dirty_for_changed_code_not_for_docs_or_an_earlier_record():
             "err3+wind (128x128) trained under wind at 1.5, lr falling to 0",
         ),
         (
+            "td3 64x64 err3 overshoot 2 measured relative [df358c]",
+            "err3, overshoot measured relative to the step",
+        ),
+        (
             "td3 64x64 err3+failure trained motor_failure 0.5 + nominal 0.5 overshoot 2 flights 20 [3e6dc3]",
             "err3+failure trained under motor failure 0.5 + nominal 0.5 on 20 s flights",
         ),
