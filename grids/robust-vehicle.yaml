@@ -29,6 +29,8 @@
 # - The overshoot shaping measured relative to the plateau's step (overshoot_measure:
 #   relative), as the STL overshoot clause judges it: on medium queries the networks fail the
 #   clause most on small steps, whose tolerance the absolute measure makes cheap to exceed.
+# - The wind-trained network on 480k steps observing its previous command too (err3+wind+cmd),
+#   from which a policy can infer what the gust did to it.
 # Seeds 0-4 for every recipe (the issue's five).
 name: robust-vehicle
 allocation: mixer
@@ -128,6 +130,13 @@ axes:
     obs: [err3]
     train_condition: [nominal]
     overshoot_measure: [relative]
+    seed: [0, 1, 2, 3, 4]
+  - algo: [td3]
+    layers: [[64, 64]]
+    obs: [err3+wind+cmd]
+    train_condition: [wind@1.5]
+    total_steps: [480000]
+    lr_schedule: [linear]
     seed: [0, 1, 2, 3, 4]
 total_steps: 240000
 checkpoints: 16
