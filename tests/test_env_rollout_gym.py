@@ -21,7 +21,7 @@ from quadsweep.env.observations import (
 from quadsweep.env.pid import PIDController
 from quadsweep.env.policy import PolicyController
 from quadsweep.env.queries import n_control_steps, sample_queries
-from quadsweep.env.reward import plateau_directions
+from quadsweep.env.reward import plateau_directions, plateau_steps
 from quadsweep.env.rollout import rollout, sample_disturbances
 
 
@@ -187,17 +187,22 @@ def test_plateau_directions_follow_the_last_step():
     np.testing.assert_array_equal(d, [[1, 0, -1], [1, 0, -1], [-1, 0, 1], [-1, 0, 1]])
 
 
-@pytest.mark.parametrize("penalty", [0.0, 2.0])
-def test_overshoot_penalty_is_the_shaped_l1_error(penalty):
-    e = gym.make(ENV_ID, query_mode="multi_axis", overshoot_penalty=penalty).unwrapped
+@pytest.mark.parametrize(("penalty", "measure"), [(0.0, "absolute"), (2.0, "absolute"), (2.0, "relative")])
+def test_overshoot_penalty_is_the_shaped_l1_error(penalty, measure):
+    """The excess past the target in rad/s (absolute), or times 0.1 rad/s over the step that
+    started its plateau, at least 0.01 rad/s (relative)."""
+    e = gym.make(ENV_ID, query_mode="multi_axis", overshoot_penalty=penalty, overshoot_measure=measure)
+    e = e.unwrapped
     e.reset(seed=5)
+    steps = plateau_steps(e._query, e._state[0, 7:10])
     direction = plateau_directions(e._query, e._state[0, 7:10])
+    scale = 0.1 / np.maximum(np.abs(steps), 0.01) if measure == "relative" else np.ones_like(steps)
     past = []
     for k in range(20):  # full commands: the rates go past their targets
         q = e._query[k].copy()
         _, r, terminated, truncated, _ = e.step(np.ones(3, dtype=np.float32))
         rates = e._state[0, 7:10]
-        over = np.maximum(0.0, (rates - q) * direction[k]).sum()
+        over = (np.maximum(0.0, (rates - q) * direction[k]) * scale[k]).sum()
         past.append(over)
         want = max(-1.0, -(np.abs(q - rates).sum() + penalty * over) / (3 * np.pi))
         assert r == pytest.approx(want, rel=1e-12, abs=1e-12)

@@ -22,7 +22,7 @@ from quadsweep.env.observations import (
 from quadsweep.env.params import SUBSTEPS, THRUST_MAX, get_preset
 from quadsweep.env.pid import PIDController
 from quadsweep.env.queries import sample_queries
-from quadsweep.env.reward import OvershootMeasure, overshoot_weights, plateau_directions, plateau_steps
+from quadsweep.env.reward import OvershootMeasure, overshoot_weights, plateau_directions
 from quadsweep.env.rollout import rollout
 from quadsweep.errors import input_errors
 from quadsweep.pipeline.spec import TrialSpec
@@ -508,8 +508,9 @@ def test_the_action_rate_penalty_charges_each_change_of_the_commands():
 
 def test_the_relative_overshoot_measure_counts_the_excess_in_shares_of_the_step():
     """overshoot_measure relative: each axis's excess past the target times 0.1 rad/s over the
-    step that started its plateau (at least 0.01 rad/s), where absolute counts it in rad/s; on
-    an episode of the trial's own env; its own trial id; refused without a penalty to measure."""
+    step that started its plateau (at least 0.01 rad/s), where absolute counts it in rad/s (the
+    env's reward: test_env_rollout_gym); the trial's env measures so; its own trial id; refused
+    without a penalty to measure."""
     from quadsweep.pipeline.train import make_env
 
     query = np.array([[0.2, 0.0, -0.005], [0.2, 0.0, -0.005], [0.25, 0.0, 0.3], [0.25, 0.0, 0.3]])
@@ -520,23 +521,7 @@ def test_the_relative_overshoot_measure_counts_the_excess_in_shares_of_the_step(
     np.testing.assert_array_equal(absolute, plateau_directions(query, np.zeros(3)))
 
     spec = TrialSpec(algo="td3", query_mode="multi_axis", overshoot_penalty=2.0, overshoot_measure="relative")
-    e = make_env(spec).unwrapped
-    e.reset(seed=5)
-    steps = plateau_steps(e._query, e._state[0, 7:10])
-    shares = []
-    for k in range(20):  # full commands: the rates go past their targets
-        q = e._query[k].copy()
-        _, r, terminated, truncated, _ = e.step(np.ones(3, dtype=np.float32))
-        rates = e._state[0, 7:10]
-        excess = np.maximum(0.0, (rates - q) * np.sign(steps[k]))
-        share = (excess * 0.1 / np.maximum(np.abs(steps[k]), 0.01)).sum()
-        shares.append(share)
-        want = max(-1.0, -(np.abs(q - rates).sum() + 2.0 * share) / (3 * np.pi))
-        assert r == pytest.approx(want, rel=1e-12, abs=1e-12)
-        if terminated or truncated:
-            break
-    assert max(shares) > 0  # the case was exercised
-
+    assert make_env(spec).unwrapped.overshoot_measure is OvershootMeasure.RELATIVE  # the trial's env
     recipe = TrialSpec(algo="td3", query_mode="multi_axis", overshoot_penalty=2.0)
     assert spec.trial_id != recipe.trial_id and "overshoot_measure" not in json.loads(recipe.canonical())
     with pytest.raises(input_errors(), match="overshoot_measure: 'relative' measures the overshoot_penalty"):
