@@ -21,7 +21,7 @@ from quadsweep.env.observations import (
 from quadsweep.env.pid import PIDController
 from quadsweep.env.policy import PolicyController
 from quadsweep.env.queries import n_control_steps, sample_queries
-from quadsweep.env.reward import plateau_directions, plateau_steps
+from quadsweep.env.reward import plateau_steps
 from quadsweep.env.rollout import rollout, sample_disturbances
 
 
@@ -181,10 +181,10 @@ def test_reward_truncation_and_termination():
     assert terminated and not truncated and info["out_of_bounds"] and r == -1.0
 
 
-def test_plateau_directions_follow_the_last_step():
+def test_plateau_steps_follow_the_last_step():
     query = np.array([[0.2, 0.0, -0.1], [0.2, 0.0, -0.1], [0.1, 0.0, 0.3], [0.1, 0.0, 0.3]])
-    d = plateau_directions(query, np.array([0.0, 0.0, 0.0]))
-    np.testing.assert_array_equal(d, [[1, 0, -1], [1, 0, -1], [-1, 0, 1], [-1, 0, 1]])
+    d = plateau_steps(query, np.array([0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(d, [[0.2, 0, -0.1], [0.2, 0, -0.1], [-0.1, 0, 0.4], [-0.1, 0, 0.4]])
 
 
 @pytest.mark.parametrize(("penalty", "measure"), [(0.0, "absolute"), (2.0, "absolute"), (2.0, "relative")])
@@ -195,7 +195,7 @@ def test_overshoot_penalty_is_the_shaped_l1_error(penalty, measure):
     e = e.unwrapped
     e.reset(seed=5)
     steps = plateau_steps(e._query, e._state[0, 7:10])
-    direction = plateau_directions(e._query, e._state[0, 7:10])
+    direction = np.sign(steps)
     scale = 0.1 / np.maximum(np.abs(steps), 0.01) if measure == "relative" else np.ones_like(steps)
     past = []
     for k in range(20):  # full commands: the rates go past their targets

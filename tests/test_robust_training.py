@@ -22,7 +22,7 @@ from quadsweep.env.observations import (
 from quadsweep.env.params import SUBSTEPS, THRUST_MAX, get_preset
 from quadsweep.env.pid import PIDController
 from quadsweep.env.queries import sample_queries
-from quadsweep.env.reward import OvershootMeasure, overshoot_weights, plateau_directions
+from quadsweep.env.reward import OvershootMeasure, overshoot_weights, plateau_steps
 from quadsweep.env.rollout import rollout
 from quadsweep.errors import input_errors
 from quadsweep.pipeline.spec import TrialSpec
@@ -518,7 +518,7 @@ def test_the_relative_overshoot_measure_counts_the_excess_in_shares_of_the_step(
     later = [2, 0, 0.1 / 0.305]
     np.testing.assert_allclose(relative, [[0.5, 0, -10], [0.5, 0, -10], later, later])
     absolute = overshoot_weights(query, np.zeros(3), OvershootMeasure.ABSOLUTE)
-    np.testing.assert_array_equal(absolute, plateau_directions(query, np.zeros(3)))
+    np.testing.assert_array_equal(absolute, np.sign(plateau_steps(query, np.zeros(3))))
 
     spec = TrialSpec(algo="td3", query_mode="multi_axis", overshoot_penalty=2.0, overshoot_measure="relative")
     assert make_env(spec).unwrapped.overshoot_measure is OvershootMeasure.RELATIVE  # the trial's env

@@ -4,13 +4,14 @@ control step (Omega_max = pi per axis). One compiled function serves the env's c
 
 An optional shaping term (``overshoot_penalty`` w, 0 by default: the paper's reward) adds
 ``w * sum_axes max(0, (rate - query) * d)`` to the error, with d the sign of the step that
-started the current plateau (:func:`plateau_directions`): going past the target costs 1 + w
+started the current plateau (:func:`plateau_steps`): going past the target costs 1 + w
 times as much as falling short of it, which is what the STL overshoot bound asks. The
 ``overshoot_measure`` says in what the excess is counted (:class:`OvershootMeasure`): rad/s
 (``absolute``, the default), or as a share of that step (``relative``), which is how the
 overshoot clause judges it (``alpha |step|``): in rad/s a 0.05 rad/s step's tolerance
 (0.005 rad/s) costs next to nothing to exceed, and small steps are where the networks fail
-the clause on medium queries (docs/recipes.md, "Harder queries").
+the clause on medium queries (docs/recipes.md, "Harder queries"; measured there, the relative
+measure does not buy OK overshoot).
 
 An action-rate term (``action_rate_penalty`` c, 0 by default) adds ``c |a_t - a_(t-1)|_1``
 (normalised commands, a_(-1) = 0) to the error: training under gusts, where the best action
@@ -62,11 +63,6 @@ def plateau_steps(query: np.ndarray, initial_rates: np.ndarray) -> np.ndarray:
         step = query[k] - query[k - 1]
         out[k] = np.where(step != 0, step, out[k - 1])
     return out
-
-
-def plateau_directions(query: np.ndarray, initial_rates: np.ndarray) -> np.ndarray:
-    """The sign of the step that started each control step's plateau, [K, 3]."""
-    return np.sign(plateau_steps(query, initial_rates))
 
 
 def overshoot_weights(
