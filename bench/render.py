@@ -593,9 +593,8 @@ CONDITION_NAMES = {"nominal": "nominal", "motor_failure": "motor failure (0.2)",
 def _recipe_name(label: str) -> str:
     """A robust recipe's label without what every recipe of the grid shares (TD3, 64x64, the
     overshoot shaping, the hash): what it observes, trains under and on which episodes."""
-    name = re.sub(r" \[[0-9a-f]+\]$", "", label)
-    name = name.replace(" overshoot 2 measured relative", ", overshoot measured relative to the step")
-    name = name.replace(" overshoot 2", "")
+    name = re.sub(r" \[[0-9a-f]+\]$", "", label).replace(" overshoot 2", "")
+    name = name.replace(" measured relative", ", overshoot measured relative to the step")
     name = re.sub(r"^td3 (\d+x\d+) (\S+)", lambda m: m[2] if m[1] == "64x64" else f"{m[2]} ({m[1]})", name)
     name = re.sub(r"@([0-9.]+)-([0-9.]+)", r" drawn per episode from [\1, \2]", name)
     name = re.sub(r"@([0-9.]+)", r" at \1", name).replace("motor_failure", "motor failure")
