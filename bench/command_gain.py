@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from robust import OK, SHORT, _recipe_fields, judged, select, selection_conditions, spread  # this folder's
+from robust import OK, SHORT, _recipe_fields, judged, seed_spreads, select, selection_conditions
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
@@ -88,6 +88,8 @@ def main() -> None:
     gains = sorted({float(g) for g in args.gains.split(",")}, reverse=True)
     if not gains or not all(0 < g <= 1 for g in gains):
         parser.error(f"--gains: expected gains in (0, 1], got {args.gains!r}")
+    if not (args.out / "trials").is_dir():
+        parser.error(f"--out: expected a sweep's out dir (with trials/), got {str(args.out)!r}")
     data = yaml.safe_load(args.grid.read_text())
     grid = parse_grid(data)
     spec0 = grid.trials[0]
@@ -165,13 +167,7 @@ def main() -> None:
                         columns(evaluate_controller(CommandGain(c, gain), ev, cond, s.model).metrics)
                         for s, c in flown
                     ]
-                    tested.setdefault(qc, {})[cond.label(preset)] = {
-                        SHORT[k]: {
-                            s: [round(x, 2) for x in v] if isinstance(v, list) else round(v, 2)
-                            for s, v in spread([r[k] for r in runs]).items()
-                        }
-                        for k in runs[0]
-                    }
+                    tested.setdefault(qc, {})[cond.label(preset)] = seed_spreads(runs)
             entry[f"gain {gain:g}"] = tested
         result["recipes"][label] = entry
         if not args.json:

@@ -139,6 +139,18 @@ def judged(metrics: dict) -> dict:
     }
 
 
+def seed_spreads(runs: list[dict]) -> dict:
+    """Per column of one row per seed: its spread over seeds (median, min, max, IQM and CI),
+    rounded to 0.01, under the short names the tables print."""
+    return {
+        SHORT.get(k, k): {
+            s: [round(x, 2) for x in v] if isinstance(v, list) else round(v, 2)
+            for s, v in spread([r[k] for r in runs]).items()
+        }
+        for k in runs[0]
+    }
+
+
 def ceiling(episodes: list[dict]) -> dict:
     """The best any of these controllers did on each (episode, axis) of the same queries and
     disturbances, aggregated as the paper's columns: an upper bound of what was reached, which
@@ -331,13 +343,7 @@ def main() -> None:
             cond: round(ceiling(eps)["ok_sum"], 2) for cond, eps in entry["episodes"].items()
         }
         for cond, runs in entry["by_condition"].items():
-            summary[cond] = {
-                SHORT.get(k, k): {
-                    s: [round(x, 2) for x in v] if isinstance(v, list) else round(v, 2)
-                    for s, v in spread([r[k] for r in runs]).items()
-                }
-                for k in runs[0]
-            }
+            summary[cond] = seed_spreads(runs)
         result["recipes"][label] = summary
     if not args.json:
         _print_table(result)
