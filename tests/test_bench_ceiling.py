@@ -56,8 +56,8 @@ def test_the_ceiling_is_at_least_each_controller_and_ignores_their_order(evaluat
 
 def test_a_recipes_envelope_lies_between_its_best_seed_and_the_ceiling_of_every_controller(evaluations):
     pid1, pid2 = (evaluations[n] for n in ("pid1", "pid2"))
-    # A "recipe" of one member and the ceiling over it and another: the subset's envelope can
-    # only be lower, as seeds_ceiling_ok_sum is against the grid's ceiling.
+    # A recipe whose two seeds flew alike (PID2's episodes twice), inside a grid that also
+    # judged PID1: its envelope is its seeds' best, and no more than the grid's ceiling.
     recipe = [pid2.episodes, pid2.episodes]
     envelope = robust.ceiling(recipe)["ok_sum"]
     everyone = robust.ceiling([*recipe, pid1.episodes])["ok_sum"]
