@@ -21,14 +21,18 @@ def run(
     dry_run: bool = typer.Option(
         False, "--dry-run", help="print the trials, steps, CPU-hours and wall time; start nothing"
     ),
+    only: list[str] = typer.Option(
+        [], "--only", metavar="KEY=VALUE[,VALUE]", help="run only the points with these values (repeatable)"
+    ),
     remeasure: bool = typer.Option(
         False, "--remeasure", help="with --dry-run: time the rates again, not this machine's kept ones"
     ),
 ) -> None:
     """Train and evaluate every point of a grid; resume where a previous run stopped."""
-    from quadsweep.sweep.grid import load_grid
+    from quadsweep.sweep.grid import load_grid, select_points
 
     grid = load_grid(grid_file)
+    part = select_points(grid, only)
     out = out or Path("runs") / grid.name
     if workers is not None and workers <= 0:
         raise InputError(f"--workers: expected a positive number, got {workers}")
@@ -37,7 +41,7 @@ def run(
     if dry_run:
         from quadsweep.sweep.estimate import estimate, estimate_lines
 
-        typer.echo("\n".join(estimate_lines(grid, estimate(grid, out, workers, remeasure))))
+        typer.echo("\n".join(estimate_lines(grid, estimate(part, out, workers, remeasure))))
         return
     from quadsweep.sweep.orchestrate import run_sweep
 
@@ -45,9 +49,9 @@ def run(
         from quadsweep.sweep.live import LiveView
 
         with LiveView() as live:
-            summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo, live=live)
+            summary = run_sweep(part, out, workers, address, max_failures, echo=typer.echo, live=live)
     else:
-        summary = run_sweep(grid, out, workers, address, max_failures, echo=typer.echo)
+        summary = run_sweep(part, out, workers, address, max_failures, echo=typer.echo)
     stopped = f", {summary.stopped} stopped early" if summary.stopped else ""
     typer.echo(
         f"{summary.completed}/{summary.total} trials completed{stopped}, {summary.failed} failed "

@@ -15,7 +15,6 @@ import errno
 import hashlib
 import logging
 import os
-import random
 import secrets
 import shutil
 import stat
@@ -536,9 +535,15 @@ def scheduling_order(spec: TuneSpec, pending: list[TrialSpec]) -> list[TrialSpec
     same pending trials start in the same order on every run and machine."""
     if spec.scheduler == "none":
         return pending
-    learned = [s for s in pending if not s.is_baseline]
-    random.Random(spec.seed).shuffle(learned)
+    learned = sorted((s for s in pending if not s.is_baseline), key=lambda s: start_rank(spec.seed, s))
     return [s for s in pending if s.is_baseline] + learned
+
+
+def start_rank(seed: int, spec: TrialSpec) -> str:
+    """A trial's place in the seeded shuffle: a hash of the seed and its id alone, so that any
+    part of a grid (a bracket run through ``--only``, the trials left after a stop) starts in
+    the order the whole grid gives those trials."""
+    return hashlib.sha256(f"{seed}:{spec.trial_id}".encode()).hexdigest()
 
 
 def make_scheduler(spec: TuneSpec, checkpoints: int):
