@@ -1,6 +1,6 @@
 # The paper's whole study (grids/paper.yaml: its algorithms, its 20 architectures, its
 # observation sets and training conditions) at a fraction of its bill: the recipe's budgets
-# per algorithm, SBX with updates batched every 8 steps, fewer updates or smaller batches
+# per algorithm, SBX with updates batched every 8 steps (TD3: 32), fewer updates or smaller batches
 # where they keep the paper's level, the measured overshoot penalties and learning-rate
 # schedules, ASHA (grace 1, reduction 4, 16 checkpoints) in one bracket per algorithm and
 # training condition. Each choice, what it trades, and where it was measured: docs/bill.md
@@ -51,7 +51,7 @@ model: paper
 backend: sbx
 query_mode: multi_axis
 hyperparams:
-  td3: {learning_rate: 0.001, train_freq: 8, gradient_steps: 4}
+  td3: {learning_rate: 0.001, train_freq: 32, gradient_steps: 16}  # 16 updates every 32 steps (grids/td3-minute.yaml)
   ddpg: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
   sac: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8, batch_size: 128}
   ppo: {learning_rate: 0.0003}
