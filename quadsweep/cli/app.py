@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from quadsweep.cli import checkpoint as checkpoint_command
+from quadsweep.cli import export as export_command
 from quadsweep.cli import falsify as falsify_command
 from quadsweep.cli import pid as pid_command
 from quadsweep.cli import report as report_command
@@ -28,6 +29,8 @@ app.command("dashboard")(report_command.dashboard)
 app.command("tensorboard")(report_command.tensorboard)
 app.command("pid")(pid_command.pid)
 app.command("sql")(sql_command.sql)
+app.command("export")(export_command.export)
+app.command("merge")(export_command.merge)
 app.add_typer(stl_command.app, name="stl")
 app.command("train")(trial_command.train_command)
 app.command("evaluate")(trial_command.evaluate_command)

@@ -18,7 +18,7 @@ ReportFormat = Literal["md", "csv", "json", "html", "hiplot"]
 
 @reports_bad_input
 def report(
-    out_dir: Path = typer.Argument(..., help="a sweep's output directory"),
+    out_dir: Path = typer.Argument(..., help="a sweep's output directory, or a folder of its records"),
     fmt: ReportFormat = typer.Option("md", "--format", help="output format"),
     out: Path | None = typer.Option(None, "--out", help="write here instead of printing"),
     compare_published: bool = typer.Option(False, help="the paper's published PID rows beside ours"),
@@ -35,7 +35,9 @@ def report(
     """The paper's tables from <out_dir>/sweep.duckdb."""
     from quadsweep.dashboards.report import write_report
     from quadsweep.dashboards.statistics import check_bootstrap
+    from quadsweep.store.record import readable_out
 
+    out_dir = readable_out(out_dir)
     boot = check_bootstrap(ci, bootstrap, bootstrap_seed)
     text = write_report(out_dir, fmt, out, compare_published, test_seed, boot, paper)
     if out is None:
@@ -46,14 +48,16 @@ def report(
 
 @reports_bad_input
 def dashboard(
-    out_dir: Path = typer.Argument(..., help="a sweep's output directory"),
+    out_dir: Path = typer.Argument(..., help="a sweep's output directory, or a folder of its records"),
     host: str = typer.Option("127.0.0.1", help="address to bind (loopback unless told otherwise)"),
     port: int = typer.Option(5005, help="port"),
 ) -> None:
     """A HiPlot session on the experiment database (read-only; works during a sweep)."""
     from quadsweep.dashboards.hiplot_app import create_app, dashboard_url
     from quadsweep.dashboards.tables import load_rows
+    from quadsweep.store.record import readable_out
 
+    out_dir = readable_out(out_dir)
     load_rows(out_dir)
     app = create_app(out_dir)
     shown = "127.0.0.1" if host in ("0.0.0.0", "") else host

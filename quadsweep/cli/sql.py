@@ -18,7 +18,7 @@ Format = Literal["table", "csv", "json"]
 
 @reports_bad_input
 def sql(
-    out_dir: Annotated[Path, typer.Argument(help="a sweep's output directory")],
+    out_dir: Annotated[Path, typer.Argument(help="a sweep's output directory, or a folder of its records")],
     query: Annotated[str, typer.Argument(help="one SQL statement (the database is opened read-only)")],
     fmt: Annotated[Format, typer.Option("--format", help="table, csv or json (one object a line)")] = "table",
 ) -> None:
@@ -27,8 +27,9 @@ def sql(
 
     from quadsweep.errors import InputError
     from quadsweep.store.database import open_readonly
+    from quadsweep.store.record import readable_out
 
-    con = open_readonly(out_dir)
+    con = open_readonly(readable_out(out_dir))
     try:
         try:
             rel = con.execute(query)

@@ -14,14 +14,18 @@ from quadsweep.errors import InputError
 
 @reports_bad_input
 def status(
-    out_dir: Path = typer.Argument(..., help="a sweep's (or a trial's) output directory"),
+    out_dir: Path = typer.Argument(
+        ..., help="a sweep's (or a trial's) output directory, or a folder of its records"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     watch: bool = typer.Option(False, "--watch", help="refresh every --every seconds until Ctrl-C"),
     every: float = typer.Option(2.0, help="refresh period of --watch (s)"),
 ) -> None:
     """Trials by state; the running ones with their last checkpoint, stl_score and steps/s; the ETA."""
+    from quadsweep.store.record import readable_out
     from quadsweep.sweep.status import read_status, status_json, status_lines
 
+    out_dir = readable_out(out_dir)
     if every <= 0:
         raise InputError(f"--every: expected a positive period, got {every}")
     if as_json:

@@ -425,3 +425,25 @@ def upgrade(path: str | Path) -> Checkpoint:
     add_entries(tmp, actor, algo, backend, spec)
     os.replace(tmp, path)
     return read_checkpoint(path)
+
+
+def actor_only(path: str | Path) -> bytes:
+    """A checkpoint's zip cut down to quadsweep's two entries (what :func:`read_checkpoint`
+    reads, byte for byte): what a sweep's record carries. Its members' stamps are fixed, so
+    the same checkpoint gives the same bytes."""
+    path = Path(path)
+    where = f"controller {path}"
+    with _open(path) as z:
+        names = _checked_names(z, where)
+        if not {META_ENTRY, ACTOR_ENTRY} <= names:
+            raise InputError(
+                f"{where}: no {ACTOR_ENTRY}; if you trust the file, `sweep checkpoint upgrade` adds it"
+            )
+        entries = {name: z.read(name) for name in (META_ENTRY, ACTOR_ENTRY)}
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as z:
+        for name, data in entries.items():
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, data)
+    return buffer.getvalue()

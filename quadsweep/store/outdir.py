@@ -175,6 +175,15 @@ class OutDir:
         return self.root / "traces" / trial_id / f"step_{step}_{condition}.parquet"
 
 
+def user_cache() -> Path:
+    """quadsweep's cache outside any out dir (the machine's rates, merged records):
+    ``$QUADSWEEP_CACHE_DIR``, else ``$XDG_CACHE_HOME/quadsweep`` (``~/.cache/quadsweep``)."""
+    root = os.environ.get("QUADSWEEP_CACHE_DIR")
+    if root:
+        return Path(root)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadsweep"
+
+
 def step_of(name: str) -> int | None:
     """The checkpoint of an ``evaluations_<step>.parquet`` or ``episodes_<step>.parquet`` file
     name; None for any other."""

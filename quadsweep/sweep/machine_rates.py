@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from quadsweep.pipeline.spec import MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, TrialSpec, package_version
+from quadsweep.store.outdir import user_cache
 from quadsweep.store.results import write_text_atomic
 
 # How a rate is measured (quadsweep.sweep.estimate.measure_rate): 2, with every thread bound to one CPU
@@ -44,11 +45,7 @@ class Kept(NamedTuple):
 
 
 def cache_file() -> Path:
-    root = os.environ.get("QUADSWEEP_CACHE_DIR")
-    if root:
-        return Path(root) / "rates.json"
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "quadsweep" / "rates.json"
+    return user_cache() / "rates.json"
 
 
 @functools.cache  # read once per process, not once per key
