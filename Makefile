@@ -47,7 +47,7 @@ run: $(STAMP)
 docs: $(STAMP)
 	$(PY) -m quadsweep.cli.reference_docs docs
 	$(PY) bench/render.py
-	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 clean:
 	rm -rf $(VENV)

@@ -29,6 +29,7 @@ nav:
       - Early stopping and the bill: bill.md
       - On a Ray cluster: cluster.md
       - Reproducing the paper: paper.md
+      - The study's log: study/log.md
       - Training recipes: recipes.md
   - How it works:
       - Physics and conditions: physics.md
