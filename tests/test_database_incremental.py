@@ -210,3 +210,19 @@ def test_a_rebuild_holds_the_same_rows_and_a_reader_never_blocks_it(tmp_path, ti
     assert _rows(fresh) == before
     assert db_path(tmp_path).stat().st_size <= db_path(fresh).stat().st_size
     assert not list(tmp_path.glob(".sweep.duckdb.rebuild*"))
+
+
+def test_an_out_dir_under_a_key_value_folder_loads_as_any_other(tmp_path, tiny_sweep_db):
+    """DuckDB reads ``.../seed=0/...`` as a hive partition unless told not to."""
+    out = tmp_path / "seed=0" / "algo=td3"
+    shutil.copytree(tiny_sweep_db / "results", out / "results")
+    plain = tmp_path / "plain"
+    shutil.copytree(tiny_sweep_db / "results", plain / "results")
+    assert ingest(out) == ingest(plain)
+    con = open_readonly(out)
+    try:
+        columns = {r[0] for r in con.execute("SELECT column_name FROM information_schema.columns").fetchall()}
+    finally:
+        con.close()
+    assert "seed" not in columns - set(S.TRIALS) and "algo" not in columns - set(S.TRIALS)
+    assert {"trial_id", "checkpoint_step"} <= columns

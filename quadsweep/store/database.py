@@ -358,8 +358,11 @@ class _Ingest:
         for table in tables:
             paths = self.load[table]
             if paths:
+                # No hive partitioning: DuckDB would read an out dir under ``.../seed=0/`` as a
+                # partition and add a ``seed`` column to every row.
                 self.con.execute(
-                    f"INSERT INTO {table} BY NAME SELECT * FROM read_parquet(?, union_by_name = true)",
+                    f"INSERT INTO {table} BY NAME SELECT * FROM "
+                    "read_parquet(?, union_by_name = true, hive_partitioning = false)",
                     [[str(p) for p in paths]],
                 )
                 paths.clear()
