@@ -16,6 +16,7 @@ from test_pipelines import tiny_spec
 from quadsweep.env.policy import PolicyController
 from quadsweep.errors import InputError
 from quadsweep.pipeline import checkpoint as C
+from quadsweep.pipeline import trusted
 from quadsweep.pipeline.evaluate import evaluate_controller
 from quadsweep.pipeline.spec import TrialSpec
 from quadsweep.pipeline.train import build_model, make_env
@@ -33,9 +34,9 @@ def test_an_old_layout_checkpoint_upgrades_and_evaluates_to_its_recorded_figures
     if backend == "sbx":  # its weights are pickled: refused until its user upgrades it
         with pytest.raises(InputError, match="sweep checkpoint upgrade"):
             C.read_checkpoint(path)
-    ck = C.upgrade(path)
+    ck = trusted.upgrade(path)
     assert (ck.backend, ck.algo) == (backend, record["spec"]["algo"])
-    again = C.upgrade(path)  # idempotent
+    again = trusted.upgrade(path)  # idempotent
     assert C.actor_bytes(again.actor) == C.actor_bytes(ck.actor) and again.spec == ck.spec
     spec = TrialSpec.from_stored(record["spec"])
     assert spec.trial_id == record["trial_id"]  # the trial id did not move either
@@ -119,7 +120,7 @@ def safe_zip(tmp_path_factory) -> Path:
     """A real checkpoint as a trial writes it (SBX TD3: its weights otherwise only pickled)."""
     path = tmp_path_factory.mktemp("safe") / "sbx-td3.zip"
     shutil.copy(OLD / "sbx-td3.zip", path)
-    C.upgrade(path)
+    trusted.upgrade(path)
     return path
 
 

@@ -70,3 +70,57 @@ def test_only_the_store_builds_an_out_dirs_paths():
             continue
         hits = [m.group(0) for m in LAYOUT.finditer(path.read_text())]
         assert not hits, f"{path.relative_to(PACKAGE)} builds out-dir paths: {hits}"
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Each module of the package -> the package's modules it imports, at the top or inside a
+    function (a deferred import that closes a cycle is still a cycle)."""
+    names = {module_name(p): p for p in PACKAGE.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in names.items():
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found |= {a.name for a in node.names if a.name in names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                subs = {f"{node.module}.{a.name}" for a in node.names} & names.keys()
+                found |= subs or ({node.module} & names.keys())
+        graph[name] = found - {name}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Every import cycle of ``graph`` found by a depth-first search (one per back edge)."""
+    found, state = [], {}
+
+    def visit(node: str, stack: list[str]) -> None:
+        state[node] = "open"
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                found.append([*stack[stack.index(nxt) :], nxt])
+            elif nxt not in state:
+                visit(nxt, [*stack, nxt])
+        state[node] = "done"
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    return found
+
+
+def test_no_module_imports_itself_through_others():
+    # the package's __init__ modules are empty: a parent package never closes a cycle
+    graph = {k: {m for m in v if m.count(".") > 1} for k, v in import_graph().items()}
+    assert cycles(graph) == []
+
+
+def test_the_cycle_search_finds_a_cycle_closed_by_a_deferred_import():
+    graph = {"a.x": {"a.y"}, "a.y": {"a.z"}, "a.z": {"a.x"}, "a.w": {"a.x"}}
+    assert cycles(graph) == [["a.x", "a.y", "a.z", "a.x"]]
+    assert cycles({"a.x": {"a.y"}, "a.y": set()}) == []

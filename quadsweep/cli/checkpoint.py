@@ -55,7 +55,7 @@ def upgrade(
     checkpoints carried them. It loads each with SB3's loader, which runs the file's pickled
     code: only for files you trust (your own sweep's), hence --trust."""
     from quadsweep.errors import InputError
-    from quadsweep.pipeline.checkpoint import upgrade as upgrade_one
+    from quadsweep.pipeline.trusted import upgrade as upgrade_one
     from quadsweep.store.outdir import OutDir
 
     if not trust:

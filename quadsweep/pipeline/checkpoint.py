@@ -16,7 +16,7 @@ and reads only those (or, in a plain SB3 zip, its torch state dict, with
 A zip with an entry that SB3, SBX or quadsweep never writes, or a name that leaves its
 directory, is refused before anything is read. An SBX zip without ``actor.npz`` (written
 before checkpoints carried it) holds its weights only in pickled form: ``sweep checkpoint
-upgrade`` adds the entries to a file its user trusts (:func:`upgrade`).
+upgrade`` adds the entries to a file its user trusts (:func:`quadsweep.pipeline.trusted.upgrade`).
 
 The deterministic actor of every algorithm is the same small function, :class:`MlpActor`:
 dense layers with ReLU (or tanh) between them, then tanh (TD3, DDPG, SAC's mean through its
@@ -30,9 +30,7 @@ from __future__ import annotations
 
 import io
 import json
-import sys
 import zipfile
-from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
 from typing import Any, NamedTuple
 
@@ -259,7 +257,7 @@ def add_entries(path: Path, actor: MlpActor, algo: str, backend: str, spec: dict
 # --- reading ------------------------------------------------------------------------------
 
 
-def _checked_names(z: zipfile.ZipFile, where: str) -> set[str]:
+def checked_names(z: zipfile.ZipFile, where: str) -> set[str]:
     names = set()
     for info in z.infolist():
         name = info.filename
@@ -273,7 +271,7 @@ def _checked_names(z: zipfile.ZipFile, where: str) -> set[str]:
     return names
 
 
-def _algo_of_data(data: dict, where: str) -> tuple[str, str]:
+def algo_of_data(data: dict, where: str) -> tuple[str, str]:
     """(backend, algorithm) from the plain JSON fields of SB3's ``data`` entry."""
     try:
         module = data["policy_class"]["__module__"]
@@ -290,7 +288,7 @@ def _algo_of_data(data: dict, where: str) -> tuple[str, str]:
     return ("sbx" if parts[0] == "sbx" else "sb3"), _MODULE_ALGOS[parts[1]]
 
 
-def _open(path: Path) -> zipfile.ZipFile:
+def open_zip(path: Path) -> zipfile.ZipFile:
     where = f"controller {path}"
     if not path.is_file():
         raise InputError(f"{where}: no such file")
@@ -304,13 +302,13 @@ def algo_of_zip(path: str | Path) -> tuple[str, str]:
     """(backend, algorithm) that saved a zip, from its JSON alone."""
     path = Path(path)
     where = f"controller {path}"
-    with _open(path) as z:
-        names = _checked_names(z, where)
+    with open_zip(path) as z:
+        names = checked_names(z, where)
         try:
             if META_ENTRY in names:
                 meta = json.loads(z.read(META_ENTRY))
                 return meta["backend"], meta["algo"]
-            return _algo_of_data(json.loads(z.read("data")), where)
+            return algo_of_data(json.loads(z.read("data")), where)
         except (KeyError, json.JSONDecodeError, zipfile.BadZipFile, OSError) as exc:
             raise InputError(f"{where}: not a readable checkpoint ({exc})") from None
 
@@ -331,8 +329,8 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     """A checkpoint's actor, algorithm, backend and spec, without unpickling anything."""
     path = Path(path)
     where = f"controller {path}"
-    with _open(path) as z:
-        names = _checked_names(z, where)
+    with open_zip(path) as z:
+        names = checked_names(z, where)
         try:
             if META_ENTRY in names and ACTOR_ENTRY in names:
                 meta = json.loads(z.read(META_ENTRY))
@@ -341,7 +339,7 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
                 actor = _actor_of_npz(z.read(ACTOR_ENTRY), meta, where)
                 actor = check_actor(actor, where)
                 return Checkpoint(actor, meta["algo"], meta["backend"], meta.get("spec"))
-            backend, algo = _algo_of_data(json.loads(z.read("data")), where)
+            backend, algo = algo_of_data(json.loads(z.read("data")), where)
             if backend == "sbx" or "policy.pth" not in names:
                 raise InputError(
                     f"{where}: this {backend} checkpoint keeps its weights only in pickled form "
@@ -368,73 +366,14 @@ def _torch_state(raw: bytes, where: str) -> dict[str, np.ndarray]:
     return {k: v.numpy() for k, v in state.items() if hasattr(v, "numpy")}
 
 
-# --- trusted files: the sweep's own ------------------------------------------------------
-
-# Where quadsweep's modules were before the quadsweep namespace: a checkpoint pickled then
-# names its policy class (and its schedules) by these paths.
-OLD_MODULES = {
-    "pipelines": "quadsweep.pipeline",
-    "pipelines.sbx_rollout": "quadsweep.pipeline.sbx_rollout",
-    "pipelines.schedules": "quadsweep.pipeline.schedules",
-}
-
-
-@contextmanager
-def old_module_paths():
-    """For a trusted load only (a sweep's own checkpoint, or one being upgraded): the module
-    paths of before the quadsweep namespace, importable for the length of the block."""
-    import importlib
-
-    added = []
-    for old, new in OLD_MODULES.items():
-        if old not in sys.modules:
-            sys.modules[old] = importlib.import_module(new)
-            added.append(old)
-    try:
-        yield
-    finally:
-        for old in added:
-            sys.modules.pop(old, None)
-
-
-def upgrade(path: str | Path) -> Checkpoint:
-    """Add quadsweep's entries to a checkpoint that lacks them, loading it with SB3's loader
-    (which runs its pickles: only for a file its user trusts); the zip is rewritten under a
-    temporary name and renamed. Idempotent."""
-    import os
-    import shutil
-
-    from quadsweep.pipeline.train import algo_classes
-    from quadsweep.store.outdir import out_dir_of_checkpoint
-
-    path = Path(path)
-    where = f"controller {path}"
-    with _open(path) as z:
-        names = _checked_names(z, where)
-        if META_ENTRY in names and ACTOR_ENTRY in names:
-            return read_checkpoint(path)
-        backend, algo = _algo_of_data(json.loads(z.read("data")), where)
-    with old_module_paths():
-        model = algo_classes(backend)[algo].load(path, device="cpu")
-    actor = actor_of_model(model, algo)
-    found = out_dir_of_checkpoint(path)
-    spec_file = found[0].spec_file(found[1]) if found else None
-    spec = json.loads(spec_file.read_text()) if spec_file and spec_file.is_file() else None
-    tmp = path.with_name(f".{path.name}.upgrade.tmp")
-    shutil.copyfile(path, tmp)
-    add_entries(tmp, actor, algo, backend, spec)
-    os.replace(tmp, path)
-    return read_checkpoint(path)
-
-
 def actor_only(path: str | Path) -> bytes:
     """A checkpoint's zip cut down to quadsweep's two entries (what :func:`read_checkpoint`
     reads, byte for byte): what a sweep's record carries. Its members' stamps are fixed, so
     the same checkpoint gives the same bytes."""
     path = Path(path)
     where = f"controller {path}"
-    with _open(path) as z:
-        names = _checked_names(z, where)
+    with open_zip(path) as z:
+        names = checked_names(z, where)
         if not {META_ENTRY, ACTOR_ENTRY} <= names:
             raise InputError(
                 f"{where}: no {ACTOR_ENTRY}; if you trust the file, `sweep checkpoint upgrade` adds it"

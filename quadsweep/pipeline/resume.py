@@ -21,8 +21,9 @@ wrappers, mid-episode; the code is a fingerprint of what trains.
 B is the step of the clean point. The three are written under temporary names, the zip
 renamed last (its rename is the commit); only the latest set is kept, and none once the
 trial has ended. These files are the
-sweep's own and are read with SB3's loader and pickle (which run code): never a file from
-elsewhere (:mod:`quadsweep.pipeline.checkpoint` reads those).
+sweep's own: they are read back through :mod:`quadsweep.pipeline.trusted`, the one module
+that unpickles (SB3's loader and pickle run code), never a file from elsewhere
+(:mod:`quadsweep.pipeline.checkpoint` reads those).
 
 Loading a model re-seeds it (SB3's ``_setup_model`` seeds the generators and the action
 space, SBX's resets its key) and ``learn`` resets the action noise: every one is put back
@@ -47,7 +48,7 @@ import numpy as np
 import torch
 
 from quadsweep.pipeline.algorithms import OFF_POLICY
-from quadsweep.pipeline.checkpoint import old_module_paths
+from quadsweep.pipeline.trusted import load_model, load_pickle, load_replay_buffer
 from quadsweep.store.atomic import replacing
 from quadsweep.store.outdir import RESUME_FILE, resume_files, resume_steps
 
@@ -163,14 +164,12 @@ class Resumed(NamedTuple):
 def load_state(cls, directory: Path, step: int, algo: str) -> Resumed:
     """The model of a resume state, with its env, buffer and generators as they were."""
     zip_path, buffer_path, extras_path = _paths(directory, step)
-    with open(extras_path, "rb") as fh, old_module_paths():
-        extras = pickle.load(fh)
-    with old_module_paths():  # the sweep's own file: SB3's loader (it unpickles)
-        # No env to load with: SB3 would seed it, and its next reset would draw another episode.
-        model = cls.load(zip_path, env=None, device="cpu")
+    extras = load_pickle(extras_path)
+    # No env to load with: SB3 would seed it, and its next reset would draw another episode.
+    model = load_model(cls, zip_path, env=None)
     model.set_env(extras["env"], force_reset=False)
     if algo in OFF_POLICY:
-        model.load_replay_buffer(buffer_path)
+        load_replay_buffer(model, buffer_path)
     _restore_generators(model, extras["generators"])
     note = ""
     if extras.get("code") != code_fingerprint():
