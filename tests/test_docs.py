@@ -16,6 +16,7 @@ import dataclasses
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -155,7 +156,14 @@ def test_the_pages_with_shell_examples_are_the_expected_ones():
 @pytest.mark.parametrize("page", EXAMPLE_PAGES, ids=lambda p: p.name)
 def test_every_shell_example_of_a_page_runs(page, tmp_path):
     """A page's examples in order, in a fresh directory, with the files its blocks name."""
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    venv_bin = str(Path(sys.executable).parent)
+    if page.name == "README.md":  # the front door: a fresh shell, whose PATH lacks the venv
+        bare = ":".join(p for p in os.environ["PATH"].split(":") if Path(p) != Path(venv_bin))
+        env = {k: v for k, v in os.environ.items() if k != "VIRTUAL_ENV"} | {"PATH": bare}
+        assert shutil.which("sweep", path=bare) is None
+        (tmp_path / ".venv").symlink_to(ROOT / ".venv")  # the checkout's, where the README runs
+    else:  # the other pages start where the README's set-up left the reader
+        env = {**os.environ, "PATH": f"{venv_bin}:{os.environ['PATH']}"}
     (tmp_path / "grids").symlink_to(ROOT / "grids")
     tiny = _tiny_quickstart(tmp_path / "tiny-quickstart.yaml")
     ran = []
@@ -173,7 +181,17 @@ def test_every_shell_example_of_a_page_runs(page, tmp_path):
                 continue
             if command == "make run":
                 command = f"make -C {ROOT} run RUN_GRID={tiny} RUN_OUT={tmp_path / 'runs' / 'quickstart'}"
-            if command.startswith(SERVERS):
+            if command.startswith((". ", "source ")):  # it changes the shell: the next lines see it
+                done = subprocess.run(
+                    ["bash", "-c", f"{command} && env -0"],
+                    cwd=tmp_path,
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                )
+                assert done.returncode == 0, f"{page.name}: {command}\n{done.stderr[-2000:]}"
+                env = dict(item.split("=", 1) for item in done.stdout.split("\0") if "=" in item)
+            elif command.startswith(SERVERS):
                 _serve(command, tmp_path, env)
             else:
                 done = subprocess.run(

@@ -47,7 +47,7 @@ def falsify(
     box: Path | None = typer.Option(
         None, help="BOX.json: search only inside this box (its states, step and condition; sweep verify's)"
     ),
-    out: Path = typer.Option(Path("falsify"), help="writes worst_case.json and worst_case.png here"),
+    out: Path = typer.Option(Path("runs/falsify"), help="writes worst_case.json and worst_case.png here"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """Search BUDGET candidate episodes for the lowest robustness of the spec; write the
