@@ -59,3 +59,19 @@ def test_the_docs_build_strictly_and_a_broken_anchor_fails_the_build(tmp_path):
     assert re.search(r"no such anchor.*|anchor '#a-heading-that-is-not-there'", broken.stderr), broken.stderr[
         -2000:
     ]
+
+
+def nav_pages(nav) -> set[str]:
+    if isinstance(nav, str):
+        return {nav}
+    if isinstance(nav, list):
+        return set().union(*(nav_pages(item) for item in nav))
+    return set().union(*(nav_pages(v) for v in nav.values()))
+
+
+def test_the_index_lists_the_pages_the_site_navigates():
+    import yaml
+
+    nav = nav_pages(yaml.safe_load((ROOT / "mkdocs.yml").read_text())["nav"]) - {"index.md"}
+    listed = set(re.findall(r"\]\(([^)#]+\.md)\)", (ROOT / "docs" / "index.md").read_text()))
+    assert listed == nav
