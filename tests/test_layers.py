@@ -20,7 +20,8 @@ ALLOWED = {
     "sweep": {"env", "stl", "store", "pipeline"},
     "verify": {"env", "stl", "store", "pipeline"},
     "dashboards": {"env", "stl", "store", "pipeline"},
-    "cli": {"env", "stl", "store", "pipeline", "sweep", "verify", "dashboards"},
+    "firmware": {"env", "stl", "store", "pipeline"},
+    "cli": {"env", "stl", "store", "pipeline", "sweep", "verify", "dashboards", "firmware"},
 }
 
 

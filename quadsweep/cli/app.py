@@ -7,6 +7,7 @@ import typer
 from quadsweep.cli import checkpoint as checkpoint_command
 from quadsweep.cli import export as export_command
 from quadsweep.cli import falsify as falsify_command
+from quadsweep.cli import firmware as firmware_command
 from quadsweep.cli import pid as pid_command
 from quadsweep.cli import report as report_command
 from quadsweep.cli import run as run_command
@@ -31,6 +32,7 @@ app.command("pid")(pid_command.pid)
 app.command("sql")(sql_command.sql)
 app.command("export")(export_command.export)
 app.command("merge")(export_command.merge)
+app.command("export-c")(firmware_command.export_c)
 app.add_typer(stl_command.app, name="stl")
 app.command("train")(trial_command.train_command)
 app.command("evaluate")(trial_command.evaluate_command)
