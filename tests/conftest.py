@@ -21,7 +21,7 @@ def free_port() -> int:
 
 # Ray tests that time nothing (no kill at a checkpoint, no overlap of trials asserted): they
 # may share the machine with another runtime, as the docs' examples already do.
-UNTIMED_RAY_MODULES = ("test_damaged_files", "test_disk_full", "test_falsify")
+UNTIMED_RAY_MODULES = ("test_damaged_files", "test_disk_full", "test_falsify", "test_record")
 
 
 def pytest_collection_modifyitems(config, items):
