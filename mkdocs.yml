@@ -30,6 +30,7 @@ nav:
       - On a Ray cluster: cluster.md
       - Reproducing the paper: paper.md
       - The study's log: study/log.md
+      - Flying it (firmware export): firmware.md
       - Training recipes: recipes.md
   - How it works:
       - Physics and conditions: physics.md

@@ -22,6 +22,7 @@ from quadsweep.env.params import CMD_LIMITS
 from quadsweep.env.policy import PolicyController
 from quadsweep.errors import InputError
 from quadsweep.firmware.app import FIRMWARE_LAYOUT, MINIMAL_HEADERS
+from quadsweep.firmware.bounds import float64_with_bound
 from quadsweep.firmware.build import ArmPolicy, CController, HostPolicy, arm_available, compile_arm
 from quadsweep.firmware.export import c_float, export_policy
 from quadsweep.pipeline.checkpoint import MlpActor, read_checkpoint
@@ -29,40 +30,9 @@ from quadsweep.pipeline.evaluate import evaluate_controller
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "controllers" / "td3-64x64-err3.zip"
-U = 2.0**-24  # float32's unit roundoff
 OBS_SETS = ("err3", "rates_err6", "err_int6", "rates_err_thrust7", "err3+cmd", "err3+cmd+stack2")
 # Closed loop: a verdict may differ only where the Python policy's margin is this close to 0.
 MARGIN_TOLERANCE = 1e-3
-
-
-def gamma(n: int) -> float:
-    return n * U / (1 - n * U)
-
-
-def float64_with_bound(actor: MlpActor, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The network in float64 on the same float32 weights and inputs, and per input and output
-    a bound on how far a float32 evaluation (any summation order, no FMA) can be from it: each
-    layer's dot products add gamma_(n+1) (sum |x w| + |b|) to the error carried through |W|;
-    ReLU carries it as it is; tanh scales it by its largest slope within the error's reach and
-    adds its own few ulps."""
-    x = obs.astype(np.float64)
-    err = np.zeros_like(x)
-    last = len(actor.weights) - 1
-    for k, (w32, b32) in enumerate(zip(actor.weights, actor.biases, strict=True)):
-        w, b = w32.astype(np.float64), b32.astype(np.float64)
-        n = w.shape[0]
-        y = x @ w + b
-        err = err @ np.abs(w) + gamma(n + 1) * ((np.abs(x) + err) @ np.abs(w) + np.abs(b))
-        err += np.abs(y) * U  # the result's own rounding to float32
-        if k < last or actor.output == "tanh":
-            if k < last and actor.activation == "relu":
-                y = np.maximum(y, 0.0)
-            else:  # the slope of tanh over [|y| - err, |y| + err] at most that at its low end
-                slope = 1.0 - np.tanh(np.maximum(np.abs(y) - err, 0.0)) ** 2
-                y = np.tanh(y)
-                err = err * slope + 4 * U * np.abs(y) + 1e-30  # tanhf: within a few ulps (glibc's, newlib's)
-        x = y
-    return x, err
 
 
 @st.composite
