@@ -14,12 +14,17 @@ Timed, each once (the machine may be shared; quote ratios within one run):
 - ``noop_ingest_s``: the same again, nothing changed;
 - ``checkpoint_ingest_s``: one more checkpoint of one trial, ingested as the sweep's driver
   does after each checkpoint (``ingest(out, trials=[id])``);
-- ``report_s``: ``sweep report --format json`` (no test seed: the stored evaluations);
+- ``report_cli_s``: the command ``sweep report --format json`` in a process of its own, its
+  imports included (no test seed: the stored evaluations); ``report_s``: the same report in
+  this process;
 - ``dashboard_s``: the dashboard's rows (``dashboard_rows``) and its HiPlot experiment;
 - ``db_mb`` against ``parquet_mb``.
 
 Usage: ``python bench/db.py [--json] [--trials 320] [--checkpoints 30] [--source DIR]
-[--out DIR] [--layout compacted|per-checkpoint]``; the last line is one JSON object.
+[--out DIR] [--layout compacted|per-checkpoint] [--seeds]``; the last line is one JSON object.
+``--seeds``: the trials are one recipe's over as many seeds, the shape of a held-out seed
+study (1 recipe x 320 seeds x 30 checkpoints x 2 conditions), whose report computes the seed
+statistics (rliable's IQM, its bootstrap CI, the probability of improvement).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -80,9 +86,21 @@ def first_checkpoint(source: Path, kind: str) -> pa.Table:
     return table.filter(pc.equal(table["checkpoint_step"], first))
 
 
-def synthesise(source: Path, out: Path, trials: int, checkpoints: int, layout: str) -> None:
+def _as_seed(row: pa.Table, seed: int) -> pa.Table:
+    """A trial row as the same recipe's trial of another seed (its seed and its spec's)."""
+    spec = json.loads(row["spec_json"][0].as_py())
+    spec["seed"] = seed
+    row = row.set_column(row.schema.get_field_index("seed"), "seed", pa.array([seed], pa.int64()))
+    i = row.schema.get_field_index("spec_json")
+    return row.set_column(i, "spec_json", pa.array([json.dumps(spec, sort_keys=True)]))
+
+
+def synthesise(
+    source: Path, out: Path, trials: int, checkpoints: int, layout: str, seeds: bool = False
+) -> None:
     """``trials`` copies of the source trial, each with ``checkpoints`` checkpoints, ended
-    (compacted, as a study's trials are once they end) or running (a file per checkpoint)."""
+    (compacted, as a study's trials are once they end) or running (a file per checkpoint);
+    ``seeds``: each copy is the same recipe's trial of seed n (a held-out seed study)."""
     evaluations = first_checkpoint(source, "evaluations")
     episodes = first_checkpoint(source, "episodes")
     trial = pq.read_table(source / "trial.parquet")
@@ -94,6 +112,8 @@ def synthesise(source: Path, out: Path, trials: int, checkpoints: int, layout: s
         row = _rewrite(trial, trial_id)
         status = "completed" if layout == "compacted" else "running"
         row = row.set_column(row.schema.get_field_index("status"), "status", pa.array([status]))
+        if seeds:
+            row = _as_seed(row, n)
         pq.write_table(row, d / "trial.parquet")
         pq.write_table(_rewrite(hyper, trial_id), d / "hyperparams.parquet")
         for k in range(1, checkpoints + 1):
@@ -129,17 +149,25 @@ def main() -> None:
         default="compacted",
         help="ended trials (a study's tree) or running ones (a file per checkpoint)",
     )
+    parser.add_argument(
+        "--seeds",
+        action="store_true",
+        help="one recipe over --trials seeds (a held-out seed study: the report's seed statistics)",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="qs-db-", dir="/tmp") as tmp:
         source = args.source or source_trial(Path(tmp) / "source")
         out = (args.out or Path(tmp) / "study").resolve()
         if out.exists():
             shutil.rmtree(out)
-        build_s, _ = timed(lambda: synthesise(source, out, args.trials, args.checkpoints, args.layout))
+        build_s, _ = timed(
+            lambda: synthesise(source, out, args.trials, args.checkpoints, args.layout, args.seeds)
+        )
         result: dict = {
             "trials": args.trials,
             "checkpoints": args.checkpoints,
             "layout": args.layout,
+            "shape": "one recipe x seeds" if args.seeds else "copies of one trial",
             "build_s": round(build_s, 1),
         }
         full_s, summary = timed(lambda: ingest(out))
@@ -154,6 +182,9 @@ def main() -> None:
             pq.write_table(_rewrite(table, "synthetic00000", step), d / f".{kind}.tmp")
             (d / f".{kind}.tmp").replace(d / f"{kind}_{step}.parquet")
         result["checkpoint_ingest_s"] = round(timed(lambda: ingest(out, trials=["synthetic00000"]))[0], 3)
+        cli = [sys.executable, "-m", "quadsweep", "report", str(out), "--format", "json"]
+        run = lambda: subprocess.run(cli, check=True, capture_output=True)  # noqa: E731
+        result["report_cli_s"] = round(timed(run)[0], 2)  # the command, its imports included
         result["report_s"] = round(timed(lambda: write_report(out, "json", None))[0], 2)
         result["dashboard_s"] = round(timed(lambda: build_experiment(out))[0], 2)
         result["dashboard_rows"] = len(dashboard_rows(out)[0])

@@ -423,6 +423,21 @@ def test_the_vectorised_iqm_interval_is_rliables_to_the_bit(values, seed, level)
     assert iqm_ci(values, boot) == iqm_ci_reference(values, boot)
 
 
+@settings(deadline=None)
+@given(
+    values=st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=1, max_size=40),
+    rows=st.integers(1, 5),
+)
+def test_the_interquartile_mean_is_scipys_trim_mean_to_the_bit(values, rows):
+    from scipy import stats
+
+    from quadsweep.dashboards.statistics import interquartile_mean
+
+    a = np.tile(np.asarray(values), (rows, 1)) * np.arange(1, rows + 1)[:, None]
+    assert np.array_equal(interquartile_mean(a, axis=1), stats.trim_mean(a, 0.25, axis=1))
+    assert interquartile_mean(a[0]) == stats.trim_mean(a[0], 0.25)
+
+
 def test_the_iqm_interval_depends_on_its_seed_alone():
     from quadsweep.dashboards.statistics import Bootstrap, iqm_ci
 

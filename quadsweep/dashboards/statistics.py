@@ -52,17 +52,28 @@ def iqm_ci(values: list[float], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> tuple[fl
     interval. The draws are the ones rliable makes after ``np.random.seed(boot.seed)``, and the
     statistic and percentiles are its own: :func:`iqm_ci_reference` is the plain call, and a
     test holds the two equal."""
-    from scipy import stats
-
     scores = np.asarray(values, dtype=np.float64)
     if scores.size == 0 or not np.all(np.isfinite(scores)):
         return math.nan, math.nan, math.nan
     n = scores.size
     samples = scores[np.random.RandomState(boot.seed).choice(n, size=(boot.reps, n))]
-    estimates = stats.trim_mean(samples, proportiontocut=0.25, axis=1)
+    estimates = interquartile_mean(samples, axis=1)
     alpha = (1.0 - boot.level) / 2
     low, high = np.percentile(estimates, [100 * alpha, 100 * (1.0 - alpha)])
-    return float(stats.trim_mean(scores, proportiontocut=0.25)), float(low), float(high)
+    return float(interquartile_mean(scores)), float(low), float(high)
+
+
+def interquartile_mean(a: np.ndarray, axis: int = 0) -> np.ndarray:
+    """The mean of the middle half along ``axis``: scipy's ``trim_mean(a, 0.25, axis)`` (which
+    rliable's IQM calls) step for step, the same partition and the same mean, so the same
+    bits; without importing ``scipy.stats``, which costs a report a second of start-up."""
+    nobs = a.shape[axis]
+    low = int(0.25 * nobs)
+    high = nobs - low
+    kept = np.partition(a, (low, high - 1), axis)
+    window = [slice(None)] * kept.ndim
+    window[axis] = slice(low, high)
+    return np.mean(kept[tuple(window)], axis=axis)
 
 
 def iqm_cis(columns: dict[str, list[float]], boot: Bootstrap = DEFAULT_BOOTSTRAP) -> dict[str, tuple]:

@@ -18,6 +18,7 @@ as one.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -331,9 +332,15 @@ def _recipe_spec(row: dict) -> dict:
     return spec
 
 
+@functools.lru_cache(maxsize=4096)
+def _recipe_key_of(spec_json: str) -> str:
+    return json.dumps(_recipe_spec({"spec_json": spec_json}), sort_keys=True)
+
+
 def recipe_key(row: dict) -> str:
-    """A trial's spec without its seed: the trials that differ only by seed share it."""
-    return json.dumps(_recipe_spec(row), sort_keys=True)
+    """A trial's spec without its seed: the trials that differ only by seed share it (one
+    parse per distinct spec: a report asks it of every evaluation row)."""
+    return _recipe_key_of(row["spec_json"])
 
 
 # Training fields a label names when a recipe sets them (their canonical spec omits defaults):
