@@ -11,8 +11,9 @@ from its out dir: what it cost and how the store scaled, before the out dir can 
   ``driver.jsonl``); the driver's resident memory; disk per trial (results and training
   files).
 
-Usage: ``python bench/bracket.py OUT --time FILE [--time FILE ...] [--json]``; the last line
-is one JSON object.
+Usage: ``python bench/bracket.py OUT --time FILE [--time FILE ...] [--json] [--write PATH
+--bracket NAME --beside TEXT]``; the last line is one JSON object. ``--write`` keeps it in
+``PATH`` (``docs/study/<bracket>.bracket.json``) with its provenance and no machine path.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import argparse
 import json
 import re
 import statistics
+import time
 from pathlib import Path
 
 from common import report  # noqa: I001 (this folder's helper)
@@ -55,6 +57,9 @@ def main() -> None:
     parser.add_argument("out", type=Path)
     parser.add_argument("--time", type=Path, action="append", default=[], help="GNU time -v output")
     parser.add_argument("--json", action="store_true", help="only the JSON line")
+    parser.add_argument("--write", type=Path, default=None, help="keep the result here, with its provenance")
+    parser.add_argument("--bracket", default="", help="the bracket's name (its --only)")
+    parser.add_argument("--beside", default="nothing", help="what else ran on the machine meanwhile")
     args = parser.parse_args()
     od = OutDir(args.out)
     con = open_readonly(od.root)
@@ -100,6 +105,15 @@ def main() -> None:
         "disk_per_trial_mb_max": round(max(per_trial) / 1e6, 3) if per_trial else None,
     }
     report(result, args.json)
+    if args.write is not None:
+        kept = {
+            "bracket": args.bracket,
+            "command": "python bench/bracket.py OUT " + " ".join("--time TIME" for _ in args.time),
+            "recorded": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "beside": args.beside,
+            "result": result,
+        }
+        args.write.write_text(json.dumps(kept, indent=1) + "\n")
 
 
 if __name__ == "__main__":

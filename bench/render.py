@@ -838,6 +838,53 @@ def firmware_table() -> str:
     return _table(["what", "measured"], rows, _source("firmware"))
 
 
+def study_brackets_table() -> str:
+    """``docs/paper.md``: every finished bracket of the study (``docs/study/*.bracket.json``,
+    written by ``bench/bracket.py``): its trials, bill, ASHA share and scale."""
+    rows = []
+    kept = sorted((ROOT / "docs" / "study").glob("*.bracket.json"))
+    for path in kept:
+        b = json.loads(path.read_text())
+        r = b["result"]
+        states = ", ".join(f"{n} {state}" for state, n in sorted(r["by_status"].items()))
+        record = ROOT / "docs" / "study" / f"{b['bracket']}.record.zip"
+        mb = f"{record.stat().st_size / 1e6:.2f}" if record.exists() else "-"
+        rows.append(
+            [
+                f"`{b['bracket']}`",
+                f"{r['trials']} ({states})",
+                f"{r['train_cpu_s']:,.0f}",
+                f"{r['eval_s']:,.0f}",
+                f"{r['driver_cpu_s']:,.0f}",
+                f"{r['wall_s']:,.0f}",
+                f"{r['asha_share_measured']:.3f}",
+                f"{r['duckdb_mb']:.1f} / {r['parquet_mb']:.1f}",
+                f"{r['driver_rss_mb_max']:,.0f}",
+                mb,
+            ]
+        )
+    header = [
+        "bracket",
+        "trials",
+        "train CPU-s",
+        "eval s",
+        "driver CPU-s",
+        "wall s",
+        "checkpoints reached (ASHA share)",
+        "DuckDB / Parquet MB",
+        "driver peak MB",
+        "record MB",
+    ]
+    beside = "; ".join(
+        f"{json.loads(p.read_text())['bracket']}: {json.loads(p.read_text())['beside']}" for p in kept
+    )
+    return _table(
+        header,
+        rows,
+        f"Source: `docs/study/*.bracket.json`; `python bench/bracket.py OUT --time TIME`. Beside: {beside}.",
+    )
+
+
 TABLES: dict[str, Callable[[], str]] = {
     "modern": modern_table,
     "update-cost": update_cost_table,
@@ -857,6 +904,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "robust-vehicle-envelope": robust_vehicle_envelope_table,
     "robust-vehicle-command-gain": robust_vehicle_command_gain_table,
     "firmware": firmware_table,
+    "study-brackets": study_brackets_table,
 }
 
 

@@ -44,8 +44,8 @@ def merge(
 ) -> None:
     """Build or extend an out dir from records; a damaged record or a trial whose rows differ
     is refused in one line, with nothing written."""
-    from quadsweep.store.record import merge as merge_records
-    from quadsweep.store.record import records_in
+    from quadsweep.store.merge import merge as merge_records
+    from quadsweep.store.merge import records_in
     from quadsweep.sweep.ownership import own_out_dir
 
     files = [f for r in records for f in (records_in(r) if r.is_dir() else [r])]

@@ -35,7 +35,7 @@ def report(
     """The paper's tables from <out_dir>/sweep.duckdb."""
     from quadsweep.dashboards.report import write_report
     from quadsweep.dashboards.statistics import check_bootstrap
-    from quadsweep.store.record import readable_out
+    from quadsweep.store.merge import readable_out
 
     out_dir = readable_out(out_dir)
     boot = check_bootstrap(ci, bootstrap, bootstrap_seed)
@@ -55,7 +55,7 @@ def dashboard(
     """A HiPlot session on the experiment database (read-only; works during a sweep)."""
     from quadsweep.dashboards.hiplot_app import create_app, dashboard_url
     from quadsweep.dashboards.tables import load_rows
-    from quadsweep.store.record import readable_out
+    from quadsweep.store.merge import readable_out
 
     out_dir = readable_out(out_dir)
     load_rows(out_dir)

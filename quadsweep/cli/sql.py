@@ -27,7 +27,7 @@ def sql(
 
     from quadsweep.errors import InputError
     from quadsweep.store.database import open_readonly
-    from quadsweep.store.record import readable_out
+    from quadsweep.store.merge import readable_out
 
     con = open_readonly(readable_out(out_dir))
     try:

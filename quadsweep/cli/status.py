@@ -22,7 +22,7 @@ def status(
     every: float = typer.Option(2.0, help="refresh period of --watch (s)"),
 ) -> None:
     """Trials by state; the running ones with their last checkpoint, stl_score and steps/s; the ETA."""
-    from quadsweep.store.record import readable_out
+    from quadsweep.store.merge import readable_out
     from quadsweep.sweep.status import read_status, status_json, status_lines
 
     out_dir = readable_out(out_dir)

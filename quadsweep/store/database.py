@@ -206,8 +206,6 @@ def _files(d: Path) -> dict[str, str]:
     return out
 
 
-
-
 class _Change(NamedTuple):
     trial_id: str
     d: Path

@@ -1,5 +1,5 @@
 """A sweep's portable record: one zip file that holds what the database and the report need
-of every ended trial, and the merge that builds (or extends) an out dir from records.
+of every ended trial, and how one is read back, checked whole.
 
 A study outlives a sitting, a machine and a disk; its record is what can be committed,
 copied or mailed. It holds rows, JSON and the checkpoints' actors, never a pickle and never
@@ -20,11 +20,9 @@ Per-episode rows travel in no record: no table reads them, and they are most of 
 bytes. A merged trial therefore has no ``episodes.parquet``; everything else of it is what
 its sweep wrote, and ``sweep run`` on the merged out dir finds it ended and trains nothing.
 
-Merging checks every record whole (each member against its sha256) and every trial against
-what the out dir and the other records already hold before it writes a file: a damaged
-record, or a trial whose rows differ, is refused in one line and the out dir stays as it
-was. A trial merged twice writes nothing the second time. Each file goes in atomically, a
-trial's row last, so a merge cut short leaves trials that are whole or absent.
+Reading one checks it whole: each member against its sha256, its tables against the store's
+columns, every row against the trials it lists (:func:`read_record`). Merging records into
+an out dir is :mod:`quadsweep.store.merge`.
 """
 
 from __future__ import annotations
@@ -34,10 +32,9 @@ import io
 import json
 import os
 import re
-import shutil
 import zipfile
-from collections.abc import Callable, Mapping
-from contextlib import AbstractContextManager, nullcontext
+import zlib
+from collections.abc import Mapping
 from pathlib import Path, PurePosixPath
 from typing import NamedTuple
 
@@ -47,8 +44,8 @@ import pyarrow.parquet as pq
 from quadsweep.errors import InputError
 from quadsweep.store import results as R
 from quadsweep.store import schema as S
-from quadsweep.store.atomic import write_bytes, write_parquet
-from quadsweep.store.outdir import OutDir, user_cache
+from quadsweep.store.atomic import write_bytes
+from quadsweep.store.outdir import OutDir
 
 FORMAT = 1
 SUFFIX = ".record.zip"
@@ -59,7 +56,7 @@ ROW_KINDS = ("trials", "hyperparams", "evaluations", "falsification")
 TEST_KEY = ("trial_id", "checkpoint_step", "test_condition", "test_severity", "test_seed")
 TIMINGS = ("simulate_s", "stl_s")  # how long an evaluation took: not one of its figures
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # every member's stamp: the same sweep gives the same bytes
-_TEST_FILE = re.compile(r"^step_(\d+)_(.+)_([^_]+)_seed(-?\d+)\.parquet$")
+TEST_FILE = re.compile(r"^step_(\d+)_(.+)_([^_]+)_seed(-?\d+)\.parquet$")
 _MEMBER = re.compile(
     r"^(record\.json|tables/(trials|hyperparams|evaluations|falsification|test_evaluations)\.parquet"
     r"|specs/[0-9a-f]{12}\.json|checkpoints/[0-9a-f]{12}/step_\d+\.zip)$"
@@ -74,13 +71,6 @@ class RecordSummary(NamedTuple):
     checkpoints: int
     test_evaluations: int
     bytes: int
-
-
-class MergeSummary(NamedTuple):
-    records: int
-    trials: int  # in the records
-    new_trials: int  # not in the out dir before
-    files_written: int
 
 
 class TrialRows(NamedTuple):
@@ -101,7 +91,7 @@ def _kind_schema(kind: str) -> pa.Schema:
     return R.arrow_schema(S.TABLES[kind][0])
 
 
-def _canonical(kind: str, table: pa.Table) -> pa.Table:
+def canonical(kind: str, table: pa.Table) -> pa.Table:
     """A kind's rows in one form: its schema's columns and types, sorted by its key (a file
     written by an older schema lacks a column: it is null here, as the database holds it)."""
     columns, key = S.TABLES[kind]
@@ -116,7 +106,7 @@ def _canonical(kind: str, table: pa.Table) -> pa.Table:
     return t.sort_by([(c, "ascending") for c in key]) if t.num_rows else t
 
 
-def _digest(table: pa.Table) -> str:
+def rows_digest(table: pa.Table) -> str:
     """The rows' fingerprint: equal rows (NaN and null included) give equal digests."""
     sink = io.BytesIO()
     table = table.replace_schema_metadata(None)
@@ -131,7 +121,7 @@ def _parquet_bytes(table: pa.Table) -> bytes:
     return sink.getvalue()
 
 
-def _trial_tables(od: OutDir, trial_id: str) -> dict[str, pa.Table]:
+def trial_tables(od: OutDir, trial_id: str) -> dict[str, pa.Table]:
     """A trial's rows of every kind in the out dir, in their canonical form."""
     found = {}
     for kind in ROW_KINDS:
@@ -145,7 +135,7 @@ def _trial_tables(od: OutDir, trial_id: str) -> dict[str, pa.Table]:
             table = pq.read_table(path) if path.exists() else None
         if table is None:
             table = _kind_schema(kind).empty_table()
-        found[kind] = _canonical(kind, table)
+        found[kind] = canonical(kind, table)
     return found
 
 
@@ -156,7 +146,7 @@ def _test_rows(od: OutDir, trial_id: str) -> list[tuple[dict, pa.Table]]:
         return []
     found = []
     for name in sorted(os.listdir(d)):
-        if m := _TEST_FILE.match(name):
+        if m := TEST_FILE.match(name):
             step, condition, severity, seed = m.groups()
             key = {
                 "trial_id": trial_id,
@@ -223,7 +213,7 @@ def write_record(
     by_kind: dict[str, list[pa.Table]] = {k: [] for k in ROW_KINDS}
     tests: list[tuple[dict, pa.Table]] = []
     for tid in ids:
-        for kind, table in _trial_tables(od, tid).items():
+        for kind, table in trial_tables(od, tid).items():
             by_kind[kind].append(table)
         spec = od.spec_file(tid)
         if not spec.is_file():
@@ -275,7 +265,7 @@ def read_record(path: str | Path) -> list[TrialRows]:
             if MANIFEST not in names:
                 raise _damaged(path, f"no {MANIFEST}; not a quadsweep record")
             data = {n: z.read(n) for n in names}
-    except (zipfile.BadZipFile, OSError, EOFError, zlib_error()) as exc:
+    except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as exc:
         raise _damaged(path, f"not a readable zip ({exc})") from None
     try:
         manifest = json.loads(data.pop(MANIFEST))
@@ -298,12 +288,6 @@ def read_record(path: str | Path) -> list[TrialRows]:
     return _split(path, ids, tables, tests, data)
 
 
-def zlib_error() -> type[Exception]:
-    import zlib
-
-    return zlib.error
-
-
 def _split(path: Path, ids: list, tables: dict, tests: pa.Table, data: dict[str, bytes]) -> list[TrialRows]:
     """A record's tables, cut into its trials (each of which must be whole)."""
     chosen = set(ids)
@@ -316,7 +300,7 @@ def _split(path: Path, ids: list, tables: dict, tests: pa.Table, data: dict[str,
     if sorted(trial_ids) != sorted(chosen) or len(trial_ids) != len(ids):
         raise _damaged(path, "its trials table is not one row per listed trial")
     try:
-        canonical = {k: _canonical(k, t) for k, t in tables.items()}
+        whole = {k: canonical(k, t) for k, t in tables.items()}
     except (KeyError, pa.ArrowException) as exc:
         raise _damaged(path, f"a table does not have the store's columns ({exc})") from None
     checkpoints: dict[str, dict[int, bytes]] = {t: {} for t in ids}
@@ -335,7 +319,7 @@ def _split(path: Path, ids: list, tables: dict, tests: pa.Table, data: dict[str,
     for tid in ids:
         if f"specs/{tid}.json" not in data:
             raise _damaged(path, f"trial {tid} has no spec")
-        own = {k: _rows_of(t, tid) for k, t in canonical.items()}
+        own = {k: _rows_of(t, tid) for k, t in whole.items()}
         found.append(
             TrialRows(tid, own, data[f"specs/{tid}.json"], tests_of[tid], checkpoints[tid], path.name)
         )
@@ -346,166 +330,3 @@ def _rows_of(table: pa.Table, trial_id: str) -> pa.Table:
     import pyarrow.compute as pc
 
     return table.filter(pc.equal(table.column("trial_id"), trial_id))
-
-
-# --- merging ----------------------------------------------------------------------------------
-
-
-def _table_digests(tables: dict[str, pa.Table]) -> dict[str, str]:
-    return {k: _digest(t) for k, t in tables.items()}
-
-
-def _actor_entry(raw: bytes) -> bytes | None:
-    """The actor a checkpoint zip carries (``actor.npz``'s bytes), None if it has none."""
-    try:
-        with zipfile.ZipFile(io.BytesIO(raw)) as z:
-            return z.read("actor.npz") if "actor.npz" in z.namelist() else None
-    except (zipfile.BadZipFile, OSError):
-        return None
-
-
-def _same_test(a: pa.Table, b: pa.Table) -> bool:
-    """Whether two one-row test evaluations hold the same numbers (NaN equal to NaN)."""
-
-    def values(t: pa.Table) -> dict:
-        row = t.to_pylist()[0]
-        return {
-            k: "nan" if isinstance(v, float) and v != v else v for k, v in row.items() if k not in TIMINGS
-        }
-
-    return values(a) == values(b)
-
-
-def merge(
-    records: list[str | Path], out: str | Path, hold: Callable[[Path], AbstractContextManager] | None = None
-) -> MergeSummary:
-    """Build or extend the out dir ``out`` from ``records``: every record and trial is checked
-    before a file is written (module docstring); ``hold(out)`` is held while writing (the
-    CLI's: the out dir's ownership, so that no sweep runs on it meanwhile). The database is
-    brought up to date after."""
-    from quadsweep.store.database import ingest
-
-    if not records:
-        raise InputError("RECORD: give at least one record (a *.record.zip file)")
-    od = OutDir(out)
-    if od.root.exists() and not od.root.is_dir():
-        raise InputError(f"--out: {out} is a file, not an out dir")
-    incoming: dict[str, TrialRows] = {}
-    for path in records:
-        for trial in read_record(path):
-            if (seen := incoming.get(trial.trial_id)) is not None:
-                _check_same(seen, trial, f"records {seen.source} and {trial.source}")
-            else:
-                incoming[trial.trial_id] = trial
-    for trial in incoming.values():  # refuses before anything is written, the out dir included
-        _plan(od, trial)
-    with hold(od.root) if hold is not None else nullcontext():
-        new = sum(not od.trial_row(t).exists() for t in incoming)
-        plans = [_plan(od, trial) for trial in incoming.values()]  # again: now that it is held
-        written = 0
-        for files in plans:
-            for path, payload in files:
-                if isinstance(payload, pa.Table):
-                    write_parquet(payload, path)
-                else:
-                    write_bytes(path, payload)
-                written += 1
-        if written or not od.database.exists():
-            ingest(od)
-    return MergeSummary(len(records), len(incoming), new, written)
-
-
-def _check_same(a: TrialRows, b: TrialRows, where: str) -> None:
-    """Refuse a trial whose rows differ between two holders (a record, or the out dir)."""
-    da, db = _table_digests(a.tables), _table_digests(b.tables)
-    differ = [k for k in ROW_KINDS if da[k] != db[k]]
-    if not differ and a.spec != b.spec:
-        differ = ["spec"]
-    for name in set(a.tests) & set(b.tests):
-        if not _same_test(a.tests[name], b.tests[name]):
-            differ.append(f"test evaluation {name}")
-    for step in set(a.checkpoints) & set(b.checkpoints):
-        if _actor_entry(a.checkpoints[step]) != _actor_entry(b.checkpoints[step]):
-            differ.append(f"checkpoint step {step}")
-    if differ:
-        raise InputError(
-            f"trial {a.trial_id}: its {differ[0]} rows differ between {where}; refused, nothing merged"
-        )
-
-
-def _plan(od: OutDir, trial: TrialRows) -> list[tuple[Path, pa.Table | bytes]]:
-    """The files to write for ``trial`` (none it already has), the trial's row last; refuses
-    a trial whose rows in the out dir differ from the record's."""
-    tid = trial.trial_id
-    have_row = od.trial_row(tid).exists() or od.result_dir(tid).is_dir()
-    if have_row:
-        tests = {p.name: pq.read_table(p) for p in _test_paths(od, tid)}
-        ckpts = {s: p.read_bytes() for s, p in od.checkpoint_steps(tid).items() if s in trial.checkpoints}
-        spec = od.spec_file(tid).read_bytes() if od.spec_file(tid).exists() else trial.spec
-        held = TrialRows(tid, _trial_tables(od, tid), spec, tests, ckpts, str(od.root))
-        _check_same(trial, held, f"{trial.source} and the out dir {od.root}")
-    files: list[tuple[Path, pa.Table | bytes]] = []
-    if not od.spec_file(tid).exists():
-        files.append((od.spec_file(tid), trial.spec))
-    for step, raw in sorted(trial.checkpoints.items()):
-        if not od.checkpoint(tid, step).exists():
-            files.append((od.checkpoint(tid, step), raw))
-    test_dir = od.test_evaluation(tid, 0, "x", None, 0).parent
-    for name, row in sorted(trial.tests.items()):
-        if not (test_dir / name).exists():
-            files.append((test_dir / name, row))
-    if not have_row:
-        t = trial.tables
-        files.append((od.hyperparams(tid), t["hyperparams"]))
-        files.append((od.metric_file(tid, "evaluations"), t["evaluations"]))
-        if t["falsification"].num_rows:
-            files.append((od.falsification(tid), t["falsification"]))
-        files.append((od.trial_row(tid), t["trials"]))
-    return files
-
-
-def _test_paths(od: OutDir, trial_id: str) -> list[Path]:
-    d = od.test_evaluation(trial_id, 0, "x", None, 0).parent
-    return sorted(d / n for n in os.listdir(d) if _TEST_FILE.match(n)) if d.is_dir() else []
-
-
-# --- a folder of records, read as one out dir ---------------------------------------------------
-
-
-def records_in(folder: str | Path) -> list[Path]:
-    """The records a folder holds, sorted by name."""
-    folder = Path(folder)
-    return sorted(p for p in folder.iterdir() if p.name.endswith(SUFFIX)) if folder.is_dir() else []
-
-
-def cache_root() -> Path:
-    """Where the out dirs merged from folders of records are kept."""
-    return user_cache() / "records"
-
-
-def readable_out(path: str | Path) -> Path:
-    """``path`` itself for a sweep's out dir; for a folder of records and no database, the
-    out dir merged from them (once per set of records: kept in :func:`cache_root`)."""
-    path = Path(path)
-    found = records_in(path)
-    if not found or OutDir(path).database.exists() or OutDir(path).results.is_dir():
-        return path
-    digest = hashlib.sha256()
-    for record in found:
-        digest.update(record.name.encode() + b"\0" + hashlib.sha256(record.read_bytes()).digest())
-    target = cache_root() / digest.hexdigest()[:16]
-    if (target / ".merged").exists():
-        return target
-    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    try:
-        merge(found, tmp)
-        (tmp / ".merged").write_text("\n".join(r.name for r in found) + "\n")
-        try:
-            os.replace(tmp, target)
-        except OSError:  # another process merged the same records first: theirs is the same
-            if not (target / ".merged").exists():
-                raise
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return target
