@@ -19,7 +19,8 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 from quadsweep.store.database import ingest, open_readonly  # noqa: E402
 from quadsweep.sweep.grid import parse_grid  # noqa: E402
-from quadsweep.sweep.orchestrate import ray_runtime, run_sweep  # noqa: E402
+from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
+from quadsweep.sweep.runtime import ray_runtime  # noqa: E402
 
 
 def grid(name: str, steps: int, seeds: int, queries: int) -> dict:

@@ -765,7 +765,7 @@ def test_brackets_run_one_scheduler_per_bracket_in_one_sweep(tmp_path):
 def test_ray_sockets_fit_below_the_temp_dir_for_out_dirs_of_any_length():
     """A run's out dir of any length gives Ray a temp dir whose longest socket path (a 7-digit
     pid, today's session name) fits Unix's 107 bytes."""
-    from quadsweep.sweep.orchestrate import _fold_temp_dir, _temp_dir
+    from quadsweep.sweep.runtime import fold_temp_dir, temp_dir
 
     session = time.strftime("session_%Y-%m-%d_%H-%M-%S_") + "123456_4194304"
     root = Path(tempfile.mkdtemp(prefix="qs-", dir="/tmp"))
@@ -773,9 +773,9 @@ def test_ray_sockets_fit_below_the_temp_dir_for_out_dirs_of_any_length():
         for length in range(len(str(root)) + 2, 80):
             out = root / ("o" * (length - len(str(root)) - 1))
             out.mkdir()
-            temp = _temp_dir(out)
+            temp = temp_dir(out)
             assert len(f"{temp}/{session}/sockets/plasma_store") <= 107, out
-            _fold_temp_dir(out)
+            fold_temp_dir(out)
     finally:
         shutil.rmtree(root)
 
