@@ -205,7 +205,7 @@ def ray_runtime(out: Path, num_cpus: int, address: str | None, echo: Callable[[s
         ray.init(
             num_cpus=num_cpus,
             include_dashboard=False,
-            temp_dir=str(temp_dir(out)),
+            _temp_dir=str(temp_dir(out)),
             log_to_driver=False,
             logging_level=logging.ERROR,
         )
