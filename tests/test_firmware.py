@@ -29,7 +29,9 @@ from quadsweep.pipeline.checkpoint import MlpActor, read_checkpoint
 from quadsweep.pipeline.evaluate import evaluate_controller
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "controllers" / "td3-64x64-err3.zip"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "controllers"
+EXAMPLE = EXAMPLES / "td3-64x64-err3.zip"
+FOUR_LAYERS = EXAMPLES / "td3-32x32x32x32-err_int6.zip"  # docs/firmware.md says how it was trained
 OBS_SETS = ("err3", "rates_err6", "err_int6", "rates_err_thrust7", "err3+cmd", "err3+cmd+stack2")
 # Closed loop: a verdict may differ only where the Python policy's margin is this close to 0.
 MARGIN_TOLERANCE = 1e-3
@@ -130,15 +132,11 @@ def test_the_c_policy_flies_the_shipped_example_as_the_python_one():
 
 
 def test_a_four_layer_network_with_memory_flies_as_in_python():
-    """A deeper network that reads the integral and its last command: every part of qs_step."""
-    rng = np.random.default_rng(3)
-    widths = [9, 32, 32, 32, 32, 3]
-    weights = tuple(
-        (rng.normal(0, 0.4 / math.sqrt(a), (a, b))).astype(np.float32)
-        for a, b in zip(widths, widths[1:], strict=False)
-    )
-    biases = tuple(np.zeros(b, np.float32) for b in widths[1:])
-    python, c = closed_loop(MlpActor(weights, biases, "tanh", "tanh"), "err_int6+cmd", "paper")
+    """A trained 4-layer network that reads the integrated error: every part of qs_step."""
+    ck = read_checkpoint(FOUR_LAYERS)
+    spec = TrialSpec.from_stored(ck.spec)
+    assert len(ck.actor.layers) == 4 and spec.obs == "err_int6"
+    python, c = closed_loop(ck.actor, spec.obs, spec.model)
     assert_same_verdicts(python, c)
 
 
