@@ -1,31 +1,32 @@
 """What a sweep will cost before it runs (``sweep run --dry-run``): its trials by state, the
 training steps left, the CPU-hours and the wall time. Starts no Ray and trains no trial.
 
-Rates, in training steps per CPU-second of one trial (the process's clock, every thread: what
-a trial's ``train_cpu_s`` bills, and unlike wall time blind to other processes on the
+Rates, in training steps per CPU-second of one trial (the process's clock, every thread:
+what a trial's ``train_cpu_s`` bills, and unlike wall time blind to other processes on the
 machine), come per algorithm and backend from the out dir's own history (the median of its
 completed and stopped trials of that algorithm and backend: the steps of their last
 checkpoint over their ``train_cpu_s``), else from short training runs measured here
 (:func:`measure_rate`: the best of three windows) on the largest network of that algorithm
 and backend in the grid (an upper bound of the cost of its smaller ones). The evaluation of
 a checkpoint under one test condition costs the median ``simulate_s + stl_s`` of the
-history, else one PID2 evaluation timed here (a network's inference makes it somewhat
-dearer). What is measured here is kept for this machine (:mod:`quadsweep.sweep.machine_rates`): a
-later dry run of the same work prices it from the same figure, not from a new few seconds
-of a drifting machine, unless told to ``--remeasure``. The wall time assumes each trial
-keeps its CPUs busy and the trials pack perfectly onto the concurrent slots: a lower bound.
+history, else an evaluation of the grid's widest network (random weights: its inference is
+what it adds) timed here under each test condition. What is measured here is kept for this
+machine (:mod:`quadsweep.sweep.machine_rates`): a later dry run of the same work prices it
+from the same figure, not from a new few seconds of a drifting machine, unless told to
+``--remeasure``. The wall time assumes each trial keeps its CPUs busy and the trials pack
+perfectly onto the concurrent slots: a lower bound.
 
 With a scheduler, every trial trained to the end is an upper bound. Under ASHA the dry run
 also gives an expected figure: the upper bound's learned-trial seconds times the share of
 checkpoints that ASHA lets the trials reach, :func:`asha_expected_share`, assumed from a
 model of its promotions, not measured: the trials arrive in a random order (the sweep
-shuffles them) with scores whose ranks hold from rung to rung, and at each rung
-``grace * reduction^k`` below the last checkpoint a trial goes on when its score is at
-least the ``1 - 1/reduction`` quantile of those recorded at that rung so far, itself
-included (Ray Tune's rule), which lets the first trials through. On ``bench/pruning.py``'s
-16-trial grid (grace 1, reduction 4, 18 checkpoints) the model gives 0.306, where that
-benchmark's 200-order replay of real learning curves measured a median of 0.305. The
-median stopping rule has no such model: its figure stays the upper bound.
+shuffles them) with scores whose ranks hold from rung to rung, and at each rung ``grace *
+reduction^k`` below the last checkpoint a trial goes on when its score is at least the ``1 -
+1/reduction`` quantile of those recorded at that rung so far, itself included (Ray Tune's
+rule), which lets the first trials through. On ``bench/pruning.py``'s 16-trial grid (grace
+1, reduction 4, 18 checkpoints) the model gives 0.306, where that benchmark's 200-order
+replay of real learning curves measured a median of 0.305. The median stopping rule has no
+such model: its figure stays the upper bound.
 """
 
 from __future__ import annotations
@@ -175,15 +176,31 @@ def measure_rate(
     return steps / min(b - a for a, b in itertools.pairwise(clock))
 
 
-def _pid_eval_seconds(spec: TrialSpec) -> float:
-    """One PID2 evaluation of ``spec``'s first test condition, in seconds (after a compile)."""
+def _evaluation_seconds(spec: TrialSpec) -> float:
+    """One evaluation of ``spec`` under each of its test conditions, their mean in seconds
+    (after a compile): its network with random weights for a learned trial (a network's
+    inference is most of what it adds to the simulation: 0.35 s against PID2's 0.13 s per
+    evaluation in the study's sac-nominal bracket), PID2 for a baseline."""
+    from quadsweep.env.observations import observation_bounds
+    from quadsweep.env.policy import PolicyController
+    from quadsweep.pipeline.checkpoint import MlpActor
     from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
 
-    ctl = controller_for("pid2")
-    evaluate_controller(ctl, spec.eval, spec.eval.test_conditions[0], spec.model)  # compile
-    t0 = time.perf_counter()
-    evaluate_controller(ctl, spec.eval, spec.eval.test_conditions[0], spec.model)
-    return time.perf_counter() - t0
+    if spec.is_baseline:
+        ctl = controller_for("pid2")
+    else:
+        rng = np.random.default_rng(0)
+        sizes = [len(observation_bounds(spec.obs, spec.train_condition)[0]), *spec.layers, 3]
+        pairs = zip(sizes, sizes[1:], strict=False)
+        weights = tuple(rng.normal(0, 1 / np.sqrt(a), (a, b)).astype(np.float32) for a, b in pairs)
+        biases = tuple(np.zeros(b, np.float32) for b in sizes[1:])
+        ctl = PolicyController(MlpActor(weights, biases), spec.obs, spec.train_condition, model=spec.model)
+    conditions = spec.eval.test_conditions
+    evaluate_controller(ctl, spec.eval, conditions[0], spec.model)  # compile
+    t0 = time.process_time()  # the CPU's seconds, as the bill: blind to the machine's other work
+    for condition in conditions:
+        evaluate_controller(ctl, spec.eval, condition, spec.model)
+    return (time.process_time() - t0) / len(conditions)
 
 
 def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool = False) -> Estimate:
@@ -228,11 +245,14 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
     if history_evals:
         eval_s = (statistics.median(history_evals), "this out dir's history")
     elif left:
-        first = (grid.trials or grid.baselines)[0]
+        # the widest network (the dearest inference), else PID2
+        learned = [s for s, _, _ in left if not s.is_baseline]
+        first = max(learned, key=lambda s: (sum(s.layers), len(s.layers))) if learned else left[0][0]
+        what = f"a {first.layers_text()} network's evaluation" if learned else "a PID2 evaluation"
         eval_s = machine_rates.measured(
             machine_rates.evaluation_key(first),
-            "a PID2 evaluation timed here",
-            lambda: _pid_eval_seconds(first),
+            f"{what} timed here",
+            lambda: _evaluation_seconds(first),
             remeasure,
         )
     else:

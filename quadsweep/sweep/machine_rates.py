@@ -80,8 +80,11 @@ def training_key(spec: TrialSpec) -> str:
 
 
 def evaluation_key(spec: TrialSpec) -> str:
-    """What one PID2 evaluation of ``spec``'s first test condition depends on."""
-    return _key("eval-pid2", [spec.to_dict()["eval"], spec.model])
+    """What one evaluation of ``spec`` depends on: its judging, its model, and for a learned
+    trial its network's shape (for a baseline, PID2's)."""
+    if spec.is_baseline:
+        return _key("eval-pid2", [spec.to_dict()["eval"], spec.model])
+    return _key("eval-net", [spec.to_dict()["eval"], spec.model, spec.obs, list(spec.layers)])
 
 
 def _read() -> dict[str, dict]:
