@@ -34,8 +34,8 @@ from quadsweep.pipeline.spec import MODEL_VERSION, SBX_RECIPE, SBX_STEP_COST, Tr
 from quadsweep.store.outdir import user_cache
 from quadsweep.store.results import write_text_atomic
 
-# How a rate is measured (quadsweep.sweep.estimate.measure_rate): 2, with every thread bound to one CPU
-# as a one-CPU trial runs; before, unbound, the idle core was billed too (bench/rate_binding.py).
+# How a rate is measured (quadsweep.sweep.estimate.measure_rate): with every thread bound to one
+# CPU, as a one-CPU trial runs; unbound, the idle core is billed too (bench/rate_binding.py).
 RATE_METHOD = 2
 
 
