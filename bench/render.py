@@ -838,17 +838,23 @@ def firmware_table() -> str:
     return _table(["what", "measured"], rows, _source("firmware"))
 
 
+def _brackets() -> list[dict]:
+    """Every finished bracket of the study (``docs/study/*.bracket.json``, ``bench/bracket.py``)."""
+    return [json.loads(p.read_text()) for p in sorted((ROOT / "docs" / "study").glob("*.bracket.json"))]
+
+
+def _brackets_source(kept: list[dict]) -> str:
+    beside = "; ".join(f"{b['bracket']}: {b['beside']}" for b in kept)
+    return f"Source: `docs/study/*.bracket.json`; `python bench/bracket.py OUT --time TIME`. Beside: {beside}."
+
+
 def study_brackets_table() -> str:
-    """``docs/paper.md``: every finished bracket of the study (``docs/study/*.bracket.json``,
-    written by ``bench/bracket.py``): its trials, bill, ASHA share and scale."""
-    rows = []
-    kept = sorted((ROOT / "docs" / "study").glob("*.bracket.json"))
-    for path in kept:
-        b = json.loads(path.read_text())
+    """``docs/paper.md``: each finished bracket's trials and bill, and its record's size."""
+    kept, rows = _brackets(), []
+    for b in kept:
         r = b["result"]
         states = ", ".join(f"{n} {state}" for state, n in sorted(r["by_status"].items()))
         record = ROOT / "docs" / "study" / f"{b['bracket']}.record.zip"
-        mb = f"{record.stat().st_size / 1e6:.2f}" if record.exists() else "-"
         rows.append(
             [
                 f"`{b['bracket']}`",
@@ -858,32 +864,37 @@ def study_brackets_table() -> str:
                 f"{r['driver_cpu_s']:,.0f}",
                 f"{r['wall_s']:,.0f}",
                 f"{r['asha_share_measured']:.3f}",
+                f"{record.stat().st_size / 1e6:.2f}" if record.exists() else "-",
+            ]
+        )
+    header = ["bracket", "trials", "train CPU-s", "eval s", "driver CPU-s", "wall s", "ASHA share", "record MB"]
+    return _table(header, rows, _brackets_source(kept))
+
+
+def study_scale_table() -> str:
+    """``docs/benchmarks.md``: the store at the study's real scale, per finished bracket."""
+    kept, rows = _brackets(), []
+    for b in kept:
+        r = b["result"]
+        rows.append(
+            [
+                f"`{b['bracket']}`",
+                r["trials"],
                 f"{r['duckdb_mb']:.1f} / {r['parquet_mb']:.1f}",
+                f"{1000 * r['ingest_s_first20_median']:.0f} / {1000 * r['ingest_s_last20_median']:.0f}",
                 f"{r['driver_rss_mb_max']:,.0f}",
-                mb,
+                f"{r['disk_per_trial_mb_median']:.2f} / {r['disk_per_trial_mb_max']:.1f}",
             ]
         )
     header = [
         "bracket",
         "trials",
-        "train CPU-s",
-        "eval s",
-        "driver CPU-s",
-        "wall s",
-        "checkpoints reached (ASHA share)",
         "DuckDB / Parquet MB",
+        "ingest ms, first 20 / last 20 (median)",
         "driver peak MB",
-        "record MB",
+        "disk per trial MB, median / max",
     ]
-    beside = "; ".join(
-        f"{json.loads(p.read_text())['bracket']}: {json.loads(p.read_text())['beside']}" for p in kept
-    )
-    return _table(
-        header,
-        rows,
-        f"Source: `docs/study/*.bracket.json`; `python bench/bracket.py OUT --time TIME`. Beside: {beside}.",
-    )
-
+    return _table(header, rows, _brackets_source(kept))
 
 TABLES: dict[str, Callable[[], str]] = {
     "modern": modern_table,
@@ -905,6 +916,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "robust-vehicle-command-gain": robust_vehicle_command_gain_table,
     "firmware": firmware_table,
     "study-brackets": study_brackets_table,
+    "study-scale": study_scale_table,
 }
 
 

@@ -20,6 +20,8 @@ import render  # noqa: E402  (bench/render.py)
 sys.path.remove(str(ROOT / "bench"))
 
 RESULTS = sorted((ROOT / "docs" / "results").glob("*.json"))
+# the study's brackets, each measured from its out dir (bench/bracket.py --write)
+BRACKETS = sorted((ROOT / "docs" / "study").glob("*.bracket.json"))
 CHECKED = [ROOT / "README.md", ROOT / "docs" / "benchmarks.md"]
 NUMBER = re.compile(r"(?<![\w.\-/])-?\d[\d,]*(?:\.\d+)?(?![\w.]*\d)(?![\w])")
 PROVENANCE = ("command", "commit", "recorded", "beside", "provenance", "result")
@@ -39,7 +41,7 @@ def numbers(value) -> list[float]:
 
 
 def held() -> list[float]:
-    return [x for p in RESULTS for x in numbers(json.loads(p.read_text())["result"])]
+    return [x for p in (*RESULTS, *BRACKETS) for x in numbers(json.loads(p.read_text())["result"])]
 
 
 def figures(cell: str) -> list[str]:
