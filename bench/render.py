@@ -845,7 +845,9 @@ def _brackets() -> list[dict]:
 
 def _brackets_source(kept: list[dict]) -> str:
     beside = "; ".join(f"{b['bracket']}: {b['beside']}" for b in kept)
-    return f"Source: `docs/study/*.bracket.json`; `python bench/bracket.py OUT --time TIME`. Beside: {beside}."
+    return (
+        f"Source: `docs/study/*.bracket.json`; `python bench/bracket.py OUT --time TIME`. Beside: {beside}."
+    )
 
 
 def study_brackets_table() -> str:
@@ -867,7 +869,16 @@ def study_brackets_table() -> str:
                 f"{record.stat().st_size / 1e6:.2f}" if record.exists() else "-",
             ]
         )
-    header = ["bracket", "trials", "train CPU-s", "eval s", "driver CPU-s", "wall s", "ASHA share", "record MB"]
+    header = [
+        "bracket",
+        "trials",
+        "train CPU-s",
+        "eval s",
+        "driver CPU-s",
+        "wall s",
+        "ASHA share",
+        "record MB",
+    ]
     return _table(header, rows, _brackets_source(kept))
 
 
@@ -895,6 +906,7 @@ def study_scale_table() -> str:
         "disk per trial MB, median / max",
     ]
     return _table(header, rows, _brackets_source(kept))
+
 
 TABLES: dict[str, Callable[[], str]] = {
     "modern": modern_table,
