@@ -201,11 +201,12 @@ def test_a_kept_rate_is_keyed_by_the_work_and_prices_the_dry_run_exactly(tmp_pat
         monkeypatch.setattr(machine_rates, version, was)
     assert machine_rates.evaluation_key(spec) != key
     machine_rates.keep(key, 600.0, "measured here on 8")
-    machine_rates.keep(machine_rates.evaluation_key(spec), 0.5, "a PID2 evaluation timed here")
+    machine_rates.keep(machine_rates.startup_key(spec), 2.0, "a trial's start-up")
+    machine_rates.keep(machine_rates.evaluation_key(spec), 0.5, "a network's evaluation timed here")
     est = estimate(grid, tmp_path / "out")
     assert est.rates[("td3", "sb3")][0] == 600.0 and "kept" in est.rates[("td3", "sb3")][1]
     assert est.eval_s[0] == 0.5
-    assert est.cpu_hours == pytest.approx(2 * (3000 / 600.0 + 3 * 0.5) / 3600)
+    assert est.cpu_hours == pytest.approx(2 * (2.0 + 3000 / 600.0 + 3 * 0.5) / 3600)
     assert not (tmp_path / "out").exists()
     # an unreadable cache is measured again, not an error
     machine_rates.cache_file().write_text("{not json")
@@ -234,3 +235,37 @@ def test_a_rate_is_measured_with_every_thread_on_one_cpu_and_the_binding_given_b
         inside.join()
     assert seen == {"main": {min(allowed)}, "old": {min(allowed)}, "new": {min(allowed)}}
     assert os.sched_getaffinity(0) == allowed
+
+
+def test_each_network_is_priced_between_the_smallest_and_largest_and_pays_its_start_up(tmp_path, monkeypatch):
+    """Training cost per step is linear in the network's size between the two measured, and
+    ASHA saves none of a trial's start-up."""
+    from quadsweep.sweep import machine_rates
+    from quadsweep.sweep.estimate import network_size
+
+    monkeypatch.setenv("QUADSWEEP_CACHE_DIR", str(tmp_path / "cache"))
+    data = {
+        "name": "sizes",
+        "axes": {"algo": ["td3"], "layers": [[8], [32, 32], [64, 64]], "seed": [0]},
+        "total_steps": 3000,
+        "checkpoints": 4,
+        "eval": {"queries": 2, "horizon_s": 2.0},
+        "tune": {"scheduler": "asha", "grace_period": 1, "reduction_factor": 2},
+    }
+    grid = parse_grid(data)
+    small, middle, large = sorted(grid.trials, key=network_size)
+    assert network_size(small) < network_size(middle) < network_size(large)
+    for spec, rate in ((small, 1500.0), (large, 500.0)):
+        machine_rates.keep(machine_rates.training_key(spec), rate, "measured")
+        machine_rates.keep(machine_rates.startup_key(spec), 4.0, "a trial's start-up")
+    machine_rates.keep(machine_rates.evaluation_key(large), 0.0, "an evaluation")
+    est = estimate(grid, tmp_path / "out")
+    c0, c1 = 1 / 1500.0, 1 / 500.0
+    c = c0 + (c1 - c0) * (network_size(middle) - network_size(small)) / (
+        network_size(large) - network_size(small)
+    )
+    training = [3000 * c0, 3000 * c, 3000 * c1]
+    assert est.cpu_hours == pytest.approx((3 * 4.0 + sum(training)) / 3600)
+    share = asha_expected_share(3, 1, 2, 4)
+    assert est.expected_cpu_hours == pytest.approx((3 * 4.0 + share * sum(training)) / 3600)
+    assert "1,500 on 8" in est.rates[("td3", "sb3")][1]

@@ -134,6 +134,13 @@ WINDOWS = 3
 def measure_rate(
     spec: TrialSpec, steps: int | None = None, warmup: int | None = None, bind: bool = True
 ) -> float:
+    """:func:`measure_training`'s rate alone."""
+    return measure_training(spec, steps, warmup, bind)[0]
+
+
+def measure_training(
+    spec: TrialSpec, steps: int | None = None, warmup: int | None = None, bind: bool = True
+) -> tuple[float, float]:
     """Training steps per CPU-second of ``spec``'s algorithm, backend and hyperparameters on
     this machine, on one thread and (``bind``) one CPU (:func:`on_one_cpu`) as a trial of one
     CPU runs: the best of ``WINDOWS`` consecutive windows of ``steps`` steps, from ``warmup``
@@ -142,7 +149,14 @@ def measure_rate(
     not the mean: what the machine's other work adds is noise on top of the cost, never below
     it. Defaults: an off-policy algorithm windows of 1,000 steps after 300; PPO windows of one
     rollout of ``n_steps`` (so each holds exactly one update) after its first rollout and
-    update (the first update compiles)."""
+    update (the first update compiles).
+
+    Also the trial's start-up, in CPU-seconds: building the env and the model and training
+    to the first window, less those steps at the windows' rate (the compile of the first
+    updates, mostly; the steps before learning starts cost less than a window's, so this
+    errs high). A trial pays it once, however early the scheduler stops it: in the study's
+    sac-nominal bracket about 5 CPU-s of each trial's, most of a trial stopped at its first
+    checkpoint."""
     os.environ.setdefault(  # as quadsweep.pipeline.trial binds a one-CPU trial, before JAX starts
         "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
     )
@@ -153,6 +167,7 @@ def measure_rate(
     from quadsweep.pipeline.train import build_model, make_env
 
     torch.set_num_threads(1)
+    t0 = time.process_time()
     model = build_model(spec, make_env(spec))
     model.set_logger(Logger(None, []))
     start = int(getattr(model, "learning_starts", 0))
@@ -173,7 +188,9 @@ def measure_rate(
     with on_one_cpu() if bind else contextlib.nullcontext():
         model.learn(total_timesteps=max(marks) + max(rollout, 1), callback=Clock(), progress_bar=False)
     clock = [marks[k] for k in sorted(marks)]
-    return steps / min(b - a for a, b in itertools.pairwise(clock))
+    per_step = min(b - a for a, b in itertools.pairwise(clock)) / steps
+    first = min(marks)
+    return 1.0 / per_step, max(0.0, clock[0] - t0 - first * per_step)
 
 
 def _evaluation_seconds(spec: TrialSpec) -> float:
@@ -203,6 +220,58 @@ def _evaluation_seconds(spec: TrialSpec) -> float:
     return (time.process_time() - t0) / len(conditions)
 
 
+def network_size(spec: TrialSpec) -> int:
+    """The parameters of a trial's actor and two critics, from its layers and observation: the
+    size its training cost per step grows with (between a fixed part and a matrix part)."""
+    from quadsweep.env.observations import observation_bounds
+
+    obs = len(observation_bounds(spec.obs, spec.train_condition)[0])
+
+    def dense(sizes: tuple[int, ...]) -> int:
+        return sum(a * b + b for a, b in itertools.pairwise(sizes))
+
+    return dense((obs, *spec.layers, 3)) + 2 * dense((obs + 3, *spec.layers, 1))
+
+
+class TrainingCost(NamedTuple):
+    """A trial's training CPU-seconds: a start-up, then per step a cost linear in its
+    :func:`network_size` between the two networks measured (the grid's smallest and largest
+    of an algorithm). Measured on the study's sac-nominal bracket, a step cost 0.74 ms plus
+    3e-5 ms per parameter, and a trial's start-up 5 CPU-s: pricing every trial at its
+    largest network's rate overstated the bill about twice."""
+
+    startup_s: float
+    small: tuple[int, float]  # (size, CPU-seconds per step)
+    large: tuple[int, float]
+
+    def seconds(self, spec: TrialSpec, steps: int) -> float:
+        if steps <= 0:
+            return 0.0
+        (p0, c0), (p1, c1) = self.small, self.large
+        c = c1 if p1 == p0 else c0 + (c1 - c0) * (network_size(spec) - p0) / (p1 - p0)
+        return self.startup_s + steps * max(c, min(c0, c1))
+
+
+def _measured_training(spec: TrialSpec, remeasure: bool) -> tuple[float, float, str]:
+    """(steps per CPU-second, start-up CPU-seconds, where from) of ``spec``, kept for the machine."""
+    found: dict[str, float] = {}
+
+    def run() -> float:
+        found["rate"], found["startup"] = measure_training(spec)
+        return found["rate"]
+
+    rate, source = machine_rates.measured(
+        machine_rates.training_key(spec), f"measured here on {spec.layers_text()}", run, remeasure
+    )
+    startup, _ = machine_rates.measured(
+        machine_rates.startup_key(spec),
+        "a trial's start-up",
+        lambda: found["startup"] if "startup" in found else measure_training(spec)[1],
+        remeasure,
+    )
+    return rate, startup, source
+
+
 def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool = False) -> Estimate:
     """The cost of running ``grid`` into ``out`` from where it stands. Rates and evaluation
     seconds measured here are kept for this machine (quadsweep.sweep.machine_rates) and reused by later
@@ -228,19 +297,23 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
         last = max(done, default=0)
         left.append((spec, spec.total_steps - last, (spec.checkpoints - len(done)) * conditions))
     rates: dict[tuple[str, str], tuple[float, str]] = {}
+    costs: dict[tuple[str, str], TrainingCost] = {}
     for key in sorted({(spec.algo, spec.backend) for spec, _, _ in left if not spec.is_baseline}):
         if key in history_rates:
-            rates[key] = (statistics.median(history_rates[key]), "this out dir's history")
+            rate = statistics.median(history_rates[key])
+            rates[key] = (rate, "this out dir's history")
+            costs[key] = TrainingCost(0.0, (0, 1.0 / rate), (0, 1.0 / rate))  # its start-ups are in it
             continue
-        largest = max(
-            (s for s, _, _ in left if (s.algo, s.backend) == key),
-            key=lambda s: (sum(s.layers), len(s.layers)),
-        )
-        rates[key] = machine_rates.measured(
-            machine_rates.training_key(largest),
-            f"measured here on {largest.layers_text()}",
-            lambda spec=largest: measure_rate(spec),
-            remeasure,
+        specs = [s for s, _, _ in left if (s.algo, s.backend) == key]
+        largest, smallest = max(specs, key=network_size), min(specs, key=network_size)
+        large_rate, startup, source = _measured_training(largest, remeasure)
+        small_rate = large_rate
+        if network_size(smallest) < network_size(largest):
+            small_rate, _, _ = _measured_training(smallest, remeasure)
+            source += f"; {small_rate:,.0f} on {smallest.layers_text()}, the others between by their size"
+        rates[key] = (large_rate, f"{source}; {startup:.1f} CPU-s of start-up a trial")
+        costs[key] = TrainingCost(
+            startup, (network_size(smallest), 1.0 / small_rate), (network_size(largest), 1.0 / large_rate)
         )
     if history_evals:
         eval_s = (statistics.median(history_evals), "this out dir's history")
@@ -259,16 +332,24 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
         eval_s = (0.0, "nothing left")
     cpus = grid.resources.cpus_per_trial
     concurrency = workers or grid.resources.workers or max(1, (os.cpu_count() or 1) // cpus)
-    # CPU-seconds per trial: training at its measured rate, and its evaluations
+    # CPU-seconds per trial: its start-up and training at its networks' cost, and its evaluations
+    startups = [
+        0.0 if spec.is_baseline or steps <= 0 else costs[spec.algo, spec.backend].startup_s
+        for spec, steps, _ in left
+    ]
     trial_seconds = [
-        (0.0 if spec.is_baseline else steps / rates[spec.algo, spec.backend][0]) + n_evals * eval_s[0]
+        (0.0 if spec.is_baseline else costs[spec.algo, spec.backend].seconds(spec, steps))
+        + n_evals * eval_s[0]
         for spec, steps, n_evals in left
     ]
     total_s = sum(trial_seconds)
     expected, share = None, None
     if grid.tune.scheduler == "asha":
+        # a trial pays its start-up however early it is stopped: only the rest is saved
         learned = [
-            (spec, s) for (spec, _, _), s in zip(left, trial_seconds, strict=True) if not spec.is_baseline
+            (spec, s - f)
+            for (spec, _, _), s, f in zip(left, trial_seconds, startups, strict=True)
+            if not spec.is_baseline
         ]
         if learned:
             checkpoints = int(statistics.median(spec.checkpoints for spec, _ in learned))

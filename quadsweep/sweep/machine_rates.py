@@ -70,13 +70,22 @@ def _key(kind: str, work: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def training_key(spec: TrialSpec) -> str:
-    """What a training rate depends on: the spec without what changes only how long it runs
-    or how it is judged."""
+def _training_work(spec: TrialSpec) -> dict:
+    """The spec without what changes only how long a trial runs or how it is judged."""
     work = spec.to_dict()
     for name in ("seed", "total_steps", "checkpoints", "eval", "identity", "study"):
         work.pop(name, None)
-    return _key("train", work)
+    return work
+
+
+def training_key(spec: TrialSpec) -> str:
+    """What a training rate depends on: :func:`_training_work`."""
+    return _key("train", _training_work(spec))
+
+
+def startup_key(spec: TrialSpec) -> str:
+    """What a trial's start-up (its env, its model, the compile of its first updates) depends on."""
+    return _key("startup", _training_work(spec))
 
 
 def evaluation_key(spec: TrialSpec) -> str:
