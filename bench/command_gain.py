@@ -34,7 +34,7 @@ from robust import OK, SHORT, _recipe_fields, judged, seed_spreads, select, sele
 
 sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
-from quadsweep.dashboards.tables import recipe_label  # noqa: E402
+from quadsweep.dashboards.recipes import recipe_label  # noqa: E402
 from quadsweep.env.conditions import Condition  # noqa: E402
 from quadsweep.env.params import get_preset  # noqa: E402
 from quadsweep.env.pid import make_controller  # noqa: E402

@@ -49,7 +49,7 @@ sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 
 import numpy as np  # noqa: E402
 
-from quadsweep.dashboards.tables import recipe_label  # noqa: E402
+from quadsweep.dashboards.recipes import recipe_label  # noqa: E402
 from quadsweep.env.allocation import desaturate  # noqa: E402
 from quadsweep.env.conditions import Condition, SeverityRange  # noqa: E402
 from quadsweep.env.params import CMD_LIMITS, get_preset  # noqa: E402
@@ -355,7 +355,7 @@ def _preset(spec: TrialSpec):
 
 
 def _recipe_fields(spec: TrialSpec) -> dict:
-    """What quadsweep.dashboards.tables.recipe_label reads besides the network: the training and the
+    """What quadsweep.dashboards.recipes.recipe_label reads besides the network: the training and the
     spec (its hash tells recipes apart)."""
     return {"train_condition": spec.train_condition, "spec_json": spec.canonical()}
 

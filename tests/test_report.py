@@ -16,8 +16,9 @@ from typer.testing import CliRunner
 
 from quadsweep.cli.app import app
 from quadsweep.dashboards.hiplot_app import create_app, experiment_uri
+from quadsweep.dashboards.recipes import recipe_label
 from quadsweep.dashboards.report import render_md, write_report
-from quadsweep.dashboards.tables import RULE, SELECTION_RULE, build_report, recipe_label, select_best
+from quadsweep.dashboards.tables import RULE, SELECTION_RULE, build_report, select_best
 from quadsweep.env.conditions import default_severity
 from quadsweep.env.params import get_preset
 from quadsweep.pipeline.clock import TrainTime
