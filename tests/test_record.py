@@ -59,17 +59,20 @@ def tree(out: Path) -> dict[str, str]:
     }
 
 
-@pytest.fixture
-def exported(small_sweep, tmp_path, monkeypatch):
-    """A copy of the shared sweep, its record, and the grid."""
-    monkeypatch.setenv("QUADSWEEP_CACHE_DIR", str(tmp_path / "cache"))
-    grid, clean = small_sweep
-    out = tmp_path / "out"
-    shutil.copytree(clean, out, ignore=shutil.ignore_patterns(".ray*", "ray_results"))
-    record = tmp_path / "records" / "small.record.zip"
-    done = cli("export", str(out), str(record))
-    assert done.exit_code == 0, done.output
-    return grid, out, record
+@pytest.fixture(scope="module")
+def exported(small_sweep, tmp_path_factory):
+    """A copy of the shared sweep, its record (exported once: no test changes either), and
+    the grid; the merged records' cache in a directory of the module's own."""
+    root = tmp_path_factory.mktemp("exported")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("QUADSWEEP_CACHE_DIR", str(root / "cache"))
+        grid, clean = small_sweep
+        out = root / "out"
+        shutil.copytree(clean, out, ignore=shutil.ignore_patterns(".ray*", "ray_results"))
+        record = root / "records" / "small.record.zip"
+        done = cli("export", str(out), str(record))
+        assert done.exit_code == 0, done.output
+        yield grid, out, record
 
 
 def test_a_merged_record_is_the_sweep_for_the_database_the_report_and_a_rerun(exported, tmp_path):
