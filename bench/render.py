@@ -218,6 +218,19 @@ def readme_table() -> str:
                 "verify",
             ]
         )
+    if (RESULTS / "firmware.json").exists():
+        f = result("firmware")["result"]
+        obj = f["arm_policy_object"]
+        rows.append(
+            [
+                "`sweep export-c`: the quickstart's network as C on the Cortex-M4 "
+                "([flying it](docs/firmware.md)): flash / RAM, instructions a call, against numpy",
+                f"{obj['text'] + obj['data']:,} B / {obj['data'] + obj['bss']:,} B, "
+                f"{f['instructions_per_call_mean']:,.0f} (est. {f['us_per_call_estimate'][0]:.0f}-"
+                f"{f['us_per_call_estimate'][1]:.0f} us at 168 MHz), {f['c_vs_numpy_max']:.1e}",
+                "firmware",
+            ]
+        )
     body = [[w, m, f"[`{name}`](docs/results/{name}.json)"] for w, m, name in rows]
     return _table(["what", "measured", "source"], body, "").rstrip() + "\n"
 
