@@ -223,7 +223,7 @@ def readme_table() -> str:
         obj = f["arm_policy_object"]
         rows.append(
             [
-                "`sweep export-c`: the quickstart's network as C on the Cortex-M4 "
+                "`sweep export-c`: the shipped TD3 64x64 err3 network as C on the Cortex-M4 "
                 "([flying it](docs/firmware.md)): flash / RAM, instructions a call, against numpy",
                 f"{obj['text'] + obj['data']:,} B / {obj['data'] + obj['bss']:,} B, "
                 f"{f['instructions_per_call_mean']:,.0f} (est. {f['us_per_call_estimate'][0]:.0f}-"
