@@ -1,13 +1,12 @@
 """The docs site's strict build can fail: CI and ``make docs`` build it with flags that let a
-warning (a broken link or anchor, a page outside the nav) abort the build, and a copy of the
-docs with one anchor broken does abort it."""
+warning (a broken link or anchor, a page outside the nav) abort the build, and a site with
+mkdocs.yml's settings and one anchor broken does abort it."""
 
 from __future__ import annotations
 
 import os
 import re
 import shlex
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -46,19 +45,28 @@ def test_ci_and_make_build_the_docs_with_the_same_flags_that_keep_warnings():
     assert not {"--quiet", "-q"} & set(ci)
 
 
-def test_the_docs_build_strictly_and_a_broken_anchor_fails_the_build(tmp_path):
-    done = build(ROOT, tmp_path / "site")
-    assert done.returncode == 0, done.stderr[-3000:]
-    copy = tmp_path / "copy"
-    shutil.copytree(ROOT / "docs", copy / "docs")
-    shutil.copy(ROOT / "mkdocs.yml", copy / "mkdocs.yml")
-    page = copy / "docs" / "reports.md"
-    page.write_text(page.read_text() + "\nSee [the tables](#a-heading-that-is-not-there).\n")
-    broken = build(copy, tmp_path / "site2")
+def small_site(root: Path, extra: str = "") -> Path:
+    """A two-page copy of the site with mkdocs.yml's own settings (its theme, extensions and
+    validation), ``extra`` appended to its second page: what the strict build does with a
+    warning, in seconds rather than the whole site's minute (CI builds the whole site too)."""
+    import yaml
+
+    config = yaml.safe_load((ROOT / "mkdocs.yml").read_text())
+    config["nav"] = [{"Home": "index.md"}, {"Reports": "reports.md"}]
+    (root / "docs").mkdir(parents=True)
+    (root / "docs" / "index.md").write_text("# Home\n\nSee [the reports](reports.md#the-tables).\n")
+    (root / "docs" / "reports.md").write_text("# Reports\n\n## The tables\n\nText.\n" + extra)
+    (root / "mkdocs.yml").write_text(yaml.safe_dump(config))
+    return root
+
+
+def test_a_broken_anchor_fails_the_strict_build_and_a_sound_site_passes(tmp_path):
+    sound = build(small_site(tmp_path / "sound"), tmp_path / "site")
+    assert sound.returncode == 0, sound.stderr[-3000:]
+    broken_site = small_site(tmp_path / "broken", "\nSee [the tables](#a-heading-that-is-not-there).\n")
+    broken = build(broken_site, tmp_path / "site2")
     assert broken.returncode != 0
-    assert re.search(r"no such anchor.*|anchor '#a-heading-that-is-not-there'", broken.stderr), broken.stderr[
-        -2000:
-    ]
+    assert "a-heading-that-is-not-there" in broken.stderr, broken.stderr[-2000:]
 
 
 def nav_pages(nav) -> set[str]:

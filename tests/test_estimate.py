@@ -268,4 +268,7 @@ def test_each_network_is_priced_between_the_smallest_and_largest_and_pays_its_st
     assert est.cpu_hours == pytest.approx((3 * 4.0 + sum(training)) / 3600)
     share = asha_expected_share(3, 1, 2, 4)
     assert est.expected_cpu_hours == pytest.approx((3 * 4.0 + share * sum(training)) / 3600)
-    assert "1,500 on 8" in est.rates[("td3", "sb3")][1]
+    assert (
+        "1,500 on 8" in est.rate_notes[("td3", "sb3")]
+        and "4.0 CPU-s of start-up" in est.rate_notes[("td3", "sb3")]
+    )

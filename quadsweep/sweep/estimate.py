@@ -105,6 +105,8 @@ class Estimate(NamedTuple):
     cpus_per_trial: int
     expected_cpu_hours: float | None = None  # under ASHA: the model's expected bill
     asha_share: float | None = None
+    # (algo, backend) -> how its other networks and its start-up are priced, where measured
+    rate_notes: dict[tuple[str, str], str] | None = None
 
 
 def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float], dict[str, dict]]:
@@ -298,6 +300,7 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
         left.append((spec, spec.total_steps - last, (spec.checkpoints - len(done)) * conditions))
     rates: dict[tuple[str, str], tuple[float, str]] = {}
     costs: dict[tuple[str, str], TrainingCost] = {}
+    notes: dict[tuple[str, str], str] = {}
     for key in sorted({(spec.algo, spec.backend) for spec, _, _ in left if not spec.is_baseline}):
         if key in history_rates:
             rate = statistics.median(history_rates[key])
@@ -307,11 +310,12 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
         specs = [s for s, _, _ in left if (s.algo, s.backend) == key]
         largest, smallest = max(specs, key=network_size), min(specs, key=network_size)
         large_rate, startup, source = _measured_training(largest, remeasure)
-        small_rate = large_rate
+        small_rate, note = large_rate, ""
         if network_size(smallest) < network_size(largest):
             small_rate, _, _ = _measured_training(smallest, remeasure)
-            source += f"; {small_rate:,.0f} on {smallest.layers_text()}, the others between by their size"
-        rates[key] = (large_rate, f"{source}; {startup:.1f} CPU-s of start-up a trial")
+            note = f"; {small_rate:,.0f} on {smallest.layers_text()}, the others between by their size"
+        rates[key] = (large_rate, source)
+        notes[key] = f"{note}; {startup:.1f} CPU-s of start-up a trial"
         costs[key] = TrainingCost(
             startup, (network_size(smallest), 1.0 / small_rate), (network_size(largest), 1.0 / large_rate)
         )
@@ -382,6 +386,7 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
         cpus_per_trial=cpus,
         expected_cpu_hours=expected,
         asha_share=share,
+        rate_notes=notes,
     )
 
 
@@ -394,7 +399,8 @@ def estimate_lines(grid: Grid, est: Estimate) -> list[str]:
         f"training steps left: {est.steps_left:,}",
     ]
     for (algo, backend), (rate, source) in sorted(est.rates.items()):
-        lines.append(f"  {algo} ({backend}): {rate:.0f} steps per CPU-second ({source})")
+        note = (est.rate_notes or {}).get((algo, backend), "")
+        lines.append(f"  {algo} ({backend}): {rate:.0f} steps per CPU-second ({source}){note}")
     lines.append(f"  evaluation: {est.eval_s[0]:.2f} s per checkpoint and test condition ({est.eval_s[1]})")
     bound = (
         " (an upper bound: the scheduler stops some trials early)" if grid.tune.scheduler != "none" else ""
