@@ -30,14 +30,14 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 bench: $(STAMP)
-	$(PY) bench/env.py
-	$(PY) bench/stl.py
-	$(PY) bench/evaluate.py
-	$(PY) bench/train.py
-	$(PY) bench/sweep.py
-	$(PY) bench/cli.py
-	$(PY) bench/pruning.py --quick
-	$(PY) bench/quality.py --quick
+	$(PY) -m bench.env
+	$(PY) -m bench.stl
+	$(PY) -m bench.evaluate
+	$(PY) -m bench.train
+	$(PY) -m bench.sweep
+	$(PY) -m bench.cli
+	$(PY) -m bench.pruning --quick
+	$(PY) -m bench.quality --quick
 
 run: $(STAMP)
 	$(VENV)/bin/sweep run $(RUN_GRID) --out $(RUN_OUT)
@@ -46,7 +46,7 @@ run: $(STAMP)
 # The reference pages from the code, then the site (strict: a broken link fails).
 docs: $(STAMP)
 	$(PY) -m quadsweep.cli.reference_docs docs
-	$(PY) bench/render.py
+	$(PY) -m bench.render
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 clean:

@@ -11,7 +11,7 @@ from its out dir: what it cost and how the store scaled, before the out dir can 
   ``driver.jsonl``); the driver's resident memory; disk per trial (results and training
   files).
 
-Usage: ``python bench/bracket.py OUT --time FILE [--time FILE ...] [--json] [--write PATH
+Usage: ``python -m bench.bracket OUT --time FILE [--time FILE ...] [--json] [--write PATH
 --bracket NAME --beside TEXT]``; the last line is one JSON object. ``--write`` keeps it in
 ``PATH`` (``docs/study/<bracket>.bracket.json``) with its provenance and no machine path.
 """
@@ -25,8 +25,7 @@ import statistics
 import time
 from pathlib import Path
 
-from common import report  # noqa: I001 (this folder's helper)
-
+from bench.common import report
 from quadsweep.store.database import open_readonly
 from quadsweep.store.outdir import OutDir
 
@@ -108,7 +107,7 @@ def main() -> None:
     if args.write is not None:
         kept = {
             "bracket": args.bracket,
-            "command": "python bench/bracket.py OUT " + " ".join("--time TIME" for _ in args.time),
+            "command": "python -m bench.bracket OUT " + " ".join("--time TIME" for _ in args.time),
             "recorded": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "beside": args.beside,
             "result": result,

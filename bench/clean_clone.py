@@ -4,7 +4,7 @@ Clones the repository's HEAD into an empty temporary directory, runs ``make inst
 then ``make test`` there, and reports the seconds of each and the suite's counts (passed,
 skipped, failed) from pytest's last line.
 
-Usage: ``python bench/clean_clone.py [--json] [--keep DIR]``; the last line is one JSON object.
+Usage: ``python -m bench.clean_clone [--json] [--keep DIR]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import report  # noqa: I001 (this folder's helper)
+from bench.common import report
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -2,7 +2,7 @@
 ``python -c pass``. Builds a one-trial out dir (PID2, no training) for the report and the
 status.
 
-Usage: ``python bench/cli.py [--json]``; the last line is one JSON object.
+Usage: ``python -m bench.cli [--json]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import report
+from bench.common import report
 
 SWEEP = [sys.executable, "-m", "quadsweep"]
 

@@ -14,7 +14,7 @@ easy and medium) under every test condition of the grid, beside PID2 on the same
 the median, minimum and maximum over seeds of the three OK columns and their sum, with
 rliable's IQM and 95% CI.
 
-Usage: ``python bench/command_gain.py --out DIR [--json] [--grid grids/robust-vehicle.yaml]
+Usage: ``python -m bench.command_gain --out DIR [--json] [--grid grids/robust-vehicle.yaml]
 [--gains 1,0.8,0.7,0.6,0.5] [--select-class medium] [--classes easy,medium] [--test-seed
 1000]``. ``--out`` is a trained sweep of the grid (``bench/robust.py --out DIR`` trains it);
 trials without evaluations are left out. The last line is one JSON object.
@@ -25,24 +25,21 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import yaml
-from robust import OK, SHORT, _recipe_fields, judged, seed_spreads, select, selection_conditions
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.dashboards.recipes import recipe_label  # noqa: E402
-from quadsweep.env.conditions import Condition  # noqa: E402
-from quadsweep.env.params import get_preset  # noqa: E402
-from quadsweep.env.pid import make_controller  # noqa: E402
-from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
-from quadsweep.pipeline.spec import EvalSpec, TrialSpec  # noqa: E402
-from quadsweep.pipeline.trial import checkpoint_controller, flying  # noqa: E402
-from quadsweep.store.database import read_rows  # noqa: E402
-from quadsweep.sweep.grid import parse_grid  # noqa: E402
+from bench.robust import OK, SHORT, _recipe_fields, judged, seed_spreads, select, selection_conditions
+from quadsweep.dashboards.recipes import recipe_label
+from quadsweep.env.conditions import Condition
+from quadsweep.env.params import get_preset
+from quadsweep.env.pid import make_controller
+from quadsweep.pipeline.evaluate import evaluate_controller
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+from quadsweep.pipeline.trial import checkpoint_controller, flying
+from quadsweep.store.database import read_rows
+from quadsweep.sweep.grid import parse_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,7 +9,7 @@ process CPU and wall time as a trial bills them (``quadsweep.pipeline.train.trai
 checkpoint work excluded), the threads the process ended with, and a hash of the trained
 parameters (the two must train the same network, bit for bit).
 
-Usage: ``python bench/cpu_binding.py [--json] [--grid G] [--algo td3] [--steps 96000]
+Usage: ``python -m bench.cpu_binding [--json] [--grid G] [--algo td3] [--steps 96000]
 [--repeats 3] [--concurrent 2] [--hyperparams '{"gradient_steps": 16}']``; the last line is
 one JSON object: the medians of each and of the per-repeat ratios (unbound over bound: above
 1, binding bills less).
@@ -21,12 +21,9 @@ import argparse
 import json
 import os
 import statistics
-import sys
 
-import training_run  # noqa: I001 (this folder's helpers, before it leaves the path)
-from common import report
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+from bench import training_run
+from bench.common import report
 
 
 def run(args: argparse.Namespace, bind: bool) -> list[dict]:

@@ -20,7 +20,7 @@ Timed, each once (the machine may be shared; quote ratios within one run):
 - ``dashboard_s``: the dashboard's rows (``dashboard_rows``) and its HiPlot experiment;
 - ``db_mb`` against ``parquet_mb``.
 
-Usage: ``python bench/db.py [--json] [--trials 320] [--checkpoints 30] [--source DIR]
+Usage: ``python -m bench.db [--json] [--trials 320] [--checkpoints 30] [--source DIR]
 [--out DIR] [--layout compacted|per-checkpoint] [--seeds]``; the last line is one JSON object.
 ``--seeds``: the trials are one recipe's over as many seeds, the shape of a held-out seed
 study (1 recipe x 320 seeds x 30 checkpoints x 2 conditions), whose report computes the seed
@@ -38,18 +38,16 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
-import pyarrow as pa  # noqa: E402
-import pyarrow.compute as pc  # noqa: E402
-import pyarrow.parquet as pq  # noqa: E402
-
-from quadsweep.dashboards.hiplot_app import build_experiment, dashboard_rows  # noqa: E402
-from quadsweep.dashboards.report import write_report  # noqa: E402
-from quadsweep.pipeline.spec import EvalSpec, TrialSpec  # noqa: E402
-from quadsweep.pipeline.trial import run_trial  # noqa: E402
-from quadsweep.store import results as R  # noqa: E402
-from quadsweep.store.database import db_path, ingest  # noqa: E402
+from quadsweep.dashboards.hiplot_app import build_experiment, dashboard_rows
+from quadsweep.dashboards.report import write_report
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+from quadsweep.pipeline.trial import run_trial
+from quadsweep.store import results as R
+from quadsweep.store.database import db_path, ingest
 
 CONDITIONS = ("nominal", "motor_failure")
 

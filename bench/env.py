@@ -1,7 +1,7 @@
 """Benchmark of env/: one gymnasium step, the 100 x 20 s PID2 rollout (nominal and under wind,
 in the same run), compiled vs reference.
 
-Usage: ``python bench/env.py [--json]``; the last line is one JSON object.
+Usage: ``python -m bench.env [--json]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import time
 
 import gymnasium as gym
 import numpy as np
-from common import best_of, report
 
+from bench.common import best_of, report
 from quadsweep.env import ENV_ID, reference
 from quadsweep.env.params import get_preset
 from quadsweep.env.pid import PIDController

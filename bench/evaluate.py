@@ -1,24 +1,20 @@
 """Benchmark of one checkpoint's evaluation: 100 queries x one condition (20 s each) for a
 64x64x64x64 MLP policy, including policy inference, simulation and STL.
 
-Usage: ``python bench/evaluate.py [--json]``; the last line is one JSON object.
+Usage: ``python -m bench.evaluate [--json]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import best_of, report  # noqa: I001 (this folder's helper, before it leaves the path)
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.pipeline.evaluate import evaluate_controller, load_policy  # noqa: E402
-from quadsweep.pipeline.spec import EvalSpec, TrialSpec  # noqa: E402
-from quadsweep.pipeline.train import build_model, make_env  # noqa: E402
+from bench.common import best_of, report
+from quadsweep.pipeline.evaluate import evaluate_controller, load_policy
+from quadsweep.pipeline.spec import EvalSpec, TrialSpec
+from quadsweep.pipeline.train import build_model, make_env
 
 
 def main() -> None:

@@ -16,7 +16,7 @@ With ``--sweep DIR`` (a sweep's out dir with its checkpoints), it also measures 
 checkpoint's coupling and gives its Spearman correlation with the share of overshoot and
 offset violations (100 - OK) under nominal: whether coupling explains the "spikes".
 
-Usage: ``python bench/falsify.py [--json] [--network PATH.zip] [--budget 2000] [--seeds 5]
+Usage: ``python -m bench.falsify [--json] [--network PATH.zip] [--budget 2000] [--seeds 5]
 [--sweep DIR [--coupling-only]] [--out DIR]``; the last line is one JSON object.
 """
 
@@ -25,19 +25,16 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from quadsweep.env.pid import make_controller  # noqa: E402
-from quadsweep.pipeline.coupling import coupling_metrics  # noqa: E402
-from quadsweep.pipeline.evaluate import evaluate_once  # noqa: E402
-from quadsweep.pipeline.falsify import (  # noqa: E402
+from quadsweep.env.pid import make_controller
+from quadsweep.pipeline.coupling import coupling_metrics
+from quadsweep.pipeline.evaluate import evaluate_once
+from quadsweep.pipeline.falsify import (
     falsify,
     objective_of,
     replay,
@@ -45,12 +42,12 @@ from quadsweep.pipeline.falsify import (  # noqa: E402
     worst_case_dict,
     write_worst_case,
 )
-from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
-from quadsweep.pipeline.trial import checkpoint_controller, run_trial, stored_reports  # noqa: E402
-from quadsweep.stl.observers import CLAUSES, plateau_margins  # noqa: E402
-from quadsweep.store import schema as S  # noqa: E402
-from quadsweep.store.database import read_rows  # noqa: E402
-from quadsweep.sweep.grid import load_grid  # noqa: E402
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.trial import checkpoint_controller, run_trial, stored_reports
+from quadsweep.stl.observers import CLAUSES, plateau_margins
+from quadsweep.store import schema as S
+from quadsweep.store.database import read_rows
+from quadsweep.sweep.grid import load_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 CONDITIONS = ("nominal", "wind")

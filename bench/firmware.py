@@ -15,7 +15,7 @@ the Crazyflie's Cortex-M4.
   estimate of microseconds at 168 MHz (one instruction a cycle, and two: flash wait states
   and FPU latencies lie between) against the 2 ms of a 500 Hz loop.
 
-Usage: ``python bench/firmware.py [--json]``; the last line is one JSON object.
+Usage: ``python -m bench.firmware [--json]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from common import report  # noqa: I001 (this folder's helper)
 
+from bench.common import report
 from quadsweep.env.observations import observation_bounds
 from quadsweep.env.params import CMD_LIMITS
 from quadsweep.env.policy import PolicyController

@@ -5,7 +5,7 @@ penalty, a mixture, gamma), judged at their final checkpoint on 50 validation qu
 (eval seed 0), nominal and under wind, with the chatter. A diagnostic of where training
 breaks, not a quality claim: one seed, no selection, no test queries.
 
-Usage: ``python bench/gust_training.py [--json] [--out DIR] [--variants "a;b;..."]`` (names hold commas, so
+Usage: ``python -m bench.gust_training [--json] [--out DIR] [--variants "a;b;..."]`` (names hold commas, so
 ``;`` separates them); the last
 line is one JSON object. ``--out`` keeps (and resumes) the trials.
 """
@@ -14,17 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-
-from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
-from quadsweep.pipeline.trial import run_trial  # noqa: E402
-from quadsweep.store.results import read_evaluations  # noqa: E402
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.trial import run_trial
+from quadsweep.store.results import read_evaluations
 
 RECIPE = {
     "algo": "td3",

@@ -30,7 +30,7 @@ Tune's) and start order, two workers, each checkpoint costing its trial's
 fraction is its start order's draw, and whether the full grid's best (on the validation
 queries) survives. The order of ``tune.seed`` 0 is the one the measured run had.
 
-Usage: ``python bench/pruning.py [--json] [--quick] [--grid G] [--seed N]
+Usage: ``python -m bench.pruning [--json] [--quick] [--grid G] [--seed N]
 [--stopping GRACE:REDUCTION:RANK|median:GRACE:RANK,...] [--keep DIR | --replay DIR
 [--orders N]]``; the last line is one JSON object.
 """
@@ -43,25 +43,21 @@ import dataclasses
 import heapq
 import json
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 from typing import NamedTuple
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
+import duckdb
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-import duckdb  # noqa: E402
-
-from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
-from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
-from quadsweep.pipeline.trial import checkpoint_controller  # noqa: E402
-from quadsweep.store import schema as S  # noqa: E402
-from quadsweep.store.database import open_readonly  # noqa: E402
-from quadsweep.sweep.estimate import estimate  # noqa: E402
-from quadsweep.sweep.grid import Grid, load_grid, parse_grid  # noqa: E402
-from quadsweep.sweep.orchestrate import make_scheduler, run_sweep, scheduling_order, tune_metrics  # noqa: E402
+from bench.common import report
+from quadsweep.pipeline.evaluate import evaluate_controller
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.trial import checkpoint_controller
+from quadsweep.store import schema as S
+from quadsweep.store.database import open_readonly
+from quadsweep.sweep.estimate import estimate
+from quadsweep.sweep.grid import Grid, load_grid, parse_grid
+from quadsweep.sweep.orchestrate import make_scheduler, run_sweep, scheduling_order, tune_metrics
 
 TEST_SEED = 1000
 PAPER_GRID = Path(__file__).resolve().parent.parent / "grids" / "paper.yaml"

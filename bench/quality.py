@@ -7,7 +7,7 @@ robustness comparison, under the others the grid tests. Printed per recipe: the 
 minimum and maximum over seeds of the three OK columns and chatter, the median
 ``train_wall_s`` (one core per trial), and whether the median reaches the target.
 
-Usage: ``python bench/quality.py [--json] [--quick] [--grid grids/paper-level.yaml]
+Usage: ``python -m bench.quality [--json] [--quick] [--grid grids/paper-level.yaml]
 [--model paper|original] [--algo td3 ...] [--obs err3 ...] [--train-condition nominal ...]
 [--seeds 5] [--workers W] [--out DIR] [--backend sb3|sbx] [--updates N]``; the last line is
 one JSON object. ``--backend`` trains with the other backend, ``--updates N`` makes the
@@ -23,24 +23,21 @@ import argparse
 import dataclasses
 import json
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 
 import yaml
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.dashboards.tables import build_report  # noqa: E402
-from quadsweep.env.conditions import Condition  # noqa: E402
-from quadsweep.pipeline.algorithms import OFF_POLICY  # noqa: E402
-from quadsweep.pipeline.evaluate import evaluate_controller  # noqa: E402
-from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
-from quadsweep.pipeline.trial import checkpoint_controller  # noqa: E402
-from quadsweep.store import schema as S  # noqa: E402
-from quadsweep.store.database import open_readonly  # noqa: E402
-from quadsweep.sweep.grid import parse_grid  # noqa: E402
-from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
+from quadsweep.dashboards.tables import build_report
+from quadsweep.env.conditions import Condition
+from quadsweep.pipeline.algorithms import OFF_POLICY
+from quadsweep.pipeline.evaluate import evaluate_controller
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.trial import checkpoint_controller
+from quadsweep.store import schema as S
+from quadsweep.store.database import open_readonly
+from quadsweep.sweep.grid import parse_grid
+from quadsweep.sweep.orchestrate import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the level, nominal

@@ -4,7 +4,7 @@ CLI (``sweep run``, then ``sweep report``), timed end to end, and the report's b
 on fresh test queries (``sweep report --test-seed``), with PID2 on the same queries. Each
 seed's selected checkpoint is printed too, and whether the rule admits it.
 
-Usage: ``python bench/quickstart.py [--json] [--grid grids/quickstart.yaml] [--out DIR]
+Usage: ``python -m bench.quickstart [--json] [--grid grids/quickstart.yaml] [--out DIR]
 [--test-seed 1000]``; the last line is one JSON object. Without ``--out`` a temporary
 directory is used (a kept one is resumed: its wall time is then not the front door's).
 """
@@ -19,10 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.dashboards.tables import RULE, build_report  # noqa: E402
-from quadsweep.store import schema as S  # noqa: E402
+from quadsweep.dashboards.tables import RULE, build_report
+from quadsweep.store import schema as S
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = Path(sys.executable).parent / "sweep"

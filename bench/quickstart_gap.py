@@ -13,7 +13,7 @@ final checkpoints again with this tree's evaluator (the trees draw their evaluat
 differently). Two runs are compared with ``--compare A.json B.json``: a Mann-Whitney rank
 test per OK column and on their sum, and the IQM with 95% stratified-bootstrap CIs (rliable).
 
-Usage: ``python bench/quickstart_gap.py [--tree DIR] [--seeds 8] [--out DIR] [--json]``, or
+Usage: ``python -m bench.quickstart_gap [--tree DIR] [--seeds 8] [--out DIR] [--json]``, or
 ``--rejudge RUN.json OUT``, or ``--compare OLD.json NEW.json``; the last line is one JSON
 object.
 """
@@ -26,7 +26,6 @@ import sys
 import time
 from pathlib import Path
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]  # bench/env.py is not the env package
 COLUMNS = ("ok_rise", "ok_offset", "ok_overshoot")
 
 

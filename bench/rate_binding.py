@@ -6,7 +6,7 @@ machine state. On an otherwise idle machine the threads of JAX's and torch's poo
 the idle core when unbound, and the process's CPU clock bills it; a one-CPU trial in a sweep
 has no idle core.
 
-Usage: ``python bench/rate_binding.py [--json] [--repeats 3] [--algo td3 ...]``; the last
+Usage: ``python -m bench.rate_binding [--json] [--repeats 3] [--algo td3 ...]``; the last
 line is one JSON object: per algorithm, the median steps per CPU-second of each and the
 median of the per-repeat ratios (bound over unbound: above 1, binding bills less CPU).
 """
@@ -15,14 +15,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.sweep.estimate import measure_rate  # noqa: E402
-from quadsweep.sweep.grid import load_grid  # noqa: E402
+from bench.common import report
+from quadsweep.sweep.estimate import measure_rate
+from quadsweep.sweep.grid import load_grid
 
 GRID = "grids/paper-fast.yaml"
 ALGOS = ("ppo", "sac", "td3", "ddpg")

@@ -2,7 +2,7 @@
 ``docs/results/<name>.json`` with where it came from. The docs' tables are rendered from
 these files (``bench/render.py``), so that a figure is stated once.
 
-Usage: ``python bench/record.py NAME [--beside TEXT] -- python bench/X.py --json ...``
+Usage: ``python -m bench.record NAME [--beside TEXT] -- python -m bench.X.py --json ...``
 
 The file holds ``result`` (the benchmark's object) and its provenance: the command, the
 commit and the tracked files changed since it (``changed``, ``dirty`` if any; the docs and
@@ -61,7 +61,7 @@ def write_result(name: str, record: dict) -> Path:
 
 def main() -> None:
     if "--" not in sys.argv:
-        sys.exit("usage: python bench/record.py NAME [--beside TEXT] -- COMMAND ...")
+        sys.exit("usage: python -m bench.record NAME [--beside TEXT] -- COMMAND ...")
     split = sys.argv.index("--")
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("name", help="the result file's name: docs/results/NAME.json")

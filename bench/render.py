@@ -7,7 +7,7 @@ fills each block from the table function of the same ID. ``make docs`` runs it;
 ``tests/test_figures.py`` fails when a block is stale or when a table of the README or of
 ``docs/benchmarks.md`` states a figure that no result file holds.
 
-Usage: ``python bench/render.py [--check]`` (``--check``: exit 1 if a page would change).
+Usage: ``python -m bench.render [--check]`` (``--check``: exit 1 if a page would change).
 """
 
 from __future__ import annotations
@@ -859,7 +859,7 @@ def _brackets() -> list[dict]:
 def _brackets_source(kept: list[dict]) -> str:
     beside = "; ".join(f"{b['bracket']}: {b['beside']}" for b in kept)
     return (
-        f"Source: `docs/study/*.bracket.json`; `python bench/bracket.py OUT --time TIME`. Beside: {beside}."
+        f"Source: `docs/study/*.bracket.json`; `python -m bench.bracket OUT --time TIME`. Beside: {beside}."
     )
 
 

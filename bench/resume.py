@@ -7,25 +7,21 @@ of its training time (the goal: at most 10%), and the disk of the largest state 
 only the latest is kept). ``--steps`` shortens the trial (the share grows with the buffer:
 the recipe's own length is the figure).
 
-Usage: ``python bench/resume.py [--json] [--steps N]``; the last line is one JSON object.
+Usage: ``python -m bench.resume [--json] [--steps N]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-import quadsweep.pipeline.train as T  # noqa: E402
-from quadsweep.store.outdir import resume_files  # noqa: E402
-from quadsweep.sweep.grid import load_grid  # noqa: E402
+import quadsweep.pipeline.train as T
+from bench.common import report
+from quadsweep.store.outdir import resume_files
+from quadsweep.sweep.grid import load_grid
 
 GRID = Path(__file__).resolve().parent.parent / "grids" / "quickstart.yaml"
 

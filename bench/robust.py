@@ -14,7 +14,7 @@ same over its own seeds alone (``seeds_ceiling_ok_sum``). Every column also
 comes per axis (roll, pitch, yaw), with the share of samples where the altitude loop's thrust
 and motor 1 were at their caps. The last line is one JSON object.
 
-Usage: ``python bench/robust.py [--json] [--grid grids/robust.yaml] [--seeds N] [--out DIR]
+Usage: ``python -m bench.robust [--json] [--grid grids/robust.yaml] [--seeds N] [--out DIR]
 [--workers W] [--test-seed 1000] [--query-class easy] [--curves N] [--fly ALLOCATION]``. ``--out`` keeps (and
 resumes) the sweep; ``--query-class medium`` judges the same checkpoints on harder test
 queries; ``--curves N`` also tests every selected checkpoint at N severities from 0 to 1.5x
@@ -38,39 +38,35 @@ import argparse
 import dataclasses
 import json
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import yaml
-from quality import OK, spread  # noqa: I001 (this folder's helper, before it leaves the path)
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-import numpy as np  # noqa: E402
-
-from quadsweep.dashboards.recipes import recipe_label  # noqa: E402
-from quadsweep.env.allocation import desaturate  # noqa: E402
-from quadsweep.env.conditions import Condition, SeverityRange  # noqa: E402
-from quadsweep.env.params import CMD_LIMITS, get_preset  # noqa: E402
-from quadsweep.env.pid import make_controller  # noqa: E402
-from quadsweep.pipeline.evaluate import controller_for, evaluate_controller  # noqa: E402
-from quadsweep.pipeline.spec import TrialSpec  # noqa: E402
-from quadsweep.pipeline.train import make_env  # noqa: E402
-from quadsweep.pipeline.trial import checkpoint_controller, flying  # noqa: E402
-from quadsweep.pipeline.windows import fly_training_env, training_shares  # noqa: E402
-from quadsweep.stl.observers import (  # noqa: E402
+from bench.quality import OK, spread
+from quadsweep.dashboards.recipes import recipe_label
+from quadsweep.env.allocation import desaturate
+from quadsweep.env.conditions import Condition, SeverityRange
+from quadsweep.env.params import CMD_LIMITS, get_preset
+from quadsweep.env.pid import make_controller
+from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.train import make_env
+from quadsweep.pipeline.trial import checkpoint_controller, flying
+from quadsweep.pipeline.windows import fly_training_env, training_shares
+from quadsweep.stl.observers import (
     OFFSET_VIOLATIONS,
     OVERSHOOT_VIOLATIONS,
     RISING_NOT_REACHED,
     RISING_REACHED,
     table_columns,
 )
-from quadsweep.store import schema as S  # noqa: E402
-from quadsweep.store.database import read_rows  # noqa: E402
-from quadsweep.store.outdir import OutDir  # noqa: E402
-from quadsweep.sweep.grid import parse_grid  # noqa: E402
-from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
+from quadsweep.store import schema as S
+from quadsweep.store.database import read_rows
+from quadsweep.store.outdir import OutDir
+from quadsweep.sweep.grid import parse_grid
+from quadsweep.sweep.orchestrate import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 IN_RANGE = "desaturate-in-range"  # --fly: the desaturating shift within the action's range

@@ -4,7 +4,7 @@ steps per CPU-second of each algorithm at ``grids/paper-fast.yaml``'s settings (
 the ratio is of one machine state. Each pair's networks are compared too: the same numbers
 to the bit, or the benchmark fails.
 
-Usage: ``python bench/sbx_step.py [--json] [--repeats 3] [--algo ppo ...]``; the last line
+Usage: ``python -m bench.sbx_step [--json] [--repeats 3] [--algo ppo ...]``; the last line
 is one JSON object: per algorithm, the median steps per CPU-second of each and the median of
 the per-repeat ratios.
 """
@@ -14,23 +14,21 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import sys
 import time
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
+from bench.common import report
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
 os.environ.setdefault(  # one thread, as a trial of one CPU runs (quadsweep.pipeline.trial)
     "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 )
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from stable_baselines3.common.logger import Logger  # noqa: E402
+import jax
+import numpy as np
+import torch
+from stable_baselines3.common.logger import Logger
 
-from quadsweep.pipeline.train import build_model, make_env  # noqa: E402
-from quadsweep.sweep.grid import load_grid  # noqa: E402
+from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.sweep.grid import load_grid
 
 GRID = "grids/paper-fast.yaml"
 ALGOS = ("ppo", "sac", "td3", "ddpg")

@@ -2,30 +2,26 @@
 
 The fast evaluator, the reference evaluator and RTAMT (on equivalent G/F formulas) in one
 run, with ratios; and the time per sample when every window grows 10x (it should stay flat).
-Usage: ``python bench/stl.py [--json]``; the last line is one JSON object.
+Usage: ``python -m bench.stl [--json]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
-from common import best_of, report  # noqa: I001 (this folder's helper, before it leaves the path)
-
 # Keep this folder off the import path (bench/env.py is named like the env package).
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from quadsweep.env.pid import PIDController  # noqa: E402
-from quadsweep.env.queries import sample_queries  # noqa: E402
-from quadsweep.env.rollout import rollout  # noqa: E402
-from quadsweep.stl.fast import CompiledSpec  # noqa: E402
-from quadsweep.stl.observers import SPEC_PATH, observe, observer_params  # noqa: E402
-from quadsweep.stl.parser import load_spec, parse_formula  # noqa: E402
-from quadsweep.stl.reference import evaluate_reference  # noqa: E402
-from quadsweep.stl.signals import TraceBatch  # noqa: E402
+from bench.common import best_of, report
+from quadsweep.env.pid import PIDController
+from quadsweep.env.queries import sample_queries
+from quadsweep.env.rollout import rollout
+from quadsweep.stl.fast import CompiledSpec
+from quadsweep.stl.observers import SPEC_PATH, observe, observer_params
+from quadsweep.stl.parser import load_spec, parse_formula
+from quadsweep.stl.reference import evaluate_reference
+from quadsweep.stl.signals import TraceBatch
 
 GF_OURS = "G[25,50](abs(x - q) < 0.02) & F[0,50](abs(x - q) < 0.01)"
 GF_RTAMT = "always[25,50](abs(x - q) < 0.02) and eventually[0,50](abs(x - q) < 0.01)"

@@ -26,7 +26,7 @@ whole grid would cost.
 - **The dry run.** ``sweep run grids/paper-fast.yaml --dry-run``'s expected bill, priced
   before the run, beside the projection.
 
-Usage: ``python bench/study.py [--json] [--fraction 8] [--seed 0] [--out DIR] [--workers W]
+Usage: ``python -m bench.study [--json] [--fraction 8] [--seed 0] [--out DIR] [--workers W]
 [--test-seed 1000]``; the last line is one JSON object. About 1/7 of the grid's expected
 bill: hours on a 2-core machine (``--out`` keeps and resumes the sweep).
 """
@@ -39,24 +39,20 @@ import json
 import math
 import random
 import resource
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from quality import OK, ROOT, on_test_queries  # noqa: I001 (this folder's helper, before it leaves the path)
+import numpy as np
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-import numpy as np  # noqa: E402
-
-from quadsweep.dashboards.tables import build_report, select_best  # noqa: E402
-from quadsweep.env.conditions import Condition  # noqa: E402
-from quadsweep.store.database import open_readonly  # noqa: E402
-from quadsweep.store.results import evaluated_steps  # noqa: E402
-from quadsweep.sweep.estimate import asha_expected_share, estimate  # noqa: E402
-from quadsweep.sweep.grid import Grid, load_grid  # noqa: E402
-from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
+from bench.quality import OK, ROOT, on_test_queries
+from quadsweep.dashboards.tables import build_report, select_best
+from quadsweep.env.conditions import Condition
+from quadsweep.store.database import open_readonly
+from quadsweep.store.results import evaluated_steps
+from quadsweep.sweep.estimate import asha_expected_share, estimate
+from quadsweep.sweep.grid import Grid, load_grid
+from quadsweep.sweep.orchestrate import run_sweep
 
 GRID = ROOT / "grids" / "paper-fast.yaml"
 # The paper's best rows (selected on its test queries; published-tables.md), OK rise / offset / overshoot.

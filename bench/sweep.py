@@ -1,7 +1,7 @@
 """Benchmark of the sweep: per-trial orchestration overhead (Ray start, trial start, ingest)
 for a grid of tiny trials, and the speed-up of the same 4-trial grid with 2 workers over 1.
 
-Usage: ``python bench/sweep.py [--json]``; the last line is one JSON object.
+Usage: ``python -m bench.sweep [--json]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -13,14 +13,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.store.database import ingest, open_readonly  # noqa: E402
-from quadsweep.sweep.grid import parse_grid  # noqa: E402
-from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
-from quadsweep.sweep.runtime import ray_runtime  # noqa: E402
+from bench.common import report
+from quadsweep.store.database import ingest, open_readonly
+from quadsweep.sweep.grid import parse_grid
+from quadsweep.sweep.orchestrate import run_sweep
+from quadsweep.sweep.runtime import ray_runtime
 
 
 def grid(name: str, steps: int, seeds: int, queries: int) -> dict:

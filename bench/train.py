@@ -1,26 +1,22 @@
 """Benchmark of the environment's overhead in training: SAC steps/s on our env over SAC
 steps/s on a zero-cost env with the same spaces, both measured in the same run.
 
-Usage: ``python bench/train.py [--json] [--steps N]``; the last line is one JSON object.
+Usage: ``python -m bench.train [--json] [--steps N]``; the last line is one JSON object.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import SAC
+from stable_baselines3.common.logger import Logger
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from stable_baselines3 import SAC  # noqa: E402
-from stable_baselines3.common.logger import Logger  # noqa: E402
-
-from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv  # noqa: E402
+from bench.common import report
+from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
 
 
 class ZeroCostEnv(gym.Env):

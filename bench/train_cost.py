@@ -6,7 +6,7 @@ for its own ``total_steps``) in a fresh process bound to a CPU of its own, as a 
 CPU-seconds of separate runs apart; by turns, each grid's runs meet the same machine
 states, and so the ratios between grids are of one run.
 
-Usage: ``python bench/train_cost.py --grid A --grid B ... [--json] [--algo td3]
+Usage: ``python -m bench.train_cost --grid A --grid B ... [--json] [--algo td3]
 [--repeats 2] [--concurrent 2]``; the last line is one JSON object: per grid, the median
 training CPU-s and wall s of its runs and each run's, and the median over turns of each
 grid's CPU over the first grid's.
@@ -16,12 +16,9 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 
-import training_run
-from common import report  # noqa: I001 (this folder's helpers, before it leaves the path)
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
+from bench import training_run
+from bench.common import report
 
 
 def run_at_once(grid: str, algo: str, concurrent: int) -> list[dict]:

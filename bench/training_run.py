@@ -8,7 +8,7 @@ The trial is one of a grid's (``--trial ID``, else the first of ``--algo``), tra
 its own ``total_steps`` or ``--steps``, with ``--hyperparams`` (JSON) over its own; the
 learning-rate schedule runs to the steps trained.
 
-Usage: ``python bench/training_run.py --grid G [--trial ID | --algo td3] [--steps N]
+Usage: ``python -m bench.training_run --grid G [--trial ID | --algo td3] [--steps N]
 [--hyperparams JSON] [--bind]``; prints one JSON object: ``cpu_s``, ``wall_s``, ``steps``,
 ``threads`` (at the end), ``params`` (a hash of the trained parameters), ``cpus``.
 """
@@ -73,14 +73,14 @@ def command(grid: str, *, trial: str | None = None, algo: str = "td3", steps: in
             hyperparams: str = "{}", bind: bool = False) -> list[str]:  # fmt: skip
     """The command line that runs :func:`train_once` in a fresh process."""
     return [
-        sys.executable, __file__, "--grid", grid, "--algo", algo, "--steps", str(steps),
+        sys.executable, "-m", "bench.training_run", "--grid", grid, "--algo", algo, "--steps", str(steps),
         "--hyperparams", hyperparams, *(["--trial", trial] if trial else []), *(["--bind"] if bind else []),
     ]  # fmt: skip
 
 
 def run_at_once(command: list[str], count: int) -> list[dict]:
     """``count`` processes of ``command`` at once; the JSON object each printed last."""
-    procs = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(count)]
+    procs = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True, cwd=ROOT) for _ in range(count)]
     found = []
     for proc in procs:
         stdout, _ = proc.communicate()
@@ -91,7 +91,6 @@ def run_at_once(command: list[str], count: int) -> list[dict]:
 
 
 def main() -> None:
-    sys.path[:] = [p for p in sys.path if not p.endswith("bench")]  # this folder's scripts shadow nothing
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--grid", required=True)
     parser.add_argument("--trial", default=None)

@@ -23,29 +23,24 @@ Reported per recipe: ms and MFLOP per gradient step, the achieved GFLOP/s, its s
 peak, the floor, and the floor's share of the measured step (what the products alone
 explain; the rest is elementwise work, normalisation, sampling and dispatch).
 
-Usage: ``python bench/update_cost.py [--json] [--grid G ...] [--algo A ...] [--steps 240]``;
+Usage: ``python -m bench.update_cost [--json] [--grid G ...] [--algo A ...] [--steps 240]``;
 the last line is one JSON object.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import yaml
 
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.pipeline.algorithms import OFF_POLICY, algorithm  # noqa: E402
-from quadsweep.pipeline.train import build_model, make_env  # noqa: E402
-from quadsweep.pipeline.update_flops import Product, Shapes, products, update_flops  # noqa: E402
-from quadsweep.sweep.cpus import on_one_cpu  # noqa: E402
-from quadsweep.sweep.grid import parse_grid  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import report  # noqa: E402
+from bench.common import report
+from quadsweep.pipeline.algorithms import OFF_POLICY, algorithm
+from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.pipeline.update_flops import Product, Shapes, products, update_flops
+from quadsweep.sweep.cpus import on_one_cpu
+from quadsweep.sweep.grid import parse_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_GRIDS = ("modern-algos", "modern-algos-fast", "td3-minute", "td3-minute-batch128")

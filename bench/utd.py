@@ -9,7 +9,7 @@ batch of 256): gradient steps per env step 1, 1/2, 1/4 (``gradient_steps`` 8, 4,
 same seeds in one sweep's out dir (their trial ids differ by their hyperparameters), so
 their CPU-seconds are measured side by side on the same machine.
 
-Usage: ``python bench/utd.py [--json] [--algo td3 --algo sac] [--setting "1/4 @ 256" ...]
+Usage: ``python -m bench.utd [--json] [--algo td3 --algo sac] [--setting "1/4 @ 256" ...]
 [--seeds 5] [--out DIR] [--workers 2] [--test-seed 1000]``; the last line is one JSON object:
 per algorithm and setting, the median [min, max] and IQM of the three OK columns and chatter on test queries,
 and the median and total ``train_cpu_s`` per seed.
@@ -20,19 +20,15 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 
-from quality import COLUMNS, OK, ROOT, SHORT, load, on_test_queries, spread  # noqa: I001 (this folder's helper, before it leaves the path)
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.dashboards.tables import build_report  # noqa: E402
-from quadsweep.env.conditions import Condition  # noqa: E402
-from quadsweep.store.database import open_readonly  # noqa: E402
-from quadsweep.sweep.grid import parse_grid  # noqa: E402
-from quadsweep.sweep.orchestrate import run_sweep  # noqa: E402
+from bench.quality import COLUMNS, OK, ROOT, SHORT, load, on_test_queries, spread
+from quadsweep.dashboards.tables import build_report
+from quadsweep.env.conditions import Condition
+from quadsweep.store.database import open_readonly
+from quadsweep.sweep.grid import parse_grid
+from quadsweep.sweep.orchestrate import run_sweep
 
 TRAIN_FREQ = 8
 # (label, gradient_steps per TRAIN_FREQ env steps, batch size), the cheapest first: a run

@@ -10,7 +10,7 @@ sampler's other states at 10%), per controller:
 - the largest box verified: the box scaled about its centre by 2^k (k from -3 to 3), the
   largest scale at which each clause is verified whole (split 1).
 
-Usage: ``python bench/verify.py [--json] [--controller pid2 --controller PATH.zip ...]
+Usage: ``python -m bench.verify [--json] [--controller pid2 --controller PATH.zip ...]
 [--split 64] [--budget 300]``; the last line is one JSON object keyed by controller. The
 default controllers: PID1, PID2 and ``examples/controllers/td3-64x64-err3.zip``, a
 paper-level TD3 network (``grids/quickstart.yaml``'s seed 0 at 180k steps, the report's
@@ -22,16 +22,12 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 import time
 
-from common import report  # noqa: I001 (this folder's helper, before it leaves the path)
-
-sys.path[:] = [p for p in sys.path if not p.endswith("bench")]
-
-from quadsweep.pipeline.box import AXES, Box, load_box  # noqa: E402
-from quadsweep.stl.observers import CLAUSES  # noqa: E402
-from quadsweep.verify.verify import (  # noqa: E402
+from bench.common import report
+from quadsweep.pipeline.box import AXES, Box, load_box
+from quadsweep.stl.observers import CLAUSES
+from quadsweep.verify.verify import (
     escapes,
     falsify_box,
     sampled_margins,

@@ -5,21 +5,16 @@ every controller. Real evaluations of the PIDs under gusts, on a few seeded quer
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
+from bench import robust
 from quadsweep.env.pid import make_controller
 from quadsweep.pipeline.evaluate import evaluate_once
 from quadsweep.store import schema as S
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "bench"))
-import robust  # noqa: E402  (bench/robust.py)
-
-if str(ROOT / "bench") in sys.path:
-    sys.path.remove(str(ROOT / "bench"))
 
 COLUMNS = ("ok_rise", "ok_offset", "ok_overshoot", "ok_sum", *S.AXIS_OK)
 

@@ -7,17 +7,13 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "bench"))
-import record  # noqa: E402  (bench/record.py)
-import render  # noqa: E402  (bench/render.py)
+from bench import record, render
 
-sys.path.remove(str(ROOT / "bench"))
+ROOT = Path(__file__).resolve().parent.parent
 
 RESULTS = sorted((ROOT / "docs" / "results").glob("*.json"))
 # the study's brackets, each measured from its out dir (bench/bracket.py --write)
