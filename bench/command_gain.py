@@ -14,7 +14,7 @@ easy and medium) under every test condition of the grid, beside PID2 on the same
 the median, minimum and maximum over seeds of the three OK columns and their sum, with
 rliable's IQM and 95% CI.
 
-Usage: ``python -m bench.command_gain --out DIR [--json] [--grid grids/robust-vehicle.yaml]
+Usage: ``python -m bench.command_gain --out DIR [--json] [--grid docs/experiments/robust-vehicle/grid.yaml]
 [--gains 1,0.8,0.7,0.6,0.5] [--select-class medium] [--classes easy,medium] [--test-seed
 1000]``. ``--out`` is a trained sweep of the grid (``bench/robust.py --out DIR`` trains it);
 trials without evaluations are left out. The last line is one JSON object.

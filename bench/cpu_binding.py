@@ -1,6 +1,6 @@
 """Benchmark of a trial bound to a CPU of its own (``quadsweep.sweep.cpus.claimed_cpus``, what
 ``sweep run`` does on its embedded runtime) against the same trial unbound: the training of
-one trial of ``--grid`` (default ``grids/one-cpu-minute.yaml``, its first ``--algo`` trial)
+one trial of ``--grid`` (default ``docs/experiments/one-cpu-minute/grid.yaml``, its first ``--algo`` trial)
 for ``--steps`` env steps (``bench/training_run.py``), ``--concurrent`` runs at once
 (default 2: a sweep's two trials on a 2-core machine), each in a fresh process (JAX sizes
 its pools when it starts, so binding must come first), bound and unbound by turns
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace, bind: bool) -> list[dict]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
-    parser.add_argument("--grid", default="grids/one-cpu-minute.yaml")
+    parser.add_argument("--grid", default="docs/experiments/one-cpu-minute/grid.yaml")
     parser.add_argument("--algo", default="td3")
     parser.add_argument("--steps", type=int, default=96000)
     parser.add_argument("--repeats", type=int, default=3)

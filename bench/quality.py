@@ -12,9 +12,10 @@ Usage: ``python -m bench.quality [--json] [--quick] [--grid grids/paper-level.ya
 [--seeds 5] [--workers W] [--out DIR] [--backend sb3|sbx] [--updates N]``; the last line is
 one JSON object. ``--backend`` trains with the other backend, ``--updates N`` makes the
 off-policy algorithms update N times every N steps (``train_freq``, ``gradient_steps``):
-the backend comparison of docs/bill.md is three runs of ``grids/pruning-best-point.yaml`` that differ
-in these only. ``--out`` keeps (and resumes) the sweep; without it a temporary directory is
-used. ``--quick``: TD3 only, 2 seeds, a quarter of the steps.
+the backend comparison of docs/bill.md is three runs of
+``docs/experiments/pruning-best-point/grid.yaml`` that differ in these only. ``--out`` keeps
+(and resumes) the sweep; without it a temporary directory is used. ``--quick``: TD3 only,
+2 seeds, a quarter of the steps.
 """
 
 from __future__ import annotations

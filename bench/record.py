@@ -1,5 +1,5 @@
 """Record one benchmark's result: run it, keep its last line (the ``--json`` object) in
-``docs/results/<name>.json`` with where it came from. The docs' tables are rendered from
+``docs/experiments/<name>/result.json`` with where it came from. The docs' tables are rendered from
 these files (``bench/render.py``), so that a figure is stated once.
 
 Usage: ``python -m bench.record NAME [--beside TEXT] -- python -m bench.X.py --json ...``
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "docs" / "results"
+EXPERIMENTS = ROOT / "docs" / "experiments"
 
 
 def _git(*args: str) -> str:
@@ -30,9 +30,11 @@ def _git(*args: str) -> str:
 
 
 def changed_sources(paths: list[str]) -> list[str]:
-    """The changed tracked files that can move a figure. The docs cannot, and a result file is
-    what a benchmark wrote: a record written just before this one does not make it dirty."""
-    return [p for p in paths if p and not p.startswith("docs/") and not p.endswith(".md")]
+    """The changed tracked files that can move a figure: the code and the grids (an
+    experiment's frozen grid among them). The docs cannot, and a result file is what a
+    benchmark wrote: a record written just before this one does not make it dirty."""
+    kept = [p for p in paths if p and not p.endswith(".md")]
+    return [p for p in kept if not p.startswith("docs/") or p.endswith("/grid.yaml")]
 
 
 def provenance(command: list[str], beside: str) -> dict:
@@ -51,8 +53,8 @@ def provenance(command: list[str], beside: str) -> dict:
 
 
 def write_result(name: str, record: dict) -> Path:
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"{name}.json"
+    path = EXPERIMENTS / name / "result.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(record, indent=1, sort_keys=False) + "\n")
     tmp.replace(path)
@@ -64,7 +66,7 @@ def main() -> None:
         sys.exit("usage: python -m bench.record NAME [--beside TEXT] -- COMMAND ...")
     split = sys.argv.index("--")
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("name", help="the result file's name: docs/results/NAME.json")
+    parser.add_argument("name", help="the experiment's name: docs/experiments/NAME/result.json")
     parser.add_argument("--beside", default="nothing", help="what else ran on the machine meanwhile")
     args = parser.parse_args(sys.argv[1:split])
     command = sys.argv[split + 1 :]

@@ -1,5 +1,5 @@
 """Render the docs' tables of measured figures from the recorded results
-(``docs/results/*.json``, written by ``bench/record.py``), so that each figure is stated
+(``docs/experiments/*/result.json``, written by ``bench/record.py``), so that each figure is stated
 once: in its result file.
 
 A page holds a table as a block, ``<!-- table:ID -->`` ... ``<!-- /table:ID -->``; this
@@ -19,13 +19,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "docs" / "results"
+EXPERIMENTS = ROOT / "docs" / "experiments"
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BLOCK = re.compile(r"(<!-- table:(?P<id>[\w-]+) -->\n)(?P<body>.*?)(<!-- /table:(?P=id) -->)", re.S)
 
 
 def result(name: str) -> dict:
-    return json.loads((RESULTS / f"{name}.json").read_text())
+    return json.loads((EXPERIMENTS / name / "result.json").read_text())
 
 
 def _row(*cells: object) -> str:
@@ -44,7 +44,7 @@ def _source(name: str) -> str:
         how = f"measured {when}, transcribed from the docs of commit e67ce59"
     else:
         how = f"measured {when} at commit `{r['commit']}`, beside: {r.get('beside', 'nothing')}"
-    return f"Source: `docs/results/{name}.json` ({how}); `{r['command']}`."
+    return f"Source: `docs/experiments/{name}/result.json` ({how}); `{r['command']}`."
 
 
 def verify_table() -> str:
@@ -207,7 +207,7 @@ def readme_table() -> str:
         ],
         ["`sweep --help`, cold", f"{cli['help_s']} s", "cli"],
     ]
-    if (RESULTS / "verify.json").exists():
+    if (EXPERIMENTS / "verify").exists():
         v = result("verify")["result"]
         pid2 = v["pid2"]["clauses"]
         rows.append(
@@ -218,7 +218,7 @@ def readme_table() -> str:
                 "verify",
             ]
         )
-    if (RESULTS / "firmware.json").exists():
+    if (EXPERIMENTS / "firmware").exists():
         f = result("firmware")["result"]
         obj = f["arm_policy_object"]
         rows.append(
@@ -231,7 +231,7 @@ def readme_table() -> str:
                 "firmware",
             ]
         )
-    body = [[w, m, f"[`{name}`](docs/results/{name}.json)"] for w, m, name in rows]
+    body = [[w, m, f"[`{name}`](docs/experiments/{name}/result.json)"] for w, m, name in rows]
     return _table(["what", "measured", "source"], body, "").rstrip() + "\n"
 
 
@@ -358,7 +358,7 @@ def benchmarks_table() -> str:
          f"{cc['total_min']} min ({cc['passed']} passed, {cc['skipped']} skipped, {cc['failed']} failed)",
          "<= 12 min", "clean-clone"]
     )  # fmt: skip
-    if (RESULTS / "resume.json").exists():
+    if (EXPERIMENTS / "resume").exists():
         rs = result("resume")["result"]
         rows.append(
             ["resume states of the quickstart recipe's trial (TD3 64x64, 240k steps): their saves' share of "
@@ -366,7 +366,7 @@ def benchmarks_table() -> str:
              f"{rs['save_share_of_training_wall']:.1%} ({rs['resume_states']} saves, {rs['save_wall_s']} of "
              f"{rs['train_wall_s']} s); {rs['largest_state_mb']} MB", "<= 10%", "resume"]
         )  # fmt: skip
-    body = [[w, m, g, f"[`{n}`](results/{n}.json)"] for w, m, g, n in rows]
+    body = [[w, m, g, f"[`{n}`](experiments/{n}/result.json)"] for w, m, g, n in rows]
     return _table(["what", "measured", "target", "source"], body, "").rstrip() + "\n"
 
 
@@ -448,7 +448,7 @@ def modern_table() -> str:
     rows = []
     for name in MODERN:
         r = result(name)["result"]
-        grid = yaml.safe_load((ROOT / "grids" / f"{name}.yaml").read_text())
+        grid = yaml.safe_load((EXPERIMENTS / name / "grid.yaml").read_text())
         for label, rec in r["recipes"].items():
             nominal = rec["nominal"]
             iqm, (lo, hi) = nominal["ok_sum"]["iqm"], nominal["ok_sum"]["iqm_ci"]
@@ -468,7 +468,7 @@ def modern_table() -> str:
             rows.append(
                 [
                     f"{NAMES.get(algo, algo)}, critics {critic}, {steps // 1000}k steps, "
-                    f"{utd:g} update{'' if utd == 1 else 's'} per step{grouped}{lr}{shaped} (`{name}.yaml`)",
+                    f"{utd:g} update{'' if utd == 1 else 's'} per step{grouped}{lr}{shaped} (`{name}`)",
                     _spread(nominal["rise"]),
                     _spread(nominal["offset"]),
                     _spread(nominal["overshoot"]),
@@ -652,7 +652,8 @@ def _robust_grid_table(name: str) -> str:
 
 
 def robust_vehicle_table() -> str:
-    """``bench/robust.py --grid grids/robust-vehicle.yaml``: every recipe under every condition."""
+    """``bench/robust.py --grid docs/experiments/robust-vehicle/grid.yaml``: every recipe under every
+    condition."""
     return _robust_grid_table("robust-vehicle")
 
 

@@ -1,9 +1,9 @@
 """The cost of one gradient step of each off-policy algorithm, against what the CPU's matrix
 multiplies allow, measured in one run on one CPU (as a trial runs).
 
-For each recipe of the grids (default ``grids/modern-algos.yaml``,
-``grids/modern-algos-fast.yaml``, ``grids/td3-minute.yaml`` and
-``grids/td3-minute-batch128.yaml``: their algorithms, networks, batch and updates per call),
+For each recipe of the grids (default ``docs/experiments/modern-algos/grid.yaml``,
+``docs/experiments/modern-algos-fast/grid.yaml``, ``docs/experiments/td3-minute/grid.yaml`` and
+``docs/experiments/td3-minute-batch128/grid.yaml``: their algorithms, networks, batch and updates per call),
 the model is built as a trial builds it (``quadsweep.pipeline.train.build_model``), its
 replay buffer filled by ``--warmup`` env steps of random actions, then ``--warmup`` env
 steps more with the policy acting as in training and no update (timed: ``env_step_ms``, the

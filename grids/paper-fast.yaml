@@ -12,15 +12,15 @@ axes:
     widths: [4, 8, 16, 32, 64]
     obs: [err3, rates_err6, rates_err_thrust7]
     train_condition: [nominal]
-    overshoot_penalty: [1.0]   # measured better than 2 for SAC and TD3 (grids/penalty-*.yaml)
-    lr_schedule: [linear]      # measured better than constant for SAC (grids/lr-linear.yaml)
+    overshoot_penalty: [1.0]   # measured better than 2 for SAC and TD3 (docs/experiments/penalty-*/grid.yaml)
+    lr_schedule: [linear]      # measured better than constant for SAC (docs/experiments/lr-linear/grid.yaml)
     seed: [0]
   - algo: [td3]
     depths: [1, 2, 3, 4]
     widths: [4, 8, 16, 32, 64]
     obs: [err3, rates_err6, rates_err_thrust7]
     train_condition: [nominal]
-    overshoot_penalty: [1.5]   # with the falling rate (grids/td3-linear-penalty.yaml)
+    overshoot_penalty: [1.5]   # with the falling rate (docs/experiments/td3-linear-penalty/grid.yaml)
     lr_schedule: [linear]
     seed: [0]
   - algo: [ddpg]
@@ -36,7 +36,7 @@ axes:
     obs: [err3, rates_err6, rates_err_thrust7]
     train_condition: [nominal]
     overshoot_penalty: [2.0]   # the recipe's; 1 not measured for PPO
-    lr_schedule: [linear]      # measured better than constant for PPO (grids/lr-ppo.yaml)
+    lr_schedule: [linear]      # measured better than constant for PPO (docs/experiments/lr-ppo/grid.yaml)
     seed: [0]
   - algo: [sac, ddpg]
     depths: [1, 2, 3, 4]
@@ -51,7 +51,7 @@ model: paper
 backend: sbx
 query_mode: multi_axis
 hyperparams:
-  td3: {learning_rate: 0.001, train_freq: 32, gradient_steps: 16}  # 16 updates every 32 steps (grids/td3-minute.yaml)
+  td3: {learning_rate: 0.001, train_freq: 32, gradient_steps: 16}  # 16 updates every 32 steps (docs/experiments/td3-minute/grid.yaml)
   ddpg: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8}
   sac: {learning_rate: 0.001, train_freq: 8, gradient_steps: 8, batch_size: 128}
   ppo: {learning_rate: 0.0003}

@@ -1,5 +1,5 @@
 # The README's `make run`: the cheapest recipe measured at the paper's best rows
-# (grids/td3-minute-batch128.yaml, docs/recipes.md) on TD3, two seeds, both PIDs, on a 2-core laptop in
+# (docs/experiments/td3-minute-batch128/grid.yaml, docs/recipes.md) on TD3, two seeds, both PIDs, on a 2-core laptop in
 # a few minutes after the install (bench/quickstart.py measures it, and the admitted network's
 # OK columns on fresh test queries). The recipe:
 # - SBX (JAX) with 16 gradient updates every 32 steps: one update per 2 env steps, each call

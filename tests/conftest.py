@@ -9,6 +9,13 @@ import pytest
 
 DATA = Path(__file__).resolve().parent / "data"  # test data, with its provenance (data/README.md)
 GOLDEN = DATA / "golden" / "trajectory_cp_6"
+ROOT = Path(__file__).resolve().parent.parent
+# The grids a user runs (grids/) and the frozen grids of the recorded experiments
+# (docs/experiments/NAME/grid.yaml), each by its name.
+SHIPPED_GRIDS = {
+    **{p.stem: p for p in (ROOT / "grids").glob("*.yaml")},
+    **{p.parent.name: p for p in (ROOT / "docs" / "experiments").glob("*/grid.yaml")},
+}
 SMALL_TD3 = {"learning_starts": 50, "batch_size": 32, "buffer_size": 2000}  # a replay buffer of KB
 
 

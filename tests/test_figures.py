@@ -1,4 +1,4 @@
-"""Every measured figure is stated once, in a recorded result (``docs/results/*.json``):
+"""Every measured figure is stated once, in a recorded result (``docs/experiments/*/result.json``):
 the pages' rendered tables are current (``bench/render.py``), and no table of the README or
 of ``docs/benchmarks.md`` states a figure that no result file holds."""
 
@@ -15,7 +15,7 @@ from bench import record, render
 
 ROOT = Path(__file__).resolve().parent.parent
 
-RESULTS = sorted((ROOT / "docs" / "results").glob("*.json"))
+RESULTS = sorted((ROOT / "docs" / "experiments").glob("*/result.json"))
 # the study's brackets, each measured from its out dir (bench/bracket.py --write)
 BRACKETS = sorted((ROOT / "docs" / "study").glob("*.bracket.json"))
 CHECKED = [ROOT / "README.md", ROOT / "docs" / "benchmarks.md"]
@@ -97,7 +97,7 @@ def test_the_rendered_tables_are_current():
 def test_every_figure_of_a_table_is_held_by_a_result_file(page):
     pool = held()
     orphans = [(n, f) for n, f in stated_figures(page) if not matches(f, pool)]
-    assert orphans == [], f"{page.name}: figures no docs/results/*.json holds (line, figure)"
+    assert orphans == [], f"{page.name}: figures no docs/experiments/*/result.json holds (line, figure)"
 
 
 def test_the_check_catches_a_figure_no_result_holds():
@@ -114,8 +114,10 @@ def test_the_readme_is_short_and_its_cells_too():
 
 
 def test_a_record_is_dirty_for_changed_code_not_for_docs_or_an_earlier_record():
-    assert record.changed_sources(["docs/results/robust-vehicle.json", "docs/recipes.md", "README.md"]) == []
-    assert record.changed_sources(["docs/results/a.json", "grids/robust.yaml"]) == ["grids/robust.yaml"]
+    docs = ["docs/experiments/robust-vehicle/result.json", "docs/recipes.md", "README.md"]
+    assert record.changed_sources(docs) == []
+    grids = ["docs/experiments/a/result.json", "grids/robust.yaml", "docs/experiments/a/grid.yaml"]
+    assert record.changed_sources(grids) == ["grids/robust.yaml", "docs/experiments/a/grid.yaml"]
 
 
 @pytest.mark.parametrize(

@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import SHIPPED_GRIDS
 
 from quadsweep.sweep.grid import load_grid
 
@@ -21,12 +22,12 @@ RECORDED = json.loads((ROOT / "tests" / "data" / "trial_ids.json").read_text())
 
 
 def test_every_shipped_grid_is_recorded():
-    assert sorted(RECORDED) == sorted(p.stem for p in (ROOT / "grids").glob("*.yaml"))
+    assert sorted(RECORDED) == sorted(SHIPPED_GRIDS)
 
 
 @pytest.mark.parametrize("name", sorted(RECORDED))
 def test_a_shipped_grid_keeps_its_trial_ids(name):
-    grid = load_grid(ROOT / "grids" / f"{name}.yaml")
+    grid = load_grid(SHIPPED_GRIDS[name])
     assert sorted(t.trial_id for t in grid.all_trials) == RECORDED[name]
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SHIPPED_GRIDS
 
 from quadsweep.env.conditions import SeverityRange, parse_mixture, single
 from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
@@ -45,7 +46,7 @@ SHIPPED_IDS = {
 
 @pytest.mark.parametrize("name", sorted(SHIPPED_IDS))
 def test_old_grids_keep_their_trial_ids(name):
-    grid = load_grid(ROOT / "grids" / f"{name}.yaml")
+    grid = load_grid(SHIPPED_GRIDS[name])
     ids = sorted(t.trial_id for t in grid.all_trials if t.train_condition != "wind")
     assert (len(ids), hashlib.sha256("\n".join(ids).encode()).hexdigest()[:16]) == SHIPPED_IDS[name]
 
@@ -90,7 +91,7 @@ def test_the_training_query_class_is_part_of_the_id_and_shapes_the_training_quer
 
 
 def test_reward_shaping_fields_are_axes_too_and_keep_the_ids_of_the_top_level_spelling():
-    rewards = load_grid(ROOT / "grids" / "rewards.yaml")
+    rewards = load_grid(SHIPPED_GRIDS["rewards"])
     robust = load_grid(ROOT / "grids" / "robust.yaml")
     assert sorted((t.reward, t.overshoot_penalty) for t in rewards.trials) == sorted(
         [("tracking", 0.0)] * 5 + [("tracking", 2.0)] * 5 + [("stl", 0.0)] * 5

@@ -22,6 +22,7 @@ from pathlib import Path
 import duckdb
 import pytest
 import yaml
+from conftest import SHIPPED_GRIDS
 from typer.testing import CliRunner
 
 from quadsweep.cli.app import app
@@ -82,9 +83,9 @@ def test_a_block_of_its_own_budget_trains_it_and_the_others_train_the_top_levels
         parse_grid({**grid, "axes": [{"algo": ["td3"]}, {"algo": ["td3"], "total_steps": [2000, 3001]}]})
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "grids").glob("*.yaml")), ids=lambda p: p.name)
-def test_every_shipped_grid_parses_and_has_trials(path):
-    assert load_grid(path).trials
+@pytest.mark.parametrize("name", sorted(SHIPPED_GRIDS))
+def test_every_shipped_grid_parses_and_has_trials(name):
+    assert load_grid(SHIPPED_GRIDS[name]).trials
 
 
 def test_quality_grids_parse_and_expand():
@@ -104,7 +105,7 @@ def test_quality_grids_parse_and_expand():
     assert all(not t.overshoot_penalty for t in protocol.trials)
     # the same seeds, so that the two can be set side by side
     assert {t.seed for t in protocol.trials} == {t.seed for t in nominal}
-    point = load_grid(ROOT / "grids" / "pruning-best-point.yaml")
+    point = load_grid(SHIPPED_GRIDS["pruning-best-point"])
     assert [(t.algo, t.layers, t.obs, t.seed) for t in point.trials] == [
         ("td3", (16, 16), "err3", s) for s in range(4)
     ]
@@ -113,7 +114,7 @@ def test_quality_grids_parse_and_expand():
 
 def test_quickstart_grid_parses_and_expands_to_the_recipe():
     quick = load_grid(ROOT / "grids" / "quickstart.yaml")
-    measured = load_grid(ROOT / "grids" / "td3-minute-batch128.yaml").trials[0]  # docs/recipes.md measures it
+    measured = load_grid(SHIPPED_GRIDS["td3-minute-batch128"]).trials[0]  # docs/recipes.md measures it
     assert [t.seed for t in quick.trials] == [0, 1] and [b.algo for b in quick.baselines] == ["pid1", "pid2"]
     same = ("backend", "query_mode", "overshoot_penalty", "lr_schedule", "total_steps", "layers", "obs")
     for t in quick.trials:  # that recipe, on two seeds with the quickstart's checkpoints
