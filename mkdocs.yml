@@ -5,6 +5,12 @@ site_description: RL attitude controllers for the Crazyflie, swept and judged by
 docs_dir: docs
 site_dir: site
 strict: true
+# An experiment's note is reached from the experiments' index, not the nav; its table code
+# renders the docs' tables and is no page.
+not_in_nav: |
+  /experiments/*/note.md
+exclude_docs: |
+  *.py
 validation:  # under strict, a warning fails the build: broken links and anchors too
   omitted_files: warn
   absolute_links: warn
@@ -39,6 +45,7 @@ nav:
       - The experiment database: database.md
       - Reliability: reliability.md
       - Benchmarks: benchmarks.md
+      - Experiments: experiments/index.md
       - Layout: architecture.md
   - Reference:
       - Grid: reference/grid.md

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from bench import record, render
+from bench import record, render, tables
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -142,4 +142,4 @@ def test_a_record_is_dirty_for_changed_code_not_for_docs_or_an_earlier_record():
     ],
 )
 def test_a_robust_recipe_is_named_by_what_sets_it_apart(label, name):
-    assert render._recipe_name(label) == name
+    assert tables.recipe_name(label) == name
