@@ -34,14 +34,8 @@ import numpy as np
 from quadsweep.env.pid import make_controller
 from quadsweep.pipeline.coupling import coupling_metrics
 from quadsweep.pipeline.evaluate import evaluate_once
-from quadsweep.pipeline.falsify import (
-    falsify,
-    objective_of,
-    replay,
-    search_space,
-    worst_case_dict,
-    write_worst_case,
-)
+from quadsweep.pipeline.falsify import falsify, objective_of, search_space
+from quadsweep.pipeline.worst_case_file import replay, worst_case_dict, write_worst_case
 from quadsweep.pipeline.spec import TrialSpec
 from quadsweep.pipeline.trial import checkpoint_controller, run_trial, stored_reports
 from quadsweep.stl.observers import CLAUSES, plateau_margins

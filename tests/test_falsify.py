@@ -35,11 +35,9 @@ from quadsweep.pipeline.falsify import (
     falsify,
     judge,
     objective_of,
-    read_worst_case,
     search_space,
-    worst_case_dict,
-    write_worst_case,
 )
+from quadsweep.pipeline.worst_case_file import read_worst_case, worst_case_dict, write_worst_case
 from quadsweep.stl.observers import plateau_margins, plateau_margins_reference
 
 SWEEP = [sys.executable, "-m", "quadsweep"]

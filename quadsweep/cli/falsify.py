@@ -8,17 +8,6 @@ from pathlib import Path
 import typer
 
 from quadsweep.cli.errors import reports_bad_input
-from quadsweep.errors import InputError
-
-
-def _range(text: str | None, field: str) -> tuple[float, float] | None:
-    if text is None:
-        return None
-    try:
-        lo, hi = (float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"{field}: expected LO,HI (two numbers), got {text!r}") from None
-    return lo, hi
 
 
 @reports_bad_input
@@ -52,90 +41,20 @@ def falsify(
 ) -> None:
     """Search BUDGET candidate episodes for the lowest robustness of the spec; write the
     worst case (replay it with sweep evaluate --query-file) and its trace figure."""
-    from quadsweep.cli.trial import resolve_controller
     from quadsweep.dashboards.figures import worst_case_figure
-    from quadsweep.pipeline.falsify import falsify as search
-    from quadsweep.pipeline.falsify import search_space, worst_case_dict, write_worst_case
-    from quadsweep.pipeline.trial import spec_of_checkpoint
+    from quadsweep.pipeline.worst_case import parse_range, search_worst_case
     from quadsweep.stl.observers import CLAUSES
 
-    trained = None if controller in ("pid1", "pid2") else spec_of_checkpoint(Path(controller))
-    model = trained.model if trained else model
-    if condition == "nominal" and severity is not None:
-        raise InputError(
-            "severity: nominal has no disturbance to search; give --condition wind or motor_failure"
-        )
-    if box is not None:
-        from quadsweep.pipeline.box import load_box
-        from quadsweep.pipeline.falsify import BoxSearch
-
-        given = [
-            name
-            for name, value in (
-                ("--amplitude", amplitude),
-                ("--duration", duration),
-                ("--severity", severity),
-                ("--min-step", min_step),
-            )
-            if value is not None
-        ]
-        if given or condition != "nominal" or query_class != "easy":
-            named = ", ".join(given) or "--condition or --query-class"
-            raise InputError(f"--box: gives the query and the condition itself; expected no {named}")
-        space = BoxSearch(load_box(box, model))
-        condition = space.condition
-    else:
-        space = search_space(
-            query_class,
-            condition,
-            severity,
-            model,
-            _range(amplitude, "amplitude"),
-            _range(duration, "duration"),
-            min_step=min_step,
-        )
-    ctl = resolve_controller(controller, obs, train_condition, model)
-    res = search(ctl, space, budget, optimizer, seed, objective, stl_preset)
+    found = search_worst_case(
+        controller, condition=condition, severity=severity, query_class=query_class,
+        amplitude=parse_range(amplitude, "amplitude"), duration=parse_range(duration, "duration"),
+        min_step=min_step, budget=budget, optimizer=optimizer, objective=objective, seed=seed, model=model,
+        stl_preset=stl_preset, obs=obs, train_condition=train_condition, box=box,
+    )  # fmt: skip
+    found.write(out)
+    res = found.result
+    title = f"{controller}: worst of {res.tried} ({optimizer}), {found.condition}"
+    worst = float(res.worst_margins.min())
     clause = CLAUSES[res.worst_clause]
-    figures = {
-        "robustness": res.worst_value,
-        "margins": {
-            a: dict(zip(CLAUSES, map(float, res.worst_margins[i]), strict=True)) for i, a in enumerate("pqr")
-        },
-        "worst_axis": "pqr"[res.worst_axis],
-        "worst_clause": clause,
-        "tried": res.tried,
-        "violating": res.violating,
-        "search_s": res.search_s,
-    }
-    about = {
-        **({"box": space.box.to_dict()} if box is not None else {}),
-        "controller": controller,
-        "optimizer": optimizer,
-        "budget": budget,
-        "seed": seed,
-        "objective": objective,
-    }
-    out.mkdir(parents=True, exist_ok=True)
-    write_worst_case(out / "worst_case.json", worst_case_dict(space, res.worst, **about, **figures))
-    title = f"{controller}: worst of {res.tried} ({optimizer}), {condition}"
-    worst_case_figure(
-        res.trace, res.worst_axis, clause, float(res.worst_margins.min()), title, out / "worst_case.png"
-    )
-    if as_json:
-        typer.echo(
-            json.dumps(
-                {**about, "condition": condition, "severity": space.severity, **figures, "out": str(out)}
-            )
-        )
-        return
-    typer.echo(
-        f"{controller} under {condition} (severity {space.severity:g}): {res.tried} candidates ({optimizer}, "
-        f"seed {seed}) in {res.search_s:.1f} s; {res.violating} violate the spec"
-    )
-    typer.echo(f"  worst robustness {res.worst_value:.6f} rad/s: {clause} on {'pqr'[res.worst_axis]}")
-    typer.echo("  axis " + "".join(f"{c:>12}" for c in CLAUSES))
-    for i, a in enumerate("pqr"):
-        typer.echo(f"  {a:<5}" + "".join(f"{m:12.6f}" for m in res.worst_margins[i]))
-    typer.echo(f"  {out / 'worst_case.json'} (sweep evaluate --controller {controller} --query-file ...)")
-    typer.echo(f"  {out / 'worst_case.png'}")
+    worst_case_figure(res.trace, res.worst_axis, clause, worst, title, out / "worst_case.png")
+    typer.echo(json.dumps(found.summary(out)) if as_json else "\n".join(found.lines(out)))

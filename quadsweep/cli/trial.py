@@ -31,6 +31,23 @@ def _layers(text: str) -> list[int]:
         raise InputError(f"--layers {text!r}: expected widths like 32,32 or 32x32") from None
 
 
+def _trial_spec(data: dict, flags: dict, layers: str | None, queries: int | None, tests: list[str]):
+    """The trial a config file and the flags over it describe."""
+    from quadsweep.pipeline.spec import TrialSpec
+
+    data = {**data, **{k: v for k, v in flags.items() if v is not None}}
+    if layers is not None:
+        data["layers"] = _layers(layers)
+    ev = dict(data.pop("eval", {}) or {})
+    if queries is not None:
+        ev["queries"] = queries
+    if tests:
+        ev["test_conditions"] = tests
+    if "algo" not in data:
+        raise InputError("algo: missing; give --algo or an algo field in --config")
+    return TrialSpec.from_dict({**data, "eval": ev})
+
+
 @reports_bad_input
 def train_command(
     config: Path | None = typer.Option(None, help="YAML with trial fields (flags override it)"),
@@ -59,33 +76,13 @@ def train_command(
     save_traces: bool = typer.Option(False, "--save-traces", help="also write every checkpoint's traces"),
 ) -> None:
     """Run one trial (train, checkpoint, evaluate, write rows) and ingest it."""
-    from quadsweep.pipeline.spec import TrialSpec
     from quadsweep.pipeline.trial import run_trial
     from quadsweep.store.database import db_path, ingest
 
-    data = _read_yaml(config) if config else {}
-    flags = {
-        "algo": algo,
-        "obs": obs,
-        "train_condition": train_condition,
-        "train_severity": train_severity,
-        "model": model,
-        "backend": backend,
-        "total_steps": total_steps,
-        "checkpoints": checkpoints,
-        "seed": seed,
-    }
-    data.update({k: v for k, v in flags.items() if v is not None})
-    if layers is not None:
-        data["layers"] = _layers(layers)
-    ev = dict(data.pop("eval", {}) or {})
-    if queries is not None:
-        ev["queries"] = queries
-    if test_condition:
-        ev["test_conditions"] = test_condition
-    if "algo" not in data:
-        raise InputError("algo: missing; give --algo or an algo field in --config")
-    spec = TrialSpec.from_dict({**data, "eval": ev})
+    flags = {"algo": algo, "obs": obs, "train_condition": train_condition, "train_severity": train_severity,
+             "model": model, "backend": backend, "total_steps": total_steps, "checkpoints": checkpoints,
+             "seed": seed}  # fmt: skip
+    spec = _trial_spec(_read_yaml(config) if config else {}, flags, layers, queries, test_condition)
     typer.echo(f"trial {spec.trial_id}: {spec.algo} {spec.layers_text() or '-'} -> {out}")
     result = run_trial(spec, out, threads=threads, save_traces="all" if save_traces else ())
     summary = ingest(out)
@@ -124,71 +121,43 @@ def evaluate_command(
     falsification's worst case with --query-file and print its clause margins)."""
     t0 = time.perf_counter()
     from quadsweep.pipeline.evaluate import evaluate_once
-    from quadsweep.store import schema as S
+    from quadsweep.pipeline.named_controller import resolve_controller
 
     ctl = resolve_controller(controller, obs, train_condition, model, allocation)
     if query_file is not None:
         return _replay(ctl, controller, query_file, stl_preset, as_json, t0)
-    ev = evaluate_once(
-        ctl,
-        queries,
-        condition,
-        model,
-        query_class,
-        seed,
-        stl_preset,
-        severity,
-    )
+    ev = evaluate_once(ctl, queries, condition, model, query_class, seed, stl_preset, severity)
     timing = {
         "simulate_s": ev.metrics["simulate_s"],
         "stl_s": ev.metrics["stl_s"],
         "total_s": time.perf_counter() - t0,
     }
-    metrics = {m: ev.metrics[m] for m in S.TABLE_METRICS}
-    if as_json:
-        typer.echo(
-            json.dumps(
-                {
-                    "controller": controller,
-                    "condition": condition,
-                    "severity": ev.metrics[S.SEVERITY],
-                    "metrics": metrics,
-                    "timing": timing,
-                }
-            )
-        )
-        return
-    typer.echo(
-        f"{controller} under {condition} (severity {ev.metrics[S.SEVERITY]:g}; {queries} queries, "
-        f"seed {seed}, model {model})"
+    _print_evaluation(
+        controller, condition, ev.metrics, timing, f"{queries} queries, seed {seed}, model {model}", as_json
     )
+
+
+def _print_evaluation(
+    controller: str, condition: str, measured: dict, timing: dict, about: str, as_json: bool
+) -> None:
+    """The paper's columns of one evaluation, as text or one JSON object."""
+    from quadsweep.store import schema as S
+
+    metrics = {m: measured[m] for m in S.TABLE_METRICS}
+    if as_json:
+        found = {"controller": controller, "condition": condition, "severity": measured[S.SEVERITY]}
+        typer.echo(json.dumps({**found, "metrics": metrics, "timing": timing}))
+        return
+    typer.echo(f"{controller} under {condition} (severity {measured[S.SEVERITY]:g}; {about})")
     for name, value in metrics.items():
         typer.echo(f"  {name:<14}{value:10.4f}" if name == S.CHATTER else f"  {name:<14}{value:10.2f}")
-    typer.echo(f"  stl_score     {ev.metrics[S.STL_SCORE]:10.2f}")
+    typer.echo(f"  stl_score     {measured[S.STL_SCORE]:10.2f}")
     typer.echo("  " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
-
-
-def resolve_controller(
-    source: str, obs: str | None, train_condition: str | None, model: str, allocation: str | None = None
-):
-    """``pid1``, ``pid2`` or a checkpoint zip as a controller; a checkpoint's observation set,
-    training condition, model and allocation come from its trial unless given."""
-    from quadsweep.env.allocation import check_allocation, fly
-    from quadsweep.pipeline.evaluate import controller_for
-    from quadsweep.pipeline.spec import BASELINES
-    from quadsweep.pipeline.trial import spec_of_checkpoint
-
-    trained = None if source in BASELINES else spec_of_checkpoint(Path(source))
-    obs_set = obs or (trained.obs if trained else "err3")
-    obs_condition = train_condition or (trained.train_condition if trained else "nominal")
-    model = trained.model if trained else model
-    allocation = check_allocation(allocation or (trained.allocation if trained else "mixer"), "--allocation")
-    return fly(controller_for(source, obs_set, obs_condition, model), allocation, model)
 
 
 def _replay(ctl, source: str, path: Path, stl_preset: str, as_json: bool, t0: float) -> None:
     """Judge a worst-case file's episode again and print its margins per axis and clause."""
-    from quadsweep.pipeline.falsify import replay
+    from quadsweep.pipeline.worst_case_file import replay
     from quadsweep.stl.observers import CLAUSES
 
     space, judged = replay(ctl, path, stl_preset)

@@ -186,7 +186,8 @@ def worst_case_figures(
 ) -> dict[str, Path]:
     """The worst case found for each PID and selected network of the main tables (eval.falsify),
     replayed from the falsification table: a figure each, titled by controller and condition."""
-    from quadsweep.pipeline.falsify import judge, parse_worst_case
+    from quadsweep.pipeline.falsify import judge
+    from quadsweep.pipeline.worst_case_file import parse_worst_case
     from quadsweep.store.database import read_rows
 
     found = {

@@ -413,8 +413,9 @@ def falsify_admitted(spec: TrialSpec, out: Path) -> list[dict]:
     """``eval.falsify``: search the worst case of each checkpoint that the report's rule
     admits against PID2 under a test condition (a PID: its one checkpoint), under that
     condition; rows already stored are kept, so a resumed trial searches only what is left."""
-    from quadsweep.pipeline.falsify import falsify, search_space, worst_case_dict
+    from quadsweep.pipeline.falsify import falsify, search_space
     from quadsweep.pipeline.selection import RULE
+    from quadsweep.pipeline.worst_case_file import worst_case_dict
     from quadsweep.stl.observers import CLAUSES
 
     fs = spec.eval.falsify

@@ -165,7 +165,7 @@ FALSIFICATION: dict[str, str] = {
     "tried": "BIGINT",
     "violating": "BIGINT",  # candidates with a negative objective
     "search_s": "DOUBLE",
-    "worst_case_json": "VARCHAR",  # quadsweep.pipeline.falsify.worst_case_dict
+    "worst_case_json": "VARCHAR",  # quadsweep.pipeline.worst_case_file.worst_case_dict
 }
 FALSIFICATION_KEY = (*EVALUATION_KEY, "optimizer", "budget", "search_seed", "objective")
 TABLES = {
