@@ -8,7 +8,8 @@ import pytest
 from typer.testing import CliRunner
 
 from quadsweep.cli.app import app
-from quadsweep.sweep.grid import GridError, load_grid, parse_grid, select_points
+from quadsweep.sweep.grid import GridError, load_grid, parse_grid
+from quadsweep.sweep.grid_part import select_points
 from quadsweep.sweep.orchestrate import scheduling_order
 
 PAPER_FAST = Path(__file__).resolve().parents[1] / "grids" / "paper-fast.yaml"

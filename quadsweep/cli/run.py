@@ -29,7 +29,8 @@ def run(
     ),
 ) -> None:
     """Train and evaluate every point of a grid; resume where a previous run stopped."""
-    from quadsweep.sweep.grid import load_grid, select_points
+    from quadsweep.sweep.grid import load_grid
+    from quadsweep.sweep.grid_part import select_points
 
     grid = load_grid(grid_file)
     part = select_points(grid, only)

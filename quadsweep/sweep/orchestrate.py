@@ -276,6 +276,16 @@ def scheduler_replays(grid: Grid, out: Path, pending: list[TrialSpec]) -> list[T
     return sorted(done, key=lambda s: (str(previous_started(out, s.trial_id)), s.trial_id))
 
 
+def search_domain(distribution: tuple[str, list]):
+    """The Ray Tune domain of a grid distribution."""
+    from ray import tune
+
+    kind, args = distribution
+    if kind == "choice":
+        return tune.choice(args)
+    return {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint}[kind](*args)
+
+
 def _tune_runs(
     grid: Grid, pending: list[TrialSpec], replays: list[TrialSpec] = ()
 ) -> list[tuple[object, dict, int]]:
@@ -288,7 +298,6 @@ def _tune_runs(
     replay their results, so the same seed proposes the same values."""
     from ray import tune
 
-    from quadsweep.sweep.grid import search_domain
 
     def grid_search(specs):
         return tune.grid_search([{**s.to_dict(), "identity": s.trial_id} for s in specs])
