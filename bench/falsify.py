@@ -35,9 +35,10 @@ from quadsweep.env.pid import make_controller
 from quadsweep.pipeline.coupling import coupling_metrics
 from quadsweep.pipeline.evaluate import evaluate_once
 from quadsweep.pipeline.falsify import falsify, objective_of, search_space
-from quadsweep.pipeline.worst_case_file import replay, worst_case_dict, write_worst_case
 from quadsweep.pipeline.spec import TrialSpec
-from quadsweep.pipeline.trial import checkpoint_controller, run_trial, stored_reports
+from quadsweep.pipeline.trial import checkpoint_controller, run_trial
+from quadsweep.pipeline.trial_state import stored_reports
+from quadsweep.pipeline.worst_case_file import replay, worst_case_dict, write_worst_case
 from quadsweep.stl.observers import CLAUSES, plateau_margins
 from quadsweep.store import schema as S
 from quadsweep.store.database import read_rows
@@ -177,7 +178,7 @@ def main() -> None:
     parser.add_argument("--coupling-only", action="store_true", help="only the --sweep coupling study")
     args = parser.parse_args()
     from quadsweep.pipeline.evaluate import controller_for
-    from quadsweep.pipeline.trial import spec_of_checkpoint
+    from quadsweep.pipeline.trial_state import spec_of_checkpoint
 
     result: dict = {"budget": args.budget, "seeds": args.seeds}
     with tempfile.TemporaryDirectory(prefix="qs-falsify-", dir="/tmp") as tmp:

@@ -55,7 +55,8 @@ def run(tree: Path | None, seeds: int, out: Path, test_seed: int) -> dict:
     import quadsweep
     from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
     from quadsweep.pipeline.spec import TrialSpec
-    from quadsweep.pipeline.trial import run_trial, trial_paths
+    from quadsweep.pipeline.trial import run_trial
+    from quadsweep.pipeline.trial_state import trial_paths
 
     source = str(Path(quadsweep.__file__).resolve().parents[1])
     rows = []

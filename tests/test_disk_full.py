@@ -18,7 +18,8 @@ from conftest import SMALL_TD3 as SMALL
 from test_pipelines import tiny_spec
 from test_resume_identity import rows
 
-from quadsweep.pipeline.trial import previous_status, run_trial
+from quadsweep.pipeline.trial import run_trial
+from quadsweep.pipeline.trial_state import previous_status
 from quadsweep.store.atomic import DiskFull
 from quadsweep.store.database import ingest, read_rows
 

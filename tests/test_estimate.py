@@ -9,7 +9,7 @@ import pyarrow as pa
 import pytest
 
 from quadsweep.pipeline.clock import TrainTime
-from quadsweep.pipeline.trial import _trial_row
+from quadsweep.pipeline.trial_state import trial_row
 from quadsweep.store import results as R
 from quadsweep.store.atomic import write_parquet
 from quadsweep.store.outdir import OutDir
@@ -70,7 +70,7 @@ def test_the_dry_run_prices_asha_as_documented(tmp_path):
     # 3000 steps on 5 CPU-seconds, 600 steps per CPU-second (its wall rate is not used)
     done = parse_grid({**data, "name": "other", "tune": {}, "axes": {**data["axes"], "seed": [99]}}).trials[0]
     now = datetime(2026, 1, 1)
-    R.write_trial(out, _trial_row(done, "completed", "", now, now, TrainTime(9.0, 5.0), 333.0, 1))
+    R.write_trial(out, trial_row(done, "completed", "", now, now, TrainTime(9.0, 5.0), 333.0, 1))
     evaluations = {"checkpoint_step": [1500, 3000], "simulate_s": [0.25, 0.5], "stl_s": [0.05, 0.1]}
     write_parquet(pa.table(evaluations), OutDir(out).metric_file(done.trial_id, "evaluations", 3000))
     est = estimate(grid, out)
@@ -152,7 +152,7 @@ def test_brackets_give_each_group_a_scheduler_of_its_own_and_are_priced_so(tmp_p
             {**data, "name": "other", "tune": {}, "axes": {**data["axes"], "algo": [algo], "seed": [99]}}
         )
         spec = done.trials[0]
-        R.write_trial(out, _trial_row(spec, "completed", "", now, now, TrainTime(5.0, 5.0), 600.0, 1))
+        R.write_trial(out, trial_row(spec, "completed", "", now, now, TrainTime(5.0, 5.0), 600.0, 1))
         write_parquet(
             pa.table({"checkpoint_step": [3000], "simulate_s": [0.5], "stl_s": [0.1]}),
             OutDir(out).metric_file(spec.trial_id, "evaluations", 3000),

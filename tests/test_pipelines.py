@@ -14,7 +14,8 @@ import pytest
 from quadsweep.pipeline.evaluate import evaluate_controller, load_policy
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
 from quadsweep.pipeline.train import ALGO_CLASSES
-from quadsweep.pipeline.trial import previous_train_time, run_trial, trial_paths
+from quadsweep.pipeline.trial import run_trial
+from quadsweep.pipeline.trial_state import previous_train_time, trial_paths
 from quadsweep.store import schema as S
 from quadsweep.store.database import ingest, open_readonly
 from quadsweep.store.outdir import checkpoints_in

@@ -24,7 +24,7 @@ from quadsweep.env.params import get_preset
 from quadsweep.pipeline.clock import TrainTime
 from quadsweep.pipeline.selection import OK
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
-from quadsweep.pipeline.trial import _trial_row as trial_row
+from quadsweep.pipeline.trial_state import trial_row
 from quadsweep.store import results as R
 from quadsweep.store import schema as S
 from quadsweep.store.database import ingest

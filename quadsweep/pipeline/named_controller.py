@@ -9,7 +9,7 @@ from quadsweep.env.allocation import check_allocation, fly
 from quadsweep.env.controllers import Controller
 from quadsweep.pipeline.evaluate import controller_for
 from quadsweep.pipeline.spec import BASELINES
-from quadsweep.pipeline.trial import spec_of_checkpoint
+from quadsweep.pipeline.trial_state import spec_of_checkpoint
 
 
 def trained_model(source: str, model: str) -> str:

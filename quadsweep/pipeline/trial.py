@@ -7,14 +7,12 @@ import json
 import os
 import traceback
 from collections.abc import Callable, Collection
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import NamedTuple
 
 import numba
 
 from quadsweep.env.allocation import fly
-from quadsweep.env.conditions import Condition
 from quadsweep.env.controllers import Controller
 from quadsweep.env.params import get_preset
 from quadsweep.env.pid import make_controller
@@ -23,11 +21,21 @@ from quadsweep.pipeline.checkpoint import actor_of_model
 from quadsweep.pipeline.clock import NO_TIME, TrainTime
 from quadsweep.pipeline.coupling import coupling_metrics
 from quadsweep.pipeline.evaluate import controller_for, evaluate_controller
-from quadsweep.pipeline.spec import TrialSpec, package_version
+from quadsweep.pipeline.spec import TrialSpec
+from quadsweep.pipeline.trial_state import (
+    DONE,
+    damaged_files,
+    now,
+    previous_status,
+    previous_train_time,
+    stored_reports,
+    stored_row,
+    trial_row,
+)
 from quadsweep.store import results as R
 from quadsweep.store import schema as S
 from quadsweep.store.atomic import DiskFull
-from quadsweep.store.outdir import OutDir, checkpoints_in, out_dir_of_checkpoint, resume_files
+from quadsweep.store.outdir import OutDir, checkpoints_in
 
 # Called after each evaluated checkpoint with (step, {condition label: metrics}), where the
 # label is the condition's name at its default severity, ``wind@1.5`` at another; the sweep
@@ -46,12 +54,6 @@ class TrialResult(NamedTuple):
     trained_steps: int  # in this call: less than total_steps when it resumed
 
 
-def trial_paths(out: Path | OutDir, spec: TrialSpec) -> tuple[Path, Path]:
-    """(trial directory, checkpoint directory) of a trial (:class:`OutDir`'s)."""
-    od = OutDir(out)
-    return od.trial_dir(spec.trial_id), od.checkpoints(spec.trial_id)
-
-
 def flying(spec: TrialSpec, controller: Controller) -> Controller:
     """``controller`` on the trial's vehicle: its commands through the trial's allocation."""
     return fly(controller, spec.allocation, spec.model)
@@ -65,129 +67,6 @@ def checkpoint_controller(out: Path, spec: TrialSpec, step: int) -> Controller:
     path = OutDir(out).checkpoint(spec.trial_id, step)
     policy = controller_for(str(path), spec.obs, spec.train_condition, spec.model)
     return flying(spec, policy)
-
-
-DONE = ("completed", "stopped")  # states a sweep does not run again
-
-
-def mark_stopped(out: Path, trial_id: str) -> None:
-    """Record that the sweep's scheduler stopped a running trial early: its evaluated
-    checkpoints stay (they are candidates like any other), and a re-run does not train it on."""
-    from quadsweep.pipeline.resume import remove_states
-
-    row = _stored_row(out, trial_id)
-    if row["status"] == "running":  # not if it completed (or failed) meanwhile
-        R.compact(out, trial_id)
-        row = {column: row.get(column) for column in S.TRIALS}  # a row of an older schema too
-        R.write_trial(out, {**row, "status": "stopped", "finished_at": _now()})
-        remove_states(OutDir(out).checkpoints(trial_id))
-
-
-def stored_reports(out: Path, spec: TrialSpec) -> list[tuple[int, dict[str, dict]]]:
-    """The (step, {condition label: metrics}) a finished trial reported, from its files, in
-    step order: what the sweep replays to a search or scheduler instead of training again."""
-    preset = get_preset(spec.model)
-    by_step: dict[int, dict[str, dict]] = {}
-    for row in R.read_evaluations(out, spec.trial_id):
-        name = row["test_condition"]
-        label = Condition(name, None if name == "nominal" else row[S.SEVERITY]).label(preset)
-        by_step.setdefault(row["checkpoint_step"], {})[label] = row
-    return sorted(by_step.items())
-
-
-def damaged_files(out: Path, trial_id: str) -> list[R.Damage]:
-    """Every file of a trial that cannot be read whole: its result files (their footers), its
-    checkpoint zips and resume state (their directories). A re-run re-creates each
-    (:func:`repair`)."""
-    from quadsweep.pipeline.resume import latest_state
-
-    found = R.damaged_results(out, trial_id)
-    od = OutDir(out)
-    zips = list(od.checkpoint_steps(trial_id).values())
-    if (at := latest_state(od.checkpoints(trial_id))) is not None:
-        zips.append(resume_files(od.checkpoints(trial_id), at)[0])
-    for path in zips:
-        if (reason := R.zip_damage(path)) is not None:
-            found.append(R.Damage(trial_id, path, reason))
-    return found
-
-
-def spec_of_checkpoint(path: Path) -> TrialSpec | None:
-    """The spec of the trial a checkpoint zip belongs to: the one it carries, else its trial
-    directory's ``spec.json``; None for a zip that has neither."""
-    from quadsweep.pipeline.checkpoint import read_checkpoint
-
-    carried = read_checkpoint(path).spec if Path(path).is_file() else None
-    if carried is not None:
-        return TrialSpec.from_stored(carried)
-    found = out_dir_of_checkpoint(path)
-    if found is None or not found[0].spec_file(found[1]).is_file():
-        return None
-    return TrialSpec.from_stored(json.loads(found[0].spec_file(found[1]).read_text()))
-
-
-def _now() -> datetime:
-    return datetime.now(UTC).replace(tzinfo=None)
-
-
-def _stored_row(out: Path, trial_id: str) -> dict:
-    """The trial's row as its last run wrote it; {} if it never ran."""
-    return R.read_trial_row(out, trial_id) or {}
-
-
-def previous_status(out: Path, trial_id: str) -> tuple[str, int]:
-    """(status, attempts) recorded by earlier runs of a trial; ("", 0) if none."""
-    row = _stored_row(out, trial_id)
-    return row.get("status", ""), int(row.get("attempts") or 0)
-
-
-def previous_started(out: Path, trial_id: str):
-    """When the latest earlier run of a trial started (None if it never ran)."""
-    return _stored_row(out, trial_id).get("started_at")
-
-
-def previous_train_time(out: Path, trial_id: str) -> TrainTime:
-    """The training time earlier runs of a trial recorded (up to their last checkpoint)."""
-    row = _stored_row(out, trial_id)
-    return TrainTime(float(row.get("train_wall_s") or 0.0), float(row.get("train_cpu_s") or 0.0))
-
-
-def _trial_row(
-    spec: TrialSpec,
-    status: str,
-    error: str,
-    started,
-    finished,
-    trained: TrainTime,
-    sps,
-    attempts: int,
-    resume_note: str = "",
-) -> dict:
-    return {
-        "trial_id": spec.trial_id,
-        "algo": spec.algo,
-        "layers": spec.layers_text(),
-        "n_layers": 0 if spec.is_baseline else len(spec.layers),
-        "width": 0 if spec.is_baseline else max(spec.layers),
-        "obs": spec.obs,
-        "train_condition": spec.train_condition,
-        "train_severity": spec.train_severity_value(),
-        "model": spec.model,
-        "seed": spec.seed,
-        "total_steps": 0 if spec.is_baseline else spec.total_steps,
-        "checkpoints": 1 if spec.is_baseline else spec.checkpoints,
-        "status": status,
-        "error": error,
-        "attempts": attempts,
-        "started_at": started,
-        "finished_at": finished,
-        "train_wall_s": trained.wall_s,
-        "train_cpu_s": trained.cpu_s,
-        "steps_per_s": sps,
-        "spec_json": spec.canonical(),
-        "package_version": package_version(),
-        "resume_note": resume_note,
-    }
 
 
 def evaluate_checkpoint(
@@ -262,15 +141,15 @@ def run_trial(
     od = OutDir(out)
     ckpt_dir = od.checkpoints(spec.trial_id)
     R.write_text_atomic(od.spec_file(spec.trial_id), json.dumps(json.loads(spec.canonical()), indent=2))
-    started = _now()
+    started = now()
     attempts = previous_status(out, spec.trial_id)[1] + 1
     # Training time behind the stored checkpoints, over every call: a resumed trial adds to
     # what the earlier calls recorded at their last checkpoint (the steps it trains again
     # after a kill are counted again: they were spent).
     first_step = 0 if spec.is_baseline else latest_state(ckpt_dir) or 0
     earlier = previous_train_time(out, spec.trial_id) if first_step else NO_TIME
-    note = _stored_row(out, spec.trial_id).get("resume_note") or "" if first_step else ""
-    R.write_trial(out, _trial_row(spec, "running", "", started, None, earlier, 0.0, attempts, note))
+    note = stored_row(out, spec.trial_id).get("resume_note") or "" if first_step else ""
+    R.write_trial(out, trial_row(spec, "running", "", started, None, earlier, 0.0, attempts, note))
     R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
     total, sps, n_ckpt, trained = earlier, 0.0, 0, 0
     try:
@@ -291,7 +170,7 @@ def run_trial(
                 nonlocal total, sps
                 total = earlier.plus(this_call)
                 sps = (step - first_step) / this_call.wall_s if this_call.wall_s > 0 else 0.0
-                R.write_trial(out, _trial_row(spec, "running", "", started, None, total, sps, attempts, note))
+                R.write_trial(out, trial_row(spec, "running", "", started, None, total, sps, attempts, note))
                 return evaluate_checkpoint(
                     spec, out, step, _policy_controller(spec, model), report, wants_trace(step)
                 )
@@ -316,7 +195,7 @@ def run_trial(
         from quadsweep.pipeline.resume import remove_states
 
         remove_states(ckpt_dir)
-    R.write_trial(out, _trial_row(spec, "completed", "", started, _now(), total, sps, attempts, note))
+    R.write_trial(out, trial_row(spec, "completed", "", started, now(), total, sps, attempts, note))
     return TrialResult(spec.trial_id, "completed", "", n_ckpt, total.wall_s, total.cpu_s, sps, trained)
 
 
@@ -328,7 +207,7 @@ def _failed(spec, out, exc, started, total, sps, attempts, trained, raise_errors
     summary = traceback.TracebackException.from_exception(exc)
     summary.__notes__ = None
     detail = "".join(summary.format_exception_only()).strip()
-    R.write_trial(out, _trial_row(spec, "failed", detail, started, _now(), total, sps, attempts, note))
+    R.write_trial(out, trial_row(spec, "failed", detail, started, now(), total, sps, attempts, note))
     if raise_errors:
         raise exc
     return TrialResult(spec.trial_id, "failed", detail, 0, total.wall_s, total.cpu_s, sps, trained)
@@ -355,14 +234,14 @@ def _repair(spec: TrialSpec, out: Path, threads: int, report, wants_trace) -> Tr
         d.path.unlink(missing_ok=True)
     if lost:
         remove_states(ckpt_dir)  # a later resume state cannot give an earlier checkpoint back
-    before = _stored_row(out, spec.trial_id)
+    before = stored_row(out, spec.trial_id)
     if not before and spec.total_steps in od.checkpoint_steps(spec.trial_id):
         before = {"status": "completed"}  # its row was damaged: its last checkpoint says it ended
     if before.get("status") not in DONE:
         return None
     spent = TrainTime(float(before.get("train_wall_s") or 0.0), float(before.get("train_cpu_s") or 0.0))
     attempts = int(before.get("attempts") or 0) + 1
-    started = before.get("started_at") or _now()
+    started = before.get("started_at") or now()
 
     def on_checkpoint(step, model, this_call: TrainTime):
         ctl = _policy_controller(spec, model)
@@ -379,12 +258,12 @@ def _repair(spec: TrialSpec, out: Path, threads: int, report, wants_trace) -> Tr
             )
     R.compact(out, spec.trial_id)
     R.write_hyperparams(out, spec.trial_id, spec.hyperparams)
-    row = _trial_row(
+    row = trial_row(
         spec,
         before["status"],
         "",
         started,
-        _now(),
+        now(),
         spent,
         float(before.get("steps_per_s") or 0.0),
         attempts,

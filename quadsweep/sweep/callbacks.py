@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 from ray.tune import Callback
 
 from quadsweep.pipeline.spec import BASELINES
-from quadsweep.pipeline.trial import mark_stopped
+from quadsweep.pipeline.trial_state import mark_stopped
 from quadsweep.store.atomic import DiskFull, no_space_is
 from quadsweep.store.database import DatabaseBusy, ingest
 from quadsweep.sweep.grid import spec_of_config

@@ -278,7 +278,7 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
     """The cost of running ``grid`` into ``out`` from where it stands. Rates and evaluation
     seconds measured here are kept for this machine (quadsweep.sweep.machine_rates) and reused by later
     dry runs unless ``remeasure``."""
-    from quadsweep.pipeline.trial import DONE
+    from quadsweep.pipeline.trial_state import DONE
     from quadsweep.store.results import evaluated_steps
 
     history_rates, history_evals, rows = _history(Path(out))

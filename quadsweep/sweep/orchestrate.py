@@ -19,12 +19,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from quadsweep.pipeline.spec import TrialSpec
-from quadsweep.pipeline.trial import (
+from quadsweep.pipeline.trial import run_trial
+from quadsweep.pipeline.trial_state import (
     DONE,
     damaged_files,
     previous_started,
     previous_status,
-    run_trial,
     stored_reports,
 )
 from quadsweep.store.atomic import DiskFull

@@ -137,7 +137,7 @@ def read_status(out: str | Path) -> SweepStatus:
     remaining = sum(max(0, t.total_steps - (t.last_step or 0)) for t in running)
     pending = sum(t.total_steps for t in trials if t.state in ("pending", "interrupted"))
     eta = eta_minutes(remaining, pending, sum(t.steps_per_s or 0.0 for t in running)) if owner else None
-    from quadsweep.pipeline.trial import damaged_files
+    from quadsweep.pipeline.trial_state import damaged_files
 
     every = sorted(set(od.trial_ids()) | set(od.trained_ids()))
     damaged = [d.line() for trial_id in every for d in damaged_files(out, trial_id)]
