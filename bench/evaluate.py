@@ -13,8 +13,9 @@ from pathlib import Path
 
 from bench.common import best_of, report
 from quadsweep.pipeline.evaluate import evaluate_controller, load_policy
+from quadsweep.pipeline.model import build_model
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
-from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.pipeline.train import make_env
 
 
 def main() -> None:

@@ -27,7 +27,8 @@ import numpy as np
 import torch
 from stable_baselines3.common.logger import Logger
 
-from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.pipeline.model import build_model
+from quadsweep.pipeline.train import make_env
 from quadsweep.sweep.grid import load_grid
 
 GRID = "grids/paper-fast.yaml"

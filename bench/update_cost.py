@@ -37,7 +37,8 @@ import yaml
 
 from bench.common import report
 from quadsweep.pipeline.algorithms import OFF_POLICY, algorithm
-from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.pipeline.model import build_model
+from quadsweep.pipeline.train import make_env
 from quadsweep.pipeline.update_flops import Product, Shapes, products, update_flops
 from quadsweep.sweep.cpus import on_one_cpu
 from quadsweep.sweep.grid import parse_grid

@@ -18,8 +18,9 @@ from quadsweep.errors import InputError
 from quadsweep.pipeline import checkpoint as C
 from quadsweep.pipeline import trusted
 from quadsweep.pipeline.evaluate import evaluate_controller
+from quadsweep.pipeline.model import build_model
 from quadsweep.pipeline.spec import TrialSpec
-from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.pipeline.train import make_env
 
 OLD = Path(__file__).resolve().parent / "data" / "old-layout"
 EXPECTED = json.loads((OLD / "expected.json").read_text())

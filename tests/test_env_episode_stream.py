@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from quadsweep.env.crazyflie_attitude import CrazyflieAttitudeEnv
+from quadsweep.pipeline.model import build_model
 from quadsweep.pipeline.spec import TrialSpec
-from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.pipeline.train import make_env
 
 EPISODES = 12
 

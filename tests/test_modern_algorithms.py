@@ -19,7 +19,8 @@ from test_pipelines import TINY, tiny_spec
 from quadsweep.errors import InputError
 from quadsweep.pipeline.algorithms import ALGORITHMS, OFF_POLICY, TABLE
 from quadsweep.pipeline.checkpoint import actor_of_model
-from quadsweep.pipeline.train import build_model, make_env
+from quadsweep.pipeline.model import build_model
+from quadsweep.pipeline.train import make_env
 from quadsweep.pipeline.update_flops import Shapes, products, update_flops
 from quadsweep.sweep.grid import GridError, parse_grid
 

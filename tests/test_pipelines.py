@@ -11,9 +11,9 @@ import duckdb
 import numpy as np
 import pytest
 
+from quadsweep.pipeline.classes import ALGO_CLASSES
 from quadsweep.pipeline.evaluate import evaluate_controller, load_policy
 from quadsweep.pipeline.spec import EvalSpec, TrialSpec
-from quadsweep.pipeline.train import ALGO_CLASSES
 from quadsweep.pipeline.trial import run_trial
 from quadsweep.pipeline.trial_state import previous_train_time, trial_paths
 from quadsweep.store import schema as S
@@ -197,7 +197,8 @@ def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeyp
 
 @pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo"])
 def test_sbx_trains_with_sb3s_defaults_and_the_grids_values_over_them(algo):
-    from quadsweep.pipeline.train import build_model, make_env
+    from quadsweep.pipeline.model import build_model
+    from quadsweep.pipeline.train import make_env
 
     def hyperparameters(**kw):
         spec = tiny_spec(algo, **kw)

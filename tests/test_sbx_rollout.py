@@ -12,7 +12,9 @@ from hypothesis import strategies as st
 from test_pipelines import TINY, tiny_spec
 
 from quadsweep.pipeline.checkpoint import algo_of_zip
-from quadsweep.pipeline.train import algo_classes, build_model, make_env
+from quadsweep.pipeline.classes import algo_classes
+from quadsweep.pipeline.model import build_model
+from quadsweep.pipeline.train import make_env
 
 pytest.importorskip("sbx")
 

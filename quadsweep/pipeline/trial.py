@@ -117,8 +117,9 @@ def run_trial(
     ``curves``: training curves as TensorBoard event files under ``trials/<id>/tensorboard``."""
     out = Path(out)
     if not spec.is_baseline:
+        from quadsweep.pipeline.model import check_hyperparams
         from quadsweep.pipeline.resume import latest_state
-        from quadsweep.pipeline.train import check_hyperparams, train
+        from quadsweep.pipeline.train import train
 
         check_hyperparams(spec)  # bad input fails before anything is written
     # The trial's CPU budget binds the STL kernels' threads as well as torch's.

@@ -166,7 +166,8 @@ def measure_training(
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import Logger
 
-    from quadsweep.pipeline.train import build_model, make_env
+    from quadsweep.pipeline.model import build_model
+    from quadsweep.pipeline.train import make_env
 
     torch.set_num_threads(1)
     t0 = time.process_time()

@@ -270,7 +270,7 @@ def _parse(data: Any, source: str) -> Grid:
     if tune_spec.search != "none" and not any(space.values()):
         raise GridError(f"tune.search: {tune_spec.search} needs at least one hyperparameter distribution")
     if space:  # a searched hyperparameter is an argument like the others
-        from quadsweep.pipeline.train import check_hyperparam_names  # SB3's signatures: imports torch
+        from quadsweep.pipeline.model import check_hyperparam_names  # SB3's signatures: imports torch
 
         for algo, names in space.items():
             check_hyperparam_names(algo, data.get("backend", TrialSpec.backend), names)
@@ -415,7 +415,7 @@ def _trial(kw: dict, origins: dict[str, str]) -> TrialSpec:
     try:
         spec = TrialSpec(**kw)
         if not spec.is_baseline:
-            from quadsweep.pipeline.train import check_hyperparams  # SB3's signatures: imports torch
+            from quadsweep.pipeline.model import check_hyperparams  # SB3's signatures: imports torch
 
             check_hyperparams(spec)
         return spec
