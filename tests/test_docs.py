@@ -48,7 +48,8 @@ def test_generated_reference_pages_are_current():
 def test_every_grid_key_is_described_and_its_bad_example_is_refused_by_name():
     from quadsweep.pipeline.spec import EvalSpec, FalsifySpec, NoiseSpec
     from quadsweep.sweep.grid import AXES, TOP, Resources, TuneSpec
-    from quadsweep.sweep.grid_fields import FIELDS, NO_BAD
+    from quadsweep.sweep.grid_field import NO_BAD
+    from quadsweep.sweep.grid_fields import FIELDS
 
     paths = {f.path for f in FIELDS}
     nested = {

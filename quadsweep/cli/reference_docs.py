@@ -61,7 +61,8 @@ def field_error(path: str, value: Any, context: dict[str, Any] | None = None) ->
 
 
 def grid_page() -> str:
-    from quadsweep.sweep.grid_fields import FIELDS, NO_BAD
+    from quadsweep.sweep.grid_field import NO_BAD
+    from quadsweep.sweep.grid_fields import FIELDS
 
     lines = [
         "# Grid reference\n",

@@ -57,7 +57,8 @@ from quadsweep.pipeline.spec import (
     TrialSpec,
     from_mapping,
 )
-from quadsweep.sweep.grid_fields import BRACKET_FIELDS, DISTRIBUTIONS, FIELDS, SCHEDULERS, SEARCHES
+from quadsweep.sweep.grid_field import BRACKET_FIELDS, DISTRIBUTIONS, SCHEDULERS, SEARCHES
+from quadsweep.sweep.grid_fields import FIELDS
 
 # The keys the parser accepts, and where they go, from the field table the grid reference
 # is generated from (quadsweep.sweep.grid_fields): one source for keys, defaults and checks.

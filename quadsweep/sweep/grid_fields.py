@@ -18,9 +18,6 @@ the parser accepts a key that has no entry here (or an entry without a descripti
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Any, NamedTuple
-
 from quadsweep.env.allocation import ALLOCATIONS
 from quadsweep.env.conditions import CONDITIONS
 from quadsweep.env.observations import BASE_SETS, FEATURE_TOKENS
@@ -30,51 +27,22 @@ from quadsweep.env.reward import OVERSHOOT_MEASURES
 from quadsweep.pipeline.spec import (
     ALGORITHMS,
     BACKENDS,
-    BASELINES,
     LR_SCHEDULES,
     NOISE_KINDS,
     REWARDS,
-    EvalSpec,
-    FalsifySpec,
     NoiseSpec,
     TrialSpec,
 )
-from quadsweep.stl.observers import PRESETS as STL_PRESETS
+from quadsweep.sweep.grid_field import (
+    DISTRIBUTIONS,
+    GridField,
+    default_of,
+    one_of,
+)
+from quadsweep.sweep.grid_fields_run import RUN_FIELDS
 
-NO_BAD = object()  # a field whose every value of its type is accepted
-
-
-class GridField(NamedTuple):
-    path: str
-    type: str
-    description: str
-    default: str = "required"
-    allowed: str = ""
-    bad: Any = NO_BAD
-    context: dict[str, Any] = {}  # other keys the bad example needs (path -> value)
-    to: str = ""  # "trial", "vehicle" or "" (the parser's own)
-
-
-def _default(cls, name: str) -> str:
-    f = next(f for f in dataclasses.fields(cls) if f.name == name)
-    value = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-    if value is None:
-        return "none"
-    if isinstance(value, tuple):
-        return "[" + ", ".join(getattr(v, "name", str(v)) for v in value) + "]"
-    return str(value)
-
-
-def _one_of(values) -> str:
-    return ", ".join(f"`{v}`" for v in values)
-
-
-# The values the parser checks the tune block and distributions against (quadsweep.sweep.grid).
-SCHEDULERS = ("none", "asha", "median")
-SEARCHES = ("none", "optuna")
-DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
-BRACKET_FIELDS = ("algo", "train_condition", "obs", "backend")
-
+# The training fields here; how the trials are judged and run (eval, baselines, resources,
+# tune) in quadsweep.sweep.grid_fields_run.
 FIELDS: tuple[GridField, ...] = (
     GridField("name", "text", "The sweep's name: the default out dir is `runs/<name>`.", bad="a/b"),
     GridField(
@@ -88,7 +56,7 @@ FIELDS: tuple[GridField, ...] = (
         "axes.algo",
         "list",
         "The algorithms to train; `crossq`, `tqc` and `droq` on `backend: sbx` (docs/recipes.md).",
-        allowed=_one_of(ALGORITHMS),
+        allowed=one_of(ALGORITHMS),
         bad=["sax"],
     ),
     GridField(
@@ -120,7 +88,7 @@ FIELDS: tuple[GridField, ...] = (
         "What the policy observes: a base set, then `+feature` tokens, e.g. `err3+wind+stack4` "
         "(the trial page lists every feature and its scale).",
         "[err3]",
-        f"base sets {_one_of(BASE_SETS)}; features {_one_of(FEATURE_TOKENS)}",
+        f"base sets {one_of(BASE_SETS)}; features {one_of(FEATURE_TOKENS)}",
         bad=["err4"],
     ),
     GridField(
@@ -131,7 +99,7 @@ FIELDS: tuple[GridField, ...] = (
         "episode), or `{mixture: {nominal: 0.5, motor_failure: 0.25, wind: {weight: 0.25, "
         "severity: 1.5}}}` (a condition drawn per episode).",
         "[nominal]",
-        _one_of(CONDITIONS) + ", `mixture`",
+        one_of(CONDITIONS) + ", `mixture`",
         bad=["hail"],
     ),
     GridField("axes.seed", "list of integers", "Training seeds.", "[0]", bad=[1.5]),
@@ -141,7 +109,7 @@ FIELDS: tuple[GridField, ...] = (
         "The top-level `reward` as an axis of this block (one place or the other): e.g. "
         "`[tracking, stl]` compares the rewards on the same seeds.",
         "the top level's",
-        _one_of(REWARDS),
+        one_of(REWARDS),
         bad=["sparse"],
     ),
     GridField(
@@ -157,7 +125,7 @@ FIELDS: tuple[GridField, ...] = (
         "list of texts",
         "The top-level `overshoot_measure` as an axis of this block.",
         "the top level's",
-        _one_of(OVERSHOOT_MEASURES),
+        one_of(OVERSHOOT_MEASURES),
         bad=["percent"],
     ),
     GridField(
@@ -173,7 +141,7 @@ FIELDS: tuple[GridField, ...] = (
         "list of texts",
         "The top-level `lr_schedule` as an axis of this block.",
         "the top level's",
-        _one_of(LR_SCHEDULES),
+        one_of(LR_SCHEDULES),
         bad=["cosine"],
     ),
     GridField(
@@ -190,7 +158,7 @@ FIELDS: tuple[GridField, ...] = (
         "list of texts",
         "The top-level `train_query_class` as an axis of this block.",
         "the top level's",
-        _one_of(QUERY_CLASSES),
+        one_of(QUERY_CLASSES),
         bad=["extreme"],
         context={"query_mode": "multi_axis"},
     ),
@@ -207,7 +175,7 @@ FIELDS: tuple[GridField, ...] = (
         "total_steps",
         "integer, or mapping by algorithm",
         "Environment steps per trial, e.g. `{sac: 120000, td3: 240000}`.",
-        _default(TrialSpec, "total_steps"),
+        default_of(TrialSpec, "total_steps"),
         bad=0,
     ),
     GridField(
@@ -215,7 +183,7 @@ FIELDS: tuple[GridField, ...] = (
         "integer",
         "Checkpoints per trial, evenly spaced; each is evaluated and is a rung for a scheduler. "
         "Must divide `total_steps`.",
-        _default(TrialSpec, "checkpoints"),
+        default_of(TrialSpec, "checkpoints"),
         bad=0,
         to="trial",
     ),
@@ -233,7 +201,7 @@ FIELDS: tuple[GridField, ...] = (
         "One constructor argument, e.g. `learning_rate: 0.001`, or searched: "
         "`{loguniform: [1e-4, 1e-2]}`, `{uniform: [a, b]}`, `{randint: [a, b]}`, `{choice: [...]}`.",
         "SB3's",
-        "distributions " + _one_of(DISTRIBUTIONS),
+        "distributions " + one_of(DISTRIBUTIONS),
         bad={"normal": [0, 1]},
     ),
     GridField(
@@ -247,23 +215,23 @@ FIELDS: tuple[GridField, ...] = (
         "action_noise.<algo>.kind",
         "text",
         "The noise process.",
-        _default(NoiseSpec, "kind"),
-        _one_of(NOISE_KINDS),
+        default_of(NoiseSpec, "kind"),
+        one_of(NOISE_KINDS),
         bad="pink",
     ),
     GridField(
         "action_noise.<algo>.sigma",
         "number",
         "Its standard deviation, in normalised action units.",
-        _default(NoiseSpec, "sigma"),
+        default_of(NoiseSpec, "sigma"),
         bad=-1,
     ),
     GridField(
         "model",
         "text",
         "The physics preset (the presets page lists every parameter).",
-        _default(TrialSpec, "model"),
-        _one_of(PRESETS),
+        default_of(TrialSpec, "model"),
+        one_of(PRESETS),
         bad="x500",
         to="vehicle",
     ),
@@ -272,7 +240,7 @@ FIELDS: tuple[GridField, ...] = (
         "text",
         "The training queries; none: the preset's.",
         "none",
-        _one_of(TRAIN_QUERY_MODES),
+        one_of(TRAIN_QUERY_MODES),
         bad="hard",
         to="trial",
     ),
@@ -280,8 +248,8 @@ FIELDS: tuple[GridField, ...] = (
         "train_query_class",
         "text",
         "The class of `multi_axis` training queries (the evaluation's classes: amplitudes, plateaus, steps).",
-        _default(TrialSpec, "train_query_class"),
-        _one_of(QUERY_CLASSES),
+        default_of(TrialSpec, "train_query_class"),
+        one_of(QUERY_CLASSES),
         bad="extreme",
         to="trial",
     ),
@@ -289,8 +257,8 @@ FIELDS: tuple[GridField, ...] = (
         "backend",
         "text",
         "`sb3` (torch) or `sbx` (SB3's JAX twin, the `sbx` extra: about 5x faster on this CPU).",
-        _default(TrialSpec, "backend"),
-        _one_of(BACKENDS),
+        default_of(TrialSpec, "backend"),
+        one_of(BACKENDS),
         bad="jax",
         to="trial",
     ),
@@ -298,8 +266,8 @@ FIELDS: tuple[GridField, ...] = (
         "reward",
         "text",
         "`tracking`: the paper's reward; `stl`: the attitude spec's clause margins at every step.",
-        _default(TrialSpec, "reward"),
-        _one_of(REWARDS),
+        default_of(TrialSpec, "reward"),
+        one_of(REWARDS),
         bad="sparse",
         to="trial",
     ),
@@ -307,7 +275,7 @@ FIELDS: tuple[GridField, ...] = (
         "overshoot_penalty",
         "number",
         "Tracking-reward shaping: going past the target costs 1 + w times.",
-        _default(TrialSpec, "overshoot_penalty"),
+        default_of(TrialSpec, "overshoot_penalty"),
         "≥ 0",
         bad=-1,
         to="trial",
@@ -317,8 +285,8 @@ FIELDS: tuple[GridField, ...] = (
         "text",
         "What the overshoot shaping counts: `absolute`, rad/s past the target; `relative`, the excess "
         "as a share of the plateau's step (x 0.1 rad/s), as the STL overshoot clause judges it.",
-        _default(TrialSpec, "overshoot_measure"),
-        _one_of(OVERSHOOT_MEASURES),
+        default_of(TrialSpec, "overshoot_measure"),
+        one_of(OVERSHOOT_MEASURES),
         bad="percent",
         to="trial",
     ),
@@ -326,7 +294,7 @@ FIELDS: tuple[GridField, ...] = (
         "action_rate_penalty",
         "number",
         "Tracking-reward shaping: each step's command change costs c |a_t - a_(t-1)|_1.",
-        _default(TrialSpec, "action_rate_penalty"),
+        default_of(TrialSpec, "action_rate_penalty"),
         "≥ 0",
         bad=-1,
         to="trial",
@@ -336,7 +304,7 @@ FIELDS: tuple[GridField, ...] = (
         "number",
         "With `reward: tracking`, the STL reward's clause margins (`reward: stl`) times w added to "
         "the tracking reward and its shaping: the spec as a shaping term.",
-        _default(TrialSpec, "stl_reward_weight"),
+        default_of(TrialSpec, "stl_reward_weight"),
         "≥ 0",
         bad=-1,
         to="trial",
@@ -346,8 +314,8 @@ FIELDS: tuple[GridField, ...] = (
         "text",
         "How the commands reach the motors, for every trial and baseline (the vehicle's): `mixer`, the "
         "original platform's; `desaturate`, a capped motor 1's share of the moment made by the other three.",
-        _default(TrialSpec, "allocation"),
-        _one_of(ALLOCATIONS),
+        default_of(TrialSpec, "allocation"),
+        one_of(ALLOCATIONS),
         bad="ideal",
         to="vehicle",
     ),
@@ -356,8 +324,8 @@ FIELDS: tuple[GridField, ...] = (
         "text",
         "The learning rate over a trial's steps: `constant`; `linear`, from the hyperparameters' "
         "`learning_rate` (or the algorithm's default) to 0 at `total_steps`, on either backend.",
-        _default(TrialSpec, "lr_schedule"),
-        _one_of(LR_SCHEDULES),
+        default_of(TrialSpec, "lr_schedule"),
+        one_of(LR_SCHEDULES),
         bad="cosine",
         to="trial",
     ),
@@ -367,186 +335,12 @@ FIELDS: tuple[GridField, ...] = (
         "Training episodes (1 s) as consecutive windows of flights this long, with the vehicle's "
         "state, the altitude loop, motor 1's cap and the gusts carried from one to the next: `20`, "
         "the evaluation's horizon, trains on the states evaluation visits. 0: every episode afresh.",
-        _default(TrialSpec, "train_flight_s"),
+        default_of(TrialSpec, "train_flight_s"),
         "0, or ≥ 1",
         bad=0.5,
         to="trial",
     ),
-    GridField(
-        "eval", "mapping", "How every checkpoint is judged (the same seeded queries for all).", "{}", bad=3
-    ),
-    GridField(
-        "eval.queries",
-        "integer",
-        "Episodes per evaluation (one query each).",
-        _default(EvalSpec, "queries"),
-        bad=0,
-    ),
-    GridField(
-        "eval.query_class",
-        "text",
-        "The query distribution of the evaluation.",
-        _default(EvalSpec, "query_class"),
-        _one_of(QUERY_CLASSES),
-        bad="extreme",
-    ),
-    GridField(
-        "eval.test_conditions",
-        "list",
-        "The conditions every checkpoint is evaluated under: a name (default severity), "
-        "`{wind: 3.0}`, or `{wind: [0, 1.5, 3]}` (one evaluation per severity).",
-        _default(EvalSpec, "test_conditions"),
-        _one_of(CONDITIONS),
-        bad=["fog"],
-    ),
-    GridField(
-        "eval.stl_preset",
-        "text",
-        "The observer's constants: `published` (the paper's tables) or another preset.",
-        _default(EvalSpec, "stl_preset"),
-        _one_of(STL_PRESETS),
-        bad="strict",
-    ),
-    GridField(
-        "eval.eval_seed",
-        "integer",
-        "Seed of the validation queries (the report's `--test-seed` draws fresh ones).",
-        _default(EvalSpec, "eval_seed"),
-        "≥ 0",
-        bad=-1,
-    ),
-    GridField(
-        "eval.horizon_s",
-        "number",
-        "Seconds per evaluation episode.",
-        _default(EvalSpec, "horizon_s"),
-        bad=0,
-    ),
-    GridField(
-        "eval.falsify",
-        "mapping",
-        "When set, every admitted checkpoint (and each PID) is falsified under each test "
-        "condition once its trial ends: the worst case beside the average.",
-        "none",
-        bad=3,
-    ),
-    GridField(
-        "eval.falsify.budget",
-        "integer",
-        "Candidate episodes per search.",
-        _default(FalsifySpec, "budget"),
-        bad=0,
-    ),
-    GridField(
-        "eval.falsify.optimizer",
-        "text",
-        "`cma`: a random quarter, then CMA-ES; `random`: uniform random search.",
-        _default(FalsifySpec, "optimizer"),
-        "`cma`, `random`",
-        bad="anneal",
-    ),
-    GridField(
-        "eval.falsify.seed",
-        "integer",
-        "Seed of the search.",
-        _default(FalsifySpec, "seed"),
-        bad="x",
-    ),
-    GridField(
-        "eval.falsify.objective",
-        "text",
-        "Minimise every clause's margin, or one clause's.",
-        _default(FalsifySpec, "objective"),
-        "`all`, `overshoot`, `offset`, `rising`",
-        bad="chatter",
-    ),
-    GridField(
-        "baselines",
-        "list",
-        "PIDs evaluated once beside the trials (no training).",
-        "[]",
-        _one_of(BASELINES),
-        bad=["pid3"],
-    ),
-    GridField("resources", "mapping", "How many trials run at once.", "{}", bad=2),
-    GridField(
-        "resources.workers",
-        "integer",
-        "Concurrent trials (`sweep run --workers` overrides it).",
-        "the CPUs",
-        bad=0,
-    ),
-    GridField("resources.cpus_per_trial", "integer", "CPUs Ray reserves per trial.", "1", bad=0),
-    GridField(
-        "tune",
-        "mapping",
-        "Early stopping and search with Ray Tune's own schedulers and Optuna. A grid with a "
-        "`tune:` block is a study of its own (its trials have their own ids).",
-        "none",
-        bad=1,
-    ),
-    GridField(
-        "tune.scheduler",
-        "text",
-        "`asha`: ASHA (stops the worst at each rung); `median`: the median stopping rule.",
-        "none",
-        _one_of(SCHEDULERS),
-        bad="hyperband",
-    ),
-    GridField(
-        "tune.grace_period",
-        "integer",
-        "Checkpoints a trial runs before it may be stopped (≤ `checkpoints`).",
-        "1",
-        bad=0,
-    ),
-    GridField(
-        "tune.reduction_factor",
-        "integer",
-        "ASHA keeps the best 1/reduction_factor at each rung.",
-        "2",
-        "≥ 2",
-        bad=1,
-    ),
-    GridField(
-        "tune.metric",
-        "text",
-        "What the scheduler ranks on: `stl_score/<test condition>` (the latest checkpoint) or "
-        "`stl_score_best/<test condition>` (the best so far).",
-        "stl_score/nominal",
-        "the test conditions' labels",
-        bad="reward",
-    ),
-    GridField(
-        "tune.mode", "text", "Whether the metric is maximised or minimised.", "max", "`max`, `min`", bad="up"
-    ),
-    GridField(
-        "tune.search",
-        "text",
-        "`optuna`: sample the hyperparameter distributions (TPE), `num_samples` per grid point.",
-        "none",
-        _one_of(SEARCHES),
-        bad="bayes",
-    ),
-    GridField("tune.num_samples", "integer", "Samples per grid point of the search.", "1", bad=0),
-    GridField(
-        "tune.seed",
-        "integer",
-        "Seed of the sampler and of the order trials start in (which decides what a scheduler stops).",
-        "0",
-        bad=-1,
-    ),
-    GridField(
-        "tune.brackets",
-        "list of trial fields",
-        "A scheduler of its own for every value of these fields, e.g. `[algo, train_condition]`: "
-        "trials compete only within their bracket (a slow-starting algorithm against its peers, "
-        "not against the fastest one), one bracket after another.",
-        "[] (one scheduler for all)",
-        _one_of(BRACKET_FIELDS),
-        bad=["width"],
-        context={"tune.scheduler": "asha"},
-    ),
+    *RUN_FIELDS,
 )
 
 BY_PATH = {f.path: f for f in FIELDS}
