@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -46,13 +47,11 @@ def run(
         return
     from quadsweep.sweep.orchestrate import run_sweep
 
-    if sys.stdout.isatty():  # a person watching: a live table; otherwise plain lines
-        from quadsweep.sweep.live import LiveView
+    from quadsweep.sweep.live import LiveView
 
-        with LiveView() as live:
-            summary = run_sweep(part, out, workers, address, max_failures, echo=typer.echo, live=live)
-    else:
-        summary = run_sweep(part, out, workers, address, max_failures, echo=typer.echo)
+    # a person watching: a live table; otherwise plain lines
+    with LiveView() if sys.stdout.isatty() else contextlib.nullcontext() as live:
+        summary = run_sweep(part, out, workers, address, max_failures, echo=typer.echo, live=live)
     stopped = f", {summary.stopped} stopped early" if summary.stopped else ""
     typer.echo(
         f"{summary.completed}/{summary.total} trials completed{stopped}, {summary.failed} failed "
