@@ -45,9 +45,8 @@ def run(
 
         typer.echo("\n".join(estimate_lines(grid, estimate(part, out, workers, remeasure))))
         return
-    from quadsweep.sweep.orchestrate import run_sweep
-
     from quadsweep.sweep.live import LiveView
+    from quadsweep.sweep.orchestrate import run_sweep
 
     # a person watching: a live table; otherwise plain lines
     with LiveView() if sys.stdout.isatty() else contextlib.nullcontext() as live:
