@@ -125,3 +125,41 @@ def test_the_cycle_search_finds_a_cycle_closed_by_a_deferred_import():
     graph = {"a.x": {"a.y"}, "a.y": {"a.z"}, "a.z": {"a.x"}, "a.w": {"a.x"}}
     assert cycles(graph) == [["a.x", "a.y", "a.z", "a.x"]]
     assert cycles({"a.x": {"a.y"}, "a.y": set()}) == []
+
+
+MAX_MODULE_LINES = 450  # a module past this does more than one job
+MAX_COMMAND_LINES = 50  # a command parses its options and calls the library
+
+
+def test_no_module_is_over_its_size():
+    long = {
+        str(p.relative_to(PACKAGE)): n
+        for p in PACKAGE.rglob("*.py")
+        if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES
+    }
+    assert long == {}
+
+
+def command_lengths(source: str) -> dict[str, int]:
+    """Each top-level function of a CLI module that typer registers (decorated), with its
+    length in lines, decorators included."""
+    return {
+        n.name: n.end_lineno - n.decorator_list[0].lineno + 1
+        for n in ast.parse(source).body
+        if isinstance(n, ast.FunctionDef) and n.decorator_list
+    }
+
+
+def test_every_cli_command_is_thin():
+    long = {
+        f"{p.name}:{name}": n
+        for p in (PACKAGE / "cli").glob("*.py")
+        for name, n in command_lengths(p.read_text()).items()
+        if n > MAX_COMMAND_LINES
+    }
+    assert long == {}
+
+
+def test_the_length_check_counts_a_command_whole():
+    source = "@app.command()\ndef big(\n    x: int = 1,\n) -> None:\n" + "    y = 1\n" * 60
+    assert command_lengths(source) == {"big": 64}
