@@ -41,7 +41,7 @@ from quadsweep.sweep.grid import parse_grid
 from quadsweep.sweep.orchestrate import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the paper level a recipe must reach, nominal
+TARGET = {S.OK_RISE: 97.0, S.OK_OFFSET: 98.0, S.OK_OVERSHOOT: 96.0}  # the paper level, nominal
 # The paper's best rows (OK rise, offset, overshoot), selected on its test queries.
 PAPER_BEST = {"sac": (97.35, 99.54, 96.55), "ddpg": (99.05, 98.59, 98.21)}
 OK = S.OK_COLUMNS

@@ -16,6 +16,7 @@ benchmarks:
   - name: db
   - name: db-seeds
   - name: clean-clone
+  - name: test-durations
   - name: resume
   - name: falsify
   - name: verify
