@@ -100,6 +100,15 @@ def test_a_merged_record_is_the_sweep_for_the_database_the_report_and_a_rerun(ex
     assert not [k for k in after if k.startswith("trials/") and k not in before]  # no new checkpoint
 
 
+def test_status_on_a_folder_of_records_names_the_folder_and_counts_the_sweeps_trials(exported):
+    _, out, record = exported
+    theirs = json.loads(cli("status", str(out), "--json").output)
+    ours = json.loads(cli("status", str(record.parent), "--json").output)
+    assert ours["name"] == "records (records)" and ours["out"] == str(record.parent)
+    assert ours["counts"] == theirs["counts"]
+    assert cli("status", str(record.parent)).output.startswith("records (records): no sweep running")
+
+
 def test_merging_twice_changes_nothing(exported, tmp_path):
     _, _, record = exported
     merged = tmp_path / "merged"

@@ -23,16 +23,21 @@ def status(
 ) -> None:
     """Trials by state; the running ones with their last checkpoint, stl_score and steps/s; the ETA."""
     from quadsweep.store.merge import readable_out
-    from quadsweep.sweep.status import read_status, status_json, status_lines
+    from quadsweep.sweep.status import SweepStatus, read_status, status_json, status_lines
 
-    out_dir = readable_out(out_dir)
+    given, out_dir = out_dir, readable_out(out_dir)
+
+    def read() -> SweepStatus:  # a folder of records is named as the user named it, not its merge
+        found = read_status(out_dir)
+        return found if out_dir == given else found._replace(name=f"{given.name} (records)", out=given)
+
     if every <= 0:
         raise InputError(f"--every: expected a positive period, got {every}")
     if as_json:
-        typer.echo(json.dumps(status_json(read_status(out_dir))))
+        typer.echo(json.dumps(status_json(read())))
         return
     if not watch:
-        typer.echo("\n".join(status_lines(read_status(out_dir))))
+        typer.echo("\n".join(status_lines(read())))
         return
     from rich.console import Console
     from rich.live import Live
@@ -42,7 +47,7 @@ def status(
     with Live(console=console, auto_refresh=False) as live:
         try:
             while True:
-                live.update(Text("\n".join(status_lines(read_status(out_dir)))), refresh=True)
+                live.update(Text("\n".join(status_lines(read()))), refresh=True)
                 time.sleep(every)
         except KeyboardInterrupt:
             pass
