@@ -182,9 +182,12 @@ def test_a_kept_rate_is_keyed_by_the_work_and_prices_the_dry_run_exactly(tmp_pat
     grid = parse_grid(data)
     spec = grid.trials[0]
     key = machine_rates.training_key(spec)
-    # the same work whatever its seed, budget or judging; another network, algorithm,
-    # backend or hyperparameter is other work
-    assert key == machine_rates.training_key(replace(spec, seed=7, total_steps=9, checkpoints=1))
+    # the same work whatever its seed, budget (past a short trial's) or judging; another
+    # network, algorithm, backend or hyperparameter is other work
+    long = machine_rates.training_key(replace(spec, total_steps=12_000))
+    assert long == machine_rates.training_key(replace(spec, seed=7, total_steps=900_000, checkpoints=1))
+    assert key != long  # a short trial's rate is timed on windows that fit in it: its budget counts
+    assert key == machine_rates.training_key(replace(spec, seed=7, checkpoints=1))
     assert key == machine_rates.training_key(grid.trials[1])
     for other in (
         replace(spec, layers=(16,)),
@@ -272,3 +275,15 @@ def test_each_network_is_priced_between_the_smallest_and_largest_and_pays_its_st
         "1,500 on 8" in est.rate_notes[("td3", "sb3")]
         and "4.0 CPU-s of start-up" in est.rate_notes[("td3", "sb3")]
     )
+
+
+def test_a_short_trial_is_timed_on_windows_that_fit_in_it():
+    from quadsweep.sweep.estimate import WINDOWS, measurement_windows
+
+    assert measurement_windows(240_000, 100) == (300, 1000)  # the default, for a real trial
+    assert measurement_windows(10_000, 100, rollout=2048) == (2049, 2048)  # PPO: whole rollouts
+    for total, start in ((1000, 100), (3000, 100), (600, 50), (3400, 100)):
+        warmup, steps = measurement_windows(total, start)
+        assert start + warmup + WINDOWS * steps <= total  # the measurement fits in the trial
+        assert steps >= 100 and warmup >= 1
+

@@ -131,6 +131,7 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
 
 
 WINDOWS = 3
+MIN_WINDOW = 100  # steps: below this a window times the callbacks more than the training
 
 
 def measure_rate(
@@ -138,6 +139,20 @@ def measure_rate(
 ) -> float:
     """:func:`measure_training`'s rate alone."""
     return measure_training(spec, steps, warmup, bind)[0]
+
+
+def measurement_windows(total_steps: int, start: int, rollout: int = 0) -> tuple[int, int]:
+    """(warmup, steps) of a rate measurement's windows: an off-policy algorithm's 1,000 steps
+    after 300, PPO's one rollout after its first (whole rollouts: one update each). A trial
+    too short for them is timed on windows that fit in it, so that the dry run of a grid of
+    1,000-step trials does not train 3,300 steps per network to price them."""
+    if rollout:
+        return rollout + 1, rollout
+    warmup, steps = 300, 1000
+    if total_steps - start - warmup < WINDOWS * steps:
+        warmup = min(warmup, max(1, (total_steps - start) // 10))
+        steps = max(MIN_WINDOW, (total_steps - start - warmup) // WINDOWS)
+    return warmup, steps
 
 
 def measure_training(
@@ -176,10 +191,9 @@ def measure_training(
     start = int(getattr(model, "learning_starts", 0))
     # on-policy (PPO): its rollout length; off-policy models' n_steps are n-step returns
     rollout = int(model.n_steps) * int(getattr(model, "n_envs", 1) or 1) if spec.algo == "ppo" else 0
-    if warmup is None:
-        warmup = rollout + 1 if rollout else 300
-    if steps is None:
-        steps = rollout if rollout else 1000
+    default_warmup, default_steps = measurement_windows(spec.total_steps, start, rollout)
+    warmup = default_warmup if warmup is None else warmup
+    steps = default_steps if steps is None else steps
     marks = {start + warmup + k * steps: 0.0 for k in range(WINDOWS + 1)}
 
     class Clock(BaseCallback):

@@ -70,11 +70,17 @@ def _key(kind: str, work: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+SHORT_TRIAL = 10_000  # steps: a trial this short is timed on windows that fit in it (estimate.py)
+
+
 def _training_work(spec: TrialSpec) -> dict:
-    """The spec without what changes only how long a trial runs or how it is judged."""
+    """The spec without what changes only how long a trial runs or how it is judged; a short
+    trial's budget stays, since its rate is timed on windows that fit in it."""
     work = spec.to_dict()
     for name in ("seed", "total_steps", "checkpoints", "eval", "identity", "study"):
         work.pop(name, None)
+    if spec.total_steps < SHORT_TRIAL:
+        work["short_trial_steps"] = spec.total_steps
     return work
 
 
