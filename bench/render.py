@@ -14,6 +14,7 @@ Usage: ``python -m bench.render [--check]`` (``--check``: exit 1 if a page would
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import re
@@ -63,6 +64,7 @@ def _load(path: Path) -> dict[str, Callable[[], str]]:
     return module.TABLES
 
 
+@functools.cache  # each table module loaded once; the tables read their results when called
 def tables() -> dict[str, Callable[[], str]]:
     """Every table by its ID; an ID declared twice is a bug."""
     found: dict[str, Callable[[], str]] = {"experiments": experiments_table, **pages.TABLES}

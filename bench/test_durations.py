@@ -1,6 +1,6 @@
 """Where the test suite's time goes: run ``make test``'s pytest with every test's duration
-(or read the log of such a run), and sum the durations per test file and per xdist group
-(the timed Ray tests run one after another in one process: ``tests/conftest.py``).
+(or read the log of such a run), and sum the durations per test file, with the heaviest
+tests; half the sum is the wall time two balanced processes could reach.
 
 Usage: ``python -m bench.test_durations [--log FILE] [--json]``; without ``--log`` it runs
 ``pytest -n 2 --dist loadgroup --durations=0`` itself. The last line is one JSON object.
@@ -21,7 +21,6 @@ from bench.common import report
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = re.compile(r"^([0-9.]+)s (call|setup|teardown)\s+(\S+)")
 SUMMARY = re.compile(r"(\d+) passed(?:, (\d+) skipped)?(?:, (\d+) failed)?.* in ([0-9.]+)s")
-RAY_TIMED = ("test_sweep.py", "test_modern_algorithms.py")  # conftest's "ray" group lives here
 
 
 def parse(text: str) -> dict:
