@@ -289,6 +289,39 @@ def _measured_training(spec: TrialSpec, remeasure: bool) -> tuple[float, float, 
     return rate, startup, source
 
 
+def training_costs(
+    specs: list[TrialSpec],
+    history_rates: dict[tuple[str, str], list[float]] | None = None,
+    remeasure: bool = False,
+) -> tuple[dict, dict[tuple[str, str], TrainingCost], dict[tuple[str, str], str]]:
+    """Per (algo, backend) of the learned ``specs``: the rate and its source, the cost model
+    (:class:`TrainingCost`, from the largest and smallest network measured here, or an out
+    dir's ``history_rates``), and how the dry run describes it."""
+    rates: dict[tuple[str, str], tuple[float, str]] = {}
+    costs: dict[tuple[str, str], TrainingCost] = {}
+    notes: dict[tuple[str, str], str] = {}
+    history_rates = history_rates or {}
+    for key in sorted({(spec.algo, spec.backend) for spec in specs}):
+        if key in history_rates:
+            rate = statistics.median(history_rates[key])
+            rates[key] = (rate, "this out dir's history")
+            costs[key] = TrainingCost(0.0, (0, 1.0 / rate), (0, 1.0 / rate))  # its start-ups are in it
+            continue
+        same = [s for s in specs if (s.algo, s.backend) == key]
+        largest, smallest = max(same, key=network_size), min(same, key=network_size)
+        large_rate, startup, source = _measured_training(largest, remeasure)
+        small_rate, note = large_rate, ""
+        if network_size(smallest) < network_size(largest):
+            small_rate, _, _ = _measured_training(smallest, remeasure)
+            note = f"; {small_rate:,.0f} on {smallest.layers_text()}, the others between by their size"
+        rates[key] = (large_rate, source)
+        notes[key] = f"{note}; {startup:.1f} CPU-s of start-up a trial"
+        costs[key] = TrainingCost(
+            startup, (network_size(smallest), 1.0 / small_rate), (network_size(largest), 1.0 / large_rate)
+        )
+    return rates, costs, notes
+
+
 def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool = False) -> Estimate:
     """The cost of running ``grid`` into ``out`` from where it stands. Rates and evaluation
     seconds measured here are kept for this machine (quadsweep.sweep.machine_rates) and reused by later
@@ -313,27 +346,9 @@ def estimate(grid: Grid, out: Path, workers: int | None = None, remeasure: bool 
         done = evaluated_steps(out, spec.trial_id) if row is not None and status != "failed" else set()
         last = max(done, default=0)
         left.append((spec, spec.total_steps - last, (spec.checkpoints - len(done)) * conditions))
-    rates: dict[tuple[str, str], tuple[float, str]] = {}
-    costs: dict[tuple[str, str], TrainingCost] = {}
-    notes: dict[tuple[str, str], str] = {}
-    for key in sorted({(spec.algo, spec.backend) for spec, _, _ in left if not spec.is_baseline}):
-        if key in history_rates:
-            rate = statistics.median(history_rates[key])
-            rates[key] = (rate, "this out dir's history")
-            costs[key] = TrainingCost(0.0, (0, 1.0 / rate), (0, 1.0 / rate))  # its start-ups are in it
-            continue
-        specs = [s for s, _, _ in left if (s.algo, s.backend) == key]
-        largest, smallest = max(specs, key=network_size), min(specs, key=network_size)
-        large_rate, startup, source = _measured_training(largest, remeasure)
-        small_rate, note = large_rate, ""
-        if network_size(smallest) < network_size(largest):
-            small_rate, _, _ = _measured_training(smallest, remeasure)
-            note = f"; {small_rate:,.0f} on {smallest.layers_text()}, the others between by their size"
-        rates[key] = (large_rate, source)
-        notes[key] = f"{note}; {startup:.1f} CPU-s of start-up a trial"
-        costs[key] = TrainingCost(
-            startup, (network_size(smallest), 1.0 / small_rate), (network_size(largest), 1.0 / large_rate)
-        )
+    rates, costs, notes = training_costs(
+        [s for s, _, _ in left if not s.is_baseline], history_rates, remeasure
+    )
     if history_evals:
         eval_s = (statistics.median(history_evals), "this out dir's history")
     elif left:
