@@ -35,6 +35,7 @@ nav:
       - Early stopping and the bill: bill.md
       - On a Ray cluster: cluster.md
       - Reproducing the paper: paper.md
+      - The study's tables: study/tables.md
       - The study's log: study/log.md
       - Flying it (firmware export): firmware.md
       - Training recipes: recipes.md

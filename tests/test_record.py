@@ -227,3 +227,25 @@ def test_a_grid_in_two_parts_on_two_out_dirs_merges_into_the_whole(small_sweep, 
     assert [r[0] for r in rows(merged, "trials")] == [r[0] for r in rows(whole, "trials")]
     for kind in KINDS:
         assert rows(merged, kind, TIMINGS | {"search_s"}) == rows(whole, kind, TIMINGS | {"search_s"}), kind
+
+
+def _rounded(value):
+    """A report's figures to 9 significant digits: the same records give the same tables on
+    any machine, up to the last bits of a sum's order."""
+    if isinstance(value, float):
+        return float(f"{value:.9g}")
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
+
+
+def test_the_studys_committed_tables_are_what_its_records_report(tmp_path):
+    """``docs/study/tables.json`` is ``sweep report docs/study --paper`` on the committed
+    records alone: a clean clone prints the same tables, with no training."""
+    study = Path(__file__).resolve().parent.parent / "docs" / "study"
+    out = tmp_path / "tables.json"
+    result = cli("report", str(study), "--paper", "--format", "json", "--out", str(out))
+    assert result.exit_code == 0, result.output
+    assert _rounded(json.loads(out.read_text())) == _rounded(json.loads((study / "tables.json").read_text()))
