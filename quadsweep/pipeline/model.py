@@ -12,9 +12,9 @@ import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
-from quadsweep.errors import InputError
 from quadsweep.pipeline.algorithms import POLICY_HYPERPARAMS, algorithm
 from quadsweep.pipeline.classes import ALGO_CLASSES, algo_classes
+from quadsweep.pipeline.hyperparam_names import check_hyperparam_names
 from quadsweep.pipeline.schedules import learning_rate
 from quadsweep.pipeline.spec import TrialSpec
 
@@ -50,23 +50,9 @@ def _relu(backend: str):
 
 
 def check_hyperparams(spec: TrialSpec) -> None:
-    """Unknown hyperparameters are reported before any training starts."""
-    check_hyperparam_names(spec.algo, spec.backend, spec.hyperparams)
-
-
-def check_hyperparam_names(algo: str, backend: str, names) -> None:
-    """Each name must be an argument of the algorithm's constructor that quadsweep does not
-    set itself; else bad input naming ``hyperparams.<algo>.<name>``."""
-    cls = algo_classes(backend)[algo]
-    accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
-    accepted |= {name for name, algos in POLICY_HYPERPARAMS.items() if algo in algos}
-    managed = {"policy_kwargs", "seed", "device", "action_noise", "verbose"}
-    for key in names:
-        if key not in accepted or key in managed:
-            raise InputError(
-                f"hyperparams.{algo}.{key}: unknown or managed by quadsweep; "
-                f"expected one of {', '.join(sorted(accepted - managed))}"
-            )
+    """Unknown hyperparameters are reported before any training starts: checked against the
+    constructor's own signature (a grid is checked against its table)."""
+    check_hyperparam_names(spec.algo, spec.backend, spec.hyperparams, reference=True)
 
 
 def build_model(spec: TrialSpec, env, fast: bool = True) -> BaseAlgorithm:

@@ -49,6 +49,7 @@ import yaml
 from quadsweep.env.conditions import parse_training_entries
 from quadsweep.env.observations import split_obs
 from quadsweep.errors import InputError, expect_int, expect_one_of, input_errors
+from quadsweep.pipeline.hyperparam_names import check_hyperparam_names
 from quadsweep.pipeline.spec import (
     ALGORITHMS,
     BASELINES,
@@ -271,8 +272,6 @@ def _parse(data: Any, source: str) -> Grid:
     if tune_spec.search != "none" and not any(space.values()):
         raise GridError(f"tune.search: {tune_spec.search} needs at least one hyperparameter distribution")
     if space:  # a searched hyperparameter is an argument like the others
-        from quadsweep.pipeline.model import check_hyperparam_names  # SB3's signatures: imports torch
-
         for algo, names in space.items():
             check_hyperparam_names(algo, data.get("backend", TrialSpec.backend), names)
     trials = []
@@ -416,9 +415,7 @@ def _trial(kw: dict, origins: dict[str, str]) -> TrialSpec:
     try:
         spec = TrialSpec(**kw)
         if not spec.is_baseline:
-            from quadsweep.pipeline.model import check_hyperparams  # SB3's signatures: imports torch
-
-            check_hyperparams(spec)
+            check_hyperparam_names(spec.algo, spec.backend, spec.hyperparams)
         return spec
     except input_errors() as exc:
         message = str(exc)
