@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test bench run lint docs clean
+.PHONY: install test test-all bench run lint docs clean
 
 # What `make run` sweeps (the docs' examples test runs it on a tiny grid of its own).
 RUN_GRID ?= grids/quickstart.yaml
@@ -22,8 +22,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[dev,sbx]"
 	touch $(STAMP)
 
-# Two processes: the Ray tests one after another in one, everything else in the other.
+# Two processes: the timed Ray tests one after another in one, everything else in the other.
+# `test` leaves out the system tests of minutes (marked slow: the fault-injecting sweeps, the
+# docs pages' example runs, the second draws of the differential tests); `test-all`, which CI
+# runs, has them too.
 test: $(STAMP)
+	$(PY) -m pytest -n 2 --dist loadgroup --durations=25 -m "not slow"
+
+test-all: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadgroup --durations=25
 
 lint: $(STAMP)

@@ -154,7 +154,13 @@ def test_the_pages_with_shell_examples_are_the_expected_ones():
     assert {"README.md", "grids.md", "paper.md"} <= names, names
 
 
-@pytest.mark.parametrize("page", EXAMPLE_PAGES, ids=lambda p: p.name)
+# The front door runs in `make test`; the other pages' examples (a sweep of nine trials, the
+# whole study's dry run) are minutes each: `make test-all` and CI run them.
+@pytest.mark.parametrize(
+    "page",
+    [p if p.name == "README.md" else pytest.param(p, marks=pytest.mark.slow) for p in EXAMPLE_PAGES],
+    ids=lambda p: p.name,
+)
 def test_every_shell_example_of_a_page_runs(page, tmp_path):
     """A page's examples in order, in a fresh directory, with the files its blocks name."""
     venv_bin = str(Path(sys.executable).parent)

@@ -153,6 +153,7 @@ def test_the_flop_count_of_an_update_is_the_hand_count():
         update_flops("ppo", s)
 
 
+@pytest.mark.slow
 @pytest.mark.ray
 def test_the_three_train_checkpoint_evaluate_and_report_through_sweep_run(tmp_path):
     grid = {

@@ -73,7 +73,12 @@ KILLS = [
 ]
 
 
-@pytest.mark.parametrize(("backend", "algo", "kill"), KILLS)
+# A kill between two checkpoints runs in `make test`; the two at a checkpoint's edges in
+# `make test-all` and CI.
+@pytest.mark.parametrize(
+    ("backend", "algo", "kill"),
+    [k if k[2] == 150 else pytest.param(*k, marks=pytest.mark.slow) for k in KILLS],
+)
 def test_a_resumed_trial_gives_the_uninterrupted_rows_to_the_bit(
     tmp_path, monkeypatch, uninterrupted, backend, algo, kill
 ):

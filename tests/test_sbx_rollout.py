@@ -45,13 +45,8 @@ def parameters(model) -> dict[str, np.ndarray]:
     }
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    algo=st.sampled_from(["ppo", "sac", "td3", "ddpg", "crossq", "tqc", "droq"]),
-    seed=st.integers(0, 2**16),
-    schedule=st.sampled_from(["constant", "linear"]),
-)
-def test_the_fast_policy_trains_as_sbx_does_to_the_bit(algo, seed, schedule):
+def fast_and_reference_train_alike(algo: str, seed: int, schedule: str) -> None:
+    """Both policies of one spec trained: the same parameters and actions, to the bit."""
     hyper = {**TINY[algo], "learning_rate": 1e-3}
     spec = tiny_spec(algo, backend="sbx", seed=seed, hyperparams=hyper, lr_schedule=schedule)
     fast, reference = trained(spec, fast=True), trained(spec, fast=False)
@@ -69,6 +64,26 @@ def test_the_fast_policy_trains_as_sbx_does_to_the_bit(algo, seed, schedule):
             fast.predict(observations, deterministic=deterministic)[0],
             reference.predict(observations, deterministic=deterministic)[0],
         )
+
+
+DRAWS = {
+    "algo": st.sampled_from(["ppo", "sac", "td3", "ddpg", "crossq", "tqc", "droq"]),
+    "seed": st.integers(0, 2**16),
+    "schedule": st.sampled_from(["constant", "linear"]),
+}
+
+
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**DRAWS)
+def test_the_fast_policy_trains_as_sbx_does_to_the_bit(algo, seed, schedule):
+    fast_and_reference_train_alike(algo, seed, schedule)
+
+
+@pytest.mark.slow  # more draws: `make test-all` and CI
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**DRAWS)
+def test_the_fast_policy_trains_as_sbx_does_to_the_bit_on_more_draws(algo, seed, schedule):
+    fast_and_reference_train_alike(algo, seed, schedule)
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "crossq", "tqc", "droq"])

@@ -273,6 +273,7 @@ def start_sweep(grid: Path, out: Path) -> subprocess.Popen:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
     grid, out = tiny_grid(tmp_path), tmp_path / "out"
@@ -334,6 +335,7 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path):
     assert not (Path.home() / ".ray" / "auth_token").exists() or "RAY_AUTH" in os.environ
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 def test_failing_trial_is_retried_then_recorded_while_the_rest_complete(tmp_path):
     grid = tiny_grid(
@@ -469,6 +471,7 @@ def max_overlap(out: Path) -> int:
     return max(sum(1 for s, f in spans if s <= start < f) for start, _ in spans)
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 @pytest.mark.skipif(not (Path(sys.executable).parent / "ray").exists(), reason="no ray CLI")
 def test_sweep_on_an_existing_cluster_uses_the_clusters_cpus(tmp_path):
@@ -503,6 +506,7 @@ def held_locks(directory: Path) -> set[str]:
     return held
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 @pytest.mark.skipif(not CAN_BIND or len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs to bind")
 def test_trials_of_the_embedded_runtime_run_on_cpus_they_claim_and_give_back(tmp_path):
@@ -558,6 +562,7 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_resumes(tmp_path):
     assert db_rows(out, "SELECT count(*) FROM evaluations") == [(2 * 3,)]
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 def test_a_reader_never_breaks_the_writer_and_running_trials_are_live(tmp_path):
     grid = tiny_grid(tmp_path, total_steps=3000, checkpoints=3, baselines=[])
@@ -630,6 +635,7 @@ def embedded_raylet(out: Path) -> int:
     return raylet
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 def test_kill_9_of_the_trials_worker_is_retried_from_its_checkpoint(tmp_path):
     grid = tiny_grid(
@@ -653,6 +659,7 @@ def test_kill_9_of_the_trials_worker_is_retried_from_its_checkpoint(tmp_path):
     assert db_rows(out, "SELECT count(*) FROM evaluations") == [(3,)]  # each checkpoint once
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 def test_a_dead_runtime_ends_the_sweep_with_a_message_and_the_rerun_completes(tmp_path):
     grid = tiny_grid(
@@ -683,6 +690,7 @@ def test_a_dead_runtime_ends_the_sweep_with_a_message_and_the_rerun_completes(tm
     assert db_rows(out, "SELECT count(*) FROM evaluations") == [(3,)]
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 def test_asha_stops_some_trials_early_and_a_rerun_trains_nothing(tmp_path):
     grid = tiny_grid(
@@ -888,6 +896,7 @@ def searched_values(out: Path) -> list[float]:
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.ray  # starts Ray runtimes: one at a time (conftest)
 def test_an_optuna_search_is_seeded_filterable_and_resumable(tmp_path):
     grid = tiny_grid(
