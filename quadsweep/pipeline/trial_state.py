@@ -15,7 +15,7 @@ from quadsweep.pipeline.clock import TrainTime
 from quadsweep.pipeline.spec import TrialSpec, package_version
 from quadsweep.store import results as R
 from quadsweep.store import schema as S
-from quadsweep.store.outdir import OutDir, out_dir_of_checkpoint, resume_files
+from quadsweep.store.outdir import OutDir, out_dir_of_checkpoint, resume_files, resume_steps
 
 
 def trial_paths(out: Path | OutDir, spec: TrialSpec) -> tuple[Path, Path]:
@@ -56,12 +56,11 @@ def damaged_files(out: Path, trial_id: str) -> list[R.Damage]:
     """Every file of a trial that cannot be read whole: its result files (their footers), its
     checkpoint zips and resume state (their directories). A re-run re-creates each
     (:func:`repair`)."""
-    from quadsweep.pipeline.resume import latest_state
-
     found = R.damaged_results(out, trial_id)
     od = OutDir(out)
     zips = list(od.checkpoint_steps(trial_id).values())
-    if (at := latest_state(od.checkpoints(trial_id))) is not None:
+    # the latest committed resume state, found by name (pipeline.resume, which reads it, imports torch)
+    if (at := max(resume_steps(od.checkpoints(trial_id)), default=None)) is not None:
         zips.append(resume_files(od.checkpoints(trial_id), at)[0])
     for path in zips:
         if (reason := R.zip_damage(path)) is not None:
