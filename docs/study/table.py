@@ -112,7 +112,6 @@ def study_scale_table() -> str:
     return md_table(header, rows, brackets_source(kept))
 
 
-
 REPORT_COMMAND = "sweep report docs/study --paper --format json --out docs/study/tables.json"
 # The tables whose rows are compared with the paper's in docs/paper.md; the other three are
 # figures (tables.md holds their rows).
@@ -378,9 +377,54 @@ def study_findings_table() -> str:
     return md_table(["the paper's claim", "this study measured", "verdict"], rows, source)
 
 
+def study_versus_paper_table() -> str:
+    """``docs/paper.md``: each algorithm's best network against the paper's row for it, and
+    the study's best against both of the paper's best rows (SAC's and DDPG's)."""
+    kept = report()
+    pairs = [(o, p) for o, p in paired(kept["tables"]["pidnnnominal"]) if _algo(o) not in PIDS]
+    columns = ("ok_rise", "ok_offset", "ok_overshoot")
+    rows = []
+    for ours, published in sorted(pairs, key=lambda pair: -pair[0]["ok_sum"]):
+        above = published is not None and all(ours[c] >= published[c] for c in columns)
+        rows.append(
+            [
+                _algo(ours).upper(),
+                ours["controller"],
+                _ok(ours),
+                _ok(published) if published else "-",
+                "yes" if above else "no",
+            ]
+        )
+    best = max((o for o, _ in pairs), key=lambda r: r["ok_sum"])
+    paper_best = [p for o, p in pairs if p is not None and _algo(o) in ("sac", "ddpg")]
+    both = all(best[c] >= p[c] for p in paper_best for c in columns)
+    rows.append(
+        [
+            "**the study's best**",
+            best["controller"],
+            _ok(best),
+            "SAC's and DDPG's rows",
+            "yes" if both else "no",
+        ]
+    )
+    header = [
+        "algorithm",
+        "its best network",
+        "OK rise / offset / overshoot",
+        "the paper's row",
+        "at or above on all three",
+    ]
+    source = (
+        f"Source: `docs/study/tables.json` (`{REPORT_COMMAND}`): the `pidnnnominal` table, "
+        "fresh test queries (seed 1000), nominal."
+    )
+    return md_table(header, rows, source)
+
+
 TABLES = {
     "study-brackets": study_brackets_table,
     "study-scale": study_scale_table,
     "study-tables": study_tables_table,
     "study-findings": study_findings_table,
+    "study-versus-paper": study_versus_paper_table,
 }
