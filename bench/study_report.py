@@ -9,11 +9,14 @@ merged once per set of records):
 - ``status_s``: ``sweep status docs/study --json``;
 - ``dashboard_first_page_s``: ``sweep dashboard docs/study`` from its start until its page
   and its ``/data`` answer over HTTP (what a browser asks for first);
+- ``--out-dirs DIR...``: the same report on each bracket's own out dir, its rows against
+  the rows of the records' report (the same trials give the same rows: ``rows_differing``);
 - and the merged database's counts: trials by status and evaluations (a trial, and an
   evaluation of a trial's checkpoint under a condition, are each a primary key: the merge
   cannot hold one twice), and whether ``sweep status`` counts what the database holds.
 
-Usage: ``python -m bench.study_report [--json] [--study DIR]``; the last line is one JSON object.
+Usage: ``python -m bench.study_report [--json] [--study DIR] [--out-dirs DIR ...]``; the last
+line is one JSON object.
 """
 
 from __future__ import annotations
@@ -95,10 +98,45 @@ def counts(merged: Path) -> dict:
     }
 
 
+def paper_rows(target: Path) -> dict[tuple, dict]:
+    """The rows of ``sweep report TARGET --paper``, by table, controller, condition, severity."""
+    done = subprocess.run(
+        [*SWEEP, "report", str(target), "--paper", "--format", "json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    tables = json.loads(done.stdout)["tables"]
+    return {
+        (name, r["controller"], r["condition"], r.get("severity")): r
+        for name, rows in tables.items()
+        for r in rows
+        if r["source"] == "ours"
+    }
+
+
+def same_rows(study: Path, out_dirs: list[Path]) -> dict:
+    """Each out dir's report rows against the records' report: compared, missing, differing."""
+    ours = paper_rows(study)
+    compared, missing, differing = 0, [], []
+    for out in out_dirs:
+        for key, row in paper_rows(out).items():
+            theirs = ours.get(key)
+            if theirs is None:
+                missing.append(f"{out.name}: {key}")
+                continue
+            compared += 1
+            numbers = [k for k, v in row.items() if isinstance(v, float)]
+            if any(abs(row[k] - theirs[k]) > 1e-9 * max(1.0, abs(row[k])) for k in numbers):
+                differing.append(f"{out.name}: {key}")
+    return {"rows_compared": compared, "rows_missing": missing, "rows_differing": differing}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="only the JSON line")
     parser.add_argument("--study", type=Path, default=ROOT / "docs" / "study")
+    parser.add_argument("--out-dirs", type=Path, nargs="*", default=[], help="the brackets' own out dirs")
     args = parser.parse_args()
     study = args.study.resolve()
     merged = readable_out(study)  # the untimed first read: the merge into the cache
@@ -113,6 +151,8 @@ def main() -> None:
     result["status_counts"] = said
     result["status_agrees"] = said == result["by_status"]
     result["dashboard_first_page_s"] = round(dashboard_first_page(study, merged), 2)
+    if args.out_dirs:
+        result.update(same_rows(study, args.out_dirs))
     report(result, args.json)
 
 
