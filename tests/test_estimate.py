@@ -280,7 +280,9 @@ def test_each_network_is_priced_between_the_smallest_and_largest_and_pays_its_st
 def test_a_short_trial_is_timed_on_windows_that_fit_in_it():
     from quadsweep.sweep.estimate import WINDOWS, measurement_windows
 
-    assert measurement_windows(240_000, 100) == (300, 1000)  # the default, for a real trial
+    assert measurement_windows(240_000, 100) == (10_000, 1000)  # a real trial: after 10,000 steps
+    assert measurement_windows(45_000, 100) == (4490, 1000)  # a tenth of a shorter one
+    assert measurement_windows(10_000, 100) == (990, 1000)
     assert measurement_windows(10_000, 100, rollout=2048) == (2049, 2048)  # PPO: whole rollouts
     for total, start in ((1000, 100), (3000, 100), (600, 50), (3400, 100)):
         warmup, steps = measurement_windows(total, start)

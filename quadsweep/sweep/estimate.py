@@ -141,16 +141,22 @@ def measure_rate(
     return measure_training(spec, steps, warmup, bind)[0]
 
 
+SETTLED = 10_000  # steps after learning starts: an off-policy step's cost has settled by then
+
+
 def measurement_windows(total_steps: int, start: int, rollout: int = 0) -> tuple[int, int]:
     """(warmup, steps) of a rate measurement's windows: an off-policy algorithm's 1,000 steps
-    after 300, PPO's one rollout after its first (whole rollouts: one update each). A trial
-    too short for them is timed on windows that fit in it, so that the dry run of a grid of
-    1,000-step trials does not train 3,300 steps per network to price them."""
+    after ``SETTLED`` steps, or a tenth of a shorter trial, at least 300; PPO's one rollout
+    after its first (whole rollouts: one update each). In the study's TD3 and SAC a step cost
+    15-20% more from about 10,000 steps on than in the first thousands, where the windows had
+    been timed (docs/experiments/study-priced). A trial too short for them is timed on
+    windows that fit in it, so that the dry run of a grid of 1,000-step trials does not train
+    3,300 steps per network to price them."""
     if rollout:
         return rollout + 1, rollout
-    warmup, steps = 300, 1000
+    warmup, steps = max(300, min(SETTLED, (total_steps - start) // 10)), 1000
     if total_steps - start - warmup < WINDOWS * steps:
-        warmup = min(warmup, max(1, (total_steps - start) // 10))
+        warmup = min(300, max(1, (total_steps - start) // 10))
         steps = max(MIN_WINDOW, (total_steps - start - warmup) // WINDOWS)
     return warmup, steps
 
@@ -161,11 +167,11 @@ def measure_training(
     """Training steps per CPU-second of ``spec``'s algorithm, backend and hyperparameters on
     this machine, on one thread and (``bind``) one CPU (:func:`on_one_cpu`) as a trial of one
     CPU runs: the best of ``WINDOWS`` consecutive windows of ``steps`` steps, from ``warmup``
-    steps after learning starts (the
-    first updates compile SBX's JAX functions: not the rate of a long run). The best window,
-    not the mean: what the machine's other work adds is noise on top of the cost, never below
-    it. Defaults: an off-policy algorithm windows of 1,000 steps after 300; PPO windows of one
-    rollout of ``n_steps`` (so each holds exactly one update) after its first rollout and
+    steps after learning starts (the first updates compile SBX's JAX functions: not the rate
+    of a long run). The best window, not the mean: what the machine's other work adds is
+    noise on top of the cost, never below it. Defaults (:func:`measurement_windows`): an
+    off-policy algorithm windows of 1,000 steps once its steps' cost has settled; PPO windows
+    of one rollout of ``n_steps`` (so each holds exactly one update) after its first rollout and
     update (the first update compiles).
 
     Also the trial's start-up, in CPU-seconds: building the env and the model and training

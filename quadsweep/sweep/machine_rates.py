@@ -35,8 +35,9 @@ from quadsweep.store.outdir import user_cache
 from quadsweep.store.results import write_text_atomic
 
 # How a rate is measured (quadsweep.sweep.estimate.measure_rate): with every thread bound to one
-# CPU, as a one-CPU trial runs; unbound, the idle core is billed too (bench/rate_binding.py).
-RATE_METHOD = 2
+# CPU, as a one-CPU trial runs (unbound, the idle core is billed too: bench/rate_binding.py),
+# an off-policy rate after its first steps' cost has settled (estimate.measurement_windows).
+RATE_METHOD = 3
 
 
 class Kept(NamedTuple):
