@@ -143,10 +143,15 @@ def metric_sources(out: Path | OutDir, trial_id: str, kind: str) -> list[Path]:
 
 
 def read_metric_table(
-    out: Path | OutDir, trial_id: str, kind: str, columns: list[str] | None = None
+    out: Path | OutDir,
+    trial_id: str,
+    kind: str,
+    columns: list[str] | None = None,
+    sources: list[Path] | None = None,
 ) -> pa.Table | None:
-    """Every row of one kind of a trial, all checkpoints (None: no rows yet)."""
-    sources = metric_sources(out, trial_id, kind)
+    """Every row of one kind of a trial, all checkpoints (None: no rows yet); from
+    ``sources`` if the caller has found them (:func:`metric_sources`)."""
+    sources = metric_sources(out, trial_id, kind) if sources is None else sources
     if not sources:
         return None
     tables = [pq.read_table(p, columns=columns) for p in sources]
@@ -270,12 +275,13 @@ def last_evaluated(out: Path | OutDir, trial_id: str) -> tuple[list[dict], float
     """The evaluation rows of a trial's last evaluated checkpoint (step, test_condition,
     stl_score), and when they were written (None: no checkpoint yet)."""
     columns = ["checkpoint_step", "test_condition", "stl_score"]
-    table = read_metric_table(out, trial_id, "evaluations", columns)
+    sources = metric_sources(out, trial_id, "evaluations")
+    table = read_metric_table(out, trial_id, "evaluations", columns, sources)
     if table is None or not table.num_rows:
         return [], None
     rows = table.to_pylist()
     step = max(r["checkpoint_step"] for r in rows)
-    mtime = max(p.stat().st_mtime for p in metric_sources(out, trial_id, "evaluations"))
+    mtime = max(p.stat().st_mtime for p in sources)
     return [r for r in rows if r["checkpoint_step"] == step], mtime
 
 
