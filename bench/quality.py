@@ -208,9 +208,7 @@ def main() -> None:
             )
             # the paper's best rows, SAC's and DDPG's: the better of the two in every column
             best = [max(rows) for rows in zip(*PAPER_BEST.values(), strict=True)]
-            summary["reaches_paper_best"] = all(
-                med[c]["median"] >= v for c, v in zip(OK, best, strict=True)
-            )
+            summary["reaches_paper_best"] = all(med[c]["median"] >= v for c, v in zip(OK, best, strict=True))
         result["recipes"][label] = summary
     if not args.json:
         _print_table(result)

@@ -15,6 +15,7 @@ benchmarks:
   - name: cli
   - name: db
   - name: db-seeds
+  - name: study-report
   - name: clean-clone
   - name: test-durations
   - name: resume
@@ -54,6 +55,7 @@ the bill:
   - name: cpu-binding
   - name: rate-binding
   - name: study-sample
+  - name: study-priced
   - name: utd
   - name: penalty-td3
     command: "python -m bench.quality --grid docs/experiments/penalty-td3/grid.yaml"
