@@ -117,6 +117,7 @@ def _size_kb(out: Path) -> int:
     return sum(p.stat().st_size for p in files) // 1024
 
 
+@pytest.mark.slow
 @pytest.mark.ray
 def test_a_sweep_on_a_filesystem_that_fills_resumes_once_there_is_room(tmp_path, small_sweep):
     if os.geteuid() != 0 or shutil.which("mount") is None:

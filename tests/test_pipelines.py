@@ -171,7 +171,17 @@ def test_a_crash_between_the_resume_states_renames_resumes_from_the_previous_sta
     assert not list(ckpt.glob("*.pkl"))
 
 
-@pytest.mark.parametrize("algo", ["td3", "sac", "ddpg", "ppo", "crossq", "tqc", "droq"])
+# TD3, SAC and PPO in `make test`; the others, whose classes share their code paths, in
+# `make test-all` and CI.
+@pytest.mark.parametrize(
+    "algo",
+    [
+        "td3",
+        "sac",
+        "ppo",
+        *(pytest.param(a, marks=pytest.mark.slow) for a in ["ddpg", "crossq", "tqc", "droq"]),
+    ],
+)
 def test_an_sbx_trial_trains_checkpoints_resumes_and_evaluates(tmp_path, monkeypatch, algo):
     from typer.testing import CliRunner
 

@@ -51,15 +51,25 @@ def killed_at(monkeypatch, step: int):
     return lambda: monkeypatch.setattr(train_module._Checkpointing, "_on_step", real)
 
 
-@pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory):
-    found = {}
-    for backend, algo in CASES:
-        out = tmp_path_factory.mktemp(f"whole-{backend}-{algo}")
+class Uninterrupted(dict):
+    """Each case's rows trained without a kill, trained once when a test first asks for them."""
+
+    def __init__(self, tmp_path_factory):
+        super().__init__()
+        self.tmp_path_factory = tmp_path_factory
+
+    def __missing__(self, case: tuple[str, str]) -> list[dict]:
+        backend, algo = case
+        out = self.tmp_path_factory.mktemp(f"whole-{backend}-{algo}")
         spec = spec_of(backend, algo)
         run_trial(spec, out, raise_errors=True, curves=False)
-        found[(backend, algo)] = rows(out, spec)
-    return found
+        self[case] = rows(out, spec)
+        return self[case]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    return Uninterrupted(tmp_path_factory)
 
 
 # 50: before the first checkpoint (100); 150: between two; 101: right after one, before the

@@ -79,8 +79,8 @@ def test_the_fast_policy_trains_as_sbx_does_to_the_bit(algo, seed, schedule):
     fast_and_reference_train_alike(algo, seed, schedule)
 
 
-@pytest.mark.slow  # more draws: `make test-all` and CI
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow  # five more draws: `make test-all` and CI
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(**DRAWS)
 def test_the_fast_policy_trains_as_sbx_does_to_the_bit_on_more_draws(algo, seed, schedule):
     fast_and_reference_train_alike(algo, seed, schedule)

@@ -6,8 +6,8 @@ what a trial's ``train_cpu_s`` bills, and unlike wall time blind to other proces
 machine), come per algorithm and backend from the out dir's own history (the median of its
 completed and stopped trials of that algorithm and backend: the steps of their last
 checkpoint over their ``train_cpu_s``), else from short training runs measured here
-(:func:`measure_rate`: the best of three windows) on the largest network of that algorithm
-and backend in the grid (an upper bound of the cost of its smaller ones). The evaluation of
+(:func:`measure_rate`) on the smallest and the largest network of the grid's algorithm and
+backend, the others priced between by their size (:class:`TrainingCost`). The evaluation of
 a checkpoint under one test condition costs the median ``simulate_s + stl_s`` of the
 history, else an evaluation of the grid's widest network (random weights: its inference is
 what it adds) timed here under each test condition. What is measured here is kept for this
@@ -110,8 +110,7 @@ class Estimate(NamedTuple):
 
 
 def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float], dict[str, dict]]:
-    """Steps per CPU-second of finished trials per (algo, backend), evaluation seconds, every
-    trial's row."""
+    """Finished trials' steps per CPU-second by (algo, backend), evaluation seconds, rows."""
     import json
 
     from quadsweep.store.results import read_metric_table, read_trial_rows
@@ -132,6 +131,7 @@ def _history(out: Path) -> tuple[dict[tuple[str, str], list[float]], list[float]
 
 WINDOWS = 3
 MIN_WINDOW = 100  # steps: below this a window times the callbacks more than the training
+SETTLED = 10_000  # steps after learning starts: an off-policy step's cost has settled by then
 
 
 def measure_rate(
@@ -141,17 +141,13 @@ def measure_rate(
     return measure_training(spec, steps, warmup, bind)[0]
 
 
-SETTLED = 10_000  # steps after learning starts: an off-policy step's cost has settled by then
-
-
 def measurement_windows(total_steps: int, start: int, rollout: int = 0) -> tuple[int, int]:
     """(warmup, steps) of a rate measurement's windows: an off-policy algorithm's 1,000 steps
     after ``SETTLED`` steps, or a tenth of a shorter trial, at least 300; PPO's one rollout
-    after its first (whole rollouts: one update each). In the study's TD3 and SAC a step cost
-    15-20% more from about 10,000 steps on than in the first thousands, where the windows had
-    been timed (docs/experiments/study-priced). A trial too short for them is timed on
-    windows that fit in it, so that the dry run of a grid of 1,000-step trials does not train
-    3,300 steps per network to price them."""
+    after its first (whole rollouts: one update each). TD3's and SAC's steps cost 15-20% more
+    from about 10,000 steps on than in the first thousands (docs/experiments/study-priced). A
+    trial too short for them is timed on windows that fit in it: a grid of 1,000-step trials
+    is not priced by training 3,300 steps per network."""
     if rollout:
         return rollout + 1, rollout
     warmup, steps = max(300, min(SETTLED, (total_steps - start) // 10)), 1000
