@@ -47,8 +47,10 @@ def main() -> None:
     test_s, output, rc = timed(["make", args.target], clone)
     counts = {k: 0 for k in ("passed", "skipped", "failed", "errors", "deselected")}
     last = [ln for ln in output.splitlines() if re.search(r"\d+ (passed|failed)", ln)]
-    for n, word in re.findall(r"(\d+) (passed|skipped|failed|errors?|deselected)", last[-1] if last else ""):
+    for n, word in re.findall(r"(\d+) (passed|skipped|failed|errors?)", last[-1] if last else ""):
         counts["errors" if word.startswith("error") else word] = int(n)
+    if found := re.search(r"(\d+) deselected", output):  # pytest-xdist says it before the last line
+        counts["deselected"] = int(found.group(1))
     result = {
         "commit": commit.stdout.strip(),
         "target": args.target,
