@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import functools
 import json
+import statistics
 
-from bench.tables import ROOT, md_table
+from bench.tables import ROOT, md_table, ok3
 
 STUDY = ROOT / "docs" / "study"
 
@@ -132,10 +133,6 @@ def report() -> dict:
     return json.loads((STUDY / "tables.json").read_text())
 
 
-def _ok(row: dict) -> str:
-    return " / ".join(f"{row[k]:.2f}" for k in ("ok_rise", "ok_offset", "ok_overshoot"))
-
-
 def _tested(row: dict) -> str:
     severity = row.get("severity")
     return row["condition"].replace("_", " ") + (f" ({severity:g})" if severity else "")
@@ -162,8 +159,8 @@ def study_tables_table() -> str:
                     f"`{name}`",
                     ours["controller"],
                     _tested(ours),
-                    _ok(ours),
-                    _ok(published) if published else "-",
+                    ok3(ours),
+                    ok3(published) if published else "-",
                     f"{ours['ok_sum']:.1f}" + (f" / {published['ok_sum']:.1f}" if published else ""),
                 ]
             )
@@ -243,8 +240,6 @@ def finding_early_stability(kept: dict) -> list[str]:
     rows = sorted(kept["tables"]["perfsaciterations"], key=lambda r: r["step"])
     steps, sums = [r["step"] for r in rows], [r["ok_sum"] for r in rows]
     budget = steps[-1]
-    import statistics
-
     late = statistics.median(s for st, s in zip(steps, sums, strict=True) if st > 2 * budget / 3)
     stable = next(
         st for i, st in enumerate(steps) if all(abs(s - late) <= STABLE_WITHIN * late for s in sums[i:])
@@ -390,8 +385,8 @@ def study_versus_paper_table() -> str:
             [
                 _algo(ours).upper(),
                 ours["controller"],
-                _ok(ours),
-                _ok(published) if published else "-",
+                ok3(ours),
+                ok3(published) if published else "-",
                 "yes" if above else "no",
             ]
         )
@@ -402,7 +397,7 @@ def study_versus_paper_table() -> str:
         [
             "**the study's best**",
             best["controller"],
-            _ok(best),
+            ok3(best),
             "SAC's and DDPG's rows",
             "yes" if both else "no",
         ]
